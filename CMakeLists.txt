@@ -1,0 +1,112 @@
+cmake_minimum_required(VERSION 3.21)
+project(chainsim VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CHAINSIM_BACKEND "openmp" CACHE STRING "Kokkos execution space chainsim runs on: openmp, serial, threads, cuda")
+set_property(CACHE CHAINSIM_BACKEND PROPERTY STRINGS openmp serial threads cuda)
+option(CHAINSIM_NATIVE "Tune for this CPU (-march=native) and let sqrt vectorise (-fno-math-errno)" ON)
+option(CHAINSIM_BUILD_TESTS "Build the Catch2 test suite" ON)
+
+find_package(Kokkos 3.4 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(fmt REQUIRED)
+find_package(toml11 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# The backend must exist in the Kokkos we found; say plainly what is missing.
+string(TOUPPER "${CHAINSIM_BACKEND}" _backend)
+set(_space_openmp Kokkos::OpenMP)
+set(_space_serial Kokkos::Serial)
+set(_space_threads Kokkos::Threads)
+set(_space_cuda Kokkos::Cuda)
+if(NOT DEFINED _space_${CHAINSIM_BACKEND})
+  message(FATAL_ERROR "CHAINSIM_BACKEND=${CHAINSIM_BACKEND}: choose openmp, serial, threads or cuda")
+endif()
+if(_backend STREQUAL "THREADS" AND (Kokkos_ENABLE_PTHREAD OR Kokkos_ENABLE_THREADS))
+  set(_backend_ok ON)
+elseif(Kokkos_ENABLE_${_backend})
+  set(_backend_ok ON)
+endif()
+if(NOT _backend_ok)
+  message(FATAL_ERROR "CHAINSIM_BACKEND=${CHAINSIM_BACKEND}, but the Kokkos in ${Kokkos_DIR} enables only "
+                      "${Kokkos_DEVICES}. Build one with: cmake/setup-deps.sh ${CHAINSIM_BACKEND}")
+endif()
+set(CHAINSIM_EXECUTION_SPACE ${_space_${CHAINSIM_BACKEND}})
+
+find_package(Git QUIET)
+set(CHAINSIM_GIT_REVISION "unknown")
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --abbrev=12
+                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE _rev
+                  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _rev_rc)
+  if(_rev_rc EQUAL 0)
+    set(CHAINSIM_GIT_REVISION "${_rev}")
+  endif()
+endif()
+
+# Plots need h5py and matplotlib; Debian installs them for /usr/bin/python3, which may not be
+# the python3 on PATH. Take the first interpreter that has both.
+set(CHAINSIM_PYTHON "" CACHE FILEPATH "Python interpreter with h5py and matplotlib (found if empty)")
+if(NOT CHAINSIM_PYTHON)
+  find_program(_py_path python3)
+  foreach(_py /usr/bin/python3 ${_py_path})
+    if(EXISTS "${_py}")
+      execute_process(COMMAND ${_py} -c "import h5py, matplotlib" RESULT_VARIABLE _py_rc OUTPUT_QUIET ERROR_QUIET)
+      if(_py_rc EQUAL 0)
+        set(CHAINSIM_PYTHON "${_py}" CACHE FILEPATH "" FORCE)
+        break()
+      endif()
+    endif()
+  endforeach()
+endif()
+
+configure_file(cmake/chainsim_config.hpp.in ${PROJECT_BINARY_DIR}/generated/chainsim_config.hpp @ONLY)
+
+# Project code is warning-clean; the flags live on an interface target, not globally.
+add_library(chainsim_flags INTERFACE)
+target_compile_options(chainsim_flags INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>)
+if(CHAINSIM_NATIVE AND NOT CHAINSIM_BACKEND STREQUAL "cuda")
+  target_compile_options(chainsim_flags INTERFACE -march=native -fno-math-errno)
+endif()
+
+add_library(chainsim_core STATIC
+  src/scene.cpp
+  src/run.cpp
+  src/hdf5_file.cpp
+  src/info.cpp
+)
+target_include_directories(chainsim_core PUBLIC src ${PROJECT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
+target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 chainsim_flags)
+if(TARGET toml11::toml11)
+  target_link_libraries(chainsim_core PRIVATE toml11::toml11)
+endif()
+
+add_executable(chainsim src/main.cpp src/cli.cpp)
+target_link_libraries(chainsim PRIVATE chainsim_core)
+if(TARGET CLI11::CLI11)
+  target_link_libraries(chainsim PRIVATE CLI11::CLI11)
+endif()
+
+if(CHAINSIM_BUILD_TESTS)
+  find_package(Catch2 2.13 REQUIRED)
+  include(CTest)
+  include(Catch)
+  file(GLOB CHAINSIM_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
+  add_executable(chainsim_tests tests/main.cpp ${CHAINSIM_TEST_SOURCES})
+  target_link_libraries(chainsim_tests PRIVATE chainsim_core Catch2::Catch2)
+  target_compile_definitions(chainsim_tests PRIVATE
+    CHAINSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CHAINSIM_BINARY="$<TARGET_FILE:chainsim>")
+  add_dependencies(chainsim_tests chainsim)
+  catch_discover_tests(chainsim_tests PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false")
+endif()
+
+message(STATUS "chainsim ${PROJECT_VERSION} (${CHAINSIM_GIT_REVISION}): backend ${CHAINSIM_BACKEND} "
+               "(${CHAINSIM_EXECUTION_SPACE}), Kokkos ${Kokkos_VERSION} [${Kokkos_DEVICES}], "
+               "python for plots: ${CHAINSIM_PYTHON}")

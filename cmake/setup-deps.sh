@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# Installs chainsim's Debian packages and builds Kokkos 3.4.01 (Debian's trilinos source) into a
+# cached prefix. Idempotent: a second run with everything in place takes a second or two.
+#
+#   cmake/setup-deps.sh [openmp|threads|cuda]...     (default: openmp)
+#
+# Prefixes: $CHAINSIM_DEPS/kokkos-<backend>, CHAINSIM_DEPS defaults to ~/.cache/chainsim.
+set -euo pipefail
+shopt -s inherit_errexit
+
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+deps=${CHAINSIM_DEPS:-${XDG_CACHE_HOME:-$HOME/.cache}/chainsim}
+backends=("$@")
+[ ${#backends[@]} -gt 0 ] || backends=(openmp)
+mkdir -p "$deps"
+
+sudo_if_needed() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
+
+packages=(build-essential cmake ninja-build pkg-config dpkg-dev
+          libhdf5-dev hdf5-tools catch2 libtoml11-dev libcli11-dev libfmt-dev
+          python3-h5py python3-matplotlib python3-numpy)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup-deps: installing ${missing[*]}"
+  sudo_if_needed apt-get update -qq
+  sudo_if_needed env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# The Kokkos sources: Debian's trilinos source package, fetched through a private apt
+# configuration (a deb-src entry of our own) so the system's sources stay untouched.
+kokkos_source() {
+  local src="$deps/src/kokkos-3.4.01"
+  if [ ! -f "$src/CMakeLists.txt" ]; then
+    local dl="$deps/download"
+    mkdir -p "$dl" "$deps/apt/sources.list.d" "$deps/apt/lists/partial"
+    if ! ls "$dl"/trilinos_*.orig.tar.* >/dev/null 2>&1; then
+      # The archive apt already uses for this release, asked of apt itself.
+      local suite uri
+      suite=$(. /etc/os-release && echo "${VERSION_CODENAME:-bookworm}")
+      uri=$(apt-get indextargets --format '$(REPO_URI) $(RELEASE) $(IDENTIFIER)' \
+            | awk -v s="$suite" '$2 == s && $3 == "Packages" {print $1; exit}')
+      [ -n "$uri" ] || { echo "setup-deps: no apt archive for '$suite' found" >&2; exit 1; }
+      local key=/usr/share/keyrings/debian-archive-keyring.gpg signed=""
+      [ -f "$key" ] && signed="[signed-by=$key] "
+      echo "deb-src $signed$uri $suite main" > "$deps/apt/sources.list.d/chainsim-src.list"
+      local opts=(-o Dir::Etc::SourceParts="$deps/apt/sources.list.d" -o Dir::Etc::SourceList=/dev/null
+                  -o Dir::State::Lists="$deps/apt/lists" -o APT::Sandbox::User=root)
+      sudo_if_needed apt-get "${opts[@]}" update -qq >&2
+      (cd "$dl" && sudo_if_needed apt-get "${opts[@]}" source --download-only trilinos >&2)
+    fi
+    local tarball
+    tarball=$(ls "$dl"/trilinos_*.orig.tar.* | head -n1)
+    mkdir -p "$deps/src/extract"
+    tar -xf "$tarball" -C "$deps/src/extract" --wildcards '*/packages/kokkos/*'
+    rm -rf "$src"
+    mv "$deps"/src/extract/*/packages/kokkos "$src"
+    rm -rf "$deps/src/extract"
+  fi
+  echo "$src"
+}
+
+build_kokkos() {
+  local backend=$1 prefix="$deps/kokkos-$1"
+  if [ -f "$prefix/lib/cmake/Kokkos/KokkosConfig.cmake" ] || [ -f "$prefix/lib64/cmake/Kokkos/KokkosConfig.cmake" ]; then
+    echo "setup-deps: Kokkos ($backend) already in $prefix"
+    return
+  fi
+  local src flags=(-DKokkos_ENABLE_SERIAL=ON -DCMAKE_CXX_STANDARD=17 -DCMAKE_BUILD_TYPE=Release
+                   -DCMAKE_POSITION_INDEPENDENT_CODE=ON)
+  src=$(kokkos_source) || exit 1
+  case "$backend" in
+    openmp)  flags+=(-DKokkos_ENABLE_OPENMP=ON) ;;
+    threads) flags+=(-DKokkos_ENABLE_PTHREAD=ON) ;;
+    cuda)
+      # Kokkos 3.4 predates CUDA 13: the patches in cmake/patches/ make it build (GPU issue).
+      if [ ! -f "$src/.chainsim-cuda-patched" ]; then
+        for p in "$here"/patches/kokkos-3.4.01-*.patch; do
+          [ -f "$p" ] && patch -d "$src" -p1 --forward < "$p"
+        done
+        touch "$src/.chainsim-cuda-patched"
+      fi
+      flags+=(-DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON -DKokkos_ARCH_HOPPER90=ON
+              -DCMAKE_CXX_COMPILER="$src/bin/nvcc_wrapper") ;;
+    *) echo "setup-deps: unknown backend '$backend' (openmp, threads, cuda)" >&2; exit 2 ;;
+  esac
+  local build="$deps/build/kokkos-$backend"
+  rm -rf "$build"
+  echo "setup-deps: building Kokkos 3.4.01 ($backend) into $prefix"
+  cmake -S "$src" -B "$build" -G Ninja -DCMAKE_INSTALL_PREFIX="$prefix" "${flags[@]}" > "$deps/kokkos-$backend.configure.log"
+  cmake --build "$build" --parallel "$(nproc)" > "$deps/kokkos-$backend.build.log"
+  cmake --install "$build" > /dev/null
+  rm -rf "$build"
+}
+
+for b in "${backends[@]}"; do build_kokkos "$b"; done

@@ -1,0 +1,154 @@
+// The time-stepping kernel: one team per member, all steps up to the member's step target
+// inside one launch, no host synchronisation in between.
+//
+// Each step is two passes over the member's active grains:
+//   1. contact forces from the predicted positions (grain i + 1 is re-predicted on the fly,
+//      which keeps the pass free of loop-carried dependencies, so it vectorises);
+//   2. predict, accelerate, correct, and the leading-peak detector.
+// Grains below the active window are exactly at rest (the displacement formulation keeps an
+// undisturbed grain at bitwise zero force), so they are simply not visited; the window grows
+// when the grain `margin` above its end stirs beyond `window_threshold`.
+#pragma once
+
+#include "chain_state.hpp"
+
+namespace chainsim {
+
+// Runs f(i) for i in [begin, end) across the team. On host backends a team is one thread and
+// the loop is a plain loop the compiler vectorises; on GPUs it spreads over threads and lanes.
+template <class ExecSpace, class TeamMember, class F>
+KOKKOS_FORCEINLINE_FUNCTION void for_each_grain(const TeamMember& team, int begin, int end,
+                                                const F& f) {
+  if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace,
+                                           typename ExecSpace::memory_space>::accessible) {
+    (void)team;
+#pragma GCC ivdep
+    for (int i = begin; i < end; ++i) f(i);
+  } else {
+    Kokkos::parallel_for(Kokkos::TeamVectorRange(team, begin, end), f);
+  }
+}
+
+struct AdvanceOptions {
+  bool track_peaks = true;
+  int window_margin = 16;
+  bool active_window = true;
+};
+
+template <class ExecSpace, class Real, class Method, bool TrackPeaks>
+struct Advance {
+  using State = ChainState<Real, typename ExecSpace::memory_space>;
+  using Policy = Kokkos::TeamPolicy<ExecSpace, Kokkos::Schedule<Kokkos::Dynamic>>;
+  using TeamMember = typename Policy::member_type;
+  static constexpr int NV = Method::values;
+
+  State s;
+  int margin;
+  bool active_window;
+
+  Advance(const State& state, const AdvanceOptions& o)
+      : s(state), margin(o.window_margin), active_window(o.active_window) {}
+
+  KOKKOS_INLINE_FUNCTION void operator()(const TeamMember& team) const {
+    const int m = team.league_rank();
+    const std::int64_t first = s.step(m), last = s.step_target(m);
+    if (first >= last) return;
+    const MemberConstants<Real> c = s.constants(m);
+    int window = active_window ? s.window(m) : c.grains;
+    dispatch_law(c.law, [&](auto law) {
+      using Law = decltype(law);
+      if (c.precompressed)
+        window = steps<Law, true>(team, m, c, first, last, window);
+      else
+        window = steps<Law, false>(team, m, c, first, last, window);
+    });
+    Kokkos::single(Kokkos::PerTeam(team), [&]() {
+      s.step(m) = last;
+      s.window(m) = window;
+    });
+  }
+
+  template <class Law, bool Precompressed>
+  KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c,
+                                   std::int64_t first, std::int64_t last, int window) const {
+    // Unmanaged row pointers: the hot loops index plain arrays.
+    const Real* r_row[NV];
+    Real* w_row[NV];
+    for (int k = 0; k < NV; ++k) w_row[k] = &s.r[k](m, 0), r_row[k] = w_row[k];
+    Real* force = &s.contact_force(m, 0);
+    const Real* coef = &s.coefficient(c.profile, 0);
+    const Real* inv_scale = &s.inverse_scale(c.profile, 0);
+    double* peak_value = TrackPeaks ? &s.peak_value(m, 0) : nullptr;
+    double* peak_time = TrackPeaks ? &s.peak_time(m, 0) : nullptr;
+    const Real p = c.p, accel_scale = c.accel_scale, peak_threshold = c.peak_threshold;
+    const Real window_threshold = c.window_threshold;
+    const double dt = c.dt;
+
+    for (std::int64_t step = first; step < last; ++step) {
+      // Pass 1: excess force of contact i (grains i, i + 1) into force[i + 1].
+      for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
+        Real here[NV], below[NV];
+        for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
+        const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
+        if constexpr (Precompressed)
+          force[i + 1] = coef[i] * Law::excess(delta * inv_scale[i], p);
+        else
+          force[i + 1] = coef[i] * Law::power(delta, p);
+      });
+      team.team_barrier();
+
+      // Pass 2: m psi'' = f_{i-1} - f_i, then the corrector.
+      for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
+        Real r[NV];
+        for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
+        const Real v_old = r[1], a_old = r[2];
+        Method::predict(r);
+        Method::correct(r, (force[i] - force[i + 1]) * accel_scale);
+        for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
+        if constexpr (TrackPeaks) {
+          // Leading peak: the first maximum of v (a turns from > 0 to <= 0) above the
+          // threshold; a taken as linear across the step places the maximum inside it.
+          if (peak_time[i] < 0 && a_old > Real(0) && r[2] <= Real(0) && r[1] > peak_threshold) {
+            const Real frac = a_old / (a_old - r[2]);
+            peak_value[i] = double(v_old + frac * a_old) / dt;
+            peak_time[i] = (double(step) + double(frac)) * dt;
+          }
+        }
+      });
+      team.team_barrier();
+
+      // Every thread reads the same values, so the window stays uniform across the team.
+      while (window < c.grains) {
+        const int probe = window > margin ? window - margin : 0;
+        const Real d = math::fabs(r_row[0][probe]), v = math::fabs(r_row[1][probe]);
+        if (d > window_threshold || v > window_threshold)
+          ++window;
+        else
+          break;
+      }
+    }
+    return window;
+  }
+};
+
+// Launch helper: the execution space comes first, as in Kokkos' own algorithms.
+template <class ExecSpace, class Real, class Method>
+void advance(const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& state,
+             int members, const AdvanceOptions& options) {
+  static_assert(Kokkos::SpaceAccessibility<ExecSpace, typename ExecSpace::memory_space>::accessible);
+  if (members == 0) return;
+  ProfilingRegion region("chainsim::advance");
+  const bool on_host =
+      Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
+  auto launch = [&](auto functor) {
+    using F = decltype(functor);
+    typename F::Policy policy(space, members, on_host ? 1 : 128);
+    Kokkos::parallel_for(std::string("chainsim::advance::") + Method::name, policy, functor);
+  };
+  if (options.track_peaks)
+    launch(Advance<ExecSpace, Real, Method, true>(state, options));
+  else
+    launch(Advance<ExecSpace, Real, Method, false>(state, options));
+}
+
+}  // namespace chainsim

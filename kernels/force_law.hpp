@@ -1,0 +1,111 @@
+// Contact force laws f = eta * overlap^p, written so that precision survives tiny kicks.
+//
+// A precompressed contact (gravity on) carries its static force f_eq = eta * delta^p. The
+// kernel needs only the *excess* force f(delta + Delta) - f_eq; computing it as a difference of
+// two large numbers loses everything at v_i = 1e-12 (Delta / delta ~ 1e-14). Instead, with
+// x = Delta / delta, the excess is f_eq * ((1 + x)^p - 1), and each law below evaluates
+// (1 + x)^p - 1 without cancellation. x <= -1 means the grains separate: the excess is -1,
+// i.e. the contact force is exactly zero (one-sided contact).
+//
+// A free contact (gravity off, no precompression) has f = eta * max(overlap, 0)^p directly.
+#pragma once
+
+#include "portability.hpp"
+
+namespace chainsim {
+
+// Runtime tag of a member's force law, picked once on the host (see law_for_exponent).
+enum class ForceLaw : int { Linear = 0, Hertz = 1, Quadratic = 2, FiveHalves = 3, General = 4 };
+
+namespace law {
+
+// Each law: excess(x, p) = (1 + max(x, -1))^p - 1 and power(o, p) = max(o, 0)^p.
+struct Linear {
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
+    return x > Real(-1) ? x : Real(-1);
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
+    return o > Real(0) ? o : Real(0);
+  }
+};
+
+struct Hertz {  // p = 3/2: y s - 1 = x (1 + y / (1 + s)), s = sqrt(y), y = 1 + x
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
+    const Real xc = x > Real(-1) ? x : Real(-1);
+    const Real y = Real(1) + xc;
+    const Real s = math::sqrt(y);
+    return xc * (Real(1) + y / (Real(1) + s));
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
+    const Real oc = o > Real(0) ? o : Real(0);
+    return oc * math::sqrt(oc);
+  }
+};
+
+struct Quadratic {  // p = 2: y^2 - 1 = x (2 + x)
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
+    const Real xc = x > Real(-1) ? x : Real(-1);
+    return xc * (Real(2) + xc);
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
+    const Real oc = o > Real(0) ? o : Real(0);
+    return oc * oc;
+  }
+};
+
+struct FiveHalves {  // p = 5/2: y^2 s - 1 = x (2 + x) s + x / (1 + s)
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
+    const Real xc = x > Real(-1) ? x : Real(-1);
+    const Real s = math::sqrt(Real(1) + xc);
+    return xc * ((Real(2) + xc) * s + Real(1) / (Real(1) + s));
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
+    const Real oc = o > Real(0) ? o : Real(0);
+    return oc * oc * math::sqrt(oc);
+  }
+};
+
+struct General {  // any p > 0: expm1(p log1p(x)); log1p(-1) = -inf gives exactly -1
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real p) {
+    const Real xc = x > Real(-1) ? x : Real(-1);
+    return math::expm1(p * math::log1p(xc));
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real p) {
+    return o > Real(0) ? math::pow(o, p) : Real(0);
+  }
+};
+
+}  // namespace law
+
+// Calls f(law::X{}) for the runtime tag: the one switch that turns a member's law into a type.
+template <class F>
+KOKKOS_FORCEINLINE_FUNCTION void dispatch_law(ForceLaw tag, F&& f) {
+  switch (tag) {
+    case ForceLaw::Linear: f(law::Linear{}); break;
+    case ForceLaw::Hertz: f(law::Hertz{}); break;
+    case ForceLaw::Quadratic: f(law::Quadratic{}); break;
+    case ForceLaw::FiveHalves: f(law::FiveHalves{}); break;
+    default: f(law::General{}); break;
+  }
+}
+
+// The fast path for an exponent, when there is one; exact comparisons on purpose.
+inline ForceLaw law_for_exponent(double p) {
+  if (p == 1.0) return ForceLaw::Linear;
+  if (p == 1.5) return ForceLaw::Hertz;
+  if (p == 2.0) return ForceLaw::Quadratic;
+  if (p == 2.5) return ForceLaw::FiveHalves;
+  return ForceLaw::General;
+}
+
+}  // namespace chainsim

@@ -1,0 +1,42 @@
+// The few places where Kokkos 3.4 and Kokkos 4.x+ spell things differently, in one header.
+#pragma once
+
+#include <Kokkos_Core.hpp>
+
+#if KOKKOS_VERSION >= 30700
+#include <Kokkos_MathematicalFunctions.hpp>
+#endif
+
+namespace chainsim::math {
+
+// Kokkos 3.7 moved the math functions from Kokkos::Experimental:: to Kokkos::.
+#if KOKKOS_VERSION >= 30700
+using Kokkos::fabs;
+using Kokkos::expm1;
+using Kokkos::isfinite;
+using Kokkos::log1p;
+using Kokkos::pow;
+using Kokkos::sqrt;
+#else
+using Kokkos::Experimental::fabs;
+using Kokkos::Experimental::expm1;
+using Kokkos::Experimental::isfinite;
+using Kokkos::Experimental::log1p;
+using Kokkos::Experimental::pow;
+using Kokkos::Experimental::sqrt;
+#endif
+
+}  // namespace chainsim::math
+
+namespace chainsim {
+
+// Kokkos::Profiling::ScopedRegion arrived after 3.4: the same, for any version.
+class ProfilingRegion {
+ public:
+  explicit ProfilingRegion(const std::string& name) { Kokkos::Profiling::pushRegion(name); }
+  ~ProfilingRegion() { Kokkos::Profiling::popRegion(); }
+  ProfilingRegion(const ProfilingRegion&) = delete;
+  ProfilingRegion& operator=(const ProfilingRegion&) = delete;
+};
+
+}  // namespace chainsim

@@ -1,0 +1,71 @@
+// What a run produces, on the host: the in-memory mirror of the HDF5 file (see README "Output").
+// Matrices are row-major std::vectors; row = member, grain n is column n - 1 (grain 1 on top).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace chainsim {
+
+// A dense row-major matrix of doubles, rows x cols; NaN marks "no value" (e.g. no peak found).
+struct Table {
+  std::size_t rows = 0, cols = 0;
+  std::vector<double> data;
+
+  Table() = default;
+  Table(std::size_t r, std::size_t c, double fill) : rows(r), cols(c), data(r * c, fill) {}
+  double& operator()(std::size_t r, std::size_t c) { return data[r * cols + c]; }
+  double operator()(std::size_t r, std::size_t c) const { return data[r * cols + c]; }
+  const double* row(std::size_t r) const { return data.data() + r * cols; }
+  double* row(std::size_t r) { return data.data() + r * cols; }
+};
+
+// Per-member status codes, /status/code.
+enum class Status : int { Ok = 0, Running = 1, NonFinite = 2, Overlap = 3, EnergyDrift = 4, Interrupted = 5 };
+const char* status_name(Status s);
+
+// The parameters of each member, /members/*. Strings are stored as HDF5 strings.
+struct MemberTable {
+  std::vector<double> v_i, p, eta, dt, gravity, mass, diameter;
+  std::vector<std::int64_t> grains;
+  std::vector<std::string> method, precision, law;
+  std::size_t size() const { return v_i.size(); }
+};
+
+struct RunResults {
+  MemberTable members;
+
+  // /peaks: leading velocity peak of every grain (M x N_max), NaN where none was found.
+  bool has_peaks = false;
+  Table peak_value, peak_time;
+
+  // /energy: sampled E(t) - E_eq and drift (E(t) - E(0)) / E(0) (M x samples).
+  bool has_energy = false;
+  Table energy_time, energy_total, energy_drift;
+
+  // /front: deepest grain whose leading peak has passed, and the active window (M x samples).
+  bool has_front = false;
+  Table front_time, front_grain, window_grains;
+
+  // /snapshots: velocity and displacement profiles at requested times (M x K x N_max).
+  std::vector<double> snapshot_request;  // the K times asked for
+  Table snapshot_time;                   // M x K, the actual times (a whole number of steps)
+  std::vector<double> snapshot_velocity, snapshot_displacement;  // M*K*N_max, row-major
+
+  // /status, per member.
+  std::vector<int> status_code;
+  std::vector<std::int64_t> status_step;
+  std::vector<double> status_time;
+  std::vector<std::string> status_message;
+
+  // Root attributes.
+  std::string chainsim_version, git_revision, kokkos_version, backend, scene_text;
+  bool complete = false;  // false in a file left by an interrupted run
+  double wall_seconds = 0, grain_steps = 0;
+
+  std::size_t member_count() const { return members.size(); }
+  std::size_t max_grains() const { return peak_value.cols; }
+};
+
+}  // namespace chainsim

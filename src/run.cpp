@@ -1,0 +1,231 @@
+#include "run.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "chainsim_config.hpp"
+#include "ensemble.hpp"
+
+namespace chainsim {
+namespace {
+
+MemberTable member_table(const Scene& scene) {
+  MemberTable t;
+  for (const MemberSpec& m : scene.members) {
+    t.v_i.push_back(m.v_i);
+    t.p.push_back(m.p);
+    t.eta.push_back(m.eta);
+    t.dt.push_back(m.dt);
+    t.gravity.push_back(m.gravity);
+    t.mass.push_back(m.mass);
+    t.diameter.push_back(m.diameter);
+    t.grains.push_back(m.grains);
+    t.method.push_back(m.method);
+    t.precision.push_back(m.precision == Precision::Float ? "float" : "double");
+    const ForceLaw law = law_for_exponent(m.p);
+    t.law.push_back(law == ForceLaw::General ? "general" : law == ForceLaw::Linear ? "p=1"
+                    : law == ForceLaw::Hertz ? "p=3/2" : law == ForceLaw::Quadratic ? "p=2" : "p=5/2");
+  }
+  return t;
+}
+
+template <class ExecSpace>
+RunResults run_with(const Scene& scene, const RunOptions& options, const std::string& backend) {
+  using clock = std::chrono::steady_clock;
+  const auto start = clock::now();
+  const std::size_t M = scene.members.size();
+  int n_max = 0;
+  for (const auto& m : scene.members) n_max = std::max(n_max, m.grains);
+  const std::vector<double> times = sample_times(scene);
+  const std::size_t S = times.size() + 1;  // + t = 0
+  const auto& obs = scene.observe;
+
+  RunResults res;
+  res.members = member_table(scene);
+  res.scene_text = scene.text;
+  stamp_provenance(res, backend);
+  res.has_peaks = obs.leading_peak;
+  if (res.has_peaks) res.peak_value = res.peak_time = Table(M, n_max, NAN);
+  res.has_energy = obs.energy;
+  if (obs.energy) res.energy_time = res.energy_total = res.energy_drift = Table(M, S, NAN);
+  res.has_front = obs.front;
+  if (obs.front) res.front_time = res.front_grain = res.window_grains = Table(M, S, NAN);
+  res.snapshot_request = obs.snapshots;
+  const std::size_t K = obs.snapshots.size();
+  res.snapshot_time = Table(M, K, NAN);
+  res.snapshot_velocity.assign(M * K * n_max, NAN);
+  res.snapshot_displacement.assign(M * K * n_max, NAN);
+  res.status_code.assign(M, int(Status::Running));
+  res.status_step.assign(M, 0);
+  res.status_time.assign(M, 0.0);
+  res.status_message.assign(M, "running");
+
+  auto batches = make_batches<ExecSpace>(scene);
+  std::vector<bool> stopped(M, false);
+  std::vector<double> energy0(M, 0.0);
+  std::vector<std::int64_t> steps(M, 0);
+  std::vector<int> windows(M, 0);
+  double grain_steps = 0;
+
+  auto gather_progress = [&]() {
+    std::vector<std::int64_t> s;
+    std::vector<int> w;
+    for (auto& b : batches) {
+      b->progress(s, w);
+      for (std::size_t j = 0; j < b->members.size(); ++j) steps[b->members[j]] = s[j], windows[b->members[j]] = w[j];
+    }
+  };
+
+  // Sample: health, energy and front for every member; snapshots when one is due.
+  auto observe = [&](std::size_t sample) {
+    std::vector<MemberProbe> probes;
+    for (auto& b : batches) {
+      b->probe(obs.energy, obs.front, probes);
+      for (std::size_t j = 0; j < b->members.size(); ++j) {
+        const int m = b->members[j];
+        if (stopped[m]) continue;
+        const MemberSpec& spec = scene.members[m];
+        const double t = double(steps[m]) * spec.dt;
+        const MemberProbe& pr = probes[j];
+        auto stop = [&](Status code, const std::string& why) {
+          stopped[m] = true;
+          res.status_code[m] = int(code);
+          res.status_step[m] = steps[m];
+          res.status_time[m] = t;
+          res.status_message[m] = why;
+        };
+        if (pr.non_finite > 0) {
+          stop(Status::NonFinite, fmt::format("{} grains non-finite at step {} (t = {:.6g}); dt too large?",
+                                              pr.non_finite, steps[m], t));
+          continue;
+        }
+        if (pr.max_overlap > spec.diameter) {
+          stop(Status::Overlap, fmt::format("overlap {:.4g} exceeds the diameter {:.4g} at step {} (t = {:.6g})",
+                                            pr.max_overlap, spec.diameter, steps[m], t));
+          continue;
+        }
+        if (obs.energy) {
+          if (sample == 0) energy0[m] = pr.energy;
+          res.energy_time(m, sample) = t;
+          res.energy_total(m, sample) = pr.energy;
+          res.energy_drift(m, sample) = energy0[m] > 0 ? (pr.energy - energy0[m]) / energy0[m] : pr.energy - energy0[m];
+        }
+        if (obs.front) {
+          res.front_time(m, sample) = t;
+          res.front_grain(m, sample) = pr.front;
+          res.window_grains(m, sample) = windows[m];
+        }
+      }
+    }
+  };
+
+  auto take_snapshots = [&](double t_sample) {
+    for (std::size_t k = 0; k < K; ++k) {
+      if (std::abs(obs.snapshots[k] - t_sample) > 1e-12 * scene.run.t_end) continue;
+      std::vector<double> v, d;
+      for (auto& b : batches) {
+        b->snapshot(v, d);
+        for (std::size_t j = 0; j < b->members.size(); ++j) {
+          const int m = b->members[j];
+          if (stopped[m]) continue;
+          res.snapshot_time(m, k) = double(steps[m]) * scene.members[m].dt;
+          for (int i = 0; i < scene.members[m].grains; ++i) {
+            res.snapshot_velocity[(m * K + k) * n_max + i] = v[j * b->max_grains + i];
+            res.snapshot_displacement[(m * K + k) * n_max + i] = d[j * b->max_grains + i];
+          }
+        }
+      }
+    }
+  };
+
+  gather_progress();
+  observe(0);
+  take_snapshots(0.0);
+  RunProgress progress;
+  progress.t_end = scene.run.t_end;
+  progress.members = int(M);
+  bool interrupted = false;
+  for (std::size_t s = 0; s < times.size(); ++s) {
+    for (auto& b : batches) {
+      std::vector<std::int64_t> targets;
+      for (int m : b->members)
+        targets.push_back(stopped[m] ? steps[m] : std::llround(times[s] / scene.members[m].dt));
+      b->advance(targets);
+    }
+    const auto before_steps = steps;
+    const auto before_windows = windows;
+    gather_progress();
+    for (std::size_t m = 0; m < M; ++m)  // the window grows within a launch: count its mean
+      grain_steps += double(steps[m] - before_steps[m]) * 0.5 * (before_windows[m] + windows[m]);
+    observe(s + 1);
+    take_snapshots(times[s]);
+
+    progress.time = times[s];
+    progress.grain_steps = grain_steps;
+    progress.wall_seconds = std::chrono::duration<double>(clock::now() - start).count();
+    progress.failed = int(std::count(stopped.begin(), stopped.end(), true));
+    progress.finished = s + 1 == times.size() ? int(M) - progress.failed : 0;
+    if (options.on_sample && !options.on_sample(progress)) {
+      interrupted = s + 1 < times.size();
+      break;
+    }
+  }
+
+  if (obs.leading_peak) {
+    std::vector<double> value, time;
+    for (auto& b : batches) {
+      b->peaks(value, time);
+      for (std::size_t j = 0; j < b->members.size(); ++j) {
+        const int m = b->members[j];
+        for (int i = 0; i < scene.members[m].grains; ++i) {
+          const double t = time[j * b->max_grains + i];
+          if (t < 0) continue;  // never found: NaN in the output
+          res.peak_value(m, i) = value[j * b->max_grains + i];
+          res.peak_time(m, i) = t;
+        }
+      }
+    }
+  }
+  for (std::size_t m = 0; m < M; ++m) {
+    if (stopped[m]) continue;
+    res.status_step[m] = steps[m];
+    res.status_time[m] = double(steps[m]) * scene.members[m].dt;
+    res.status_code[m] = int(interrupted ? Status::Interrupted : Status::Ok);
+    res.status_message[m] = interrupted ? "interrupted" : "ok";
+  }
+  res.complete = !interrupted;
+  res.grain_steps = grain_steps;
+  res.wall_seconds = std::chrono::duration<double>(clock::now() - start).count();
+  return res;
+}
+
+}  // namespace
+
+void stamp_provenance(RunResults& res, const std::string& backend) {
+  res.chainsim_version = CHAINSIM_VERSION;
+  res.git_revision = CHAINSIM_GIT_REVISION;
+  res.kokkos_version = fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
+  res.backend = backend;
+}
+
+RunResults run_scene(const Scene& scene, const RunOptions& options) {
+  return run_with<CHAINSIM_EXECUTION_SPACE>(scene, options, CHAINSIM_BACKEND_NAME);
+}
+
+RunResults run_scene_on(const std::string& backend, const Scene& scene, const RunOptions& options) {
+#ifdef KOKKOS_ENABLE_SERIAL
+  if (backend == "serial") return run_with<Kokkos::Serial>(scene, options, backend);
+#endif
+#ifdef KOKKOS_ENABLE_OPENMP
+  if (backend == "openmp") return run_with<Kokkos::OpenMP>(scene, options, backend);
+#endif
+#ifdef KOKKOS_ENABLE_THREADS
+  if (backend == "threads") return run_with<Kokkos::Threads>(scene, options, backend);
+#endif
+  if (backend == CHAINSIM_BACKEND_NAME) return run_scene(scene, options);
+  throw std::runtime_error("backend '" + backend + "' is not enabled in this Kokkos build");
+}
+
+}  // namespace chainsim

@@ -1,0 +1,63 @@
+// A scene: what to simulate, read from TOML, validated, and expanded into ensemble members.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace chainsim {
+
+// Bad input, one line: "chain.p = -1: must be > 0". The CLI prints it and exits with status 2.
+struct SceneError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+enum class Precision { Double, Float };
+
+// One member of the ensemble: a chain, a kick and an integrator.
+struct MemberSpec {
+  int grains = 2000;
+  double diameter = 100.0, mass = 1.0, eta = 2.5 * 5657.0, p = 1.5, gravity = 1.0;
+  double v_i = 0.0;
+  std::string method = "gear4";
+  Precision precision = Precision::Double;
+  double dt = 5e-4;
+};
+
+struct RunSpec {
+  double t_end = 0;
+  double sample_every = 0;   // 0: t_end / 100
+  bool active_window = true;
+  int window_margin = 16;
+  double window_tolerance = 1e-20;  // relative to v_i dt
+  long max_members = 100000;
+};
+
+struct ObserveSpec {
+  bool leading_peak = true;
+  bool energy = false;
+  bool front = false;
+  std::vector<double> snapshots;
+  double peak_threshold = 1e-3;  // a leading peak must exceed this fraction of v_i
+};
+
+struct Scene {
+  std::vector<MemberSpec> members;
+  std::vector<std::string> swept;  // keys that vary across members, in expansion order
+  RunSpec run;
+  ObserveSpec observe;
+  std::string output_path;
+  std::string text;                // the scene as given (after --set), stored in the output
+  std::vector<std::string> warnings;  // accepted but worth telling the user
+};
+
+// Reads a scene file; `overrides` are "key=value" strings (value in TOML syntax, or a bare
+// string) applied before validation. Throws SceneError.
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
+Scene parse_scene(const std::string& toml_text, const std::string& origin,
+                  const std::vector<std::string>& overrides = {});
+
+// The sample times of a run: every sample_every, the snapshot times, and t_end, sorted, unique.
+std::vector<double> sample_times(const Scene& scene);
+
+}  // namespace chainsim

@@ -29,14 +29,19 @@ KOKKOS_FORCEINLINE_FUNCTION void for_each_grain(const TeamMember& team, int begi
   }
 }
 
+// What the kernel observes while it steps: nothing, leading peaks, or peaks and the pulse.
+enum class Watch : int { Nothing = 0, Peaks = 1, Pulse = 2 };
+
 struct AdvanceOptions {
-  bool track_peaks = true;
+  Watch watch = Watch::Peaks;
   int window_margin = 16;
   bool active_window = true;
 };
 
-template <class ExecSpace, class Real, class Method, bool TrackPeaks>
+template <class ExecSpace, class Real, class Method, Watch W>
 struct Advance {
+  static constexpr bool TrackPeaks = W != Watch::Nothing;
+  static constexpr bool TrackPulse = W == Watch::Pulse;
   using State = ChainState<Real, typename ExecSpace::memory_space>;
   using Policy = Kokkos::TeamPolicy<ExecSpace, Kokkos::Schedule<Kokkos::Dynamic>>;
   using TeamMember = typename Policy::member_type;
@@ -80,6 +85,8 @@ struct Advance {
     const Real* inv_scale = &s.inverse_scale(c.profile, 0);
     double* peak_value = TrackPeaks ? &s.peak_value(m, 0) : nullptr;
     double* peak_time = TrackPeaks ? &s.peak_time(m, 0) : nullptr;
+    float* max_compression = TrackPulse ? &s.max_compression(m, 0) : nullptr;
+    float* pulse_displacement = TrackPulse ? &s.pulse_displacement(m, 0) : nullptr;
     const Real p = c.p, accel_scale = c.accel_scale, peak_threshold = c.peak_threshold;
     const Real window_threshold = c.window_threshold;
     const double dt = c.dt;
@@ -90,10 +97,13 @@ struct Advance {
         Real here[NV], below[NV];
         for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
         const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
+        const Real x = Precompressed ? delta * inv_scale[i] : delta;
         if constexpr (Precompressed)
-          force[i + 1] = coef[i] * Law::excess(delta * inv_scale[i], p);
+          force[i + 1] = coef[i] * Law::excess(x, p);
         else
-          force[i + 1] = coef[i] * Law::power(delta, p);
+          force[i + 1] = coef[i] * Law::power(x, p);
+        if constexpr (TrackPulse)
+          if (float(x) > max_compression[i]) max_compression[i] = float(x);
       });
       team.team_barrier();
 
@@ -101,7 +111,7 @@ struct Advance {
       for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
         Real r[NV];
         for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
-        const Real v_old = r[1], a_old = r[2];
+        const Real psi_old = r[0], v_old = r[1], a_old = r[2];
         Method::predict(r);
         Method::correct(r, (force[i] - force[i + 1]) * accel_scale);
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
@@ -112,6 +122,14 @@ struct Advance {
             const Real frac = a_old / (a_old - r[2]);
             peak_value[i] = double(v_old + frac * a_old) / dt;
             peak_time[i] = (double(step) + double(frac)) * dt;
+          }
+        }
+        if constexpr (TrackPulse) {
+          // The pulse has passed when v turns negative after the peak: psi is at its maximum.
+          if (peak_time[i] >= 0 && pulse_displacement[i] != pulse_displacement[i] && v_old > Real(0) &&
+              r[1] <= Real(0)) {
+            const Real frac = v_old / (v_old - r[1]);
+            pulse_displacement[i] = float(psi_old + frac * (r[0] - psi_old));  // psi is flat here
           }
         }
       });
@@ -145,10 +163,11 @@ void advance(const ExecSpace& space, const ChainState<Real, typename ExecSpace::
     typename F::Policy policy(space, members, on_host ? 1 : 128);
     Kokkos::parallel_for(std::string("chainsim::advance::") + Method::name, policy, functor);
   };
-  if (options.track_peaks)
-    launch(Advance<ExecSpace, Real, Method, true>(state, options));
-  else
-    launch(Advance<ExecSpace, Real, Method, false>(state, options));
+  switch (options.watch) {
+    case Watch::Nothing: launch(Advance<ExecSpace, Real, Method, Watch::Nothing>(state, options)); break;
+    case Watch::Peaks: launch(Advance<ExecSpace, Real, Method, Watch::Peaks>(state, options)); break;
+    case Watch::Pulse: launch(Advance<ExecSpace, Real, Method, Watch::Pulse>(state, options)); break;
+  }
 }
 
 }  // namespace chainsim

@@ -48,6 +48,11 @@ struct ChainState {
 
   // Leading peak per grain: value (velocity) and time, time < 0 until found.
   Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> peak_value, peak_time;
+  // Pulse observer (opt-in): per contact the largest compression ratio Delta / delta (free
+  // chains: the largest overlap), per grain the displacement psi where the leading pulse
+  // leaves it (v turns from > 0 to <= 0 after the peak; NaN until then). Float: these feed
+  // power-law fits, and the 64 bytes per grain budget holds with them.
+  Kokkos::View<float**, Kokkos::LayoutRight, MemorySpace> max_compression, pulse_displacement;
 };
 
 }  // namespace chainsim

@@ -13,6 +13,7 @@
 #include <iostream>
 
 #include "chainsim_config.hpp"
+#include "commands.hpp"
 #include "hdf5_file.hpp"
 #include "run.hpp"
 #include "scene.hpp"
@@ -149,6 +150,11 @@ int cli_main(int argc, char** argv) {
   CLI::App* info = app.add_subcommand("info", "summarise a chainsim HDF5 file");
   info->add_option("file", file, "HDF5 file")->required();
 
+  // Subcommands that live in their own modules register themselves and set `action`.
+  std::function<int()> action;
+  register_analyze_command(app, action);
+  register_bench_command(app, action);
+
   try {
     app.parse(int(ours.size()), ours.data());
   } catch (const CLI::ParseError& e) {
@@ -165,10 +171,14 @@ int cli_main(int argc, char** argv) {
     if (!getenv("OMP_PROC_BIND")) setenv("OMP_PROC_BIND", "false", 0);  // quiets Kokkos' warning
     Kokkos::ScopeGuard kokkos(argc, argv);
     if (*run) return run_command(scene_path, output, sets, overwrite, quiet);
+    if (action) return action();
   } catch (const SceneError& e) {
     std::cerr << "chainsim: error: " << e.what() << "\n";
     return 2;
   } catch (const UsageError& e) {
+    std::cerr << "chainsim: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {
     std::cerr << "chainsim: error: " << e.what() << "\n";
     return 2;
   } catch (const FileError& e) {

@@ -2,6 +2,7 @@
 // each), their device Views, contact tables and initial state.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -26,6 +27,7 @@ class Batch {
   virtual void probe(bool energy, bool front, std::vector<MemberProbe>& out) = 0;
   virtual void snapshot(std::vector<double>& velocity, std::vector<double>& displacement) = 0;
   virtual void peaks(std::vector<double>& value, std::vector<double>& time) = 0;
+  virtual void pulse(std::vector<double>& compression, std::vector<double>& displacement) = 0;
   virtual void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows) = 0;
   virtual std::size_t bytes_per_grain() const = 0;
 
@@ -64,9 +66,13 @@ class BatchOf final : public Batch {
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
     state_.window = decltype(state_.window)("chainsim::state::window", count);
-    const int peak_cols = options.advance.track_peaks ? max_grains : 0;
-    state_.peak_value = decltype(state_.peak_value)("chainsim::peaks::value", count, peak_cols);
-    state_.peak_time = decltype(state_.peak_time)("chainsim::peaks::time", count, peak_cols);
+    const bool peaks = options.advance.watch != Watch::Nothing, pulse = options.advance.watch == Watch::Pulse;
+    state_.peak_value = decltype(state_.peak_value)("chainsim::peaks::value", count, peaks ? max_grains : 0);
+    state_.peak_time = decltype(state_.peak_time)("chainsim::peaks::time", count, peaks ? max_grains : 0);
+    state_.max_compression = decltype(state_.max_compression)("chainsim::pulse::max_compression", count, pulse ? max_grains : 0);
+    state_.pulse_displacement = decltype(state_.pulse_displacement)(
+        Kokkos::view_alloc(std::string("chainsim::pulse::displacement"), Kokkos::WithoutInitializing), count, pulse ? max_grains : 0);
+    Kokkos::deep_copy(state_.pulse_displacement, std::numeric_limits<float>::quiet_NaN());
 
     // One contact table per distinct chain (mass, eta, p, gravity): sweeps over v_i share one.
     std::vector<std::array<double, 4>> chains;
@@ -135,7 +141,7 @@ class BatchOf final : public Batch {
         scale = std::pow(s.dt, k) / factorial[k];
         for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
       }
-      if (options.advance.track_peaks && s.v_i > 0) {
+      if (peaks && s.v_i > 0) {
         peak_value(b, 0) = s.v_i;  // the kicked grain's leading peak is the kick itself
         peak_time(b, 0) = 0.0;
       }
@@ -208,6 +214,13 @@ class BatchOf final : public Batch {
     time.assign(t.data(), t.data() + t.size());
   }
 
+  void pulse(std::vector<double>& compression, std::vector<double>& displacement) override {
+    auto c = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.max_compression);
+    auto d = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.pulse_displacement);
+    compression.assign(c.data(), c.data() + c.size());
+    displacement.assign(d.data(), d.data() + d.size());
+  }
+
   void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows) override {
     auto s = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.step);
     auto w = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.window);
@@ -216,7 +229,9 @@ class BatchOf final : public Batch {
   }
 
   std::size_t bytes_per_grain() const override {
-    return sizeof(Real) * (Method::values + 1) + (options_.advance.track_peaks ? 2 * sizeof(double) : 0);
+    const Watch w = options_.advance.watch;
+    return sizeof(Real) * (Method::values + 1) + (w != Watch::Nothing ? 2 * sizeof(double) : 0) +
+           (w == Watch::Pulse ? 2 * sizeof(float) : 0);
   }
 
   const State& state() const { return state_; }
@@ -233,7 +248,8 @@ class BatchOf final : public Batch {
 template <class ExecSpace>
 std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecSpace& space = ExecSpace()) {
   BatchOptions o;
-  o.advance.track_peaks = scene.observe.leading_peak || scene.observe.front;
+  o.advance.watch = scene.observe.pulse ? Watch::Pulse
+                    : scene.observe.leading_peak || scene.observe.front ? Watch::Peaks : Watch::Nothing;
   o.advance.window_margin = scene.run.window_margin;
   o.advance.active_window = scene.run.active_window;
   o.window_tolerance = scene.run.window_tolerance;

@@ -40,6 +40,11 @@ struct RunResults {
   bool has_peaks = false;
   Table peak_value, peak_time;
 
+  // /pulse: largest compression ratio Delta_n / delta_n of contact n (free chain: the largest
+  // overlap), and the displacement psi_n the leading pulse leaves behind (M x N_max).
+  bool has_pulse = false;
+  Table max_compression, pulse_displacement;
+
   // /energy: sampled E(t) - E_eq and drift (E(t) - E(0)) / E(0) (M x samples).
   bool has_energy = false;
   Table energy_time, energy_total, energy_drift;

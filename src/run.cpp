@@ -48,6 +48,8 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   stamp_provenance(res, backend);
   res.has_peaks = obs.leading_peak;
   if (res.has_peaks) res.peak_value = res.peak_time = Table(M, n_max, NAN);
+  res.has_pulse = obs.pulse;
+  if (res.has_pulse) res.max_compression = res.pulse_displacement = Table(M, n_max, NAN);
   res.has_energy = obs.energy;
   if (obs.energy) res.energy_time = res.energy_total = res.energy_drift = Table(M, S, NAN);
   res.has_front = obs.front;
@@ -184,6 +186,19 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
           if (t < 0) continue;  // never found: NaN in the output
           res.peak_value(m, i) = value[j * b->max_grains + i];
           res.peak_time(m, i) = t;
+        }
+      }
+    }
+  }
+  if (obs.pulse) {
+    std::vector<double> compression, displacement;
+    for (auto& b : batches) {
+      b->pulse(compression, displacement);
+      for (std::size_t j = 0; j < b->members.size(); ++j) {
+        const int m = b->members[j];
+        for (int i = 0; i < scene.members[m].grains; ++i) {
+          res.max_compression(m, i) = compression[j * b->max_grains + i];
+          res.pulse_displacement(m, i) = displacement[j * b->max_grains + i];
         }
       }
     }

@@ -113,7 +113,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"integrator", {"method", "dt", "precision"}},
       {"run", {"t_end", "sample_every", "active_window", "window_margin", "window_tolerance",
                "max_members"}},
-      {"observe", {"leading_peak", "energy", "front", "snapshots", "peak_threshold"}},
+      {"observe", {"leading_peak", "energy", "front", "pulse", "snapshots", "peak_threshold"}},
       {"output", {"path"}},
   };
   return keys;
@@ -357,6 +357,7 @@ Scene parse_scene(const std::string& text, const std::string& origin,
   obs.leading_peak = read.boolean("observe", "leading_peak", obs.leading_peak);
   obs.energy = read.boolean("observe", "energy", obs.energy);
   obs.front = read.boolean("observe", "front", obs.front);
+  obs.pulse = read.boolean("observe", "pulse", obs.pulse);
   obs.peak_threshold = read.number("observe", "peak_threshold", obs.peak_threshold);
   if (!(obs.peak_threshold > 0 && obs.peak_threshold < 1))
     fail("observe.peak_threshold", fmt::format("{}", obs.peak_threshold), "must lie in (0, 1)");

@@ -37,6 +37,7 @@ struct ObserveSpec {
   bool leading_peak = true;
   bool energy = false;
   bool front = false;
+  bool pulse = false;  // largest compression per contact, displacement left by the pulse
   std::vector<double> snapshots;
   double peak_threshold = 1e-3;  // a leading peak must exceed this fraction of v_i
 };

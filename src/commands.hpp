@@ -1,0 +1,14 @@
+// Subcommands defined outside cli.cpp. Each adds itself to the CLI11 app and, when chosen on
+// the command line, sets `action` to the function that runs it (called inside Kokkos' scope).
+// Errors: throw SceneError / std::invalid_argument for bad input (exit 2), anything else exit 1.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace chainsim {
+
+void register_analyze_command(CLI::App& app, std::function<int()>& action);  // analysis.cpp
+void register_bench_command(CLI::App& app, std::function<int()>& action);    // bench.cpp
+
+}  // namespace chainsim

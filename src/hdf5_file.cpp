@@ -1,0 +1,710 @@
+// HDF5 persistence of RunResults; the layout is documented in hdf5_file.hpp.
+#include "hdf5_file.hpp"
+
+#include <fcntl.h>
+#include <hdf5.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <new>
+#include <utility>
+#include <vector>
+
+namespace chainsim {
+namespace {
+
+// An HDF5 or layout failure inside this file; the public functions prefix the path and rethrow it
+// as FileError.
+struct Failure : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The description of the innermost entry of HDF5's error stack, where the failure was detected
+// (e.g. "truncated file: eof = 1000, ..."). Must run before any other HDF5 call, which clears it.
+std::string hdf5_detail() {
+  std::string detail;
+  H5Ewalk2(
+      H5E_DEFAULT, H5E_WALK_UPWARD,
+      [](unsigned n, const H5E_error2_t* e, void* data) -> herr_t {
+        if (n == 0 && e->desc != nullptr) *static_cast<std::string*>(data) = e->desc;
+        return 0;
+      },
+      &detail);
+  return detail;
+}
+
+[[noreturn]] void fail(const std::string& what) {
+  const std::string detail = hdf5_detail();
+  throw Failure(detail.empty() ? what : what + " (" + detail + ")");
+}
+
+// Silences HDF5's automatic printing of its error stack for one scope, and restores the caller's
+// handler afterwards: a caller may have its own.
+class QuietErrors {
+ public:
+  QuietErrors() {
+    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+  ~QuietErrors() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
+  QuietErrors(const QuietErrors&) = delete;
+  QuietErrors& operator=(const QuietErrors&) = delete;
+
+ private:
+  H5E_auto2_t func_ = nullptr;
+  void* data_ = nullptr;
+};
+
+// Owns one hid_t (file, group, dataset, attribute, dataspace, datatype or property list).
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
+  Handle(Handle&& o) noexcept : id_(std::exchange(o.id_, H5I_INVALID_HID)), closer_(o.closer_) {}
+  Handle& operator=(Handle&& o) noexcept {
+    if (this != &o) {
+      reset();
+      id_ = std::exchange(o.id_, H5I_INVALID_HID);
+      closer_ = o.closer_;
+    }
+    return *this;
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  ~Handle() { reset(); }
+
+  operator hid_t() const { return id_; }  // NOLINT: pass straight to the C API
+
+  // Closes now and reports whether that worked (closing a file flushes it).
+  bool close() {
+    const herr_t status = id_ >= 0 ? closer_(id_) : 0;
+    id_ = H5I_INVALID_HID;
+    return status >= 0;
+  }
+
+ private:
+  void reset() {
+    if (id_ >= 0) closer_(id_);
+    id_ = H5I_INVALID_HID;
+  }
+  hid_t id_ = H5I_INVALID_HID;
+  Closer closer_ = nullptr;
+};
+
+Handle checked(hid_t id, Handle::Closer closer, const std::string& what) {
+  if (id < 0) fail(what);
+  return Handle(id, closer);
+}
+Handle file_handle(hid_t id, const std::string& what) { return checked(id, H5Fclose, what); }
+Handle group_handle(hid_t id, const std::string& what) { return checked(id, H5Gclose, what); }
+Handle dataset_handle(hid_t id, const std::string& what) { return checked(id, H5Dclose, what); }
+Handle attribute_handle(hid_t id, const std::string& what) { return checked(id, H5Aclose, what); }
+Handle space_handle(hid_t id, const std::string& what) { return checked(id, H5Sclose, what); }
+Handle type_handle(hid_t id, const std::string& what) { return checked(id, H5Tclose, what); }
+Handle plist_handle(hid_t id, const std::string& what) { return checked(id, H5Pclose, what); }
+
+void check(herr_t status, const std::string& what) {
+  if (status < 0) fail(what);
+}
+
+std::string shape_text(const std::vector<hsize_t>& dims) {
+  std::string s;
+  for (std::size_t i = 0; i < dims.size(); ++i) s += (i ? "x" : "") + std::to_string(dims[i]);
+  return dims.empty() ? "scalar" : s;
+}
+
+// Variable-length UTF-8 strings: no length limit, and an attribute's value lives in the global
+// heap, so a long scene text does not hit the 64 KiB object-header limit.
+Handle vlen_string_type() {
+  Handle t = type_handle(H5Tcopy(H5T_C_S1), "cannot create string type");
+  check(H5Tset_size(t, H5T_VARIABLE), "cannot create string type");
+  check(H5Tset_cset(t, H5T_CSET_UTF8), "cannot create string type");
+  return t;
+}
+
+Handle file_access_plist() {
+  Handle fapl = plist_handle(H5Pcreate(H5P_FILE_ACCESS), "cannot create file access properties");
+#if H5_VERSION_GE(1, 13, 0) || (H5_VERS_MINOR == 12 && H5_VERS_RELEASE >= 1) || \
+    (H5_VERS_MINOR == 10 && H5_VERS_RELEASE >= 7)
+  // Lock where the file system can, carry on where it cannot (some NFS and Lustre mounts).
+  check(H5Pset_file_locking(fapl, true, true), "cannot set file locking");
+#endif
+  return fapl;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writing
+
+// Chunks are per member: one row (or a member's K x N block), at most kMaxChunk elements;
+// short rows are grouped up to about kMinChunk elements so that many small members do not
+// become many tiny chunks.
+constexpr hsize_t kMaxChunk = 128 * 1024;  // 1 MiB of doubles
+constexpr hsize_t kMinChunk = 8 * 1024;    // 64 KiB of doubles
+
+Handle dataset_create_plist(const std::vector<hsize_t>& dims) {
+  Handle dcpl = plist_handle(H5Pcreate(H5P_DATASET_CREATE), "cannot create dataset properties");
+  // No modification times in object headers: the same results give the same bytes.
+  check(H5Pset_obj_track_times(dcpl, false), "cannot set dataset properties");
+  const bool empty = std::find(dims.begin(), dims.end(), hsize_t{0}) != dims.end();
+  if (dims.size() < 2 || empty) return dcpl;  // contiguous (and, if empty, nothing stored)
+
+  std::vector<hsize_t> chunk(dims.size());
+  hsize_t inner = 1;  // elements in one member's chunk
+  for (std::size_t i = dims.size() - 1; i >= 1; --i) {
+    chunk[i] = std::min(dims[i], std::max<hsize_t>(1, kMaxChunk / inner));
+    inner *= chunk[i];
+  }
+  chunk[0] = std::clamp<hsize_t>(kMinChunk / inner, 1, dims[0]);
+  check(H5Pset_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data()), "cannot set chunking");
+  if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) {
+    check(H5Pset_shuffle(dcpl), "cannot set shuffle filter");
+    check(H5Pset_deflate(dcpl, 4), "cannot set deflate filter");
+  }
+  return dcpl;
+}
+
+void write_dataset(hid_t loc, const std::string& name, const std::vector<hsize_t>& dims,
+                   hid_t file_type, hid_t mem_type, const void* data) {
+  Handle space = space_handle(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+                              "cannot create dataspace for " + name);
+  Handle dcpl = dataset_create_plist(dims);
+  Handle dset = dataset_handle(
+      H5Dcreate2(loc, name.c_str(), file_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+      "cannot create " + name);
+  hsize_t n = 1;
+  for (hsize_t d : dims) n *= d;
+  if (n > 0)
+    check(H5Dwrite(dset, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "cannot write " + name);
+  if (!dset.close()) fail("cannot close " + name);
+}
+
+void write_doubles(hid_t loc, const std::string& name, const std::vector<hsize_t>& dims,
+                   const double* data) {
+  write_dataset(loc, name, dims, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, data);
+}
+
+void write_table(hid_t loc, const std::string& name, const Table& t) {
+  write_doubles(loc, name, {t.rows, t.cols}, t.data.data());
+}
+
+void write_strings(hid_t loc, const std::string& name, const std::vector<std::string>& values) {
+  std::vector<const char*> ptrs;
+  ptrs.reserve(values.size());
+  for (const auto& v : values) ptrs.push_back(v.c_str());
+  Handle type = vlen_string_type();
+  write_dataset(loc, name, {values.size()}, type, type, ptrs.data());
+}
+
+void write_string_attribute(hid_t loc, const char* name, const std::string& value) {
+  Handle type = vlen_string_type();
+  Handle space = space_handle(H5Screate(H5S_SCALAR), "cannot create scalar dataspace");
+  Handle attr = attribute_handle(H5Acreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT),
+                                 std::string("cannot create attribute ") + name);
+  const char* ptr = value.c_str();
+  check(H5Awrite(attr, type, &ptr), std::string("cannot write attribute ") + name);
+}
+
+template <class T>
+void write_scalar_attribute(hid_t loc, const char* name, hid_t file_type, hid_t mem_type, T value) {
+  Handle space = space_handle(H5Screate(H5S_SCALAR), "cannot create scalar dataspace");
+  Handle attr = attribute_handle(H5Acreate2(loc, name, file_type, space, H5P_DEFAULT, H5P_DEFAULT),
+                                 std::string("cannot create attribute ") + name);
+  check(H5Awrite(attr, mem_type, &value), std::string("cannot write attribute ") + name);
+}
+
+Handle create_group(hid_t loc, const char* name) {
+  Handle gcpl = plist_handle(H5Pcreate(H5P_GROUP_CREATE), "cannot create group properties");
+  check(H5Pset_obj_track_times(gcpl, false), "cannot set group properties");
+  return group_handle(H5Gcreate2(loc, name, H5P_DEFAULT, gcpl, H5P_DEFAULT),
+                      std::string("cannot create /") + name);
+}
+
+// The sizes HDF5 will read from the vectors, checked before anything is written: a mismatch would
+// otherwise read past the end of a vector.
+void validate(const RunResults& r) {
+  const std::size_t m = r.member_count();
+  auto length = [m](const char* name, std::size_t n) {
+    if (n != m)
+      throw Failure("inconsistent results: " + std::string(name) + " has " + std::to_string(n) +
+                    " entries for " + std::to_string(m) + " members");
+  };
+  const MemberTable& mt = r.members;
+  length("members.p", mt.p.size());
+  length("members.eta", mt.eta.size());
+  length("members.dt", mt.dt.size());
+  length("members.gravity", mt.gravity.size());
+  length("members.mass", mt.mass.size());
+  length("members.diameter", mt.diameter.size());
+  length("members.grains", mt.grains.size());
+  length("members.method", mt.method.size());
+  length("members.precision", mt.precision.size());
+  length("members.law", mt.law.size());
+  length("status_code", r.status_code.size());
+  length("status_step", r.status_step.size());
+  length("status_time", r.status_time.size());
+  length("status_message", r.status_message.size());
+
+  // Every table of a group: M rows, the same columns as the group's first, and rows * cols data.
+  auto tables = [m](std::initializer_list<std::pair<const char*, const Table*>> list) {
+    const std::size_t cols = list.begin()->second->cols;
+    for (const auto& [name, t] : list) {
+      if (t->rows != m || t->cols != cols || t->data.size() != t->rows * t->cols)
+        throw Failure("inconsistent results: " + std::string(name) + " is " +
+                      std::to_string(t->rows) + "x" + std::to_string(t->cols) + " with " +
+                      std::to_string(t->data.size()) + " values, expected " + std::to_string(m) +
+                      "x" + std::to_string(cols));
+    }
+  };
+  if (r.has_peaks) tables({{"peak_value", &r.peak_value}, {"peak_time", &r.peak_time}});
+  if (r.has_pulse)
+    tables(
+        {{"max_compression", &r.max_compression}, {"pulse_displacement", &r.pulse_displacement}});
+  if (r.has_energy)
+    tables({{"energy_time", &r.energy_time},
+            {"energy_total", &r.energy_total},
+            {"energy_drift", &r.energy_drift}});
+  if (r.has_front)
+    tables({{"front_time", &r.front_time},
+            {"front_grain", &r.front_grain},
+            {"window_grains", &r.window_grains}});
+  if (!r.snapshot_request.empty()) {
+    const std::size_t k = r.snapshot_request.size();
+    if (r.snapshot_time.rows != m || r.snapshot_time.cols != k ||
+        r.snapshot_time.data.size() != m * k)
+      throw Failure("inconsistent results: snapshot_time is " +
+                    std::to_string(r.snapshot_time.rows) + "x" +
+                    std::to_string(r.snapshot_time.cols) + ", expected " + std::to_string(m) + "x" +
+                    std::to_string(k));
+    const std::size_t total = r.snapshot_velocity.size();
+    const bool ok = m * k == 0 ? total == 0 : total % (m * k) == 0;
+    if (!ok || r.snapshot_displacement.size() != total ||
+        (r.has_peaks && m * k > 0 && total / (m * k) != r.peak_value.cols))
+      throw Failure(
+          "inconsistent results: snapshot_velocity and snapshot_displacement have " +
+          std::to_string(total) + " and " + std::to_string(r.snapshot_displacement.size()) +
+          " values, not M*K*N_max with M = " + std::to_string(m) + ", K = " + std::to_string(k));
+  }
+}
+
+void write_file(const RunResults& r, const std::string& path) {
+  Handle fapl = file_access_plist();
+  Handle file = file_handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl),
+                            "cannot create HDF5 file");
+
+  write_string_attribute(file, "chainsim_version", r.chainsim_version);
+  write_string_attribute(file, "git_revision", r.git_revision);
+  write_string_attribute(file, "kokkos_version", r.kokkos_version);
+  write_string_attribute(file, "backend", r.backend);
+  write_string_attribute(file, "scene", r.scene_text);
+  write_scalar_attribute<int>(file, "complete", H5T_STD_I32LE, H5T_NATIVE_INT, r.complete ? 1 : 0);
+  write_scalar_attribute<double>(file, "wall_seconds", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                                 r.wall_seconds);
+  write_scalar_attribute<double>(file, "grain_steps", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                                 r.grain_steps);
+
+  const hsize_t m = r.member_count();
+  {
+    const MemberTable& mt = r.members;
+    Handle g = create_group(file, "members");
+    write_doubles(g, "v_i", {m}, mt.v_i.data());
+    write_doubles(g, "p", {m}, mt.p.data());
+    write_doubles(g, "eta", {m}, mt.eta.data());
+    write_doubles(g, "dt", {m}, mt.dt.data());
+    write_doubles(g, "gravity", {m}, mt.gravity.data());
+    write_doubles(g, "mass", {m}, mt.mass.data());
+    write_doubles(g, "diameter", {m}, mt.diameter.data());
+    write_dataset(g, "grains", {m}, H5T_STD_I64LE, H5T_NATIVE_INT64, mt.grains.data());
+    write_strings(g, "method", mt.method);
+    write_strings(g, "precision", mt.precision);
+    write_strings(g, "law", mt.law);
+  }
+  if (r.has_peaks) {
+    Handle g = create_group(file, "peaks");
+    write_table(g, "value", r.peak_value);
+    write_table(g, "time", r.peak_time);
+  }
+  if (r.has_pulse) {
+    Handle g = create_group(file, "pulse");
+    write_table(g, "max_compression", r.max_compression);
+    write_table(g, "displacement", r.pulse_displacement);
+  }
+  if (r.has_energy) {
+    Handle g = create_group(file, "energy");
+    write_table(g, "time", r.energy_time);
+    write_table(g, "total", r.energy_total);
+    write_table(g, "drift", r.energy_drift);
+  }
+  if (r.has_front) {
+    Handle g = create_group(file, "front");
+    write_table(g, "time", r.front_time);
+    write_table(g, "grain", r.front_grain);
+    write_table(g, "window", r.window_grains);
+  }
+  if (!r.snapshot_request.empty()) {
+    const hsize_t k = r.snapshot_request.size();
+    const hsize_t n = m * k == 0 ? r.max_grains() : r.snapshot_velocity.size() / (m * k);
+    Handle g = create_group(file, "snapshots");
+    write_doubles(g, "requested", {k}, r.snapshot_request.data());
+    write_table(g, "time", r.snapshot_time);
+    write_doubles(g, "velocity", {m, k, n}, r.snapshot_velocity.data());
+    write_doubles(g, "displacement", {m, k, n}, r.snapshot_displacement.data());
+  }
+  {
+    Handle g = create_group(file, "status");
+    write_dataset(g, "code", {m}, H5T_STD_I32LE, H5T_NATIVE_INT, r.status_code.data());
+    write_dataset(g, "step", {m}, H5T_STD_I64LE, H5T_NATIVE_INT64, r.status_step.data());
+    write_doubles(g, "time", {m}, r.status_time.data());
+    write_strings(g, "message", r.status_message);
+  }
+  if (!file.close()) fail("cannot close (flush) the file");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading
+
+bool link_exists(hid_t loc, const std::string& name) {
+  return H5Lexists(loc, name.c_str(), H5P_DEFAULT) > 0;
+}
+
+Handle open_dataset(hid_t file, const std::string& name) {
+  if (!link_exists(file, name)) throw Failure("not a chainsim file (no " + name + ")");
+  return dataset_handle(H5Dopen2(file, name.c_str(), H5P_DEFAULT), "cannot open " + name);
+}
+
+std::vector<hsize_t> dims_of(hid_t space, const std::string& name) {
+  const int rank = H5Sget_simple_extent_ndims(space);
+  if (rank < 0) fail("cannot read the shape of " + name);
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  if (rank > 0 && H5Sget_simple_extent_dims(space, dims.data(), nullptr) < 0)
+    fail("cannot read the shape of " + name);
+  return dims;
+}
+
+template <class T>
+struct Array {
+  std::vector<hsize_t> dims;
+  std::vector<T> data;
+};
+
+// A numeric dataset of the given rank, converted by HDF5 to mem_type (T's native type).
+template <class T>
+Array<T> read_array(hid_t file, const std::string& name, std::size_t rank, hid_t mem_type) {
+  Handle dset = open_dataset(file, name);
+  Handle type = type_handle(H5Dget_type(dset), "cannot read the type of " + name);
+  const H5T_class_t cls = H5Tget_class(type);
+  if (cls != H5T_FLOAT && cls != H5T_INTEGER) throw Failure(name + " is not numeric");
+  Handle space = space_handle(H5Dget_space(dset), "cannot read the shape of " + name);
+  Array<T> a;
+  a.dims = dims_of(space, name);
+  if (a.dims.size() != rank)
+    throw Failure(name + " has shape " + shape_text(a.dims) + ", expected " + std::to_string(rank) +
+                  "-D");
+  std::size_t n = 1;
+  for (hsize_t d : a.dims) n *= static_cast<std::size_t>(d);
+  a.data.resize(n);
+  if (n > 0)
+    check(H5Dread(dset, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.data.data()),
+          "cannot read " + name);
+  return a;
+}
+
+Array<double> read_doubles(hid_t file, const std::string& name, std::size_t rank) {
+  return read_array<double>(file, name, rank, H5T_NATIVE_DOUBLE);
+}
+
+void expect_dims(const std::string& name, const std::vector<hsize_t>& dims,
+                 const std::vector<hsize_t>& expected) {
+  if (dims != expected)
+    throw Failure(name + " has shape " + shape_text(dims) + ", expected " + shape_text(expected));
+}
+
+// A 1-D vector of length m.
+template <class T>
+std::vector<T> read_vector(hid_t file, const std::string& name, hsize_t m, hid_t mem_type) {
+  Array<T> a = read_array<T>(file, name, 1, mem_type);
+  expect_dims(name, a.dims, {m});
+  return std::move(a.data);
+}
+
+// A 2-D table with m rows; cols < 0: any number of columns.
+Table read_table(hid_t file, const std::string& name, hsize_t m, long long cols = -1) {
+  Array<double> a = read_doubles(file, name, 2);
+  if (a.dims[0] != m || (cols >= 0 && a.dims[1] != static_cast<hsize_t>(cols)))
+    throw Failure(name + " has shape " + shape_text(a.dims) + ", expected " + std::to_string(m) +
+                  "x" + (cols >= 0 ? std::to_string(cols) : std::string("N")));
+  Table t;
+  t.rows = a.dims[0];
+  t.cols = a.dims[1];
+  t.data = std::move(a.data);
+  return t;
+}
+
+// The values of a string dataset or attribute, fixed- or variable-length.
+std::vector<std::string> read_string_values(hid_t obj, bool is_attribute, const std::string& name) {
+  Handle type = type_handle(is_attribute ? H5Aget_type(obj) : H5Dget_type(obj),
+                            "cannot read the type of " + name);
+  if (H5Tget_class(type) != H5T_STRING) throw Failure(name + " is not a string");
+  Handle space = space_handle(is_attribute ? H5Aget_space(obj) : H5Dget_space(obj),
+                              "cannot read the shape of " + name);
+  const hssize_t npoints = H5Sget_simple_extent_npoints(space);
+  if (npoints < 0) fail("cannot read the shape of " + name);
+  const std::size_t n = static_cast<std::size_t>(npoints);
+  std::vector<std::string> out;
+  if (n == 0) return out;
+  out.reserve(n);
+  auto read = [&](hid_t mem_type, void* buf) {
+    check(is_attribute ? H5Aread(obj, mem_type, buf)
+                       : H5Dread(obj, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf),
+          "cannot read " + name);
+  };
+
+  const htri_t variable = H5Tis_variable_str(type);
+  if (variable < 0) fail("cannot read the type of " + name);
+  if (variable > 0) {
+    Handle mem = vlen_string_type();
+    check(H5Tset_cset(mem, H5Tget_cset(type)), "cannot create string type");
+    std::vector<char*> ptrs(n, nullptr);
+    // Frees what HDF5 allocated, however this scope is left.
+    struct Reclaim {
+      hid_t mem, space;
+      std::vector<char*>& ptrs;
+      ~Reclaim() {
+#if H5_VERSION_GE(1, 12, 0)
+        H5Treclaim(mem, space, H5P_DEFAULT, ptrs.data());
+#else
+        H5Dvlen_reclaim(mem, space, H5P_DEFAULT, ptrs.data());
+#endif
+      }
+    } reclaim{mem, space, ptrs};
+    read(mem, ptrs.data());
+    for (const char* p : ptrs) out.emplace_back(p != nullptr ? p : "");
+  } else {
+    const std::size_t size = H5Tget_size(type);
+    if (size == 0) fail("cannot read the type of " + name);
+    Handle mem = type_handle(H5Tcopy(type), "cannot create string type");
+    std::vector<char> buf(n * size);
+    read(mem, buf.data());
+    const bool space_padded = H5Tget_strpad(type) == H5T_STR_SPACEPAD;
+    for (std::size_t i = 0; i < n; ++i) {
+      const char* p = buf.data() + i * size;
+      std::string s(p, strnlen(p, size));
+      if (space_padded) s.erase(s.find_last_not_of(' ') + 1);
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
+}
+
+std::vector<std::string> read_strings(hid_t file, const std::string& name, hsize_t m) {
+  Handle dset = open_dataset(file, name);
+  {
+    Handle space = space_handle(H5Dget_space(dset), "cannot read the shape of " + name);
+    expect_dims(name, dims_of(space, name), {m});
+  }
+  return read_string_values(dset, false, name);
+}
+
+Handle open_root_attribute(hid_t file, const char* name) {
+  if (H5Aexists(file, name) <= 0)
+    throw Failure(std::string("not a chainsim file (no root attribute ") + name + ")");
+  return attribute_handle(H5Aopen(file, name, H5P_DEFAULT),
+                          std::string("cannot open attribute ") + name);
+}
+
+std::string read_string_attribute(hid_t file, const char* name) {
+  Handle attr = open_root_attribute(file, name);
+  std::vector<std::string> v = read_string_values(attr, true, std::string("attribute ") + name);
+  if (v.size() != 1) throw Failure(std::string("attribute ") + name + " is not a single string");
+  return std::move(v[0]);
+}
+
+template <class T>
+T read_scalar_attribute(hid_t file, const char* name, hid_t mem_type) {
+  Handle attr = open_root_attribute(file, name);
+  const std::string what = std::string("attribute ") + name;
+  Handle type = type_handle(H5Aget_type(attr), "cannot read the type of " + what);
+  const H5T_class_t cls = H5Tget_class(type);
+  if (cls != H5T_FLOAT && cls != H5T_INTEGER) throw Failure(what + " is not numeric");
+  Handle space = space_handle(H5Aget_space(attr), "cannot read the shape of " + what);
+  if (H5Sget_simple_extent_npoints(space) != 1) throw Failure(what + " is not a single value");
+  T value{};
+  check(H5Aread(attr, mem_type, &value), "cannot read " + what);
+  return value;
+}
+
+// Whether a top-level group exists; a link of that name that is not a group is an error.
+bool has_group(hid_t file, const char* name) {
+  const std::string path = std::string("/") + name;
+  if (!link_exists(file, path)) return false;
+  Handle obj = checked(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose, "cannot open " + path);
+  if (H5Iget_type(obj) != H5I_GROUP)
+    throw Failure("not a chainsim file (" + path + " is not a group)");
+  return true;
+}
+
+// Plain file checks first, so the common mistakes get plain messages.
+void check_readable(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    const int err = errno;
+    throw Failure(err == ENOENT ? std::string("no such file")
+                                : std::string("cannot access: ") + std::strerror(err));
+  }
+  if (S_ISDIR(st.st_mode)) throw Failure("is a directory, not a file");
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw Failure(std::string("cannot read: ") + std::strerror(errno));
+  ::close(fd);
+}
+
+RunResults read_file(const std::string& path) {
+  check_readable(path);
+  Handle fapl = file_access_plist();
+#if H5_VERSION_GE(1, 12, 0)
+  const htri_t is_hdf5 = H5Fis_accessible(path.c_str(), fapl);
+#else
+  const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
+#endif
+  if (is_hdf5 == 0) throw Failure("not an HDF5 file");
+  if (is_hdf5 < 0) fail("cannot open as HDF5");
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl);
+  if (id < 0) {
+    const std::string detail = hdf5_detail();
+    const bool truncated = detail.find("truncated") != std::string::npos;
+    throw Failure(std::string(truncated ? "truncated HDF5 file" : "cannot open HDF5 file") +
+                  (detail.empty() ? "" : " (" + detail + ")"));
+  }
+  Handle file(id, H5Fclose);
+
+  RunResults r;
+  if (!has_group(file, "members")) throw Failure("not a chainsim file (no /members)");
+  MemberTable& mt = r.members;
+  mt.v_i = read_doubles(file, "/members/v_i", 1).data;
+  const hsize_t m = mt.v_i.size();
+  mt.p = read_vector<double>(file, "/members/p", m, H5T_NATIVE_DOUBLE);
+  mt.eta = read_vector<double>(file, "/members/eta", m, H5T_NATIVE_DOUBLE);
+  mt.dt = read_vector<double>(file, "/members/dt", m, H5T_NATIVE_DOUBLE);
+  mt.gravity = read_vector<double>(file, "/members/gravity", m, H5T_NATIVE_DOUBLE);
+  mt.mass = read_vector<double>(file, "/members/mass", m, H5T_NATIVE_DOUBLE);
+  mt.diameter = read_vector<double>(file, "/members/diameter", m, H5T_NATIVE_DOUBLE);
+  mt.grains = read_vector<std::int64_t>(file, "/members/grains", m, H5T_NATIVE_INT64);
+  mt.method = read_strings(file, "/members/method", m);
+  mt.precision = read_strings(file, "/members/precision", m);
+  mt.law = read_strings(file, "/members/law", m);
+
+  r.chainsim_version = read_string_attribute(file, "chainsim_version");
+  r.git_revision = read_string_attribute(file, "git_revision");
+  r.kokkos_version = read_string_attribute(file, "kokkos_version");
+  r.backend = read_string_attribute(file, "backend");
+  r.scene_text = read_string_attribute(file, "scene");
+  r.complete = read_scalar_attribute<int>(file, "complete", H5T_NATIVE_INT) != 0;
+  r.wall_seconds = read_scalar_attribute<double>(file, "wall_seconds", H5T_NATIVE_DOUBLE);
+  r.grain_steps = read_scalar_attribute<double>(file, "grain_steps", H5T_NATIVE_DOUBLE);
+
+  if ((r.has_peaks = has_group(file, "peaks"))) {
+    r.peak_value = read_table(file, "/peaks/value", m);
+    r.peak_time = read_table(file, "/peaks/time", m, static_cast<long long>(r.peak_value.cols));
+  }
+  if ((r.has_pulse = has_group(file, "pulse"))) {
+    r.max_compression = read_table(file, "/pulse/max_compression", m);
+    r.pulse_displacement =
+        read_table(file, "/pulse/displacement", m, static_cast<long long>(r.max_compression.cols));
+  }
+  if ((r.has_energy = has_group(file, "energy"))) {
+    r.energy_time = read_table(file, "/energy/time", m);
+    const auto s = static_cast<long long>(r.energy_time.cols);
+    r.energy_total = read_table(file, "/energy/total", m, s);
+    r.energy_drift = read_table(file, "/energy/drift", m, s);
+  }
+  if ((r.has_front = has_group(file, "front"))) {
+    r.front_time = read_table(file, "/front/time", m);
+    const auto s = static_cast<long long>(r.front_time.cols);
+    r.front_grain = read_table(file, "/front/grain", m, s);
+    r.window_grains = read_table(file, "/front/window", m, s);
+  }
+  if (has_group(file, "snapshots")) {
+    r.snapshot_request = read_doubles(file, "/snapshots/requested", 1).data;
+    const hsize_t k = r.snapshot_request.size();
+    r.snapshot_time = read_table(file, "/snapshots/time", m, static_cast<long long>(k));
+    Array<double> v = read_doubles(file, "/snapshots/velocity", 3);
+    if (v.dims[0] != m || v.dims[1] != k)
+      throw Failure("/snapshots/velocity has shape " + shape_text(v.dims) + ", expected " +
+                    std::to_string(m) + "x" + std::to_string(k) + "xN");
+    Array<double> d = read_doubles(file, "/snapshots/displacement", 3);
+    expect_dims("/snapshots/displacement", d.dims, v.dims);
+    r.snapshot_velocity = std::move(v.data);
+    r.snapshot_displacement = std::move(d.data);
+  }
+
+  if (!has_group(file, "status")) throw Failure("not a chainsim file (no /status)");
+  r.status_code = read_vector<int>(file, "/status/code", m, H5T_NATIVE_INT);
+  r.status_step = read_vector<std::int64_t>(file, "/status/step", m, H5T_NATIVE_INT64);
+  r.status_time = read_vector<double>(file, "/status/time", m, H5T_NATIVE_DOUBLE);
+  r.status_message = read_strings(file, "/status/message", m);
+  return r;
+}
+
+// Best effort: the data reaches the disk before the rename makes it the file (no empty file under
+// the final name after a crash). A file system that cannot fsync is not an error.
+void sync_to_disk(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) return;
+  ::fsync(fd);
+  ::close(fd);
+}
+
+}  // namespace
+
+void write_results_partial(const RunResults& r, const std::string& partial_path) {
+  QuietErrors quiet;
+  bool created = false;  // only a file this call created is removed on failure
+  try {
+    validate(r);
+    // Create it with POSIX first: a plain message for the common failures (no such directory,
+    // permission denied), and nothing of the caller's (say a directory) is removed afterwards.
+    const int fd = ::open(partial_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
+    if (fd < 0) throw Failure(std::string("cannot create file: ") + std::strerror(errno));
+    ::close(fd);
+    created = true;
+    write_file(r, partial_path);
+    sync_to_disk(partial_path);
+  } catch (const Failure& e) {
+    if (created) std::remove(partial_path.c_str());
+    throw FileError(partial_path + ": " + e.what());
+  } catch (const std::bad_alloc&) {
+    if (created) std::remove(partial_path.c_str());
+    throw FileError(partial_path + ": out of memory while writing");
+  } catch (...) {
+    if (created) std::remove(partial_path.c_str());
+    throw;
+  }
+}
+
+void write_results(const RunResults& r, const std::string& path) {
+  const std::string partial = path + ".partial";
+  write_results_partial(r, partial);
+  if (std::rename(partial.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(partial.c_str());
+    throw FileError(path + ": cannot rename " + partial + " to it: " + std::strerror(err));
+  }
+}
+
+RunResults read_results(const std::string& path) {
+  QuietErrors quiet;
+  try {
+    return read_file(path);
+  } catch (const Failure& e) {
+    throw FileError(path + ": " + e.what());
+  } catch (const std::bad_alloc&) {
+    throw FileError(path + ": out of memory (corrupt dataset sizes?)");
+  } catch (const std::length_error&) {
+    throw FileError(path + ": dataset too large (corrupt dataset sizes?)");
+  }
+}
+
+}  // namespace chainsim

@@ -1,0 +1,64 @@
+// HDF5 persistence of a run's RunResults (results.hpp), and a human-readable summary of one.
+//
+// File layout (one file per run; M members, N = N_max grains, S samples, K snapshot times):
+//
+//   /                       root attributes, all scalar:
+//     chainsim_version, git_revision, kokkos_version, backend, scene (the scene file's text)
+//                           variable-length UTF-8 strings
+//     complete              int32, 1 for a finished run, 0 for a checkpoint of an unfinished one
+//     wall_seconds          double
+//     grain_steps           double
+//   /members/{v_i,p,eta,dt,gravity,mass,diameter}   double [M]
+//   /members/grains                                 int64  [M]
+//   /members/{method,precision,law}                 variable-length UTF-8 strings [M]
+//   /peaks/{value,time}                             double [M][N]     only if has_peaks
+//   /pulse/{max_compression,displacement}           double [M][N]     only if has_pulse
+//       (max_compression, pulse_displacement)
+//   /energy/{time,total,drift}                      double [M][S]     only if has_energy
+//   /front/{time,grain,window}                      double [M][S]     only if has_front
+//       (front_time, front_grain, window_grains)
+//   /snapshots/requested                            double [K]        only if K > 0
+//   /snapshots/time                                 double [M][K]
+//   /snapshots/{velocity,displacement}              double [M][K][N]
+//   /status/code                                    int32  [M]        (Status)
+//   /status/step                                    int64  [M]
+//   /status/time                                    double [M]
+//   /status/message                                 variable-length UTF-8 strings [M]
+//
+// NaN marks "no value". 2-D and 3-D datasets are chunked by member (one row, or one member's K x N
+// block; small rows are grouped to about 64 KiB, large ones capped at 1 MiB) and compressed with
+// shuffle + deflate 4. A dataset with a zero-size dimension is stored contiguous and empty. On
+// read, the has_* flags are set from which groups exist; nothing else is optional.
+#pragma once
+
+#include <iosfwd>
+#include <stdexcept>
+#include <string>
+
+#include "results.hpp"
+
+namespace chainsim {
+
+// Any failure to write or read a results file: a one-line message "PATH: what is wrong".
+struct FileError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Writes the whole file to `path + ".partial"`, then renames it to `path` (atomic replace: a reader
+// sees the old file or the new one, never half of one). On failure nothing is left at the partial
+// path, `path` is untouched, and FileError is thrown.
+void write_results(const RunResults& r, const std::string& path);
+
+// Writes the whole file to `partial_path` itself, with no rename (checkpoints of an unfinished run:
+// pass results with complete == false, and the file's `complete` attribute is 0). The `complete`
+// attribute is r.complete. On failure the file is removed and FileError is thrown.
+void write_results_partial(const RunResults& r, const std::string& partial_path);
+
+// Reads a file written by write_results or write_results_partial. A missing, unreadable, non-HDF5,
+// truncated or corrupt file, or one without the layout above, throws FileError.
+RunResults read_results(const std::string& path);
+
+// A compact summary: provenance, members (one table row each) and the observers present.
+void print_info(const RunResults& r, std::ostream& os);
+
+}  // namespace chainsim

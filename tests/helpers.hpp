@@ -1,0 +1,37 @@
+// Shared test helpers: scenes from inline TOML, runs on each enabled host backend.
+#pragma once
+
+#include <Kokkos_Core.hpp>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "run.hpp"
+#include "scene.hpp"
+
+namespace chainsim::test {
+
+inline Scene scene_from(const std::string& toml, const std::vector<std::string>& sets = {}) {
+  return parse_scene(toml, "test-scene", sets);
+}
+
+// Host backends compiled into this Kokkos; each kernel test runs on all of them.
+inline std::vector<std::string> host_backends() {
+  std::vector<std::string> b;
+#ifdef KOKKOS_ENABLE_SERIAL
+  b.push_back("serial");
+#endif
+#ifdef KOKKOS_ENABLE_OPENMP
+  b.push_back("openmp");
+#endif
+#ifdef KOKKOS_ENABLE_THREADS
+  b.push_back("threads");
+#endif
+  return b;
+}
+
+inline double relative_difference(double a, double b) {
+  return std::abs(a - b) / std::max(std::abs(a), std::abs(b));
+}
+
+}  // namespace chainsim::test

@@ -1,0 +1,178 @@
+// The ensemble engine's physics: rest, equilibrium, energy, the linear limit, independence.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <limits>
+
+#include "../kernels/force_law.hpp"
+#include "ensemble.hpp"
+#include "helpers.hpp"
+
+using namespace chainsim;
+using chainsim::test::relative_difference;
+using chainsim::test::scene_from;
+
+TEST_CASE("an unkicked chain under gravity stays bitwise at rest for 1e5 steps", "[engine][rest]") {
+  const std::string backend = GENERATE(from_range(chainsim::test::host_backends()));
+  const Scene scene = scene_from(R"(
+    [chain]
+    grains = 300
+    [kick]
+    v_i = 0.0
+    [integrator]
+    method = ["gear4", "gear6", "verlet"]
+    dt = 1e-4
+    [run]
+    t_end = 10.0
+    active_window = false
+    [observe]
+    energy = true
+    snapshots = [10.0])");
+  const RunResults r = run_scene_on(backend, scene);
+  for (std::size_t m = 0; m < r.member_count(); ++m) {
+    INFO(backend << " " << r.members.method[m]);
+    CHECK(r.status_step[m] == 100000);
+    int moved = 0;
+    for (int i = 0; i < 300; ++i)
+      moved += r.snapshot_velocity[m * 300 + i] != 0.0 || r.snapshot_displacement[m * 300 + i] != 0.0;
+    CHECK(moved == 0);
+    CHECK(r.energy_total(m, r.energy_total.cols - 1) == 0.0);
+  }
+}
+
+TEST_CASE("equilibrium overlaps obey Eq. 4 and the fast force laws equal the pow path", "[engine][laws]") {
+  const double mass = 1, g = 1, eta = 2.5 * 5657, p = 1.5;
+  double worst = 0;
+  for (int n = 1; n <= 100000; n = n * 3 + 1) {
+    const double delta = equilibrium_overlap(mass, g, eta, p, n);
+    worst = std::max(worst, relative_difference(eta * std::pow(delta, p), mass * g * n));
+  }
+  CHECK(worst < 4 * std::numeric_limits<double>::epsilon());
+
+  // excess(x) = (1 + x)^p - 1 against a long-double pow, from tiny x to separation.
+  auto check_law = [](auto law, double p) {
+    double worst = 0;
+    for (double x : {1e-15, -3e-13, 1e-9, -1e-6, 1e-3, -0.3, 0.7, 3.0, 40.0, -0.999}) {
+      const long double exact = std::expm1(p * std::log1p((long double)x));
+      worst = std::max(worst, double(std::abs((decltype(law)::excess(x, p) - exact) / exact)));
+      const double general = law::General::excess(x, p);
+      worst = std::max(worst, double(std::abs((general - exact) / exact)));
+      const double o = 1 + x;
+      worst = std::max(worst, relative_difference(decltype(law)::power(o, p), std::pow(o, p)));
+    }
+    CHECK(decltype(law)::excess(-1.5, p) == -1.0);  // separated: no force at all
+    CHECK(decltype(law)::power(-0.5, p) == 0.0);
+    return worst;
+  };
+  CHECK(check_law(law::Linear{}, 1.0) < 1e-14);
+  CHECK(check_law(law::Hertz{}, 1.5) < 1e-14);
+  CHECK(check_law(law::Quadratic{}, 2.0) < 1e-14);
+  CHECK(check_law(law::FiveHalves{}, 2.5) < 1e-14);
+  CHECK(check_law(law::General{}, 1.37) < 1e-14);
+  CHECK(law_for_exponent(1.5) == ForceLaw::Hertz);
+  CHECK(law_for_exponent(1.37) == ForceLaw::General);
+}
+
+TEST_CASE("gear4 conserves energy: p = 1.5, v_i = 1, N = 2000, dt = 1e-4", "[engine][energy]") {
+  const Scene scene = scene_from(R"(
+    [chain]
+    grains = 2000
+    [kick]
+    v_i = 1.0
+    [integrator]
+    dt = 1e-4
+    [run]
+    t_end = 20.0
+    sample_every = 0.1
+    [observe]
+    energy = true)");
+  const RunResults r = run_scene(scene);
+  double worst = 0;
+  for (std::size_t s = 0; s < r.energy_drift.cols; ++s) worst = std::max(worst, std::abs(r.energy_drift(0, s)));
+  // Measured 2.3e-9 (E(0) = m v_i^2 / 2 exactly, so drift is |H(t) - H(0)| / (m v_i^2 / 2)).
+  INFO("max relative energy drift " << worst);
+  CHECK(worst < 1e-8);
+  CHECK(r.energy_total(0, 0) == 0.5);
+}
+
+TEST_CASE("weak kicks are linear: peak(n) / v_i agrees across v_i = 1e-6, 1e-9, 1e-12", "[engine][linear]") {
+  const Scene scene = scene_from(R"(
+    [chain]
+    grains = 1100
+    [kick]
+    v_i = [1e-6, 1e-9, 1e-12, 1e-3]
+    [integrator]
+    dt = 5e-4
+    [run]
+    t_end = 14.0)");
+  const RunResults r = run_scene(scene);
+  const int depth = 1000 - 1;
+  const double ref = r.peak_value(0, depth) / 1e-6;
+  REQUIRE(std::isfinite(ref));
+  CHECK(relative_difference(r.peak_value(1, depth) / 1e-9, ref) < 1e-6);
+  CHECK(relative_difference(r.peak_value(2, depth) / 1e-12, ref) < 1e-6);
+  // At 1e-3 the chain is still nonlinear at the 1e-4 level: the test would see it.
+  const double nonlinear = relative_difference(r.peak_value(3, depth) / 1e-3, ref);
+  INFO("v_i = 1e-3 departs by " << nonlinear);
+  CHECK(nonlinear > 1e-5);
+}
+
+TEST_CASE("a member's peaks do not depend on the ensemble around it", "[engine][independence]") {
+  const std::string base = R"(
+    [chain]
+    grains = 600
+    p = 1.5
+    [kick]
+    v_i = 0.7
+    [integrator]
+    dt = 4e-4
+    [run]
+    t_end = 6.0
+    [observe]
+    energy = true)";
+  const RunResults alone = run_scene(scene_from(base));
+  const RunResults crowd = run_scene(scene_from(base, {"kick.v_i=[0.01, 0.7]", "chain.p=[1.5, 2.0]",
+                                                       "chain.grains=[600, 900]", "integrator.dt=[4e-4, 2e-4]"}));
+  REQUIRE(crowd.member_count() == 16);
+  // Expansion order: grains slowest, then p, v_i, dt fastest; member (600, 1.5, 0.7, 4e-4) is #2.
+  const int m = 2;
+  REQUIRE(crowd.members.v_i[m] == 0.7);
+  REQUIRE(crowd.members.grains[m] == 600);
+  REQUIRE(crowd.members.dt[m] == 4e-4);
+  REQUIRE(crowd.members.p[m] == 1.5);
+  int differ = 0;
+  for (int i = 0; i < 600; ++i) {
+    const double a = alone.peak_value(0, i), b = crowd.peak_value(m, i);
+    differ += !(a == b || (std::isnan(a) && std::isnan(b)));
+    differ += !(alone.peak_time(0, i) == crowd.peak_time(m, i) ||
+                (std::isnan(alone.peak_time(0, i)) && std::isnan(crowd.peak_time(m, i))));
+  }
+  CHECK(differ == 0);
+  CHECK(alone.energy_total(0, alone.energy_total.cols - 1) == crowd.energy_total(m, crowd.energy_total.cols - 1));
+}
+
+TEST_CASE("Serial and OpenMP give the same results", "[engine][backends]") {
+  const Scene scene = scene_from(R"(
+    [chain]
+    grains = 500
+    [kick]
+    v_i = [0.01, 3.0]
+    [integrator]
+    method = ["gear4", "verlet"]
+    dt = 5e-4
+    [run]
+    t_end = 4.0
+    [observe]
+    energy = true)");
+  const auto backends = chainsim::test::host_backends();
+  const RunResults ref = run_scene_on(backends.front(), scene);
+  for (const auto& b : backends) {
+    const RunResults other = run_scene_on(b, scene);
+    int differ = 0;
+    for (std::size_t k = 0; k < ref.peak_value.data.size(); ++k) {
+      const double x = ref.peak_value.data[k], y = other.peak_value.data[k];
+      differ += !(x == y || (std::isnan(x) && std::isnan(y)));
+    }
+    INFO(backends.front() << " vs " << b);
+    CHECK(differ == 0);  // same operations in the same order per member: bitwise
+  }
+}

@@ -1,0 +1,442 @@
+// HDF5 persistence: a full round trip, the empty and partial cases, and every way a file can be
+// wrong producing a FileError with a clear message.
+#include <hdf5.h>
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <sstream>
+#include <string>
+
+#include "hdf5_file.hpp"
+
+namespace fs = std::filesystem;
+using Catch::Matchers::Contains;
+using chainsim::FileError;
+using chainsim::RunResults;
+using chainsim::Table;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A fresh directory under /tmp, removed with everything in it.
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "chainsim-h5-XXXXXX").string();
+    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
+    path = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
+
+// Distinct values everywhere, so a swapped or transposed dataset shows.
+Table make_table(std::size_t rows, std::size_t cols, double base) {
+  Table t(rows, cols, 0.0);
+  for (std::size_t r = 0; r < rows; ++r)
+    for (std::size_t c = 0; c < cols; ++c) t(r, c) = base + 100.0 * r + c + 0.25;
+  return t;
+}
+
+// Three members of 5, 3 and 4 grains (N_max = 5), every observer on, NaNs where values are missing.
+RunResults make_results() {
+  RunResults r;
+  auto& m = r.members;
+  m.v_i = {1e-3, 2.5e-3, 1e-2};
+  m.p = {1.5, 1.5, 2.0};
+  m.eta = {0.0, 0.1, kNaN};
+  m.dt = {1e-5, 2e-5, 5e-6};
+  m.gravity = {0.0, 9.81, 0.0};
+  m.mass = {1.0, 2.0, 0.5};
+  m.diameter = {1.0, 1.0, 0.25};
+  m.grains = {5, 3, 4};
+  m.method = {"gear5", "velocity verlet", "gear5"};
+  m.precision = {"double", "float", "double"};
+  m.law = {"hertz", "power law p=2", "Hertz–Mindlin (μ)"};  // UTF-8
+
+  const std::size_t n = 5, s = 7, k = 2;
+  r.has_peaks = true;
+  r.peak_value = make_table(3, n, 1.0);
+  r.peak_time = make_table(3, n, 2.0);
+  for (std::size_t g = 3; g < n; ++g) r.peak_value(1, g) = r.peak_time(1, g) = kNaN;  // 3 grains
+  r.peak_value(2, 4) = r.peak_time(2, 4) = kNaN;                                      // 4 grains
+  r.peak_value(0, 2) = kNaN;                                                          // not found
+
+  r.has_pulse = true;
+  r.max_compression = make_table(3, n, 7.0);
+  r.pulse_displacement = make_table(3, n, -8.0);
+  r.max_compression(1, 4) = r.pulse_displacement(1, 4) = kNaN;
+
+  r.has_energy = true;
+  r.energy_time = make_table(3, s, 3.0);
+  r.energy_total = make_table(3, s, 4.0);
+  r.energy_drift = make_table(3, s, -1e-9);
+  r.energy_drift(1, 6) = kNaN;
+
+  r.has_front = true;
+  r.front_time = make_table(3, s, 5.0);
+  r.front_grain = make_table(3, s, 0.0);
+  r.window_grains = make_table(3, s, 6.0);
+  r.front_grain(2, 6) = kNaN;
+
+  r.snapshot_request = {0.5, 1.25};
+  r.snapshot_time = make_table(3, k, 0.5);
+  r.snapshot_velocity.resize(3 * k * n);
+  r.snapshot_displacement.resize(3 * k * n);
+  for (std::size_t i = 0; i < r.snapshot_velocity.size(); ++i) {
+    r.snapshot_velocity[i] = 0.5 * i;
+    r.snapshot_displacement[i] = -0.125 * i;
+  }
+  r.snapshot_velocity[7] = kNaN;
+
+  r.status_code = {0, 2, 5};
+  r.status_step = {100000, 1234, std::int64_t{1} << 40};
+  r.status_time = {1.0, 0.02468, kNaN};
+  r.status_message = {"", "velocity of grain 3 is NaN", "interrupted by SIGINT (checkpoint)"};
+
+  r.chainsim_version = "0.1.0";
+  r.git_revision = "1a2b3c4 dirty";
+  r.kokkos_version = "4.2.0";
+  r.backend = "OpenMP";
+  r.scene_text = "[chain]\ngrains = [5, 3, 4]\n# a comment with spaces\n";
+  r.scene_text += std::string(100000, 'x') + "\n";  // more than an attribute header can hold
+  r.complete = true;
+  r.wall_seconds = 12.75;
+  r.grain_steps = 3.5e9;
+  return r;
+}
+
+bool same(double a, double b) { return (std::isnan(a) && std::isnan(b)) || a == b; }
+
+void require_same(const std::vector<double>& a, const std::vector<double>& b) {
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    INFO("index " << i << ": " << a[i] << " vs " << b[i]);
+    REQUIRE(same(a[i], b[i]));
+  }
+}
+
+void require_same(const Table& a, const Table& b) {
+  REQUIRE(a.rows == b.rows);
+  REQUIRE(a.cols == b.cols);
+  require_same(a.data, b.data);
+}
+
+void require_same(const RunResults& a, const RunResults& b) {
+  require_same(a.members.v_i, b.members.v_i);
+  require_same(a.members.p, b.members.p);
+  require_same(a.members.eta, b.members.eta);
+  require_same(a.members.dt, b.members.dt);
+  require_same(a.members.gravity, b.members.gravity);
+  require_same(a.members.mass, b.members.mass);
+  require_same(a.members.diameter, b.members.diameter);
+  REQUIRE(a.members.grains == b.members.grains);
+  REQUIRE(a.members.method == b.members.method);
+  REQUIRE(a.members.precision == b.members.precision);
+  REQUIRE(a.members.law == b.members.law);
+
+  REQUIRE(a.has_peaks == b.has_peaks);
+  require_same(a.peak_value, b.peak_value);
+  require_same(a.peak_time, b.peak_time);
+  REQUIRE(a.has_pulse == b.has_pulse);
+  require_same(a.max_compression, b.max_compression);
+  require_same(a.pulse_displacement, b.pulse_displacement);
+  REQUIRE(a.has_energy == b.has_energy);
+  require_same(a.energy_time, b.energy_time);
+  require_same(a.energy_total, b.energy_total);
+  require_same(a.energy_drift, b.energy_drift);
+  REQUIRE(a.has_front == b.has_front);
+  require_same(a.front_time, b.front_time);
+  require_same(a.front_grain, b.front_grain);
+  require_same(a.window_grains, b.window_grains);
+  require_same(a.snapshot_request, b.snapshot_request);
+  require_same(a.snapshot_time, b.snapshot_time);
+  require_same(a.snapshot_velocity, b.snapshot_velocity);
+  require_same(a.snapshot_displacement, b.snapshot_displacement);
+
+  REQUIRE(a.status_code == b.status_code);
+  REQUIRE(a.status_step == b.status_step);
+  require_same(a.status_time, b.status_time);
+  REQUIRE(a.status_message == b.status_message);
+
+  REQUIRE(a.chainsim_version == b.chainsim_version);
+  REQUIRE(a.git_revision == b.git_revision);
+  REQUIRE(a.kokkos_version == b.kokkos_version);
+  REQUIRE(a.backend == b.backend);
+  REQUIRE(a.scene_text == b.scene_text);
+  REQUIRE(a.complete == b.complete);
+  REQUIRE(a.wall_seconds == b.wall_seconds);
+  REQUIRE(a.grain_steps == b.grain_steps);
+}
+
+// Three members and nothing but the required groups.
+RunResults make_plain_results() {
+  RunResults r = make_results();
+  r.has_peaks = r.has_pulse = r.has_energy = r.has_front = false;
+  r.peak_value = r.peak_time = Table{};
+  r.max_compression = r.pulse_displacement = Table{};
+  r.energy_time = r.energy_total = r.energy_drift = Table{};
+  r.front_time = r.front_grain = r.window_grains = Table{};
+  r.snapshot_request.clear();
+  r.snapshot_time = Table{};
+  r.snapshot_velocity.clear();
+  r.snapshot_displacement.clear();
+  return r;
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  REQUIRE(out.good());
+}
+
+std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+TEST_CASE("results survive a write and a read unchanged", "[hdf5]") {
+  TempDir dir;
+  const std::string path = dir.file("run.h5");
+  const RunResults written = make_results();
+  chainsim::write_results(written, path);
+  REQUIRE(fs::exists(path));
+  REQUIRE_FALSE(fs::exists(path + ".partial"));
+
+  const RunResults read = chainsim::read_results(path);
+  require_same(written, read);
+  CHECK(read.max_grains() == 5);
+}
+
+TEST_CASE("a file without observers reads back without them", "[hdf5]") {
+  TempDir dir;
+  const std::string path = dir.file("plain.h5");
+  const RunResults written = make_plain_results();
+  chainsim::write_results(written, path);
+  const RunResults read = chainsim::read_results(path);
+  CHECK_FALSE(read.has_peaks);
+  CHECK_FALSE(read.has_pulse);
+  CHECK_FALSE(read.has_energy);
+  CHECK_FALSE(read.has_front);
+  CHECK(read.snapshot_request.empty());
+  require_same(written, read);
+}
+
+TEST_CASE("zero-size dimensions are written and read back", "[hdf5]") {
+  TempDir dir;
+  SECTION("no members, every observer on") {
+    RunResults r;
+    r.has_peaks = r.has_pulse = r.has_energy = r.has_front = true;
+    r.peak_value = r.peak_time = Table(0, 5, 0.0);
+    r.max_compression = r.pulse_displacement = Table(0, 5, 0.0);
+    r.energy_time = r.energy_total = r.energy_drift = Table(0, 4, 0.0);
+    r.front_time = r.front_grain = r.window_grains = Table(0, 0, 0.0);
+    r.snapshot_request = {1.0, 2.0};
+    r.snapshot_time = Table(0, 2, 0.0);
+    const std::string path = dir.file("empty.h5");
+    chainsim::write_results(r, path);
+    const RunResults read = chainsim::read_results(path);
+    CHECK(read.member_count() == 0);
+    CHECK(read.has_peaks);
+    CHECK(read.has_pulse);
+    CHECK(read.has_energy);
+    CHECK(read.has_front);
+    require_same(r, read);
+  }
+  SECTION("members, but no samples yet") {
+    RunResults r = make_plain_results();
+    r.has_energy = r.has_front = true;
+    r.energy_time = r.energy_total = r.energy_drift = Table(3, 0, 0.0);
+    r.front_time = r.front_grain = r.window_grains = Table(3, 0, 0.0);
+    const std::string path = dir.file("nosamples.h5");
+    chainsim::write_results(r, path);
+    const RunResults read = chainsim::read_results(path);
+    CHECK(read.energy_time.rows == 3);
+    CHECK(read.energy_time.cols == 0);
+    require_same(r, read);
+  }
+}
+
+TEST_CASE("a checkpoint is written in place and marked incomplete", "[hdf5]") {
+  TempDir dir;
+  RunResults r = make_results();
+  r.complete = false;
+  r.status_code = {1, 1, 1};
+  const std::string partial = dir.file("run.h5.partial");
+  chainsim::write_results_partial(r, partial);
+  REQUIRE(fs::exists(partial));
+  REQUIRE_FALSE(fs::exists(dir.file("run.h5")));
+  const RunResults read = chainsim::read_results(partial);
+  CHECK_FALSE(read.complete);
+  require_same(r, read);
+
+  // Overwriting a checkpoint, and finishing over it, both work.
+  r.wall_seconds = 99.0;
+  chainsim::write_results_partial(r, partial);
+  CHECK(chainsim::read_results(partial).wall_seconds == 99.0);
+  r.complete = true;
+  chainsim::write_results(r, dir.file("run.h5"));
+  CHECK_FALSE(fs::exists(partial));
+  CHECK(chainsim::read_results(dir.file("run.h5")).complete);
+}
+
+TEST_CASE("write_results replaces an existing file and leaves no partial file", "[hdf5]") {
+  TempDir dir;
+  const std::string path = dir.file("run.h5");
+  write_text(path, "an older file\n");
+  RunResults r = make_results();
+  chainsim::write_results(r, path);
+  CHECK_FALSE(fs::exists(path + ".partial"));
+  r.git_revision = "second";
+  chainsim::write_results(r, path);
+  CHECK_FALSE(fs::exists(path + ".partial"));
+  CHECK(chainsim::read_results(path).git_revision == "second");
+  CHECK(std::distance(fs::directory_iterator(dir.path), fs::directory_iterator{}) == 1);
+}
+
+TEST_CASE("the same results give the same bytes", "[hdf5]") {
+  TempDir dir;
+  chainsim::write_results(make_results(), dir.file("a.h5"));
+  chainsim::write_results(make_results(), dir.file("b.h5"));
+  CHECK(read_bytes(dir.file("a.h5")) == read_bytes(dir.file("b.h5")));
+}
+
+TEST_CASE("bad files give a FileError naming the problem", "[hdf5]") {
+  TempDir dir;
+
+  SECTION("missing file") {
+    const std::string path = dir.file("missing.h5");
+    REQUIRE_THROWS_AS(chainsim::read_results(path), FileError);
+    REQUIRE_THROWS_WITH(chainsim::read_results(path), Contains(path) && Contains("no such file"));
+  }
+  SECTION("a directory") {
+    REQUIRE_THROWS_WITH(chainsim::read_results(dir.path.string()), Contains("is a directory"));
+  }
+  SECTION("a text file named .h5") {
+    const std::string path = dir.file("text.h5");
+    write_text(path, "this is not HDF5\n");
+    REQUIRE_THROWS_AS(chainsim::read_results(path), FileError);
+    REQUIRE_THROWS_WITH(chainsim::read_results(path), Contains(path + ": not an HDF5 file"));
+  }
+  SECTION("an empty file") {
+    const std::string path = dir.file("empty.h5");
+    write_text(path, "");
+    REQUIRE_THROWS_WITH(chainsim::read_results(path), Contains("not an HDF5 file"));
+  }
+  SECTION("a truncated file") {
+    const std::string full = dir.file("full.h5");
+    chainsim::write_results(make_results(), full);
+    const std::string bytes = read_bytes(full);
+    REQUIRE(bytes.size() > 1000);
+    const std::string path = dir.file("truncated.h5");
+    write_text(path, bytes.substr(0, 1000));
+    REQUIRE_THROWS_AS(chainsim::read_results(path), FileError);
+    REQUIRE_THROWS_WITH(chainsim::read_results(path), Contains(path + ": truncated"));
+  }
+  SECTION("an HDF5 file without /members") {
+    const std::string path = dir.file("other.h5");
+    const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE(f >= 0);
+    const hid_t g = H5Gcreate2(f, "something_else", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE(g >= 0);
+    H5Gclose(g);
+    H5Fclose(f);
+    REQUIRE_THROWS_AS(chainsim::read_results(path), FileError);
+    REQUIRE_THROWS_WITH(chainsim::read_results(path),
+                        Contains(path + ": not a chainsim file (no /members)"));
+  }
+  SECTION("an HDF5 file with /members but no datasets in it") {
+    const std::string path = dir.file("hollow.h5");
+    const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE(f >= 0);
+    const hid_t g = H5Gcreate2(f, "members", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE(g >= 0);
+    H5Gclose(g);
+    H5Fclose(f);
+    REQUIRE_THROWS_WITH(chainsim::read_results(path), Contains("no /members/v_i"));
+  }
+}
+
+TEST_CASE("a failed write throws FileError and leaves nothing", "[hdf5]") {
+  SECTION("a directory that does not exist") {
+    const std::string path = "/nonexistent-dir/x.h5";
+    REQUIRE_THROWS_AS(chainsim::write_results(make_results(), path), FileError);
+    REQUIRE_THROWS_WITH(chainsim::write_results(make_results(), path),
+                        Contains(path + ".partial: cannot create file"));
+    CHECK_FALSE(fs::exists(path));
+    CHECK_FALSE(fs::exists(path + ".partial"));
+  }
+  SECTION("inconsistent results") {
+    TempDir dir;
+    RunResults r = make_results();
+    r.peak_time = Table(3, 4, 0.0);
+    const std::string path = dir.file("bad.h5");
+    REQUIRE_THROWS_WITH(chainsim::write_results(r, path), Contains("peak_time is 3x4"));
+    r = make_results();
+    r.status_message.pop_back();
+    REQUIRE_THROWS_WITH(chainsim::write_results(r, path), Contains("status_message has 2 entries"));
+    r = make_results();
+    r.snapshot_velocity.pop_back();
+    REQUIRE_THROWS_AS(chainsim::write_results(r, path), FileError);
+    CHECK(fs::is_empty(dir.path));
+  }
+}
+
+TEST_CASE("the caller's HDF5 error printing is restored", "[hdf5]") {
+  H5E_auto2_t before = nullptr;
+  void* before_data = nullptr;
+  H5Eget_auto2(H5E_DEFAULT, &before, &before_data);
+  CHECK_THROWS_AS(chainsim::read_results("/nonexistent-dir/x.h5"), FileError);
+  H5E_auto2_t after = nullptr;
+  void* after_data = nullptr;
+  H5Eget_auto2(H5E_DEFAULT, &after, &after_data);
+  CHECK(before == after);
+  CHECK(before_data == after_data);
+}
+
+TEST_CASE("print_info summarises members, observers and status", "[hdf5][info]") {
+  std::ostringstream os;
+  chainsim::print_info(make_results(), os);
+  const std::string text = os.str();
+  INFO(text);
+  CHECK_THAT(text, Contains("chainsim 0.1.0 (git 1a2b3c4 dirty)"));
+  CHECK_THAT(text, Contains("Kokkos 4.2.0, backend OpenMP: complete"));
+  CHECK_THAT(text, Contains("3 members: 1 ok, 1 non-finite, 1 interrupted"));
+  CHECK_THAT(text, Contains("peaks (5 grains)"));
+  CHECK_THAT(text, Contains("pulse (5 grains)"));
+  CHECK_THAT(text, Contains("max compr."));
+  CHECK_THAT(text, Contains("energy (7 samples)"));
+  CHECK_THAT(text, Contains("snapshots at t = 0.5, 1.25"));
+  CHECK_THAT(text, Contains("velocity verlet"));
+  CHECK_THAT(text, Contains("non-finite: velocity of grain 3 is NaN"));
+  CHECK_THAT(text, Contains("4/5"));  // member 0: the peak of grain 3 was not found
+  CHECK_THAT(text, Contains("3/3"));
+
+  RunResults r = make_plain_results();
+  r.complete = false;
+  std::ostringstream plain;
+  chainsim::print_info(r, plain);
+  CHECK_THAT(plain.str(), Contains("INCOMPLETE"));
+  CHECK_THAT(plain.str(), Contains("observers: none"));
+}
+
+TEST_CASE("status names", "[info]") {
+  using chainsim::Status;
+  CHECK(std::string(chainsim::status_name(Status::Ok)) == "ok");
+  CHECK(std::string(chainsim::status_name(Status::Running)) == "running");
+  CHECK(std::string(chainsim::status_name(Status::NonFinite)) == "non-finite");
+  CHECK(std::string(chainsim::status_name(Status::Overlap)) == "overlap");
+  CHECK(std::string(chainsim::status_name(Status::EnergyDrift)) == "energy-drift");
+  CHECK(std::string(chainsim::status_name(Status::Interrupted)) == "interrupted");
+}

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The README's commands. Each sets up everything it needs (Debian packages, Kokkos), builds,
+# then does its job:
+#   cmake/workflow.sh main     the paper's figure-2 ensemble: HDF5 file, analysis, figures in out/
+#   cmake/workflow.sh test     the whole test suite (what CI runs)
+#   cmake/workflow.sh build [preset]
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+job=${1:-main}
+preset=${2:-openmp}
+
+build() {
+  case "$preset" in
+    openmp|serial) cmake/setup-deps.sh openmp ;;
+    *) cmake/setup-deps.sh "$preset" ;;
+  esac
+  cmake --preset "$preset" > build.configure.log 2>&1 || { cat build.configure.log; exit 1; }
+  rm -f build.configure.log
+  cmake --build --preset "$preset"
+}
+
+python_with_plots() {
+  local py
+  py=$(sed -n 's/^CHAINSIM_PYTHON:FILEPATH=//p' "build/$preset/CMakeCache.txt" 2>/dev/null || true)
+  [ -n "$py" ] || py=/usr/bin/python3
+  echo "$py"
+}
+
+case "$job" in
+  build) build ;;
+  test)
+    build
+    OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} ctest --preset "$preset" -j1
+    ;;
+  main)
+    build
+    mkdir -p out
+    "build/$preset/chainsim" run runs/paper-fig2.toml -o out/fig2.h5 --overwrite
+    "build/$preset/chainsim" analyze out/fig2.h5
+    "$(python_with_plots)" runs/plot_paper.py out/fig2.h5 out
+    echo "figures and data in out/"
+    ;;
+  *) echo "usage: cmake/workflow.sh main|test|build [preset]" >&2; exit 2 ;;
+esac

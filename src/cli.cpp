@@ -23,28 +23,48 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::atomic<int> g_signal{0};
-extern "C" void on_signal(int sig) { g_signal = sig; }
+volatile std::sig_atomic_t g_signal = 0;
+// The first SIGINT/SIGTERM asks the run to stop after this sample (checkpoint kept); a second
+// one kills at once.
+extern "C" void on_signal(int sig) {
+  if (g_signal) {
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+  }
+  g_signal = sig;
+}
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
 // Output path checks that can be made before any compute: parent writable, no clobbering.
-void check_output(const std::string& path, bool overwrite) {
+void check_output(const std::string& path, bool overwrite, bool resume) {
   if (path.empty()) throw UsageError("output.path: empty; give -o PATH or [output] path");
   const fs::path p(path);
-  if (fs::exists(p) && !overwrite)
+  if (fs::exists(p) && !overwrite && !resume)
     throw UsageError(fmt::format("output.path = \"{}\": file exists (pass --overwrite to replace it)", path));
   if (fs::is_directory(p)) throw UsageError(fmt::format("output.path = \"{}\": is a directory", path));
   std::error_code ec;
   if (p.has_parent_path()) fs::create_directories(p.parent_path(), ec);
-  const std::string probe = path + ".partial";
+  const std::string probe = path + ".probe";
   {
     std::ofstream f(probe, std::ios::binary | std::ios::app);
     if (!f) throw UsageError(fmt::format("output.path = \"{}\": cannot write there", path));
   }
   fs::remove(probe, ec);
+}
+
+// The file to resume from: PATH itself when an interrupted run left it, else the last periodic
+// checkpoint PATH.partial.
+RunResults find_checkpoint(const std::string& path) {
+  for (const std::string& candidate : {path, path + ".partial"}) {
+    if (!fs::exists(candidate)) continue;
+    RunResults r = read_results(candidate);
+    if (r.complete) throw UsageError(fmt::format("--resume: {} is a finished run; nothing to resume", candidate));
+    if (r.checkpoint.present) return r;
+  }
+  throw UsageError(fmt::format("--resume: no checkpoint at {} or {}.partial", path, path));
 }
 
 long available_memory_bytes() {
@@ -76,7 +96,7 @@ std::string default_output(const std::string& scene_path) {
 }
 
 int run_command(const std::string& scene_path, const std::string& output, const std::vector<std::string>& sets,
-                bool overwrite, bool quiet) {
+                bool overwrite, bool quiet, bool resume) {
   Scene scene = load_scene(scene_path, sets);
   for (const auto& w : scene.warnings) fmt::print(stderr, "chainsim: warning: {}\n", w);
   const std::string path = !output.empty() ? output : !scene.output_path.empty() ? scene.output_path
@@ -86,7 +106,9 @@ int run_command(const std::string& scene_path, const std::string& output, const 
   if (have > 0 && need > 0.8 * double(have))
     throw UsageError(fmt::format("scene needs about {:.3g} GB, more than 80% of the {:.3g} GB available",
                                  need / 1e9, double(have) / 1e9));
-  check_output(path, overwrite);
+  check_output(path, overwrite, resume);
+  RunResults resume_from;
+  if (resume) resume_from = find_checkpoint(path);
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -111,8 +133,26 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     }
     return g_signal == 0;
   };
+  if (resume) {
+    options.resume = &resume_from;
+    if (!quiet)
+      fmt::print(stderr, "resuming from sample {} (t = {:.6g})\n", resume_from.checkpoint.samples_done,
+                 resume_from.checkpoint.samples_done > 0 ? sample_times(scene)[resume_from.checkpoint.samples_done - 1] : 0.0);
+  }
+  // Periodic checkpoints go to PATH.partial, written beside and renamed over it, so a kill at
+  // any moment leaves the previous checkpoint whole.
+  const std::string partial = path + ".partial";
+  options.checkpoint_every = scene.run.checkpoint_every;
+  options.checkpoint_wall_seconds = scene.run.checkpoint_wall_seconds;
+  options.on_checkpoint = [&](const RunResults& r) {
+    write_results_partial(r, partial + ".tmp");
+    fs::rename(partial + ".tmp", partial);
+  };
   RunResults results = run_scene(scene, options);
+  resume_from = RunResults{};
   write_results(results, path);
+  std::error_code ec;
+  fs::remove(partial, ec);  // the file itself now holds everything (and a checkpoint if interrupted)
 
   int failed = 0;
   for (int c : results.status_code) failed += c != int(Status::Ok) && c != int(Status::Interrupted);
@@ -139,13 +179,14 @@ int cli_main(int argc, char** argv) {
 
   std::string scene_path, output, file;
   std::vector<std::string> sets;
-  bool overwrite = false, quiet = false;
+  bool overwrite = false, quiet = false, resume = false;
   CLI::App* run = app.add_subcommand("run", "run a scene and write its HDF5 file");
   run->add_option("scene", scene_path, "scene file (TOML)")->required();
   run->add_option("-o,--output", output, "output file (overrides output.path)");
   run->add_option("--set", sets, "override a scene key: --set kick.v_i=[0.01,6]")->take_all();
   run->add_flag("--overwrite", overwrite, "replace an existing output file");
   run->add_flag("-q,--quiet", quiet, "no progress on stderr");
+  run->add_flag("--resume", resume, "continue an interrupted run from its checkpoint (same scene and --set)");
 
   CLI::App* info = app.add_subcommand("info", "summarise a chainsim HDF5 file");
   info->add_option("file", file, "HDF5 file")->required();
@@ -170,7 +211,7 @@ int cli_main(int argc, char** argv) {
     }
     if (!getenv("OMP_PROC_BIND")) setenv("OMP_PROC_BIND", "false", 0);  // quiets Kokkos' warning
     Kokkos::ScopeGuard kokkos(argc, argv);
-    if (*run) return run_command(scene_path, output, sets, overwrite, quiet);
+    if (*run) return run_command(scene_path, output, sets, overwrite, quiet, resume);
     if (action) return action();
   } catch (const SceneError& e) {
     std::cerr << "chainsim: error: " << e.what() << "\n";

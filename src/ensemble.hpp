@@ -2,6 +2,7 @@
 // each), their device Views, contact tables and initial state.
 #pragma once
 
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
@@ -30,6 +31,11 @@ class Batch {
   virtual void pulse(std::vector<double>& compression, std::vector<double>& displacement) = 0;
   virtual void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows) = 0;
   virtual std::size_t bytes_per_grain() const = 0;
+  // Device state byte for byte, for checkpoints: save appends (name, bytes), load finds by name.
+  virtual void save(const std::string& prefix, std::vector<std::string>& names,
+                    std::vector<std::vector<unsigned char>>& blobs) = 0;
+  virtual void load(const std::string& prefix, const std::vector<std::string>& names,
+                    const std::vector<std::vector<unsigned char>>& blobs) = 0;
 
   std::vector<int> members;
   int max_grains = 0;
@@ -234,9 +240,44 @@ class BatchOf final : public Batch {
            (w == Watch::Pulse ? 2 * sizeof(float) : 0);
   }
 
+  void save(const std::string& prefix, std::vector<std::string>& names,
+            std::vector<std::vector<unsigned char>>& blobs) override {
+    for_each_saved_view([&](const std::string& name, auto view) {
+      auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
+      const auto* bytes = reinterpret_cast<const unsigned char*>(h.data());
+      names.push_back(prefix + name);
+      blobs.emplace_back(bytes, bytes + h.span() * sizeof(typename decltype(h)::value_type));
+    });
+  }
+
+  void load(const std::string& prefix, const std::vector<std::string>& names,
+            const std::vector<std::vector<unsigned char>>& blobs) override {
+    for_each_saved_view([&](const std::string& name, auto view) {
+      auto it = std::find(names.begin(), names.end(), prefix + name);
+      auto h = Kokkos::create_mirror_view(view);
+      const std::size_t size = h.span() * sizeof(typename decltype(h)::value_type);
+      if (it == names.end() || blobs[it - names.begin()].size() != size)
+        throw std::runtime_error("checkpoint: " + prefix + name + " is missing or has the wrong size");
+      std::memcpy(h.data(), blobs[it - names.begin()].data(), size);
+      Kokkos::deep_copy(view, h);
+    });
+  }
+
   const State& state() const { return state_; }
 
  private:
+  // The Views that carry state from step to step (contact_force is rebuilt every step).
+  template <class F>
+  void for_each_saved_view(F&& f) {
+    for (int k = 0; k < Method::values; ++k) f("r" + std::to_string(k), state_.r[k]);
+    f("step", state_.step);
+    f("window", state_.window);
+    f("peak_value", state_.peak_value);
+    f("peak_time", state_.peak_time);
+    f("max_compression", state_.max_compression);
+    f("pulse_displacement", state_.pulse_displacement);
+  }
+
   ExecSpace space_;
   BatchOptions options_;
   State state_;

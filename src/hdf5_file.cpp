@@ -361,6 +361,18 @@ void write_file(const RunResults& r, const std::string& path) {
     write_doubles(g, "time", {m}, r.status_time.data());
     write_strings(g, "message", r.status_message);
   }
+  if (r.checkpoint.present) {
+    const Checkpoint& c = r.checkpoint;
+    Handle g = create_group(file, "checkpoint");
+    write_scalar_attribute<std::int64_t>(g, "samples_done", H5T_STD_I64LE, H5T_NATIVE_INT64, c.samples_done);
+    write_doubles(g, "energy0", {c.energy0.size()}, c.energy0.data());
+    write_dataset(g, "stopped", {c.stopped.size()}, H5T_STD_I32LE, H5T_NATIVE_INT, c.stopped.data());
+    write_strings(g, "blob_names", c.blob_names);
+    Handle blobs = create_group(g, "blobs");
+    for (std::size_t b = 0; b < c.blobs.size(); ++b)
+      write_dataset(blobs, std::to_string(b), {c.blobs[b].size()}, H5T_STD_U8LE, H5T_NATIVE_UCHAR,
+                    c.blobs[b].data());
+  }
   if (!file.close()) fail("cannot close (flush) the file");
 }
 
@@ -645,6 +657,27 @@ RunResults read_file(const std::string& path) {
   r.status_step = read_vector<std::int64_t>(file, "/status/step", m, H5T_NATIVE_INT64);
   r.status_time = read_vector<double>(file, "/status/time", m, H5T_NATIVE_DOUBLE);
   r.status_message = read_strings(file, "/status/message", m);
+
+  if (has_group(file, "checkpoint")) {
+    Checkpoint& c = r.checkpoint;
+    c.present = true;
+    Handle g = group_handle(H5Gopen2(file, "checkpoint", H5P_DEFAULT), "cannot open /checkpoint");
+    Handle a = attribute_handle(H5Aopen(g, "samples_done", H5P_DEFAULT), "cannot open /checkpoint samples_done");
+    check(H5Aread(a, H5T_NATIVE_INT64, &c.samples_done), "cannot read /checkpoint samples_done");
+    c.energy0 = read_vector<double>(file, "/checkpoint/energy0", m, H5T_NATIVE_DOUBLE);
+    c.stopped = read_vector<int>(file, "/checkpoint/stopped", m, H5T_NATIVE_INT);
+    hsize_t blob_count = 0;
+    {
+      Handle dset = open_dataset(file, "/checkpoint/blob_names");
+      Handle space = space_handle(H5Dget_space(dset), "cannot read the shape of /checkpoint/blob_names");
+      const auto dims = dims_of(space, "/checkpoint/blob_names");
+      if (dims.size() != 1) throw Failure("/checkpoint/blob_names is not 1-D");
+      blob_count = dims[0];
+    }
+    c.blob_names = read_strings(file, "/checkpoint/blob_names", blob_count);
+    for (std::size_t b = 0; b < c.blob_names.size(); ++b)
+      c.blobs.push_back(read_array<unsigned char>(file, "/checkpoint/blobs/" + std::to_string(b), 1, H5T_NATIVE_UCHAR).data);
+  }
   return r;
 }
 

@@ -33,6 +33,17 @@ struct MemberTable {
   std::size_t size() const { return v_i.size(); }
 };
 
+// Everything a resumed run needs beyond the results so far: the device state of each batch,
+// byte for byte (so a resumed run is bitwise the uninterrupted one), and the run loop's own.
+struct Checkpoint {
+  bool present = false;
+  std::int64_t samples_done = 0;           // sample index the run continues from
+  std::vector<double> energy0;             // E(0) per member
+  std::vector<int> stopped;                // members taken out (unstable)
+  std::vector<std::string> blob_names;     // "batch0/r0", ...
+  std::vector<std::vector<unsigned char>> blobs;
+};
+
 struct RunResults {
   MemberTable members;
 
@@ -63,6 +74,9 @@ struct RunResults {
   std::vector<std::int64_t> status_step;
   std::vector<double> status_time;
   std::vector<std::string> status_message;
+
+  // /checkpoint: only in files of unfinished runs (periodic, interrupted).
+  Checkpoint checkpoint;
 
   // Root attributes.
   std::string chainsim_version, git_revision, kokkos_version, backend, scene_text;

@@ -31,6 +31,29 @@ MemberTable member_table(const Scene& scene) {
   return t;
 }
 
+// Copies what the kernels observed per grain (peaks, pulse) from the batches into the results.
+void collect_grain_observers(const Scene& scene, std::vector<std::unique_ptr<Batch>>& batches, RunResults& res) {
+  auto gather = [&](Table& a, Table& b, auto fetch, bool skip_unfound) {
+    std::vector<double> x, y;
+    for (auto& batch : batches) {
+      fetch(*batch, x, y);
+      for (std::size_t j = 0; j < batch->members.size(); ++j) {
+        const int m = batch->members[j];
+        for (int i = 0; i < scene.members[m].grains; ++i) {
+          const std::size_t k = j * batch->max_grains + i;
+          const bool unfound = skip_unfound && y[k] < 0;  // never found: NaN in the output
+          a(m, i) = unfound ? NAN : x[k];
+          b(m, i) = unfound ? NAN : y[k];
+        }
+      }
+    }
+  };
+  if (res.has_peaks)
+    gather(res.peak_value, res.peak_time, [](Batch& b, auto& v, auto& t) { b.peaks(v, t); }, true);
+  if (res.has_pulse)
+    gather(res.max_compression, res.pulse_displacement, [](Batch& b, auto& c, auto& d) { b.pulse(c, d); }, false);
+}
+
 template <class ExecSpace>
 RunResults run_with(const Scene& scene, const RunOptions& options, const std::string& backend) {
   using clock = std::chrono::steady_clock;
@@ -41,11 +64,11 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   const std::vector<double> times = sample_times(scene);
   const std::size_t S = times.size() + 1;  // + t = 0
   const auto& obs = scene.observe;
+  const std::size_t K = obs.snapshots.size();
 
   RunResults res;
   res.members = member_table(scene);
   res.scene_text = scene.text;
-  stamp_provenance(res, backend);
   res.has_peaks = obs.leading_peak;
   if (res.has_peaks) res.peak_value = res.peak_time = Table(M, n_max, NAN);
   res.has_pulse = obs.pulse;
@@ -55,7 +78,6 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   res.has_front = obs.front;
   if (obs.front) res.front_time = res.front_grain = res.window_grains = Table(M, S, NAN);
   res.snapshot_request = obs.snapshots;
-  const std::size_t K = obs.snapshots.size();
   res.snapshot_time = Table(M, K, NAN);
   res.snapshot_velocity.assign(M * K * n_max, NAN);
   res.snapshot_displacement.assign(M * K * n_max, NAN);
@@ -65,11 +87,32 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   res.status_message.assign(M, "running");
 
   auto batches = make_batches<ExecSpace>(scene);
-  std::vector<bool> stopped(M, false);
+  std::vector<int> stopped(M, 0);
   std::vector<double> energy0(M, 0.0);
   std::vector<std::int64_t> steps(M, 0);
   std::vector<int> windows(M, 0);
-  double grain_steps = 0;
+  double grain_steps = 0, wall_before = 0;
+  std::size_t first_sample = 0;
+
+  if (options.resume) {
+    const RunResults& from = *options.resume;
+    const Checkpoint& c = from.checkpoint;
+    if (!c.present) throw std::runtime_error("resume: the file holds no checkpoint");
+    if (from.scene_text != scene.text)
+      throw std::invalid_argument("resume: the scene differs from the one the checkpoint was made with");
+    if (from.member_count() != M || c.energy0.size() != M || c.stopped.size() != M)
+      throw std::runtime_error("resume: the checkpoint does not match the scene's members");
+    res = from;
+    res.checkpoint = Checkpoint{};
+    energy0 = c.energy0;
+    stopped = c.stopped;
+    first_sample = std::size_t(c.samples_done);
+    grain_steps = from.grain_steps;
+    wall_before = from.wall_seconds;
+    for (std::size_t b = 0; b < batches.size(); ++b)
+      batches[b]->load("batch" + std::to_string(b) + "/", c.blob_names, c.blobs);
+  }
+  stamp_provenance(res, backend);
 
   auto gather_progress = [&]() {
     std::vector<std::int64_t> s;
@@ -80,7 +123,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
     }
   };
 
-  // Sample: health, energy and front for every member; snapshots when one is due.
+  // Sample: health, energy and front for every member.
   auto observe = [&](std::size_t sample) {
     std::vector<MemberProbe> probes;
     for (auto& b : batches) {
@@ -92,7 +135,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
         const double t = double(steps[m]) * spec.dt;
         const MemberProbe& pr = probes[j];
         auto stop = [&](Status code, const std::string& why) {
-          stopped[m] = true;
+          stopped[m] = 1;
           res.status_code[m] = int(code);
           res.status_step[m] = steps[m];
           res.status_time[m] = t;
@@ -110,9 +153,15 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
         }
         if (obs.energy) {
           if (sample == 0) energy0[m] = pr.energy;
+          const double drift = energy0[m] > 0 ? (pr.energy - energy0[m]) / energy0[m] : pr.energy - energy0[m];
+          if (!(std::abs(drift) <= scene.run.max_energy_drift)) {
+            stop(Status::EnergyDrift, fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})",
+                                                  drift, scene.run.max_energy_drift, steps[m], t));
+            continue;
+          }
           res.energy_time(m, sample) = t;
           res.energy_total(m, sample) = pr.energy;
-          res.energy_drift(m, sample) = energy0[m] > 0 ? (pr.energy - energy0[m]) / energy0[m] : pr.energy - energy0[m];
+          res.energy_drift(m, sample) = drift;
         }
         if (obs.front) {
           res.front_time(m, sample) = t;
@@ -142,22 +191,47 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
     }
   };
 
+  auto wall = [&]() { return wall_before + std::chrono::duration<double>(clock::now() - start).count(); };
+
+  // The results so far plus the state to continue from; `samples_done` samples are finished.
+  auto checkpoint = [&](std::size_t samples_done) {
+    collect_grain_observers(scene, batches, res);
+    res.complete = false;
+    res.grain_steps = grain_steps;
+    res.wall_seconds = wall();
+    Checkpoint& c = res.checkpoint;
+    c = Checkpoint{};
+    c.present = true;
+    c.samples_done = std::int64_t(samples_done);
+    c.energy0 = energy0;
+    c.stopped = stopped;
+    for (std::size_t b = 0; b < batches.size(); ++b) batches[b]->save("batch" + std::to_string(b) + "/", c.blob_names, c.blobs);
+    for (std::size_t m = 0; m < M; ++m)
+      if (!stopped[m]) {
+        res.status_step[m] = steps[m];
+        res.status_time[m] = double(steps[m]) * scene.members[m].dt;
+      }
+  };
+
   gather_progress();
-  observe(0);
-  take_snapshots(0.0);
+  if (first_sample == 0) {
+    observe(0);
+    take_snapshots(0.0);
+  }
   RunProgress progress;
   progress.t_end = scene.run.t_end;
   progress.members = int(M);
   bool interrupted = false;
-  for (std::size_t s = 0; s < times.size(); ++s) {
+  double last_checkpoint_time = first_sample ? times[first_sample - 1] : 0.0, last_checkpoint_wall = wall();
+  for (std::size_t s = first_sample; s < times.size(); ++s) {
+    const auto before_steps = steps;
+    const auto before_windows = windows;
     for (auto& b : batches) {
       std::vector<std::int64_t> targets;
       for (int m : b->members)
         targets.push_back(stopped[m] ? steps[m] : std::llround(times[s] / scene.members[m].dt));
       b->advance(targets);
     }
-    const auto before_steps = steps;
-    const auto before_windows = windows;
     gather_progress();
     for (std::size_t m = 0; m < M; ++m)  // the window grows within a launch: count its mean
       grain_steps += double(steps[m] - before_steps[m]) * 0.5 * (before_windows[m] + windows[m]);
@@ -166,43 +240,26 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
 
     progress.time = times[s];
     progress.grain_steps = grain_steps;
-    progress.wall_seconds = std::chrono::duration<double>(clock::now() - start).count();
-    progress.failed = int(std::count(stopped.begin(), stopped.end(), true));
+    progress.wall_seconds = wall();
+    progress.failed = int(std::count(stopped.begin(), stopped.end(), 1));
     progress.finished = s + 1 == times.size() ? int(M) - progress.failed : 0;
     if (options.on_sample && !options.on_sample(progress)) {
       interrupted = s + 1 < times.size();
+      if (interrupted) checkpoint(s + 1);
       break;
+    }
+    const bool due = (options.checkpoint_every > 0 && times[s] - last_checkpoint_time >= options.checkpoint_every * (1 - 1e-12)) ||
+                     (options.checkpoint_wall_seconds > 0 && wall() - last_checkpoint_wall >= options.checkpoint_wall_seconds);
+    if (due && options.on_checkpoint && s + 1 < times.size()) {
+      checkpoint(s + 1);
+      options.on_checkpoint(res);
+      res.checkpoint = Checkpoint{};
+      last_checkpoint_time = times[s];
+      last_checkpoint_wall = wall();
     }
   }
 
-  if (obs.leading_peak) {
-    std::vector<double> value, time;
-    for (auto& b : batches) {
-      b->peaks(value, time);
-      for (std::size_t j = 0; j < b->members.size(); ++j) {
-        const int m = b->members[j];
-        for (int i = 0; i < scene.members[m].grains; ++i) {
-          const double t = time[j * b->max_grains + i];
-          if (t < 0) continue;  // never found: NaN in the output
-          res.peak_value(m, i) = value[j * b->max_grains + i];
-          res.peak_time(m, i) = t;
-        }
-      }
-    }
-  }
-  if (obs.pulse) {
-    std::vector<double> compression, displacement;
-    for (auto& b : batches) {
-      b->pulse(compression, displacement);
-      for (std::size_t j = 0; j < b->members.size(); ++j) {
-        const int m = b->members[j];
-        for (int i = 0; i < scene.members[m].grains; ++i) {
-          res.max_compression(m, i) = compression[j * b->max_grains + i];
-          res.pulse_displacement(m, i) = displacement[j * b->max_grains + i];
-        }
-      }
-    }
-  }
+  collect_grain_observers(scene, batches, res);
   for (std::size_t m = 0; m < M; ++m) {
     if (stopped[m]) continue;
     res.status_step[m] = steps[m];
@@ -212,7 +269,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   }
   res.complete = !interrupted;
   res.grain_steps = grain_steps;
-  res.wall_seconds = std::chrono::duration<double>(clock::now() - start).count();
+  res.wall_seconds = wall();
   return res;
 }
 

@@ -16,8 +16,15 @@ struct RunProgress {
 };
 
 struct RunOptions {
-  // Called after every sample; return false to stop the run early (results stay consistent).
+  // Called after every sample; return false to stop the run early (results stay consistent,
+  // marked incomplete, with a checkpoint to resume from).
   std::function<bool(const RunProgress&)> on_sample;
+  // Periodic checkpoints: every `checkpoint_every` of simulated time and/or every
+  // `checkpoint_wall_seconds` of wall time (0: off), handed to on_checkpoint (which writes them).
+  double checkpoint_every = 0, checkpoint_wall_seconds = 0;
+  std::function<void(const RunResults&)> on_checkpoint;
+  // Continue from this file's checkpoint instead of starting at t = 0.
+  const RunResults* resume = nullptr;
 };
 
 // Runs the scene on the default execution space of this build.

@@ -112,7 +112,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"kick", {"v_i"}},
       {"integrator", {"method", "dt", "precision"}},
       {"run", {"t_end", "sample_every", "active_window", "window_margin", "window_tolerance",
-               "max_members"}},
+               "max_members", "max_energy_drift", "checkpoint_every", "checkpoint_wall_seconds"}},
       {"observe", {"leading_peak", "energy", "front", "pulse", "snapshots", "peak_threshold"}},
       {"output", {"path"}},
   };
@@ -349,6 +349,13 @@ Scene parse_scene(const std::string& text, const std::string& origin,
   run.window_tolerance = read.number("run", "window_tolerance", run.window_tolerance);
   if (!(run.window_tolerance > 0 && run.window_tolerance < 1))
     fail("run.window_tolerance", fmt::format("{}", run.window_tolerance), "must lie in (0, 1)");
+  run.max_energy_drift = read.number("run", "max_energy_drift", run.max_energy_drift);
+  if (!(run.max_energy_drift > 0)) fail("run.max_energy_drift", fmt::format("{}", run.max_energy_drift), "must be > 0");
+  run.checkpoint_every = read.number("run", "checkpoint_every", run.checkpoint_every);
+  if (!(run.checkpoint_every >= 0)) fail("run.checkpoint_every", fmt::format("{}", run.checkpoint_every), "must be >= 0 (0: off)");
+  run.checkpoint_wall_seconds = read.number("run", "checkpoint_wall_seconds", run.checkpoint_wall_seconds);
+  if (!(run.checkpoint_wall_seconds >= 0))
+    fail("run.checkpoint_wall_seconds", fmt::format("{}", run.checkpoint_wall_seconds), "must be >= 0 (0: off)");
   for (const auto& m : scene.members)
     if (m.dt >= run.t_end)
       fail("integrator.dt", fmt::format("{}", m.dt), fmt::format("must be smaller than run.t_end = {}", run.t_end));

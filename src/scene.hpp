@@ -31,6 +31,9 @@ struct RunSpec {
   int window_margin = 16;
   double window_tolerance = 1e-20;  // relative to v_i dt
   long max_members = 100000;
+  double max_energy_drift = 1e-2;   // |E(t) - E(0)| / E(0) beyond this stops a member (energy observer)
+  double checkpoint_every = 0;      // simulated time between checkpoints (0: off)
+  double checkpoint_wall_seconds = 60;  // wall time between checkpoints (0: off)
 };
 
 struct ObserveSpec {

@@ -81,6 +81,7 @@ add_library(chainsim_core STATIC
   src/run.cpp
   src/hdf5_file.cpp
   src/info.cpp
+  src/analysis.cpp
 )
 target_include_directories(chainsim_core PUBLIC src ${PROJECT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
 target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 chainsim_flags)

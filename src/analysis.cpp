@@ -1,0 +1,792 @@
+// Power-law analysis of a run; what is measured and how is documented in analysis.hpp.
+#include "analysis.hpp"
+
+#include <fmt/format.h>
+#include <hdf5.h>
+
+#include <algorithm>
+#include <limits>
+#include <map>
+#include <ostream>
+#include <stdexcept>
+#include <tuple>
+#include <utility>
+
+#include "chainsim_config.hpp"
+#include "hdf5_file.hpp"
+
+namespace chainsim {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return kNaN;
+  const std::size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + h, v.end());
+  const double hi = v[h];
+  if (v.size() % 2) return hi;
+  return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + h));
+}
+
+std::vector<LocalExponent> octaves(const std::vector<double>& q, int n_start, int limit) {
+  std::vector<LocalExponent> out;
+  for (int a = std::max(n_start, 1); 2 * a <= limit; a *= 2) {
+    const PowerLawFit f = fit_depth(q, a, 2 * a);
+    if (!f.ok()) continue;
+    out.push_back({a, 2 * a, f.exponent, f.exponent_error});
+  }
+  return out;
+}
+
+DepthLaw depth_law(const std::string& name, const std::string& unit, const std::vector<double>& q,
+                   int n_min, int n_max, int limit) {
+  DepthLaw law;
+  law.name = name;
+  law.unit = unit;
+  law.fit = fit_depth(q, n_min, n_max);
+  law.local = octaves(q, n_min, limit);
+  if (!law.local.empty()) {
+    double lo = law.local.front().exponent, hi = lo;
+    for (const auto& l : law.local) lo = std::min(lo, l.exponent), hi = std::max(hi, l.exponent);
+    law.local_spread = hi - lo;
+  }
+  if (!law.fit.ok()) {
+    law.verdict = "no data";
+  } else if (law.local.size() < 2) {
+    law.verdict = fmt::format("exponent {:.3f}; window too short to judge the drift", law.fit.exponent);
+  } else {
+    law.power_law = law.local_spread <= kPowerLawSpread;
+    const auto& a = law.local.front();
+    const auto& b = law.local.back();
+    law.verdict = law.power_law
+                      ? fmt::format("power law, exponent {:.3f} (local exponents within {:.3f})",
+                                    law.fit.exponent, law.local_spread)
+                      : fmt::format("not a single power law: local exponent {:.3f} at n = {}-{}, {:.3f} at n = {}-{}",
+                                    a.exponent, a.n_min, a.n_max, b.exponent, b.n_min, b.n_max);
+  }
+  return law;
+}
+
+// The leading positive lobe of a velocity profile v[0..grains): peak index and sum over the lobe.
+// The front is the deepest grain above 1% of the largest velocity; the peak the first maximum
+// above it; the lobe runs up from the peak while v falls and stays positive, and down while v > 0.
+bool leading_lobe(const double* v, int grains, int& peak, double& sum) {
+  double vmax = 0;
+  for (int i = 0; i < grains; ++i)
+    if (std::isfinite(v[i])) vmax = std::max(vmax, v[i]);
+  if (!(vmax > 0)) return false;
+  int j = -1;
+  for (int i = grains - 1; i >= 0; --i)
+    if (v[i] > 1e-2 * vmax) {
+      j = i;
+      break;
+    }
+  if (j < 0) return false;
+  while (j > 0 && v[j - 1] >= v[j]) --j;
+  peak = j;
+  int lo = j, hi = j;
+  while (lo > 0 && v[lo - 1] > 0 && v[lo - 1] <= v[lo]) --lo;
+  while (hi + 1 < grains && v[hi + 1] > 0) ++hi;
+  sum = 0;
+  for (int i = lo; i <= hi; ++i) sum += v[i];
+  return true;
+}
+
+void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o, MemberAnalysis& a) {
+  const MemberTable& mt = r.members;
+  a.index = int(m);
+  a.v_i = mt.v_i[m];
+  a.p = mt.p[m];
+  a.gravity = mt.gravity[m];
+  a.eta = mt.eta[m];
+  a.mass = mt.mass[m];
+  a.grains = int(mt.grains[m]);
+  a.horizontal = !(a.gravity > 0);
+  const int N = a.grains;
+  a.speed_profile.assign(N, kNaN);
+  a.length_profile.assign(N, kNaN);
+
+  if (!r.has_peaks) {
+    a.status = "no /peaks in the file (run with observe.leading_peak = true)";
+    a.regime = "unknown";
+    return;
+  }
+  if (!(a.v_i > 0)) {
+    a.status = "not kicked (v_i = 0)";
+    a.regime = "none";
+    return;
+  }
+  std::vector<double> peak(N), time(N), psi(N, kNaN);
+  int deepest = 0;
+  for (int i = 0; i < N; ++i) {
+    peak[i] = r.peak_value(m, i);
+    time[i] = r.peak_time(m, i);
+    if (std::isfinite(peak[i])) deepest = i + 1;
+    if (r.has_pulse) psi[i] = r.pulse_displacement(m, i);
+  }
+  a.usable_depth = std::min(deepest, std::max(1, int(std::floor(0.95 * N))));
+  const int usable = a.usable_depth;
+
+  a.n_max = std::min(o.n_max, usable);
+  a.n_min = o.n_min;
+  if (!o.window_set && a.n_max < 2 * a.n_min) a.n_min = std::max(2, a.n_max / 4);
+  a.status = a.n_max - a.n_min >= 2 ? "ok"
+                                    : fmt::format("the leading peak reaches only grain {}: window [{}, {}] too short",
+                                                  usable, a.n_min, a.n_max);
+
+  a.peak = fit_depth(peak, a.n_min, a.n_max);
+  const int mid = int(std::lround(std::sqrt(double(a.n_min) * a.n_max)));
+  const PowerLawFit lower = fit_depth(peak, a.n_min, mid), upper = fit_depth(peak, mid, a.n_max);
+  if (lower.ok() && upper.ok()) a.systematic = 0.5 * std::abs(upper.exponent - lower.exponent);
+  a.local = octaves(peak, a.n_min, usable);
+
+  // Speed and pulse length, grain by grain.
+  for (int n = 1; n <= usable; ++n) {
+    const int h = std::max(2, n / 20);
+    if (n - h < 1 || n + h > usable) continue;
+    const double dt = time[n + h - 1] - time[n - h - 1];
+    if (std::isfinite(dt) && dt > 0) a.speed_profile[n - 1] = 2.0 * h / dt;
+  }
+  for (int i = 0; i < usable; ++i) {
+    const double c = a.speed_profile[i];
+    if (std::isfinite(c) && std::isfinite(psi[i]) && psi[i] > 0 && peak[i] > 0)
+      a.length_profile[i] = c * psi[i] / peak[i];
+  }
+  a.speed = depth_law("speed", "grains per unit time", a.speed_profile, a.n_min, a.n_max, usable);
+  a.pulse_length = depth_law("pulse_length", "grains", a.length_profile, a.n_min, a.n_max, usable);
+  a.displacement = depth_law("displacement", "length (diameter = 100)", psi, a.n_min, a.n_max, usable);
+  a.peak_velocity = depth_law("peak_velocity", "velocity", peak, a.n_min, a.n_max, usable);
+
+  // Snapshots: the leading lobe's width against W(n) where the lobe sits.
+  const std::size_t K = r.snapshot_request.size(), NM = r.max_grains();
+  for (std::size_t k = 0; k < K && NM > 0; ++k) {
+    if (!std::isfinite(r.snapshot_time(m, k)) || r.snapshot_velocity.size() < (m * K + k + 1) * NM) continue;
+    const double* v = r.snapshot_velocity.data() + (m * K + k) * NM;
+    int pk = 0;
+    double sum = 0;
+    if (!leading_lobe(v, N, pk, sum) || pk + 1 < a.n_min || pk + 1 > usable) continue;
+    a.width_checks.push_back({r.snapshot_time(m, k), pk + 1, sum / v[pk], a.length_profile[pk]});
+  }
+
+  if (a.horizontal) {
+    a.regime = "horizontal (no gravity)";
+    SolitaryWave& s = a.solitary;
+    std::vector<double> tt, nn;
+    double sum = 0, lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    int count = 0;
+    for (int n = a.n_min; n <= a.n_max; ++n) {
+      if (!std::isfinite(time[n - 1]) || !std::isfinite(peak[n - 1])) continue;
+      tt.push_back(time[n - 1]);
+      nn.push_back(n);
+      sum += peak[n - 1];
+      lo = std::min(lo, peak[n - 1]);
+      hi = std::max(hi, peak[n - 1]);
+      ++count;
+    }
+    if (count >= 3) {
+      // n = n0 + c t, least squares.
+      double mt_ = 0, mn = 0;
+      for (int i = 0; i < count; ++i) mt_ += tt[i], mn += nn[i];
+      mt_ /= count, mn /= count;
+      double stt = 0, stn = 0;
+      for (int i = 0; i < count; ++i) stt += (tt[i] - mt_) * (tt[i] - mt_), stn += (tt[i] - mt_) * (nn[i] - mn);
+      s.speed = stn / stt;
+      double ssr = 0;
+      for (int i = 0; i < count; ++i) {
+        const double e = nn[i] - mn - s.speed * (tt[i] - mt_);
+        ssr += e * e;
+      }
+      s.speed_error = std::sqrt(ssr / (count - 2) / stt);
+      s.peak_velocity = sum / count;
+      s.peak_ratio = s.peak_velocity / a.v_i;
+      s.peak_variation = (hi - lo) / s.peak_velocity;
+    }
+    // psi behind the pulse: the latest snapshot whose pulse has left 40 grains behind it.
+    for (std::size_t k = K; k-- > 0 && NM > 0;) {
+      if (!std::isfinite(r.snapshot_time(m, k))) continue;
+      const double* v = r.snapshot_velocity.data() + (m * K + k) * NM;
+      const double* d = r.snapshot_displacement.data() + (m * K + k) * NM;
+      int pk = 0;
+      double lobe = 0;
+      if (!leading_lobe(v, N, pk, lobe) || pk < a.n_min + 40 || pk + 1 > usable) continue;
+      s.displacement = median(std::vector<double>(d + pk - 30, d + pk - 10));
+      break;
+    }
+    if (!std::isfinite(s.displacement)) {
+      std::vector<double> found;
+      for (int n = a.n_min; n <= a.n_max; ++n) found.push_back(psi[n - 1]);
+      s.displacement = median(found);
+    }
+    s.width = s.speed * s.displacement / s.peak_velocity;
+    return;
+  }
+
+  // Regime, paper Eq. 7 / 9: the largest compression ratio of each contact.
+  if (!r.has_pulse) {
+    a.regime = "unknown (run with observe.pulse = true)";
+    return;
+  }
+  auto ratio = [&](int n) { return r.max_compression(m, n - 1); };  // contact n, 1-based
+  const int contacts = std::min(usable, N - 1);
+  std::vector<double> top;
+  for (int n = o.top_first; n <= std::min(o.top_last, contacts); ++n) top.push_back(ratio(n));
+  if (top.empty()) {
+    a.regime = "unknown (pulse too short)";
+  } else {
+    a.top_ratio = median(top);
+    a.top_ratio_min = *std::min_element(top.begin(), top.end());
+    a.top_ratio_max = *std::max_element(top.begin(), top.end());
+    a.regime = a.top_ratio_min > 1 ? "quasisolitary" : a.top_ratio_max < 1 ? "oscillatory" : "crossover";
+  }
+  if (contacts >= 1 && ratio(1) < 1) {
+    a.crossover_note = "ratio below 1 from contact 1 (n_c < 1)";
+    a.quasisolitary_fraction = 0;
+  } else {
+    for (int n = 2; n <= contacts; ++n) {
+      const double r0 = ratio(n - 1), r1 = ratio(n);
+      if (!(r1 < 1)) continue;
+      if (r1 > 0 && r0 > 0)
+        a.crossover_depth = std::exp(std::log(n - 1.0) + std::log(r0) / (std::log(r0) - std::log(r1)) *
+                                                              (std::log(double(n)) - std::log(n - 1.0)));
+      else
+        a.crossover_depth = n - 1 + (r0 - 1) / (r0 - r1);
+      break;
+    }
+    if (std::isfinite(a.crossover_depth)) {
+      a.quasisolitary_fraction = std::clamp(std::log(a.crossover_depth / a.n_min) / std::log(double(a.n_max) / a.n_min), 0.0, 1.0);
+    } else if (contacts >= 1) {
+      a.crossover_note = fmt::format("ratio above 1 down to contact {}", contacts);
+      a.quasisolitary_fraction = 1;
+    }
+  }
+}
+
+using ChainKey = std::tuple<double, double, double, double>;  // p, eta, mass, gravity
+
+// ---------------------------------------------------------------------------------------------
+// JSON
+
+std::string json_number(double x) {
+  if (!std::isfinite(x)) return "null";
+  return fmt::format("{:.10g}", x);
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (char ch : s) {
+    switch (ch) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(ch) < 0x20) out += fmt::format("\\u{:04x}", int(ch));
+        else out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+std::string json_fit(const PowerLawFit& f) {
+  return fmt::format(R"({{"exponent": {}, "exponent_stderr": {}, "prefactor": {}, "r2": {}, "points": {}}})",
+                     json_number(f.exponent), json_number(f.exponent_error), json_number(f.prefactor),
+                     json_number(f.r2), f.points);
+}
+
+std::string json_local(const std::vector<LocalExponent>& local) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < local.size(); ++i)
+    s += fmt::format(R"({}{{"n_min": {}, "n_max": {}, "exponent": {}, "exponent_stderr": {}}})", i ? ", " : "",
+                     local[i].n_min, local[i].n_max, json_number(local[i].exponent),
+                     json_number(local[i].exponent_error));
+  return s + "]";
+}
+
+std::string json_law(const DepthLaw& l) {
+  return fmt::format(
+      R"({{"exponent": {}, "exponent_stderr": {}, "r2": {}, "unit": {}, "power_law": {}, "local_spread": {}, "verdict": {}, "local_exponents": {}}})",
+      json_number(l.fit.exponent), json_number(l.fit.exponent_error), json_number(l.fit.r2), json_string(l.unit),
+      l.power_law ? "true" : "false", json_number(l.local_spread), json_string(l.verdict), json_local(l.local));
+}
+
+std::string json_scaling(const ChainScaling& c) {
+  std::string members = "[";
+  for (std::size_t i = 0; i < c.members.size(); ++i) members += (i ? ", " : "") + std::to_string(c.members[i]);
+  members += "]";
+  return fmt::format(R"({{"relation": {}, "p": {}, "eta": {}, "mass": {}, "gravity": {}, "fit": {}, "expected": {}, "members": {}}})",
+                     json_string(c.relation), json_number(c.p), json_number(c.eta), json_number(c.mass),
+                     json_number(c.gravity), json_fit(c.fit), json_number(c.expected), members);
+}
+
+std::string fmt_or_dash(double x, const char* spec) {
+  return std::isfinite(x) ? fmt::format(spec, x) : std::string("-");
+}
+
+// ---------------------------------------------------------------------------------------------
+// HDF5
+
+struct Quiet {
+  H5E_auto2_t func = nullptr;
+  void* data = nullptr;
+  Quiet() {
+    H5Eget_auto2(H5E_DEFAULT, &func, &data);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+  ~Quiet() { H5Eset_auto2(H5E_DEFAULT, func, data); }
+};
+
+// One hid_t with its closer.
+struct Id {
+  hid_t id = H5I_INVALID_HID;
+  herr_t (*close)(hid_t) = nullptr;
+  Id(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
+  Id(const Id&) = delete;
+  Id& operator=(const Id&) = delete;
+  ~Id() {
+    if (id >= 0) close(id);
+  }
+  operator hid_t() const { return id; }  // NOLINT
+};
+
+class Writer {
+ public:
+  explicit Writer(std::string path) : path_(std::move(path)) {}
+
+  [[noreturn]] void fail(const std::string& what) const { throw FileError(path_ + ": " + what); }
+  void check(herr_t s, const std::string& what) const {
+    if (s < 0) fail(what);
+  }
+  hid_t checked(hid_t id, const std::string& what) const {
+    if (id < 0) fail(what);
+    return id;
+  }
+
+  hid_t group(hid_t loc, const std::string& name) const {
+    return checked(H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "cannot create group " + name);
+  }
+
+  void doubles(hid_t loc, const std::string& name, const std::vector<hsize_t>& dims, const std::vector<double>& v) const {
+    hsize_t total = 1;
+    for (hsize_t d : dims) total *= d;
+    if (total != v.size()) fail("internal: " + name + " has the wrong size");
+    Id space(checked(H5Screate_simple(int(dims.size()), dims.data(), nullptr), "cannot create dataspace"), H5Sclose);
+    // Per-grain tables are chunked by member and compressed; a replaced /analysis is not reclaimed
+    // by HDF5 (h5repack does), so keep each one small.
+    Id dcpl(checked(H5Pcreate(H5P_DATASET_CREATE), "cannot create dataset properties"), H5Pclose);
+    if (dims.size() == 2 && dims[0] > 0 && dims[1] >= 64) {
+      const hsize_t chunk[2] = {1, dims[1]};
+      check(H5Pset_chunk(dcpl, 2, chunk), "cannot set chunking");
+      if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) {
+        check(H5Pset_shuffle(dcpl), "cannot set shuffle filter");
+        check(H5Pset_deflate(dcpl, 4), "cannot set deflate filter");
+      }
+    }
+    Id dset(checked(H5Dcreate2(loc, name.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+                    "cannot create " + name),
+            H5Dclose);
+    if (total > 0) check(H5Dwrite(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), "cannot write " + name);
+  }
+
+  void strings(hid_t loc, const std::string& name, const std::vector<std::string>& v) const {
+    Id type(string_type(), H5Tclose);
+    const hsize_t n = v.size();
+    Id space(checked(H5Screate_simple(1, &n, nullptr), "cannot create dataspace"), H5Sclose);
+    Id dset(checked(H5Dcreate2(loc, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                    "cannot create " + name),
+            H5Dclose);
+    std::vector<const char*> ptr;
+    for (const auto& s : v) ptr.push_back(s.c_str());
+    if (n > 0) check(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptr.data()), "cannot write " + name);
+  }
+
+  void string_attribute(hid_t loc, const char* name, const std::string& value) const {
+    Id type(string_type(), H5Tclose);
+    Id space(checked(H5Screate(H5S_SCALAR), "cannot create dataspace"), H5Sclose);
+    Id attr(checked(H5Acreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT), std::string("cannot create attribute ") + name),
+            H5Aclose);
+    const char* ptr = value.c_str();
+    check(H5Awrite(attr, type, &ptr), std::string("cannot write attribute ") + name);
+  }
+
+ private:
+  hid_t string_type() const {
+    const hid_t t = checked(H5Tcopy(H5T_C_S1), "cannot create string type");
+    if (H5Tset_size(t, H5T_VARIABLE) < 0 || H5Tset_cset(t, H5T_CSET_UTF8) < 0) {
+      H5Tclose(t);
+      fail("cannot create string type");
+    }
+    return t;
+  }
+  std::string path_;
+};
+
+// A member x L table of local exponents, NaN-padded; `field` 0: n_min, 1: n_max, 2: exponent, 3: error.
+std::vector<double> local_table(const std::vector<const std::vector<LocalExponent>*>& rows, std::size_t L, int field) {
+  std::vector<double> t(rows.size() * L, kNaN);
+  for (std::size_t m = 0; m < rows.size(); ++m)
+    for (std::size_t j = 0; j < rows[m]->size() && j < L; ++j) {
+      const LocalExponent& e = (*rows[m])[j];
+      t[m * L + j] = field == 0 ? e.n_min : field == 1 ? e.n_max : field == 2 ? e.exponent : e.exponent_error;
+    }
+  return t;
+}
+
+void write_locals(const Writer& w, hid_t loc, const std::vector<const std::vector<LocalExponent>*>& rows) {
+  std::size_t L = 0;
+  for (const auto* r : rows) L = std::max(L, r->size());
+  const std::vector<hsize_t> dims{rows.size(), L};
+  w.doubles(loc, "local_n_min", dims, local_table(rows, L, 0));
+  w.doubles(loc, "local_n_max", dims, local_table(rows, L, 1));
+  w.doubles(loc, "local_exponent", dims, local_table(rows, L, 2));
+  w.doubles(loc, "local_exponent_stderr", dims, local_table(rows, L, 3));
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+PowerLawFit fit_power_law(const std::vector<double>& x, const std::vector<double>& y) {
+  PowerLawFit f;
+  std::vector<double> lx, ly;
+  for (std::size_t i = 0; i < x.size() && i < y.size(); ++i)
+    if (std::isfinite(x[i]) && std::isfinite(y[i]) && x[i] > 0 && y[i] > 0) {
+      lx.push_back(std::log(x[i]));
+      ly.push_back(std::log(y[i]));
+    }
+  const std::size_t n = lx.size();
+  f.points = int(n);
+  if (n < 2) return f;
+  double mx = 0, my = 0;
+  for (std::size_t i = 0; i < n; ++i) mx += lx[i], my += ly[i];
+  mx /= double(n), my /= double(n);
+  double sxx = 0, sxy = 0, syy = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    sxx += (lx[i] - mx) * (lx[i] - mx);
+    sxy += (lx[i] - mx) * (ly[i] - my);
+    syy += (ly[i] - my) * (ly[i] - my);
+  }
+  if (!(sxx > 0)) return f;
+  f.exponent = sxy / sxx;
+  f.prefactor = std::exp(my - f.exponent * mx);
+  double ssr = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double e = ly[i] - my - f.exponent * (lx[i] - mx);
+    ssr += e * e;
+  }
+  f.r2 = syy > 0 ? 1 - ssr / syy : 1.0;
+  if (n > 2) f.exponent_error = std::sqrt(ssr / double(n - 2) / sxx);
+  return f;
+}
+
+PowerLawFit fit_depth(const std::vector<double>& q, int n_min, int n_max) {
+  std::vector<double> x, y;
+  for (int n = std::max(1, n_min); n <= n_max && n <= int(q.size()); ++n) {
+    x.push_back(n);
+    y.push_back(q[n - 1]);
+  }
+  return fit_power_law(x, y);
+}
+
+AnalysisOptions parse_window(const std::string& text, AnalysisOptions base) {
+  const auto colon = text.find(':');
+  auto bad = [&](const std::string& why) {
+    return std::invalid_argument(fmt::format("--window {}: {} (expected N_MIN:N_MAX, e.g. 50:1500)", text, why));
+  };
+  if (colon == std::string::npos) throw bad("no ':'");
+  long a = 0, b = 0;
+  try {
+    std::size_t used = 0;
+    const std::string sa = text.substr(0, colon), sb = text.substr(colon + 1);
+    a = std::stol(sa, &used);
+    if (used != sa.size()) throw bad("not whole numbers");
+    b = std::stol(sb, &used);
+    if (used != sb.size()) throw bad("not whole numbers");
+  } catch (const std::invalid_argument&) {
+    throw bad("not whole numbers");
+  } catch (const std::out_of_range&) {
+    throw bad("out of range");
+  }
+  if (a < 1) throw bad("N_MIN must be >= 1");
+  if (b < a + 2) throw bad("N_MAX must exceed N_MIN by at least 2");
+  if (b > 1000000000) throw bad("N_MAX too large");
+  base.n_min = int(a);
+  base.n_max = int(b);
+  base.window_set = true;
+  return base;
+}
+
+Analysis analyze(const RunResults& r, const AnalysisOptions& o) {
+  Analysis out;
+  out.options = o;
+  const std::size_t M = r.member_count();
+  out.members.resize(M);
+  for (std::size_t m = 0; m < M; ++m) analyze_member(r, m, o, out.members[m]);
+
+  // Scaling across members of one chain.
+  std::map<ChainKey, std::vector<int>> chains;
+  for (const auto& a : out.members) chains[{a.p, a.eta, a.mass, a.gravity}].push_back(a.index);
+  for (const auto& [key, idx] : chains) {
+    ChainScaling c;
+    std::tie(c.p, c.eta, c.mass, c.gravity) = key;
+    std::vector<double> x, y;
+    if (c.gravity > 0) {
+      c.relation = "crossover_depth ~ v_i^B";
+      for (int i : idx) {
+        const auto& a = out.members[i];
+        if (std::isfinite(a.crossover_depth) && a.crossover_depth >= 2) {  // n_c < 2: the kicked contact itself
+          x.push_back(a.v_i);
+          y.push_back(a.crossover_depth);
+          c.members.push_back(i);
+        }
+      }
+    } else {
+      c.relation = "speed ~ v_peak^B";
+      c.expected = (c.p - 1) / (c.p + 1);
+      for (int i : idx) {
+        const auto& s = out.members[i].solitary;
+        if (std::isfinite(s.speed) && std::isfinite(s.peak_velocity)) {
+          x.push_back(s.peak_velocity);
+          y.push_back(s.speed);
+          c.members.push_back(i);
+        }
+      }
+    }
+    if (x.size() < 2) continue;
+    c.fit = fit_power_law(x, y);
+    (c.gravity > 0 ? out.crossover : out.solitary).push_back(c);
+  }
+  return out;
+}
+
+std::string analysis_json(const Analysis& an) {
+  std::string s = fmt::format(R"({{"window_default": [20, 1500], "window_requested": [{}, {}], "top_contacts": [{}, {}], "power_law_spread": {}, "members": [)",
+                              an.options.n_min, an.options.n_max, an.options.top_first, an.options.top_last,
+                              kPowerLawSpread);
+  for (std::size_t i = 0; i < an.members.size(); ++i) {
+    const MemberAnalysis& a = an.members[i];
+    std::string checks = "[";
+    for (std::size_t k = 0; k < a.width_checks.size(); ++k) {
+      const auto& w = a.width_checks[k];
+      checks += fmt::format(R"({}{{"time": {}, "grain": {}, "snapshot_width": {}, "profile_width": {}}})", k ? ", " : "",
+                            json_number(w.time), w.grain, json_number(w.snapshot_width), json_number(w.profile_width));
+    }
+    checks += "]";
+    std::string solitary = "null";
+    if (a.horizontal)
+      solitary = fmt::format(
+          R"({{"speed": {}, "speed_stderr": {}, "peak_velocity": {}, "peak_ratio": {}, "peak_variation": {}, "displacement": {}, "width": {}}})",
+          json_number(a.solitary.speed), json_number(a.solitary.speed_error), json_number(a.solitary.peak_velocity),
+          json_number(a.solitary.peak_ratio), json_number(a.solitary.peak_variation),
+          json_number(a.solitary.displacement), json_number(a.solitary.width));
+    s += fmt::format(
+        R"({}{{"index": {}, "v_i": {}, "p": {}, "gravity": {}, "eta": {}, "grains": {}, "status": {}, "exponent": {}, "exponent_stderr": {}, "exponent_systematic": {}, "window": [{}, {}], "usable_depth": {}, "points": {}, "r2": {}, "regime": {}, "top_ratio": {}, "top_ratio_range": [{}, {}], "crossover_depth": {}, "crossover_note": {}, "quasisolitary_fraction": {}, "local_exponents": {}, "properties": {{"speed": {}, "pulse_length": {}, "displacement": {}, "peak_velocity": {}}}, "width_checks": {}, "solitary": {}}})",
+        i ? ", " : "", a.index, json_number(a.v_i), json_number(a.p), json_number(a.gravity), json_number(a.eta), a.grains,
+        json_string(a.status), json_number(a.peak.exponent), json_number(a.peak.exponent_error),
+        json_number(a.systematic), a.n_min, a.n_max, a.usable_depth, a.peak.points, json_number(a.peak.r2),
+        json_string(a.regime), json_number(a.top_ratio), json_number(a.top_ratio_min), json_number(a.top_ratio_max),
+        json_number(a.crossover_depth), json_string(a.crossover_note), json_number(a.quasisolitary_fraction),
+        json_local(a.local), json_law(a.speed), json_law(a.pulse_length), json_law(a.displacement),
+        json_law(a.peak_velocity), checks, solitary);
+  }
+  s += "], \"crossover_scaling\": [";
+  for (std::size_t i = 0; i < an.crossover.size(); ++i) s += (i ? ", " : "") + json_scaling(an.crossover[i]);
+  s += "], \"solitary_scaling\": [";
+  for (std::size_t i = 0; i < an.solitary.size(); ++i) s += (i ? ", " : "") + json_scaling(an.solitary[i]);
+  return s + "]}";
+}
+
+void print_analysis(const Analysis& an, std::ostream& os) {
+  const AnalysisOptions& o = an.options;
+  os << fmt::format("Leading velocity peak v_peak(n) ~ n^k, least squares in log-log over the window "
+                    "({}[{}, {}], clipped to the depth the peak reached);\n"
+                    "regime from the largest Delta_n/delta_n over contacts {}..{} (paper Eq. 7/9), n_c where it falls through 1.\n",
+                    o.window_set ? "" : "default ", o.n_min, o.n_max, o.top_first, o.top_last);
+  os << fmt::format("{:>3} {:>7} {:>4} {:>9} {:>8} {:>7} {:>11} {:>8}  {:<24} {:>9} {:>8}\n", "#", "v_i", "p", "exponent",
+                    "stderr", "drift", "window", "r2", "regime", "top ratio", "n_c");
+  for (const auto& a : an.members) {
+    os << fmt::format("{:>3} {:>7.4g} {:>4.3g} {:>9} {:>8} {:>7} {:>11} {:>8}  {:<24} {:>9} {:>8}\n", a.index, a.v_i, a.p,
+                      fmt_or_dash(a.peak.exponent, "{:.4f}"), fmt_or_dash(a.peak.exponent_error, "{:.1e}"),
+                      fmt_or_dash(a.systematic, "{:.4f}"), fmt::format("{}-{}", a.n_min, a.n_max),
+                      fmt_or_dash(a.peak.r2, "{:.5f}"), a.regime, fmt_or_dash(a.top_ratio, "{:.3g}"),
+                      std::isfinite(a.crossover_depth) ? fmt::format("{:.1f}", a.crossover_depth)
+                      : a.crossover_note.rfind("ratio below", 0) == 0 ? std::string("<1")
+                      : a.crossover_note.rfind("ratio above", 0) == 0 ? fmt::format(">{}", a.usable_depth)
+                                                                       : std::string("-"));
+    if (a.status != "ok") os << "      " << a.status << "\n";
+  }
+  os << "(stderr: formal least-squares error; drift: half the difference between the exponents of the window's two halves)\n";
+
+  os << "\nLocal exponents of the leading peak over octaves of depth:\n";
+  for (const auto& a : an.members) {
+    std::string line = fmt::format("{:>3} {:>7.4g} ", a.index, a.v_i);
+    for (const auto& l : a.local) line += fmt::format(" {}-{}: {:.3f}", l.n_min, l.n_max, l.exponent);
+    os << line << "\n";
+  }
+
+  os << "\nSignal properties as power laws in depth, exponent over the window (* = local exponents drift by more than "
+     << kPowerLawSpread << ", not a single power law):\n";
+  os << fmt::format("{:>3} {:>7} {:>12} {:>14} {:>14} {:>14}   {}\n", "#", "v_i", "speed", "pulse length", "displacement",
+                    "peak velocity", "pulse length at n_min..n_max [grains], speed [grains/time]");
+  auto cell = [](const DepthLaw& l) {
+    if (!l.fit.ok()) return std::string("-");
+    return fmt::format("{:.3f}{}", l.fit.exponent, l.power_law ? " " : "*");
+  };
+  for (const auto& a : an.members) {
+    auto at = [&](const std::vector<double>& q, int n) { return n >= 1 && n <= int(q.size()) ? q[n - 1] : kNaN; };
+    os << fmt::format("{:>3} {:>7.4g} {:>12} {:>14} {:>14} {:>14}   W {}..{}, c {}..{}\n", a.index, a.v_i, cell(a.speed),
+                      cell(a.pulse_length), cell(a.displacement), cell(a.peak_velocity),
+                      fmt_or_dash(at(a.length_profile, a.n_min), "{:.2f}"), fmt_or_dash(at(a.length_profile, a.n_max), "{:.2f}"),
+                      fmt_or_dash(at(a.speed_profile, a.n_min), "{:.1f}"), fmt_or_dash(at(a.speed_profile, a.n_max), "{:.1f}"));
+  }
+  bool any_check = false;
+  double worst = 0;
+  for (const auto& a : an.members)
+    for (const auto& w : a.width_checks)
+      if (std::isfinite(w.profile_width) && !a.horizontal) {
+        any_check = true;
+        worst = std::max(worst, std::abs(w.snapshot_width / w.profile_width - 1));
+      }
+  if (any_check)
+    os << fmt::format("(pulse length W = c psi / v_peak agrees with the snapshots' lobe sums to within {:.1f}%)\n", 100 * worst);
+
+  if (!an.crossover.empty()) {
+    os << "\nCrossover depth across kicks (members with n_c >= 2):\n";
+    for (const auto& c : an.crossover)
+      os << fmt::format("  p = {:.3g}, eta = {:.5g}: n_c = {:.3g} * v_i^{:.3f} +- {:.3f} over {} members (r2 {:.4f})\n", c.p,
+                        c.eta, c.fit.prefactor, c.fit.exponent, c.fit.exponent_error, c.members.size(), c.fit.r2);
+  }
+  bool any_horizontal = false;
+  for (const auto& a : an.members) any_horizontal |= a.horizontal;
+  if (any_horizontal) {
+    os << "\nHorizontal chains (gravity 0), the solitary wave over the window:\n";
+    os << fmt::format("{:>3} {:>7} {:>4} {:>12} {:>12} {:>10} {:>10} {:>10}\n", "#", "v_i", "p", "speed", "v_peak",
+                      "v_peak/v_i", "variation", "width");
+    for (const auto& a : an.members) {
+      if (!a.horizontal) continue;
+      const auto& s = a.solitary;
+      os << fmt::format("{:>3} {:>7.4g} {:>4.3g} {:>12} {:>12} {:>10} {:>10} {:>10}\n", a.index, a.v_i, a.p,
+                        fmt_or_dash(s.speed, "{:.5g}"), fmt_or_dash(s.peak_velocity, "{:.5g}"),
+                        fmt_or_dash(s.peak_ratio, "{:.5f}"), fmt_or_dash(s.peak_variation, "{:.1e}"),
+                        fmt_or_dash(s.width, "{:.3f}"));
+    }
+    os << "(speed in grains per unit time; width = c psi / v_peak in grains, the equivalent rectangular width)\n";
+    for (const auto& c : an.solitary)
+      os << fmt::format("  p = {:.3g}: speed ~ v_peak^{:.5f}{} over {} members; (p - 1)/(p + 1) = {:.5f}\n", c.p,
+                        c.fit.exponent, std::isfinite(c.fit.exponent_error) ? fmt::format(" +- {:.1e}", c.fit.exponent_error) : "",
+                        c.members.size(), c.expected);
+  }
+}
+
+void write_analysis(const Analysis& an, const std::string& path) {
+  Quiet quiet;
+  Writer w(path);
+  Id file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+  if (file.id < 0) w.fail("cannot open for writing the analysis");
+  if (H5Lexists(file, "analysis", H5P_DEFAULT) > 0) w.check(H5Ldelete(file, "analysis", H5P_DEFAULT), "cannot replace /analysis");
+
+  const std::size_t M = an.members.size();
+  std::size_t N = 0;
+  for (const auto& a : an.members) N = std::max(N, a.speed_profile.size());
+  Id g(w.group(file, "analysis"), H5Gclose);
+  w.string_attribute(g, "json", analysis_json(an));
+  w.string_attribute(g, "chainsim_version", CHAINSIM_VERSION);
+  w.string_attribute(g, "description",
+                     "chainsim analyze: leading-peak power law per member (window, local exponents over octaves), "
+                     "regime from /pulse/max_compression, signal properties as power laws in depth; see src/analysis.hpp");
+
+  auto column = [&](auto get) {
+    std::vector<double> v;
+    for (const auto& a : an.members) v.push_back(double(get(a)));
+    return v;
+  };
+  w.doubles(g, "v_i", {M}, column([](const MemberAnalysis& a) { return a.v_i; }));
+  w.doubles(g, "p", {M}, column([](const MemberAnalysis& a) { return a.p; }));
+  w.doubles(g, "exponent", {M}, column([](const MemberAnalysis& a) { return a.peak.exponent; }));
+  w.doubles(g, "exponent_stderr", {M}, column([](const MemberAnalysis& a) { return a.peak.exponent_error; }));
+  w.doubles(g, "exponent_systematic", {M}, column([](const MemberAnalysis& a) { return a.systematic; }));
+  w.doubles(g, "prefactor", {M}, column([](const MemberAnalysis& a) { return a.peak.prefactor; }));
+  w.doubles(g, "r2", {M}, column([](const MemberAnalysis& a) { return a.peak.r2; }));
+  std::vector<double> window;
+  for (const auto& a : an.members) window.push_back(a.n_min), window.push_back(a.n_max);
+  w.doubles(g, "window", {M, 2}, window);
+  w.doubles(g, "usable_depth", {M}, column([](const MemberAnalysis& a) { return a.usable_depth; }));
+  std::vector<std::string> regime, status;
+  for (const auto& a : an.members) regime.push_back(a.regime), status.push_back(a.status);
+  w.strings(g, "regime", regime);
+  w.strings(g, "status", status);
+  w.doubles(g, "top_ratio", {M}, column([](const MemberAnalysis& a) { return a.top_ratio; }));
+  w.doubles(g, "crossover_depth", {M}, column([](const MemberAnalysis& a) { return a.crossover_depth; }));
+  w.doubles(g, "quasisolitary_fraction", {M}, column([](const MemberAnalysis& a) { return a.quasisolitary_fraction; }));
+  {
+    std::vector<const std::vector<LocalExponent>*> rows;
+    for (const auto& a : an.members) rows.push_back(&a.local);
+    write_locals(w, g, rows);
+  }
+
+  {
+    Id props(w.group(g, "properties"), H5Gclose);
+    const std::pair<const char*, DepthLaw MemberAnalysis::*> laws[] = {{"speed", &MemberAnalysis::speed},
+                                                                        {"pulse_length", &MemberAnalysis::pulse_length},
+                                                                        {"displacement", &MemberAnalysis::displacement},
+                                                                        {"peak_velocity", &MemberAnalysis::peak_velocity}};
+    for (const auto& [name, field] : laws) {
+      Id pg(w.group(props, name), H5Gclose);
+      std::vector<double> k, e, r2, spread, pl;
+      std::vector<std::string> verdict;
+      std::vector<const std::vector<LocalExponent>*> rows;
+      for (const auto& a : an.members) {
+        const DepthLaw& l = a.*field;
+        k.push_back(l.fit.exponent), e.push_back(l.fit.exponent_error), r2.push_back(l.fit.r2);
+        spread.push_back(l.local_spread), pl.push_back(l.power_law ? 1 : 0), verdict.push_back(l.verdict);
+        rows.push_back(&l.local);
+      }
+      w.doubles(pg, "exponent", {M}, k);
+      w.doubles(pg, "exponent_stderr", {M}, e);
+      w.doubles(pg, "r2", {M}, r2);
+      w.doubles(pg, "local_spread", {M}, spread);
+      w.doubles(pg, "power_law", {M}, pl);
+      w.strings(pg, "verdict", verdict);
+      write_locals(w, pg, rows);
+    }
+  }
+  {
+    Id prof(w.group(g, "profiles"), H5Gclose);
+    std::vector<double> c(M * N, kNaN), W(M * N, kNaN);
+    for (std::size_t m = 0; m < M; ++m) {
+      std::copy(an.members[m].speed_profile.begin(), an.members[m].speed_profile.end(), c.begin() + m * N);
+      std::copy(an.members[m].length_profile.begin(), an.members[m].length_profile.end(), W.begin() + m * N);
+    }
+    w.doubles(prof, "speed", {M, N}, c);
+    w.doubles(prof, "pulse_length", {M, N}, W);
+  }
+  {
+    Id sol(w.group(g, "solitary"), H5Gclose);
+    w.doubles(sol, "speed", {M}, column([](const MemberAnalysis& a) { return a.solitary.speed; }));
+    w.doubles(sol, "speed_stderr", {M}, column([](const MemberAnalysis& a) { return a.solitary.speed_error; }));
+    w.doubles(sol, "peak_velocity", {M}, column([](const MemberAnalysis& a) { return a.solitary.peak_velocity; }));
+    w.doubles(sol, "peak_variation", {M}, column([](const MemberAnalysis& a) { return a.solitary.peak_variation; }));
+    w.doubles(sol, "width", {M}, column([](const MemberAnalysis& a) { return a.solitary.width; }));
+  }
+  auto scalings = [&](const char* name, const std::vector<ChainScaling>& list) {
+    Id sg(w.group(g, name), H5Gclose);
+    std::vector<double> p, k, e, a, ex, cnt;
+    for (const auto& c : list) {
+      p.push_back(c.p), k.push_back(c.fit.exponent), e.push_back(c.fit.exponent_error), a.push_back(c.fit.prefactor);
+      ex.push_back(c.expected), cnt.push_back(double(c.members.size()));
+    }
+    const hsize_t G = list.size();
+    w.doubles(sg, "p", {G}, p);
+    w.doubles(sg, "exponent", {G}, k);
+    w.doubles(sg, "exponent_stderr", {G}, e);
+    w.doubles(sg, "prefactor", {G}, a);
+    w.doubles(sg, "expected", {G}, ex);
+    w.doubles(sg, "members", {G}, cnt);
+  };
+  scalings("crossover_scaling", an.crossover);
+  scalings("solitary_scaling", an.solitary);
+  if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) w.fail("cannot flush the analysis");
+}
+
+}  // namespace chainsim

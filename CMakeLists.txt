@@ -89,7 +89,7 @@ if(TARGET toml11::toml11)
   target_link_libraries(chainsim_core PRIVATE toml11::toml11)
 endif()
 
-add_executable(chainsim src/main.cpp src/cli.cpp src/analysis_cli.cpp src/bench_cli.cpp)
+add_executable(chainsim src/main.cpp src/cli.cpp src/analysis_cli.cpp src/bench_cli.cpp src/bench.cpp)
 target_link_libraries(chainsim PRIVATE chainsim_core)
 if(TARGET CLI11::CLI11)
   target_link_libraries(chainsim PRIVATE CLI11::CLI11)

@@ -1,6 +1,43 @@
-// Placeholder until the benchmark module lands: `chainsim bench` (see src/bench.cpp).
+// `chainsim bench`: the command line; the measuring lives in bench.cpp.
+#include <memory>
+
+#include "bench.hpp"
 #include "commands.hpp"
 
 namespace chainsim {
-void register_bench_command(CLI::App&, std::function<int()>&) {}
+
+void register_bench_command(CLI::App& app, std::function<int()>& action) {
+  auto s = std::make_shared<BenchSettings>();
+  CLI::App* bench = app.add_subcommand(
+      "bench",
+      "kernel throughput (grain-steps/s) against a plain C++ loop; --quick (default) or --full.\n"
+      "Each (backend, thread count) runs in a child process (chainsim bench re-launched with\n"
+      "--kokkos-threads=N), since OpenMP fixes its thread count when Kokkos starts.");
+  auto* quick = bench->add_flag("--quick", "the quick subset (default): M 2 and 8, N 2000, gear4, p 1.5 and 1.37");
+  bench->add_flag("--full", s->full, "the whole matrix: M 1..128, N 2000 and 20000, all integrators, Serial too")
+      ->excludes(quick);
+  bench->add_option("--reps", s->reps, "timed repetitions per case (median, min, max)")->check(CLI::Range(1, 1000));
+  bench->add_option("--seconds", s->seconds, "target seconds per repetition")->check(CLI::Range(0.001, 100.0));
+  bench->add_option("--json", s->json_path, "write the results as JSON here");
+  bench->add_option("--plot", s->plot_path, "write a PNG plot here (runs/plot_bench.py)");
+  bench->add_option("--thread-counts", s->thread_counts, "OpenMP thread counts (default 1 2)")->delimiter(',');
+  bench->add_option("--backends", s->backends, "serial, openmp (quick: openmp; full: both)")->delimiter(',');
+  bench->add_option("--members", s->members, "ensemble sizes M")->delimiter(',');
+  bench->add_option("--grains", s->grains, "chain lengths N")->delimiter(',');
+  bench->add_option("--exponents", s->exponents, "contact exponents p")->delimiter(',');
+  bench->add_option("--methods", s->methods, "gear4, gear6, verlet")->delimiter(',');
+  bench->add_option("--precisions", s->precisions, "double, float")->delimiter(',');
+  bench->add_option("--watch", s->watch, "kernel observer: nothing, peaks (default), pulse")
+      ->check(CLI::IsMember({"nothing", "peaks", "pulse"}));
+  bench->add_flag("!--no-baseline", s->baseline, "skip the plain C++ loops");
+  bench->add_flag("!--no-fig2", s->fig2, "skip the paper-fig2 job (window on vs off)");
+  bench->add_option("--fig2-scene", s->fig2_scene, "scene for the window on/off job (default runs/paper-fig2.toml)");
+  bench->add_option("--fig2-reps", s->fig2_reps, "repetitions of the fig2 job")->check(CLI::Range(1, 100));
+  // Internal: how the parent starts a child for one (backend, thread count).
+  bench->add_option("--child-backend", s->child_backend)->group("");
+  bench->add_option("--child-threads", s->child_threads)->group("");
+  bench->add_option("--child-out", s->child_out)->group("");
+  bench->callback([s, &action]() { action = [s]() { return run_bench(*s); }; });
+}
+
 }  // namespace chainsim

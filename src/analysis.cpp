@@ -57,11 +57,11 @@ DepthLaw depth_law(const std::string& name, const std::string& unit, const std::
   } else if (law.local.size() < 2) {
     law.verdict = fmt::format("exponent {:.3f}; window too short to judge the drift", law.fit.exponent);
   } else {
-    law.power_law = law.local_spread <= kPowerLawSpread;
+    law.power_law = law.local_spread <= std::min(kPowerLawSpread, std::abs(law.fit.exponent) / 3);
     const auto& a = law.local.front();
     const auto& b = law.local.back();
     law.verdict = law.power_law
-                      ? fmt::format("power law, exponent {:.3f} (local exponents within {:.3f})",
+                      ? fmt::format("power law, exponent {:.3f} (local exponents span {:.3f})",
                                     law.fit.exponent, law.local_spread)
                       : fmt::format("not a single power law: local exponent {:.3f} at n = {}-{}, {:.3f} at n = {}-{}",
                                     a.exponent, a.n_min, a.n_max, b.exponent, b.n_min, b.n_max);
@@ -625,8 +625,8 @@ void print_analysis(const Analysis& an, std::ostream& os) {
     os << line << "\n";
   }
 
-  os << "\nSignal properties as power laws in depth, exponent over the window (* = local exponents drift by more than "
-     << kPowerLawSpread << ", not a single power law):\n";
+  os << "\nSignal properties as power laws in depth, exponent over the window (* = not a single power law: the local\n"
+        "exponents span more than " << kPowerLawSpread << " or more than a third of |exponent|):\n";
   os << fmt::format("{:>3} {:>7} {:>12} {:>14} {:>14} {:>14}   {}\n", "#", "v_i", "speed", "pulse length", "displacement",
                     "peak velocity", "pulse length at n_min..n_max [grains], speed [grains/time]");
   auto cell = [](const DepthLaw& l) {

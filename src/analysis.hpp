@@ -25,7 +25,8 @@
 //     depth and W its equivalent rectangular width (sum of v over the lobe / peak); checked
 //     against the lobe sums of the snapshots (`width_checks`);
 //   - peak displacement psi(n); leading-peak velocity v_peak(n).
-//   A quantity counts as a power law when its local (octave) exponents span at most 0.05.
+//   A quantity counts as a power law when its local (octave) exponents span at most 0.05 and at
+//   most a third of |exponent| (a slope of 0.02 drifting by 0.03 is no power law).
 // * Horizontal chains (gravity 0): the solitary wave's speed (linear fit of n against the peak
 //   time over the window), peak velocity (mean, and its largest relative deviation over the
 //   window), width W = c psi_inf / v_peak with psi_inf the displacement left behind the pulse in
@@ -64,7 +65,7 @@ struct DepthLaw {
   PowerLawFit fit;
   std::vector<LocalExponent> local;
   double local_spread = NAN;  // max - min of the local exponents
-  bool power_law = false;     // local_spread <= kPowerLawSpread
+  bool power_law = false;     // local_spread <= min(kPowerLawSpread, |exponent| / 3)
   std::string verdict;        // one line for people
 };
 constexpr double kPowerLawSpread = 0.05;

@@ -32,7 +32,9 @@ MemberTable member_table(const Scene& scene) {
 }
 
 // Copies what the kernels observed per grain (peaks, pulse) from the batches into the results.
-void collect_grain_observers(const Scene& scene, std::vector<std::unique_ptr<Batch>>& batches, RunResults& res) {
+// Members stopped as unstable get NaN throughout: their numbers are not results.
+void collect_grain_observers(const Scene& scene, std::vector<std::unique_ptr<Batch>>& batches,
+                             const std::vector<int>& stopped, RunResults& res) {
   auto gather = [&](Table& a, Table& b, auto fetch, bool skip_unfound) {
     std::vector<double> x, y;
     for (auto& batch : batches) {
@@ -41,7 +43,7 @@ void collect_grain_observers(const Scene& scene, std::vector<std::unique_ptr<Bat
         const int m = batch->members[j];
         for (int i = 0; i < scene.members[m].grains; ++i) {
           const std::size_t k = j * batch->max_grains + i;
-          const bool unfound = skip_unfound && y[k] < 0;  // never found: NaN in the output
+          const bool unfound = (skip_unfound && y[k] < 0) || stopped[m];  // never found: NaN
           a(m, i) = unfound ? NAN : x[k];
           b(m, i) = unfound ? NAN : y[k];
         }
@@ -127,7 +129,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   auto observe = [&](std::size_t sample) {
     std::vector<MemberProbe> probes;
     for (auto& b : batches) {
-      b->probe(obs.energy, obs.front, probes);
+      b->probe(true, obs.front, probes);  // energy always: it is the health check too
       for (std::size_t j = 0; j < b->members.size(); ++j) {
         const int m = b->members[j];
         if (stopped[m]) continue;
@@ -151,14 +153,14 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
                                             pr.max_overlap, spec.diameter, steps[m], t));
           continue;
         }
+        if (sample == 0) energy0[m] = pr.energy;
+        const double drift = energy0[m] > 0 ? (pr.energy - energy0[m]) / energy0[m] : pr.energy - energy0[m];
+        if (!(std::abs(drift) <= scene.run.max_energy_drift)) {
+          stop(Status::EnergyDrift, fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})",
+                                                drift, scene.run.max_energy_drift, steps[m], t));
+          continue;
+        }
         if (obs.energy) {
-          if (sample == 0) energy0[m] = pr.energy;
-          const double drift = energy0[m] > 0 ? (pr.energy - energy0[m]) / energy0[m] : pr.energy - energy0[m];
-          if (!(std::abs(drift) <= scene.run.max_energy_drift)) {
-            stop(Status::EnergyDrift, fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})",
-                                                  drift, scene.run.max_energy_drift, steps[m], t));
-            continue;
-          }
           res.energy_time(m, sample) = t;
           res.energy_total(m, sample) = pr.energy;
           res.energy_drift(m, sample) = drift;
@@ -195,7 +197,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
 
   // The results so far plus the state to continue from; `samples_done` samples are finished.
   auto checkpoint = [&](std::size_t samples_done) {
-    collect_grain_observers(scene, batches, res);
+    collect_grain_observers(scene, batches, stopped, res);
     res.complete = false;
     res.grain_steps = grain_steps;
     res.wall_seconds = wall();
@@ -259,7 +261,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
     }
   }
 
-  collect_grain_observers(scene, batches, res);
+  collect_grain_observers(scene, batches, stopped, res);
   for (std::size_t m = 0; m < M; ++m) {
     if (stopped[m]) continue;
     res.status_step[m] = steps[m];

@@ -110,7 +110,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"chain", {"grains", "diameter", "mass", "b", "eta", "p", "gravity", "material"}},
       {"chain.material", {"radius", "young", "poisson"}},
       {"kick", {"v_i"}},
-      {"integrator", {"method", "dt", "precision"}},
+      {"integrator", {"method", "dt", "precision", "accuracy"}},
       {"run", {"t_end", "sample_every", "active_window", "window_margin", "window_tolerance",
                "max_members", "max_energy_drift", "checkpoint_every", "checkpoint_wall_seconds"}},
       {"observe", {"leading_peak", "energy", "front", "pulse", "snapshots", "peak_threshold"}},
@@ -218,7 +218,18 @@ const std::vector<Axis>& axes() {
            fail(n, repr(v), "must be \"double\" or \"float\"");
          m.precision = v.as_string().str == "float" ? Precision::Float : Precision::Double;
        }},
-      {"integrator", "dt", [](MemberSpec& m, const std::string& n, const toml::value& v) { m.dt = positive(n, v); }},
+      {"integrator", "dt", [](MemberSpec& m, const std::string& n, const toml::value& v) {
+         if (v.is_string() && v.as_string().str == "auto") {
+           m.auto_dt = true;
+           return;
+         }
+         if (v.is_string()) fail(n, repr(v), "must be a number or \"auto\"");
+         m.dt = positive(n, v);
+       }},
+      {"integrator", "accuracy", [](MemberSpec& m, const std::string& n, const toml::value& v) {
+         m.accuracy = positive(n, v);
+         if (m.accuracy >= 1) fail(n, repr(v), "a relative accuracy must be < 1");
+       }},
   };
   return list;
 }
@@ -325,6 +336,7 @@ Scene parse_scene(const std::string& text, const std::string& origin,
       const double b = has_b ? m.eta : 5657.0;
       m.eta = (m.p + 1.0) * b;
     }
+    if (m.auto_dt) m.dt = auto_time_step(m);
     scene.members.push_back(m);
     for (std::size_t a = sweeps.size(); a-- > 0;) {
       if (++index[a] < sweeps[a].second.size()) break;
@@ -383,6 +395,37 @@ Scene parse_scene(const std::string& text, const std::string& origin,
 
   scene.output_path = read.string("output", "path", "");
   return scene;
+}
+
+TimeScales time_scales(const MemberSpec& m) {
+  const double p = m.p, eta = m.eta, mass = m.mass;
+  auto omega = [&](double overlap) { return overlap > 0 ? 2 * std::sqrt(p * eta * std::pow(overlap, p - 1) / mass) : 0.0; };
+  TimeScales t;
+  // Linear waves: the stiffest static contact (the deepest for p >= 1, the top one for p < 1).
+  if (m.gravity > 0) t.linear = omega(std::pow(mass * m.gravity * (p >= 1 ? m.grains : 1) / eta, 1 / p));
+  // The kick: a two-grain collision, m v^2 / 2 = eta o^(p+1) / (p+1); it only sets a scale of
+  // its own when it is nonlinear, o beyond the top's static overlap (paper Eq. 9 against Eq. 7).
+  const double o = std::pow((p + 1) * mass * m.v_i * m.v_i / (2 * eta), 1 / (p + 1));
+  const double top = m.gravity > 0 ? std::pow(mass * m.gravity / eta, 1 / p) : 0.0;
+  if (m.v_i > 0 && o > top) t.kick = omega(o);
+  return t;
+}
+
+double auto_time_step(const MemberSpec& m) {
+  const TimeScales t = time_scales(m);
+  if (!(t.linear > 0 || t.kick > 0) || !std::isfinite(t.linear + t.kick))
+    fail("integrator.dt", "\"auto\"", "needs a time scale: a kick (v_i > 0) or gravity");
+  // Peak error ~ c (omega dt)^q, measured per method on the weak-kick (linear) and the v_i = 1e3
+  // (kick) cases; C = 0.8 c^(-1/q) (verlet's linear 0.6: a strong pulse
+  // in a precompressed chain, v_i = 6, needs it). gear6 loses its fifth order when contacts open (v_i >~ 1).
+  struct Fit { double C, q; };
+  Fit linear{0.8 * 5.1, 4}, kick{0.8 * 1.5, 4};
+  if (m.method == "gear6") linear = {0.8 * 7.8, 5}, kick = {0.8 * 0.43, 4};
+  if (m.method == "verlet") linear = {0.6 * 5.4, 2}, kick = {0.8 * 18, 2};
+  auto step = [&](double omega, Fit f) {
+    return omega > 0 ? std::min(0.5, f.C * std::pow(m.accuracy, 1 / f.q)) / omega : HUGE_VAL;
+  };
+  return std::min(step(t.linear, linear), step(t.kick, kick));
 }
 
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {

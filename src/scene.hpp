@@ -22,7 +22,23 @@ struct MemberSpec {
   std::string method = "gear4";
   Precision precision = Precision::Double;
   double dt = 5e-4;
+  bool auto_dt = false;     // dt = "auto": chosen by auto_time_step from `accuracy`
+  double accuracy = 1e-4;   // target relative error of the leading peak, for dt = "auto"
 };
+
+// The two frequencies that bound the time step: the fastest linear mode of the precompressed
+// chain, omega = 2 sqrt(k / m) with k = p eta delta^(p-1) at the stiffest static contact (paper
+// Eq. 4 and 8), and the kick's collision, the same with the overlap o of m v_i^2 / 2 =
+// eta o^(p+1) / (p+1). Zero where there is none (no gravity, no kick).
+struct TimeScales {
+  double linear = 0, kick = 0;
+};
+TimeScales time_scales(const MemberSpec& m);
+
+// dt = "auto": dt = min over the two scales of C * accuracy^(1/q) / omega (omega dt <= 0.5),
+// with C and q measured per method (README "Speed against accuracy"). Throws SceneError when
+// there is no time scale at all.
+double auto_time_step(const MemberSpec& m);
 
 struct RunSpec {
   double t_end = 0;

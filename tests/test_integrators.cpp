@@ -1,0 +1,165 @@
+// Speed against accuracy: convergence orders, long-run energy, the extremes, dt = "auto".
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "helpers.hpp"
+
+using namespace chainsim;
+using chainsim::test::scene_from;
+
+namespace {
+
+// Least-squares slope of log(err) against log(dt).
+double loglog_slope(const std::vector<double>& x, const std::vector<double>& y) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  const double n = double(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double lx = std::log(x[i]), ly = std::log(y[i]);
+    sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
+  }
+  return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+
+double rms_difference(const RunResults& r, int a, int b, int grains) {
+  double num = 0, den = 0;
+  for (int i = 0; i < grains; ++i) {
+    const double x = r.snapshot_velocity[a * grains + i], y = r.snapshot_velocity[b * grains + i];
+    num += (x - y) * (x - y), den += y * y;
+  }
+  return std::sqrt(num / den);
+}
+
+}  // namespace
+
+TEST_CASE("each integrator converges at its order on a smooth (weak-kick) case", "[integrators][convergence]") {
+  // Velocities of all grains at t = 4, a whole number of steps for every dt: no interpolation.
+  const std::vector<double> dts = {2e-3, 1e-3, 5e-4, 2.5e-4};
+  const Scene scene = scene_from(R"(
+    [chain]
+    grains = 500
+    [kick]
+    v_i = 0.01
+    [integrator]
+    method = ["gear4", "gear6", "verlet"]
+    dt = [2e-3, 1e-3, 5e-4, 2.5e-4, 3.125e-5]
+    [run]
+    t_end = 4.0
+    [observe]
+    leading_peak = false
+    snapshots = [4.0])");
+  const RunResults r = run_scene(scene);
+  // Members: method slowest, dt fastest; the reference is gear6 at dt = 3.125e-5 (member 9).
+  const int reference = 9;
+  REQUIRE(r.members.method[reference] == "gear6");
+  REQUIRE(r.members.dt[reference] == 3.125e-5);
+  // Measured orders 3.95, 5.0, 2.0. The 4-value Gear is the paper's "third-order" method (it
+  // carries derivatives to the third); on positions of this linear problem it converges as dt^4.
+  const std::vector<std::pair<std::string, double>> expected = {{"gear4", 4.0}, {"gear6", 5.0}, {"verlet", 2.0}};
+  for (std::size_t k = 0; k < expected.size(); ++k) {
+    std::vector<double> errors;
+    for (std::size_t j = 0; j < dts.size(); ++j) errors.push_back(rms_difference(r, int(k * 5 + j), reference, 500));
+    const double slope = loglog_slope(dts, errors);
+    INFO(expected[k].first << " slope " << slope << " errors " << errors[0] << " .. " << errors.back());
+    CHECK(std::abs(slope - expected[k].second) < 0.3);
+  }
+}
+
+TEST_CASE("velocity Verlet's energy error stays bounded over 1e6 steps", "[integrators][energy]") {
+  // A short chain on its floor: the pulse reflects for the whole run, every grain busy.
+  const RunResults r = run_scene(scene_from(R"(
+    [chain]
+    grains = 40
+    [kick]
+    v_i = 0.5
+    [integrator]
+    method = "verlet"
+    dt = 1e-3
+    [run]
+    t_end = 1000.0
+    sample_every = 1.0
+    [observe]
+    leading_peak = false
+    energy = true)"));
+  REQUIRE(r.status_step[0] == 1000000);
+  double first = 0, second = 0;
+  const std::size_t n = r.energy_drift.cols;
+  for (std::size_t s = 1; s < n; ++s) (s < n / 2 ? first : second) = std::max(s < n / 2 ? first : second, std::abs(r.energy_drift(0, s)));
+  INFO("max |drift| first half " << first << ", second half " << second);
+  CHECK(second < 2e-3);  // measured 3.1e-4, then 2.7e-4: symplectic, oscillating, not growing
+  CHECK(second < 1.5 * first + 1e-6);   // no secular growth
+}
+
+TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, neighbours unharmed", "[integrators][extremes]") {
+  Scene scene = scene_from(R"(
+    [chain]
+    grains = 3000
+    [kick]
+    v_i = 1.0
+    [integrator]
+    dt = "auto"
+    [run]
+    t_end = 10.0
+    [observe]
+    energy = true)");
+  const MemberSpec base = scene.members[0];
+  std::vector<std::pair<std::string, MemberSpec>> cases;
+  auto add = [&](const std::string& name, auto change) {
+    MemberSpec m = base;
+    change(m);
+    if (m.auto_dt) m.dt = auto_time_step(m);
+    cases.emplace_back(name, m);
+  };
+  add("v_i = 1e-9", [](MemberSpec& m) { m.v_i = 1e-9; });
+  add("v_i = 1e3", [](MemberSpec& m) { m.v_i = 1e3; });
+  add("p = 1", [](MemberSpec& m) { m.p = 1.0, m.eta = 2 * 5657.0; });
+  add("p = 1.01", [](MemberSpec& m) { m.p = 1.01, m.eta = 2.01 * 5657.0; });
+  add("p = 3", [](MemberSpec& m) { m.p = 3.0, m.eta = 4 * 5657.0; });
+  add("N = 2", [](MemberSpec& m) { m.grains = 2; });
+  add("N = 1e5", [](MemberSpec& m) { m.grains = 100000; });
+  add("1e6 steps", [](MemberSpec& m) { m.grains = 30, m.auto_dt = false, m.dt = 1e-5; });
+  add("dt far too large", [](MemberSpec& m) { m.auto_dt = false, m.dt = 0.05; });
+  scene.members.clear();
+  for (const auto& c : cases) scene.members.push_back(c.second);
+  const RunResults r = run_scene(scene);
+  for (std::size_t m = 0; m < cases.size(); ++m) {
+    double drift = 0;
+    for (std::size_t s = 0; s < r.energy_drift.cols; ++s)
+      if (std::isfinite(r.energy_drift(m, s))) drift = std::max(drift, std::abs(r.energy_drift(m, s)));
+    INFO(cases[m].first << ": status " << r.status_code[m] << " (" << r.status_message[m] << "), dt " << r.members.dt[m]
+                        << ", steps " << r.status_step[m] << ", max |drift| " << drift);
+    if (cases[m].first == "dt far too large") {
+      CHECK(r.status_code[m] != int(Status::Ok));
+      CHECK(r.status_message[m].find("step") != std::string::npos);
+      int numbers = 0;
+      for (std::size_t i = 0; i < r.peak_value.cols; ++i) numbers += std::isfinite(r.peak_value(m, i));
+      CHECK(numbers == 0);  // an unstable member's peaks are not written as numbers
+    } else {
+      CHECK(r.status_code[m] == int(Status::Ok));
+      CHECK(drift < 1e-3);  // dt = auto (peak accuracy 1e-4): measured worst 2.3e-4 (v_i = 1e3)
+    }
+  }
+  CHECK(r.status_step[7] == 1000000);
+}
+
+TEST_CASE("dt = auto meets its accuracy target from v_i = 1e-6 to 1e3", "[integrators][auto]") {
+  const std::string chain = R"(
+    [chain]
+    grains = 700
+    [kick]
+    v_i = 1.0
+    [integrator]
+    dt = "auto"
+    accuracy = 1e-4
+    [run]
+    t_end = 8.0)";
+  for (double v : {1e-6, 1e-2, 6.0, 1e3}) {
+    const std::string kick = "kick.v_i=" + std::to_string(v);
+    const RunResults run = run_scene(scene_from(chain, {kick}));
+    const double dt = run.members.dt[0];
+    const RunResults ref = run_scene(scene_from(chain, {kick, "integrator.method=\"gear6\"", "integrator.dt=" + std::to_string(dt / 16)}));
+    double worst = 0;
+    for (int depth : {100, 300, 600}) worst = std::max(worst, std::abs(run.peak_value(0, depth - 1) / ref.peak_value(0, depth - 1) - 1));
+    INFO("v_i = " << v << ", dt = " << dt << ", worst peak error " << worst);
+    CHECK(worst < 1e-4);
+  }
+}

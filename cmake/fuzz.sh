@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Fuzzes the scene parser (tests/fuzz/fuzz_scene.cpp) with libFuzzer under ASan + UBSan.
+#   cmake/fuzz.sh [seconds]     (default 60; CI runs a short pass)
+# The corpus in tests/fuzz/corpus grows as the fuzzer finds new paths; crashes land in
+# build/fuzz/ and fail this script.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+seconds=${1:-60}
+command -v clang++ >/dev/null || { echo "fuzz: installing clang"; apt-get install -y -qq clang libclang-rt-14-dev >/dev/null; }
+mkdir -p build/fuzz
+flags=(-std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -Isrc)
+[ build/fuzz/fuzz_scene -nt src/scene.cpp ] && [ build/fuzz/fuzz_scene -nt tests/fuzz/fuzz_scene.cpp ] ||
+  clang++ "${flags[@]}" tests/fuzz/fuzz_scene.cpp src/scene.cpp -lfmt -o build/fuzz/fuzz_scene
+# Work on a copy: new inputs go to build/fuzz/corpus; the committed seeds stay small.
+rm -rf build/fuzz/corpus && cp -r tests/fuzz/corpus build/fuzz/corpus
+cd build/fuzz
+./fuzz_scene -max_total_time="$seconds" -timeout=5 -rss_limit_mb=2048 -max_len=4096 \
+  -dict=../../tests/fuzz/scene.dict corpus 2>&1 | tail -n 5
+echo "fuzz: $(ls corpus | wc -l) corpus entries after ${seconds} s"

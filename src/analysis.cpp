@@ -135,6 +135,9 @@ void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o
   a.status = a.n_max - a.n_min >= 2 ? "ok"
                                     : fmt::format("the leading peak reaches only grain {}: window [{}, {}] too short",
                                                   usable, a.n_min, a.n_max);
+  if (m < r.status_code.size() && r.status_code[m] != int(Status::Ok))  // fit what the run reached, say so
+    a.status = fmt::format("run status {} ({}); {}", status_name(static_cast<Status>(r.status_code[m])),
+                           m < r.status_message.size() ? r.status_message[m] : "", a.status);
 
   a.peak = fit_depth(peak, a.n_min, a.n_max);
   const int mid = int(std::lround(std::sqrt(double(a.n_min) * a.n_max)));

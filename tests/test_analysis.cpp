@@ -89,7 +89,7 @@ TEST_CASE("strong kicks: |exponent| falls strictly as v_i grows (2, 4, 6, 10), e
   CHECK(strongest.front().exponent > strongest.back().exponent);
 }
 
-TEST_CASE("regimes: Delta/delta puts v_i <= 0.1 oscillatory, v_i >= 4 quasisolitary; n_c grows with v_i",
+TEST_CASE("regimes: Delta/delta puts v_i <= 0.1 oscillatory and v_i >= 4 quasisolitary, n_c grows with v_i",
           "[analysis][paper][regime]") {
   const Analysis a =
       analyze_paper({"kick.v_i=[0.001, 0.01, 0.1, 0.5, 1.0, 2.0, 4.0, 6.0, 10.0]", "observe.pulse=true"});

@@ -89,7 +89,7 @@ if(TARGET toml11::toml11)
   target_link_libraries(chainsim_core PRIVATE toml11::toml11)
 endif()
 
-add_executable(chainsim src/main.cpp src/cli.cpp src/analysis_cli.cpp src/bench_cli.cpp src/bench.cpp)
+add_executable(chainsim src/main.cpp src/cli.cpp src/analysis_cli.cpp src/bench_cli.cpp src/bench.cpp src/tradeoff.cpp)
 target_link_libraries(chainsim PRIVATE chainsim_core)
 if(TARGET CLI11::CLI11)
   target_link_libraries(chainsim PRIVATE CLI11::CLI11)
@@ -105,7 +105,8 @@ if(CHAINSIM_BUILD_TESTS)
   target_compile_definitions(chainsim_tests PRIVATE
     CHAINSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CHAINSIM_BINARY="$<TARGET_FILE:chainsim>")
   add_dependencies(chainsim_tests chainsim)
-  catch_discover_tests(chainsim_tests PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false")
+  # --warn NoTests: a name ctest mangles (it splits at ";") fails instead of passing empty.
+  catch_discover_tests(chainsim_tests EXTRA_ARGS --warn NoTests PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false")
 endif()
 
 message(STATUS "chainsim ${PROJECT_VERSION} (${CHAINSIM_GIT_REVISION}): backend ${CHAINSIM_BACKEND} "

@@ -195,6 +195,7 @@ int cli_main(int argc, char** argv) {
   std::function<int()> action;
   register_analyze_command(app, action);
   register_bench_command(app, action);
+  register_tradeoff_command(app, action);
 
   try {
     app.parse(int(ours.size()), ours.data());

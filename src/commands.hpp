@@ -10,5 +10,6 @@ namespace chainsim {
 
 void register_analyze_command(CLI::App& app, std::function<int()>& action);  // analysis.cpp
 void register_bench_command(CLI::App& app, std::function<int()>& action);    // bench.cpp
+void register_tradeoff_command(CLI::App& app, std::function<int()>& action); // tradeoff.cpp
 
 }  // namespace chainsim

@@ -114,7 +114,7 @@ TEST_CASE("a resumed run equals the uninterrupted one, bitwise, wherever it stop
   fs::remove_all(scratch("").parent_path());
 }
 
-TEST_CASE("SIGINT leaves a readable incomplete file that --resume completes; kill -9 keeps the checkpoint", "[resume][signals]") {
+TEST_CASE("SIGINT leaves a readable incomplete file that --resume completes, kill -9 keeps the checkpoint", "[resume][signals]") {
   const fs::path scene = scratch("long.toml"), out = scratch("long.h5"), ref = scratch("ref.h5");
   std::ofstream(scene) << R"(
 [chain]

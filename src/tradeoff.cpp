@@ -1,0 +1,208 @@
+// `chainsim tradeoff SCENE`: speed against accuracy, measured. Every integrator x time step x
+// precision runs the scene's chain and kicks; each is timed and compared with a reference
+// (gear6 at a sixteenth of the smallest dt, itself checked against gear6 at an eighth).
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+
+#include "analysis.hpp"
+#include "chainsim_config.hpp"
+#include "commands.hpp"
+#include "run.hpp"
+#include "scene.hpp"
+
+namespace chainsim {
+namespace {
+
+struct TradeoffArgs {
+  std::string scene, json, plot;
+  std::vector<std::string> sets;
+  std::vector<double> factors = {4, 2, 1, 0.5, 0.25};
+  double exponent_target = 1e-3, peak_target = 1e-4;
+  int repeat = 3;  // timings are medians of this many runs (the machine is shared and noisy)
+};
+
+struct Row {
+  std::string method, precision;
+  double dt = 0, wall = 0, grain_steps = 0, rate = 0, drift = NAN;
+  std::vector<double> peak_error;  // per depth, worst over kicks
+  double exponent_error = NAN;     // worst over kicks
+  int unstable = 0;
+};
+
+const std::vector<int> kDepths = {100, 500, 1000};
+
+double max_drift(const RunResults& r) {
+  double d = 0;
+  for (double x : r.energy_drift.data)
+    if (std::isfinite(x)) d = std::max(d, std::abs(x));
+  return d;
+}
+
+int run_tradeoff(const TradeoffArgs& a) {
+  Scene base = load_scene(a.scene, a.sets);
+  base.observe.energy = true;
+  base.observe.leading_peak = true;
+  base.observe.snapshots.clear();
+  // The scene's kicks on its first member's chain, integrated by whatever each row asks.
+  std::vector<double> kicks;
+  for (const MemberSpec& m : base.members)
+    if (std::find(kicks.begin(), kicks.end(), m.v_i) == kicks.end()) kicks.push_back(m.v_i);
+  const MemberSpec chain = base.members.front();
+  auto scene_with = [&](const std::string& method, Precision precision, double dt) {
+    Scene s = base;
+    s.members.clear();
+    for (double v : kicks) {
+      MemberSpec m = chain;
+      m.v_i = v, m.method = method, m.precision = precision, m.dt = dt, m.auto_dt = false;
+      s.members.push_back(m);
+    }
+    s.text += fmt::format("\n# tradeoff {} {} dt={}", method, precision == Precision::Float ? "float" : "double", dt);
+    return s;
+  };
+  const double dt0 = chain.dt;
+  const double dt_min = dt0 * *std::min_element(a.factors.begin(), a.factors.end());
+  fmt::print(stderr, "tradeoff: {} kicks on N = {}, p = {}; base dt = {:.3g}; reference gear6 dt = {:.3g}\n",
+             kicks.size(), chain.grains, chain.p, dt0, dt_min / 16);
+
+  const RunResults reference = run_scene(scene_with("gear6", Precision::Double, dt_min / 16));
+  const RunResults check = run_scene(scene_with("gear6", Precision::Double, dt_min / 8));
+  AnalysisOptions fit_window;
+  const Analysis ref_fit = analyze(reference, fit_window), check_fit = analyze(check, fit_window);
+
+  auto errors = [&](const RunResults& r, const Analysis& fit, Row& row) {
+    row.peak_error.assign(kDepths.size(), 0.0);
+    row.exponent_error = 0;
+    for (std::size_t k = 0; k < kicks.size(); ++k) {
+      if (r.status_code[k] != int(Status::Ok)) {
+        row.unstable++;
+        continue;
+      }
+      for (std::size_t d = 0; d < kDepths.size(); ++d) {
+        const int i = kDepths[d] - 1;
+        if (i >= int(r.peak_value.cols)) continue;
+        const double x = r.peak_value(k, i), y = reference.peak_value(k, i);
+        if (std::isfinite(y)) row.peak_error[d] = std::max(row.peak_error[d], std::abs(x / y - 1));
+      }
+      row.exponent_error = std::max(row.exponent_error, std::abs(fit.members[k].peak.exponent - ref_fit.members[k].peak.exponent));
+    }
+    if (row.unstable) row.exponent_error = NAN, row.peak_error.assign(kDepths.size(), NAN);
+  };
+  Row ref_row;
+  errors(check, check_fit, ref_row);
+  fmt::print(stderr, "reference converged: gear6 at dt/8 differs from dt/16 by {:.2e} (peaks), {:.2e} (exponent)\n",
+             *std::max_element(ref_row.peak_error.begin(), ref_row.peak_error.end()), ref_row.exponent_error);
+
+  std::vector<Row> rows;
+  for (Precision precision : {Precision::Double, Precision::Float})
+    for (const char* method : {"gear4", "gear6", "verlet"})
+      for (double f : a.factors) {
+        Row row;
+        row.method = method;
+        row.precision = precision == Precision::Float ? "float" : "double";
+        row.dt = dt0 * f;
+        const Scene scene = scene_with(method, precision, row.dt);
+        const RunResults r = run_scene(scene);
+        std::vector<double> walls{r.wall_seconds};
+        for (int k = 1; k < a.repeat; ++k) walls.push_back(run_scene(scene).wall_seconds);
+        std::sort(walls.begin(), walls.end());
+        row.wall = walls[walls.size() / 2];
+        row.grain_steps = r.grain_steps;
+        row.rate = r.grain_steps / r.wall_seconds;
+        row.drift = max_drift(r);
+        errors(r, analyze(r, fit_window), row);
+        rows.push_back(row);
+        fmt::print(stderr, "  {} {} dt={:.3g}: {:.2f} s\n", row.method, row.precision, row.dt, row.wall);
+      }
+
+  // Convergence order per method and precision: slope of the worst peak error against dt.
+  std::map<std::string, double> order;
+  for (const Row& head : rows) {
+    const std::string key = head.method + " " + head.precision;
+    if (order.count(key)) continue;
+    double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0;
+    for (const Row& r : rows) {
+      const double e = *std::max_element(r.peak_error.begin(), r.peak_error.end());
+      if (r.method + " " + r.precision != key || !(e > 1e-13) || !std::isfinite(e)) continue;
+      sx += std::log(r.dt), sy += std::log(e), sxx += std::log(r.dt) * std::log(r.dt), sxy += std::log(r.dt) * std::log(e), n++;
+    }
+    order[key] = n >= 3 ? (n * sxy - sx * sy) / (n * sxx - sx * sx) : NAN;
+  }
+
+  fmt::print("{:<7} {:<6} {:>9} {:>8} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}\n", "method", "prec", "dt", "wall s",
+             "gs/s", "|drift|", "err@100", "err@500", "err@1000", "exp. err");
+  for (const Row& r : rows)
+    fmt::print("{:<7} {:<6} {:>9.3g} {:>8.2f} {:>10.3g} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>10.2e}{}\n", r.method,
+               r.precision, r.dt, r.wall, r.rate, r.drift, r.peak_error[0], r.peak_error[1], r.peak_error[2],
+               r.exponent_error, r.unstable ? fmt::format("  ({} unstable)", r.unstable) : "");
+  fmt::print("convergence order (peak error vs dt):");
+  for (const auto& [k, v] : order) fmt::print("  {} {:.2f}", k, v);
+  fmt::print("\n");
+
+  // The answer: the cheapest row meeting both targets.
+  const Row* best = nullptr;
+  for (const Row& r : rows) {
+    const double peak = *std::max_element(r.peak_error.begin(), r.peak_error.end());
+    if (r.unstable || !(peak <= a.peak_target) || !(r.exponent_error <= a.exponent_target)) continue;
+    if (!best || r.wall < best->wall) best = &r;
+  }
+  if (best)
+    fmt::print("recommendation for exponent error <= {:g} and peak error <= {:g}: {} {} dt = {:.3g} ({:.2f} s, {:.3g} grain-steps/s)\n",
+               a.exponent_target, a.peak_target, best->method, best->precision, best->dt, best->wall, best->rate);
+  else
+    fmt::print("no setting in the table meets exponent error <= {:g} and peak error <= {:g}: try smaller dt\n",
+               a.exponent_target, a.peak_target);
+
+  if (!a.json.empty()) {
+    std::ofstream out(a.json);
+    if (!out) throw std::invalid_argument("--json = \"" + a.json + "\": cannot write there");
+    auto num = [](double x) { return std::isfinite(x) ? fmt::format("{:.6g}", x) : std::string("null"); };
+    out << "{\"depths\": [100, 500, 1000], \"kicks\": [" << fmt::format("{}", fmt::join(kicks, ", ")) << "], \"rows\": [";
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Row& r = rows[i];
+      out << (i ? ", " : "") << fmt::format("{{\"method\": \"{}\", \"precision\": \"{}\", \"dt\": {}, \"wall_seconds\": {}, "
+                                            "\"grain_steps_per_second\": {}, \"energy_drift\": {}, \"peak_error\": [{}, {}, {}], "
+                                            "\"exponent_error\": {}, \"unstable\": {}}}",
+                                            r.method, r.precision, num(r.dt), num(r.wall), num(r.rate), num(r.drift),
+                                            num(r.peak_error[0]), num(r.peak_error[1]), num(r.peak_error[2]),
+                                            num(r.exponent_error), r.unstable);
+    }
+    out << "], \"order\": {";
+    bool first = true;
+    for (const auto& [k, v] : order) out << (first ? "" : ", ") << "\"" << k << "\": " << num(v), first = false;
+    out << "}, \"recommendation\": "
+        << (best ? fmt::format("{{\"method\": \"{}\", \"precision\": \"{}\", \"dt\": {}}}", best->method, best->precision, num(best->dt))
+                 : std::string("null"))
+        << "}\n";
+  }
+  if (!a.plot.empty()) {
+    if (a.json.empty()) throw std::invalid_argument("--plot needs --json (the plot reads it)");
+    const std::string cmd = fmt::format("{} {}/runs/plot_tradeoff.py {} {}", CHAINSIM_PYTHON, CHAINSIM_SOURCE_ROOT, a.json, a.plot);
+    if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "tradeoff: the plot failed ({})\n", cmd);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void register_tradeoff_command(CLI::App& app, std::function<int()>& action) {
+  auto args = std::make_shared<TradeoffArgs>();
+  CLI::App* cmd = app.add_subcommand("tradeoff", "measure speed against accuracy for a scene's chain and kicks");
+  cmd->add_option("scene", args->scene, "scene file (its first member's chain, all its kicks, its dt as the base)")->required();
+  cmd->add_option("--set", args->sets, "override a scene key")->take_all();
+  cmd->add_option("--factors", args->factors, "dt multiples of the scene's dt to try (default 4 2 1 0.5 0.25)");
+  cmd->add_option("--exponent-error", args->exponent_target, "target for the recommendation (default 1e-3)");
+  cmd->add_option("--peak-error", args->peak_target, "target for the recommendation (default 1e-4)");
+  cmd->add_option("--repeat", args->repeat, "time each row as the median of this many runs (default 3)")
+      ->check(CLI::Range(1, 100));
+  cmd->add_option("--json", args->json, "write the table as JSON");
+  cmd->add_option("--plot", args->plot, "write a Pareto plot (error against cost) as PNG (needs --json)");
+  cmd->callback([args, &action]() { action = [args]() { return run_tradeoff(*args); }; });
+}
+
+}  // namespace chainsim

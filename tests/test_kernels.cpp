@@ -1,0 +1,146 @@
+// The optimised kernel against the straightforward path: the active window, the force-law fast
+// paths and the fused passes must not change the physics beyond round-off.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "ensemble.hpp"
+#include "helpers.hpp"
+
+using namespace chainsim;
+using chainsim::test::scene_from;
+
+namespace {
+
+const char* chain_scene = R"(
+[chain]
+grains = 2000
+[kick]
+v_i = [1e-6, 0.01, 1.0, 6.0]
+[integrator]
+method = ["gear4", "gear6", "verlet"]
+dt = 5e-4
+[run]
+t_end = 12.0
+[observe]
+energy = true
+pulse = true)";
+
+double worst_relative(const Table& a, const Table& b, int& mismatched_nan) {
+  double worst = 0;
+  mismatched_nan = 0;
+  for (std::size_t k = 0; k < a.data.size(); ++k) {
+    const double x = a.data[k], y = b.data[k];
+    if (std::isnan(x) || std::isnan(y)) {
+      mismatched_nan += std::isnan(x) != std::isnan(y);
+      continue;
+    }
+    if (x != y) worst = std::max(worst, std::abs(x - y) / std::max(std::abs(x), std::abs(y)));
+  }
+  return worst;
+}
+
+// The straightforward path: one chain, gear4, three plain loops over all grains, the general
+// pow-based excess force, no window, no fused passes; the same peak rule.
+std::vector<double> plain_gear4_peaks(const MemberSpec& s, double t_end) {
+  const int N = s.grains;
+  std::vector<double> r0(N + 1), r1(N + 1), r2(N + 1), r3(N + 1), force(N + 1), coef(N), inv(N);
+  std::vector<double> peak(N, NAN);
+  for (int i = 0; i < N; ++i) {
+    coef[i] = s.mass * s.gravity * (i + 1);
+    inv[i] = 1.0 / equilibrium_overlap(s.mass, s.gravity, s.eta, s.p, i + 1);
+  }
+  const double dt = s.dt, scale = dt * dt / (2 * s.mass);
+  r1[0] = s.v_i * dt;
+  const double f1 = coef[0] * s.p * inv[0];  // exact initial jerk, as the engine starts
+  r3[0] = -f1 * s.v_i / s.mass * dt * dt * dt / 6;
+  r3[1] = f1 * s.v_i / s.mass * dt * dt * dt / 6;
+  peak[0] = s.v_i;
+  const long steps = std::lround(t_end / dt);
+  for (long step = 0; step < steps; ++step) {
+    std::vector<double> v_old(r1.begin(), r1.end()), a_old(r2.begin(), r2.end());
+    for (int i = 0; i < N; ++i) {  // predict
+      r0[i] += r1[i] + r2[i] + r3[i];
+      r1[i] += 2 * r2[i] + 3 * r3[i];
+      r2[i] += 3 * r3[i];
+    }
+    for (int i = 0; i < N; ++i) {  // contact forces, general law
+      const double x = std::max((r0[i] - r0[i + 1]) * inv[i], -1.0);
+      force[i + 1] = coef[i] * std::expm1(s.p * std::log1p(x));
+    }
+    for (int i = 0; i < N; ++i) {  // correct
+      const double c = (force[i] - force[i + 1]) * scale - r2[i];
+      r0[i] += c / 6, r1[i] += 5 * c / 6, r2[i] += c, r3[i] += c / 3;
+      if (std::isnan(peak[i]) && a_old[i] > 0 && r2[i] <= 0 && r1[i] > 1e-3 * s.v_i * dt) {
+        double frac;
+        peak[i] = step_maximum(v_old[i], a_old[i], r1[i], r2[i], frac) / dt;
+      }
+    }
+  }
+  return peak;
+}
+
+}  // namespace
+
+TEST_CASE("active window on and off give the same peaks, energies and pulses", "[kernels][window]") {
+  const RunResults on = run_scene(scene_from(chain_scene));
+  const RunResults off = run_scene(scene_from(chain_scene, {"run.active_window=false"}));
+  int nan_peaks = 0, nan_pulse = 0, nan_energy = 0;
+  const double peaks = worst_relative(on.peak_value, off.peak_value, nan_peaks);
+  const double times = worst_relative(on.peak_time, off.peak_time, nan_peaks);
+  (void)worst_relative(on.max_compression, off.max_compression, nan_pulse);
+  // Compression ahead of the signal is ~1e-25 without the window and 0 with it: compare each
+  // member's contacts against that member's largest compression.
+  double pulse = 0;
+  for (std::size_t m = 0; m < on.max_compression.rows; ++m) {
+    double scale = 0;
+    for (std::size_t i = 0; i < on.max_compression.cols; ++i) scale = std::max(scale, std::abs(off.max_compression(m, i)));
+    for (std::size_t i = 0; i < on.max_compression.cols; ++i)
+      if (scale > 0) pulse = std::max(pulse, std::abs(on.max_compression(m, i) - off.max_compression(m, i)) / scale);
+  }
+  const double energy = worst_relative(on.energy_total, off.energy_total, nan_energy);
+  INFO("worst relative differences: peaks " << peaks << ", times " << times << ", compression " << pulse
+                                           << ", energy " << energy << "; grain-steps " << on.grain_steps
+                                           << " vs " << off.grain_steps);
+  CHECK(nan_peaks == 0);
+  CHECK(nan_pulse == 0);
+  // Neglected: a field below 1e-20 v_i beyond the window; the strong kicks' opening contacts
+  // amplify that to round-off. Measured: peaks 2.7e-14, times 5.7e-15, energy 1.8e-13.
+  CHECK(peaks < 1e-12);
+  CHECK(times < 1e-12);
+  CHECK(pulse < 1e-6);  // stored in float
+  CHECK(energy < 1e-11);
+  CHECK(on.grain_steps < 0.8 * off.grain_steps);  // the window saved work
+}
+
+TEST_CASE("the kernel's peaks equal a plain three-loop gear4 with the pow law, to round-off", "[kernels][reference]") {
+  const Scene scene = scene_from(R"(
+    [chain]
+    grains = 400
+    [kick]
+    v_i = [0.01, 2.0]
+    [integrator]
+    dt = 5e-4
+    [run]
+    t_end = 4.0)");
+  const RunResults r = run_scene(scene);
+  for (std::size_t m = 0; m < scene.members.size(); ++m) {
+    const std::vector<double> plain = plain_gear4_peaks(scene.members[m], 4.0);
+    double worst = 0;
+    int compared = 0, mismatched = 0;
+    for (int i = 0; i < 400; ++i) {
+      const double a = r.peak_value(m, i), b = plain[i];
+      if (std::isnan(a) || std::isnan(b)) {
+        mismatched += std::isnan(a) != std::isnan(b);
+        continue;
+      }
+      worst = std::max(worst, std::abs(a - b) / std::abs(b));
+      ++compared;
+    }
+    INFO("v_i = " << scene.members[m].v_i << ": " << compared << " peaks, worst relative difference " << worst);
+    CHECK(compared > 100);
+    CHECK(mismatched == 0);
+    // The order of operations differs (Hertz fast path vs expm1/log1p): round-off, not bitwise.
+    // Measured 1.5e-14.
+    CHECK(worst < 1e-12);
+  }
+}

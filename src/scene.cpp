@@ -337,6 +337,12 @@ Scene parse_scene(const std::string& text, const std::string& origin,
       m.eta = (m.p + 1.0) * b;
     }
     if (m.auto_dt) m.dt = auto_time_step(m);
+    const TimeScales ts = time_scales(m);
+    const double omega_dt = std::max(ts.linear, ts.kick) * m.dt;
+    if (omega_dt > 1 && scene.warnings.size() < 5)  // Gear4 goes unstable near omega dt = 0.85
+      scene.warnings.push_back(fmt::format("integrator.dt = {}: omega dt = {:.2g} for member {} (v_i = {}, p = {}); "
+                                           "expect it to be stopped as unstable (dt = \"auto\" picks a stable one)",
+                                           m.dt, omega_dt, scene.members.size(), m.v_i, m.p));
     scene.members.push_back(m);
     for (std::size_t a = sweeps.size(); a-- > 0;) {
       if (++index[a] < sweeps[a].second.size()) break;

@@ -25,6 +25,7 @@
 
 #include <fmt/format.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -60,6 +61,14 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// CPU seconds of this process (all threads): over a case's wall time it says how many cores the
+// case really had. On a shared machine a 2-thread case at cpu 1.0 was measured on one core.
+double process_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Rows: what a child measured, one line each (tab-separated) in the file the parent reads.
 
@@ -78,6 +87,7 @@ struct Row {
   bool ok = true;          // all grains finite afterwards
   std::vector<double> values;  // per repetition: grain-steps/s (fig2: seconds)
   double extra = 0;        // fig2: grain-steps of the run
+  double cpu = 0;          // kernel, plain: CPU seconds / wall seconds over the timed repetitions
   int group = -1;          // parent only: the (backend, threads) group that measured it
 
   double median() const {
@@ -93,16 +103,16 @@ struct Row {
 std::string encode(const Row& r) {
   std::string v;
   for (double x : r.values) v += fmt::format("{}{:.17g}", v.empty() ? "" : ",", x);
-  return fmt::format("{}\t{}\t{}\t{}\t{}\t{}\t{:.17g}\t{}\t{}\t{}\t{}\t{:.17g}\t{}\t{}\t{:.17g}\n", r.kind, r.backend,
+  return fmt::format("{}\t{}\t{}\t{}\t{}\t{}\t{:.17g}\t{}\t{}\t{}\t{}\t{:.17g}\t{}\t{}\t{:.17g}\t{:.17g}\n", r.kind, r.backend,
                      r.threads, r.variant, r.real, r.law, r.p, r.members, r.grains, r.watch.empty() ? "-" : r.watch,
-                     r.steps, r.bytes_per_grain, r.ok ? 1 : 0, v.empty() ? "-" : v, r.extra);
+                     r.steps, r.bytes_per_grain, r.ok ? 1 : 0, v.empty() ? "-" : v, r.extra, r.cpu);
 }
 
 Row decode(const std::string& line) {
   std::vector<std::string> f;
   std::stringstream in(line);
   for (std::string x; std::getline(in, x, '\t');) f.push_back(x);
-  if (f.size() != 15) throw std::runtime_error("bench: malformed row from a child: " + line);
+  if (f.size() != 16) throw std::runtime_error("bench: malformed row from a child: " + line);
   Row r;
   r.kind = f[0], r.backend = f[1], r.threads = std::stoi(f[2]), r.variant = f[3], r.real = f[4], r.law = f[5];
   r.p = std::stod(f[6]), r.members = std::stoi(f[7]), r.grains = std::stoi(f[8]);
@@ -113,6 +123,7 @@ Row decode(const std::string& line) {
     for (std::string x; std::getline(vs, x, ',');) r.values.push_back(std::stod(x));
   }
   r.extra = std::stod(f[14]);
+  r.cpu = std::stod(f[15]);
   return r;
 }
 
@@ -531,7 +542,14 @@ Row measure_plain(const PlainCase& pc, int members, int grains, double p, int th
     t = run(steps);
   }
   r.steps = std::max<std::int64_t>(1, std::llround(steps * s.seconds / t));
-  for (int k = 0; k < s.reps; ++k) r.values.push_back(grain_steps_per_step * r.steps / run(r.steps));
+  const double cpu0 = process_cpu_seconds();
+  double wall = 0;
+  for (int k = 0; k < s.reps; ++k) {
+    const double dt = run(r.steps);
+    wall += dt;
+    r.values.push_back(grain_steps_per_step * r.steps / dt);
+  }
+  r.cpu = (process_cpu_seconds() - cpu0) / wall;
   for (const auto& c : chains)
     for (int i = 0; i < grains; ++i) r.ok = r.ok && std::isfinite(double(c.r0[i])) && std::isfinite(double(c.r1[i]));
   return r;
@@ -614,7 +632,14 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
     t = run(steps);
   }
   r.steps = std::max<std::int64_t>(1, std::llround(steps * s.seconds / t));
-  for (int k = 0; k < s.reps; ++k) r.values.push_back(grain_steps_per_step * r.steps / run(r.steps));
+  const double cpu0 = process_cpu_seconds();
+  double wall = 0;
+  for (int k = 0; k < s.reps; ++k) {
+    const double dt = run(r.steps);
+    wall += dt;
+    r.values.push_back(grain_steps_per_step * r.steps / dt);
+  }
+  r.cpu = (process_cpu_seconds() - cpu0) / wall;
   std::vector<MemberProbe> probes;
   batch.probe(false, false, probes);
   for (const auto& pr : probes) r.ok = r.ok && pr.non_finite == 0;
@@ -685,6 +710,7 @@ int run_child(const BenchSettings& s) {
         {"three", "pow-vec", "float"},     {"tiled+pkbf", "pow-vec", "double"}, {"tiled+pkbf", "pow-vec", "float"}};
     for (int grains : a.grains)
       for (const PlainCase& pc : plain) {
+        if (s.baselines == "required" && !(pc.variant == "three" && pc.law == "hertz")) continue;
         const double p = pc.law == "hertz" ? 1.5 : pc.law == "p=1" ? 1.0 : 1.37;
         emit(measure_plain_case(pc, members, grains, p, threads, s));
       }
@@ -787,6 +813,7 @@ std::vector<Row> run_group(const BenchSettings& s, const std::string& backend, i
   if (!s.methods.empty()) args.push_back("--methods=" + join(s.methods));
   if (!s.precisions.empty()) args.push_back("--precisions=" + join(s.precisions));
   if (!s.baseline) args.push_back("--no-baseline");
+  args.push_back("--baselines=" + s.baselines);
   if (!fig2) args.push_back("--no-fig2");
   if (!s.fig2_scene.empty()) args.push_back("--fig2-scene=" + s.fig2_scene);
   args.push_back(fmt::format("--fig2-reps={}", s.fig2_reps));
@@ -903,16 +930,17 @@ int run_parent(const BenchSettings& s) {
                    __VERSION__, build_flags(), KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100,
                    CHAINSIM_GIT_REVISION, total);
   o << fmt::format("grain-steps/s: median of {} repetitions of ~{} s [min .. max]; kernel: active window off, watch = {}; "
-                   "per core = / threads; cyc/gs = core cycles per grain-step per core\n",
+                   "per core = / threads; cyc/gs = core cycles per grain-step per core; cpu = CPU s / wall s (below the thread "
+                   "count: the machine was shared, the row is not a clean measurement)\n",
                    s.reps, s.seconds, s.watch);
-  o << fmt::format("{:<7} {:>3} {:<13} {:<6} {:<8} {:>4} {:>4} {:>6} {:>10} {:>25} {:>10} {:>6} {:>7} {:>8}\n", "backend",
-                   "thr", "method", "real", "law", "p", "M", "N", "median", "[min .. max]", "per core", "cyc/gs", "B/grain",
-                   "vs plain");
+  o << fmt::format("{:<7} {:>3} {:<13} {:<6} {:<8} {:>4} {:>4} {:>6} {:>10} {:>25} {:>10} {:>6} {:>4} {:>7} {:>8}\n",
+                   "backend", "thr", "method", "real", "law", "p", "M", "N", "median", "[min .. max]", "per core", "cyc/gs",
+                   "cpu", "B/grain", "vs plain");
   auto print_row = [&](const Row& r, const std::string& vs) {
     const double per_core = r.median() / r.threads;
-    o << fmt::format("{:<7} {:>3} {:<13} {:<6} {:<8} {:>4g} {:>4} {:>6} {:>10.3e} [{:.3e} .. {:.3e}] {:>10.3e} {:>6.2f} {:>7g} {:>8}{}{}\n",
+    o << fmt::format("{:<7} {:>3} {:<13} {:<6} {:<8} {:>4g} {:>4} {:>6} {:>10.3e} [{:.3e} .. {:.3e}] {:>10.3e} {:>6.2f} {:>4.2f} {:>7g} {:>8}{}{}\n",
                      r.backend, r.threads, r.variant, r.real, r.law, r.p, r.members, r.grains, r.median(), r.min(),
-                     r.max(), per_core, clock_hz > 0 ? clock_hz / per_core : 0.0, r.bytes_per_grain, vs,
+                     r.max(), per_core, clock_hz > 0 ? clock_hz / per_core : 0.0, r.cpu, r.bytes_per_grain, vs,
                      r.watch.empty() ? "" : "  " + r.watch, r.ok ? "" : "  NON-FINITE");
   };
   for (std::size_t g = 0; g < groups.size(); ++g) {
@@ -1012,11 +1040,11 @@ int run_parent(const BenchSettings& s) {
       j << fmt::format("{}    {{\"kind\": \"{}\", \"group\": \"{}-{}\", \"backend\": \"{}\", \"threads\": {}, \"variant\": \"{}\", \"precision\": \"{}\", "
                        "\"law\": \"{}\", \"p\": {}, \"members\": {}, \"grains\": {}, \"watch\": \"{}\", \"steps_per_rep\": {}, "
                        "\"median\": {:.6g}, \"min\": {:.6g}, \"max\": {:.6g}, \"per_core\": {:.6g}, \"bytes_per_grain\": {}, "
-                       "\"speedup_vs_plain\": {}, \"finite\": {}, \"grain_steps_per_s\": {}}}",
+                       "\"speedup_vs_plain\": {}, \"finite\": {}, \"cpu_per_wall\": {:.3g}, \"grain_steps_per_s\": {}}}",
                        first ? "" : ",\n", r.kind, groups[r.group].first, groups[r.group].second, r.backend, r.threads, r.variant, r.real, r.law, r.p, r.members, r.grains,
                        r.watch, r.steps, r.median(), r.min(), r.max(), r.median() / r.threads, r.bytes_per_grain,
                        base ? fmt::format("{:.4g}", r.median() / base->median()) : "null", r.ok ? "true" : "false",
-                       list(r.values));
+                       r.cpu, list(r.values));
       first = false;
     }
     j << "\n  ],\n";

@@ -19,6 +19,7 @@ struct BenchSettings {
   std::vector<std::string> backends, methods, precisions;
   std::string watch = "peaks";     // observer in the kernel: nothing, peaks or pulse
   bool baseline = true;            // the plain loops
+  std::string baselines = "all";   // all: the variants that locate the limits too; required: three-loop hertz
   bool fig2 = true;                // the paper-fig2 job, window on and off
   std::string fig2_scene;          // default: runs/paper-fig2.toml in the source tree
   int fig2_reps = 3;

@@ -30,6 +30,8 @@ void register_bench_command(CLI::App& app, std::function<int()>& action) {
   bench->add_option("--watch", s->watch, "kernel observer: nothing, peaks (default), pulse")
       ->check(CLI::IsMember({"nothing", "peaks", "pulse"}));
   bench->add_flag("!--no-baseline", s->baseline, "skip the plain C++ loops");
+  bench->add_option("--baselines", s->baselines, "all (default: also the prototypes) or required (three-loop hertz only)")
+      ->check(CLI::IsMember({"all", "required"}));
   bench->add_flag("!--no-fig2", s->fig2, "skip the paper-fig2 job (window on vs off)");
   bench->add_option("--fig2-scene", s->fig2_scene, "scene for the window on/off job (default runs/paper-fig2.toml)");
   bench->add_option("--fig2-reps", s->fig2_reps, "repetitions of the fig2 job")->check(CLI::Range(1, 100));

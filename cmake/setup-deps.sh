@@ -62,8 +62,36 @@ kokkos_source() {
   echo "$src"
 }
 
+# CUDA: Kokkos 3.4 predates CUDA 13 and Hopper; the series in cmake/patches/ (each file says
+# why) is applied to a copy of the sources, kokkos-3.4.01-cuda, so the host backends build from
+# the pristine ones. A change to the series (its checksum, kept in the copy and the prefix)
+# redoes the copy and the CUDA build.
+cuda_patch_stamp() { cat "$here"/patches/kokkos-3.4.01-*.patch | sha256sum | cut -c1-16; }
+
+kokkos_cuda_source() {
+  local pristine=$1 src="$deps/src/kokkos-3.4.01-cuda" stamp
+  stamp=$(cuda_patch_stamp)
+  if [ "$(cat "$src/.chainsim-patches" 2>/dev/null)" != "$stamp" ]; then
+    rm -rf "$src" "$src.tmp"
+    cp -a "$pristine" "$src.tmp"
+    for p in "$here"/patches/kokkos-3.4.01-*.patch; do
+      echo "setup-deps: applying $(basename "$p")" >&2
+      patch -d "$src.tmp" -p1 --forward --batch --quiet < "$p" >&2 ||
+        { echo "setup-deps: $(basename "$p") does not apply" >&2; exit 1; }
+    done
+    echo "$stamp" > "$src.tmp/.chainsim-patches"
+    mv "$src.tmp" "$src"
+  fi
+  echo "$src"
+}
+
 build_kokkos() {
   local backend=$1 prefix="$deps/kokkos-$1"
+  if [ "$backend" = cuda ] && [ -d "$prefix" ] &&
+     [ "$(cat "$prefix/.chainsim-patches" 2>/dev/null)" != "$(cuda_patch_stamp)" ]; then
+    echo "setup-deps: Kokkos (cuda) in $prefix predates the patch series: rebuilding"
+    rm -rf "$prefix"
+  fi
   if [ -f "$prefix/lib/cmake/Kokkos/KokkosConfig.cmake" ] || [ -f "$prefix/lib64/cmake/Kokkos/KokkosConfig.cmake" ]; then
     echo "setup-deps: Kokkos ($backend) already in $prefix"
     return
@@ -75,13 +103,14 @@ build_kokkos() {
     openmp)  flags+=(-DKokkos_ENABLE_OPENMP=ON) ;;
     threads) flags+=(-DKokkos_ENABLE_PTHREAD=ON) ;;
     cuda)
-      # Kokkos 3.4 predates CUDA 13: the patches in cmake/patches/ make it build (GPU issue).
-      if [ ! -f "$src/.chainsim-cuda-patched" ]; then
-        for p in "$here"/patches/kokkos-3.4.01-*.patch; do
-          [ -f "$p" ] && patch -d "$src" -p1 --forward < "$p"
-        done
-        touch "$src/.chainsim-cuda-patched"
-      fi
+      # nvcc from PATH, else the toolkit's usual place; the patched wrapper's default arch is
+      # sm_90 (patch 01), and Kokkos_ARCH_HOPPER90 (patch 02) passes -arch=sm_90 to all builds.
+      local nvcc
+      nvcc=$(command -v nvcc || true)
+      [ -n "$nvcc" ] || [ ! -x /usr/local/cuda/bin/nvcc ] || nvcc=/usr/local/cuda/bin/nvcc
+      [ -n "$nvcc" ] || { echo "setup-deps: cuda needs the CUDA toolkit's nvcc (not on PATH, not in /usr/local/cuda/bin)" >&2; exit 1; }
+      export PATH="$(dirname "$nvcc"):$PATH" NVCC_WRAPPER_DEFAULT_ARCH=sm_90
+      src=$(kokkos_cuda_source "$src") || exit 1
       flags+=(-DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON -DKokkos_ARCH_HOPPER90=ON
               -DCMAKE_CXX_COMPILER="$src/bin/nvcc_wrapper") ;;
     *) echo "setup-deps: unknown backend '$backend' (openmp, threads, cuda)" >&2; exit 2 ;;
@@ -92,6 +121,7 @@ build_kokkos() {
   cmake -S "$src" -B "$build" -G Ninja -DCMAKE_INSTALL_PREFIX="$prefix" "${flags[@]}" > "$deps/kokkos-$backend.configure.log"
   cmake --build "$build" --parallel "$(nproc)" > "$deps/kokkos-$backend.build.log"
   cmake --install "$build" > /dev/null
+  [ "$backend" != cuda ] || cuda_patch_stamp > "$prefix/.chainsim-patches"
   rm -rf "$build"
 }
 

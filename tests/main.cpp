@@ -2,10 +2,15 @@
 #define CATCH_CONFIG_RUNNER
 #include <Kokkos_Core.hpp>
 #include <cstdlib>
+#include <cstring>
 #include <catch2/catch.hpp>
 
 int main(int argc, char* argv[]) {
   setenv("OMP_PROC_BIND", "false", 0);  // Kokkos warns without it; the tests pin nothing
+  // Listing (catch_discover_tests runs --list-test-names-only at build time) needs no Kokkos:
+  // a CUDA build lists its tests on a machine without a GPU, where Kokkos would abort.
+  for (int i = 1; i < argc; ++i)
+    if (std::strncmp(argv[i], "--list", 6) == 0) return Catch::Session().run(argc, argv);
   Kokkos::ScopeGuard kokkos(argc, argv);
   return Catch::Session().run(argc, argv);
 }

@@ -30,6 +30,17 @@ inline std::vector<std::string> host_backends() {
   return b;
 }
 
+// Bitwise equality where NaN (no value) equals NaN.
+inline bool same_value(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+
+// How many entries differ (same_value); -1 when the sizes differ.
+inline int count_differences(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return -1;
+  int n = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) n += !same_value(a[i], b[i]);
+  return n;
+}
+
 inline double relative_difference(double a, double b) {
   return std::abs(a - b) / std::max(std::abs(a), std::abs(b));
 }

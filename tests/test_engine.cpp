@@ -3,12 +3,21 @@
 #include <cmath>
 #include <limits>
 
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
 #include "../kernels/force_law.hpp"
+#include "hdf5_file.hpp"
 #include "ensemble.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;
+using chainsim::test::count_differences;
 using chainsim::test::relative_difference;
+using chainsim::test::same_value;
 using chainsim::test::scene_from;
 
 TEST_CASE("an unkicked chain under gravity stays bitwise at rest for 1e5 steps", "[engine][rest]") {
@@ -140,12 +149,9 @@ TEST_CASE("a member's peaks do not depend on the ensemble around it", "[engine][
   REQUIRE(crowd.members.dt[m] == 4e-4);
   REQUIRE(crowd.members.p[m] == 1.5);
   int differ = 0;
-  for (int i = 0; i < 600; ++i) {
-    const double a = alone.peak_value(0, i), b = crowd.peak_value(m, i);
-    differ += !(a == b || (std::isnan(a) && std::isnan(b)));
-    differ += !(alone.peak_time(0, i) == crowd.peak_time(m, i) ||
-                (std::isnan(alone.peak_time(0, i)) && std::isnan(crowd.peak_time(m, i))));
-  }
+  for (int i = 0; i < 600; ++i)
+    differ += !same_value(alone.peak_value(0, i), crowd.peak_value(m, i)) +
+              !same_value(alone.peak_time(0, i), crowd.peak_time(m, i));
   CHECK(differ == 0);
   CHECK(alone.energy_total(0, alone.energy_total.cols - 1) == crowd.energy_total(m, crowd.energy_total.cols - 1));
 }
@@ -167,12 +173,42 @@ TEST_CASE("Serial and OpenMP give the same results", "[engine][backends]") {
   const RunResults ref = run_scene_on(backends.front(), scene);
   for (const auto& b : backends) {
     const RunResults other = run_scene_on(b, scene);
-    int differ = 0;
-    for (std::size_t k = 0; k < ref.peak_value.data.size(); ++k) {
-      const double x = ref.peak_value.data[k], y = other.peak_value.data[k];
-      differ += !(x == y || (std::isnan(x) && std::isnan(y)));
-    }
     INFO(backends.front() << " vs " << b);
-    CHECK(differ == 0);  // same operations in the same order per member: bitwise
+    // Same operations in the same order per member: bitwise.
+    CHECK(count_differences(ref.peak_value.data, other.peak_value.data) == 0);
+    CHECK(count_differences(ref.energy_total.data, other.energy_total.data) == 0);
   }
+}
+
+TEST_CASE("OpenMP with 1 and 2 threads writes the same results", "[engine][backends][threads]") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("chainsim-threads-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "scene.toml") << R"(
+[chain]
+grains = 800
+[kick]
+v_i = [0.01, 1.0, 6.0]
+[integrator]
+method = ["gear4", "gear6"]
+dt = 5e-4
+[run]
+t_end = 5.0
+[observe]
+energy = true
+pulse = true
+)";
+  std::vector<RunResults> runs;
+  for (int threads : {1, 2}) {
+    const fs::path out = dir / ("t" + std::to_string(threads) + ".h5");
+    const std::string cmd = std::string(CHAINSIM_BINARY) + " run " + (dir / "scene.toml").string() + " -q -o " +
+                            out.string() + " --kokkos-num-threads=" + std::to_string(threads);
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    runs.push_back(read_results(out.string()));
+  }
+  CHECK(count_differences(runs[0].peak_value.data, runs[1].peak_value.data) == 0);
+  CHECK(count_differences(runs[0].peak_time.data, runs[1].peak_time.data) == 0);
+  CHECK(count_differences(runs[0].energy_total.data, runs[1].energy_total.data) == 0);
+  CHECK(count_differences(runs[0].max_compression.data, runs[1].max_compression.data) == 0);
+  fs::remove_all(dir);
 }

@@ -15,6 +15,7 @@
 #include "helpers.hpp"
 
 using namespace chainsim;
+using chainsim::test::count_differences;
 using chainsim::test::scene_from;
 namespace fs = std::filesystem;
 
@@ -37,13 +38,6 @@ front = true
 pulse = true
 snapshots = [1.0, 3.3]
 )";
-
-int count_differences(const std::vector<double>& a, const std::vector<double>& b) {
-  if (a.size() != b.size()) return -1;
-  int n = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) n += !(a[i] == b[i] || (std::isnan(a[i]) && std::isnan(b[i])));
-  return n;
-}
 
 void require_same(const RunResults& a, const RunResults& b) {
   CHECK(count_differences(a.peak_value.data, b.peak_value.data) == 0);

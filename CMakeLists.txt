@@ -13,9 +13,19 @@ set(CHAINSIM_BACKEND "openmp" CACHE STRING "Kokkos execution space chainsim runs
 set_property(CACHE CHAINSIM_BACKEND PROPERTY STRINGS openmp serial threads cuda)
 option(CHAINSIM_NATIVE "Tune for this CPU (-march=native) and let sqrt vectorise (-fno-math-errno)" ON)
 option(CHAINSIM_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(CHAINSIM_ENABLE_MPI "MPI ranks share an ensemble (Open MPI + Debian's parallel HDF5; cmake/setup-deps.sh openmp mpi)" OFF)
 
 find_package(Kokkos 3.4 REQUIRED)
+if(CHAINSIM_ENABLE_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  # Debian's libhdf5-openmpi-dev: FindHDF5 takes h5pcc (the parallel wrapper) over h5cc.
+  set(HDF5_PREFER_PARALLEL TRUE)
+endif()
 find_package(HDF5 REQUIRED COMPONENTS C)
+if(CHAINSIM_ENABLE_MPI AND NOT HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "CHAINSIM_ENABLE_MPI=ON needs the parallel HDF5 (found a serial one). "
+                      "Install it with: cmake/setup-deps.sh openmp mpi")
+endif()
 find_package(fmt REQUIRED)
 find_package(toml11 REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -85,12 +95,19 @@ add_library(chainsim_core STATIC
 )
 target_include_directories(chainsim_core PUBLIC src ${PROJECT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
 target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 chainsim_flags)
+if(CHAINSIM_ENABLE_MPI)
+  target_link_libraries(chainsim_core PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
+endif()
 if(TARGET toml11::toml11)
   target_link_libraries(chainsim_core PRIVATE toml11::toml11)
 endif()
 
 add_executable(chainsim src/main.cpp src/cli.cpp src/analysis_cli.cpp src/bench_cli.cpp src/bench.cpp src/tradeoff.cpp)
 target_link_libraries(chainsim PRIVATE chainsim_core)
+if(CHAINSIM_ENABLE_MPI)
+  target_sources(chainsim PRIVATE src/mpi_run.cpp)
+  target_link_libraries(chainsim PRIVATE MPI::MPI_CXX)
+endif()
 if(TARGET CLI11::CLI11)
   target_link_libraries(chainsim PRIVATE CLI11::CLI11)
 endif()
@@ -107,6 +124,23 @@ if(CHAINSIM_BUILD_TESTS)
   add_dependencies(chainsim_tests chainsim)
   # --warn NoTests: a name ctest mangles (it splits at ";") fails instead of passing empty.
   catch_discover_tests(chainsim_tests EXTRA_ARGS --warn NoTests PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false")
+endif()
+
+if(CHAINSIM_ENABLE_MPI)
+  # mpirun runs of tests/mpi/*.toml against the single-process run of the same scene (h5diff).
+  enable_testing()
+  find_program(CHAINSIM_H5DIFF h5diff REQUIRED)
+  set(_mpi_check ${PROJECT_SOURCE_DIR}/tests/mpi/compare.sh)
+  foreach(_case np2:2:ensemble np3:3:ensemble more_ranks_than_members:3:two unstable_member:2:unstable)
+    string(REPLACE ":" ";" _c "${_case}")
+    list(GET _c 0 _name)
+    list(GET _c 1 _np)
+    list(GET _c 2 _scene)
+    add_test(NAME mpi_${_name}
+             COMMAND ${_mpi_check} ${MPIEXEC_EXECUTABLE} ${_np} $<TARGET_FILE:chainsim> ${CHAINSIM_H5DIFF}
+                     ${PROJECT_SOURCE_DIR}/tests/mpi/${_scene}.toml ${PROJECT_BINARY_DIR}/mpi-test/${_name})
+    set_tests_properties(mpi_${_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 120)
+  endforeach()
 endif()
 
 message(STATUS "chainsim ${PROJECT_VERSION} (${CHAINSIM_GIT_REVISION}): backend ${CHAINSIM_BACKEND} "

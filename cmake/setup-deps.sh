@@ -2,7 +2,9 @@
 # Installs chainsim's Debian packages and builds Kokkos 3.4.01 (Debian's trilinos source) into a
 # cached prefix. Idempotent: a second run with everything in place takes a second or two.
 #
-#   cmake/setup-deps.sh [openmp|threads|cuda]...     (default: openmp)
+#   cmake/setup-deps.sh [openmp|threads|cuda|mpi]...     (default: openmp)
+#
+# mpi builds nothing: it adds Open MPI and Debian's parallel HDF5 (for the openmp-mpi preset).
 #
 # Prefixes: $CHAINSIM_DEPS/kokkos-<backend>, CHAINSIM_DEPS defaults to ~/.cache/chainsim.
 set -euo pipefail
@@ -19,6 +21,10 @@ sudo_if_needed() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
 packages=(build-essential cmake ninja-build pkg-config dpkg-dev
           libhdf5-dev hdf5-tools catch2 libtoml11-dev libcli11-dev libfmt-dev
           python3-h5py python3-matplotlib python3-numpy)
+kokkos_backends=()
+for b in "${backends[@]}"; do
+  if [ "$b" = mpi ]; then packages+=(openmpi-bin libopenmpi-dev libhdf5-openmpi-dev); else kokkos_backends+=("$b"); fi
+done
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -125,4 +131,4 @@ build_kokkos() {
   rm -rf "$build"
 }
 
-for b in "${backends[@]}"; do build_kokkos "$b"; done
+for b in ${kokkos_backends[@]+"${kokkos_backends[@]}"}; do build_kokkos "$b"; done

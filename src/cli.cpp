@@ -17,6 +17,12 @@
 #include "hdf5_file.hpp"
 #include "run.hpp"
 #include "scene.hpp"
+#if CHAINSIM_ENABLE_MPI
+#include <algorithm>
+#include <optional>
+
+#include "mpi_run.hpp"
+#endif
 
 namespace chainsim {
 namespace {
@@ -97,8 +103,17 @@ std::string default_output(const std::string& scene_path) {
 
 int run_command(const std::string& scene_path, const std::string& output, const std::vector<std::string>& sets,
                 bool overwrite, bool quiet, bool resume) {
+#if CHAINSIM_ENABLE_MPI
+  // Under mpirun -np K (K > 1) the ranks share the members; rank 0 talks and writes the file.
+  const int ranks = mpi::size(), rank = mpi::rank();
+#else
+  const int ranks = 1, rank = 0;
+#endif
+  const bool report = !quiet;
+  quiet = quiet || rank != 0;
   Scene scene = load_scene(scene_path, sets);
-  for (const auto& w : scene.warnings) fmt::print(stderr, "chainsim: warning: {}\n", w);
+  if (rank == 0)
+    for (const auto& w : scene.warnings) fmt::print(stderr, "chainsim: warning: {}\n", w);
   const std::string path = !output.empty() ? output : !scene.output_path.empty() ? scene.output_path
                                                                                  : default_output(scene_path);
   const double need = estimated_bytes(scene);
@@ -109,6 +124,11 @@ int run_command(const std::string& scene_path, const std::string& output, const 
   check_output(path, overwrite, resume);
   RunResults resume_from;
   if (resume) resume_from = find_checkpoint(path);
+#if CHAINSIM_ENABLE_MPI
+  const auto& names = resume_from.checkpoint.blob_names;
+  if (resume && ranks == 1 && std::find(names.begin(), names.end(), "mpi/ranks") != names.end())
+    throw UsageError(fmt::format("--resume: {} holds the checkpoint of an MPI run; resume it with mpirun and the same -np", path));
+#endif
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -148,9 +168,37 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     write_results_partial(r, partial + ".tmp");
     fs::rename(partial + ".tmp", partial);
   };
+#if CHAINSIM_ENABLE_MPI
+  RunResults results;
+  if (ranks > 1) {
+    if (!quiet && scene.run.checkpoint_wall_seconds > 0 && scene.run.checkpoint_every <= 0)
+      fmt::print(stderr, "chainsim: warning: run.checkpoint_wall_seconds is off under MPI (ranks would disagree on when); "
+                         "use run.checkpoint_every for checkpoints\n");
+    try {
+      results = mpi::run_scene_ranks(scene, options, report);
+      resume_from = RunResults{};
+      if (rank == 0) write_results(results, path);
+    } catch (const std::invalid_argument& e) {
+      // Bad input (a checkpoint of another rank count...), found alike on every rank before any work.
+      if (rank == 0) std::cerr << "chainsim: error: " << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      // One rank failing would leave the others waiting in a collective: stop them all.
+      std::cerr << "chainsim: error (rank " << rank << "): " << e.what() << "\n";
+      mpi::abort(1);
+    }
+    if (rank != 0) return g_signal ? 128 + g_signal : 0;
+  } else {
+    results = run_scene(scene, options);
+    resume_from = RunResults{};
+    write_results(results, path);
+  }
+#else
+  (void)report, (void)ranks;
   RunResults results = run_scene(scene, options);
   resume_from = RunResults{};
   write_results(results, path);
+#endif
   std::error_code ec;
   fs::remove(partial, ec);  // the file itself now holds everything (and a checkpoint if interrupted)
 
@@ -211,6 +259,10 @@ int cli_main(int argc, char** argv) {
       return 0;
     }
     if (!getenv("OMP_PROC_BIND")) setenv("OMP_PROC_BIND", "false", 0);  // quiets Kokkos' warning
+#if CHAINSIM_ENABLE_MPI
+    std::optional<mpi::Session> mpi_session;  // before Kokkos, finalised after it
+    if (*run) mpi_session.emplace(argc, argv);
+#endif
     Kokkos::ScopeGuard kokkos(argc, argv);
     if (*run) return run_command(scene_path, output, sets, overwrite, quiet, resume);
     if (action) return action();

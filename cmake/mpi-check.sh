@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The MPI build and its tests (README "Beyond one machine (MPI)"): installs Open MPI and Debian's
+# parallel HDF5, builds build/openmp-mpi (the chainsim binary only: the Catch2 suite is the
+# openmp build's), and runs the mpirun tests (tests/mpi/compare.sh: -np 2 and -np 3 bitwise the
+# single-process run, more ranks than members, an unstable member). About 16 s of tests after a
+# build of about 4 minutes on 2 cores.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+cmake/setup-deps.sh openmp mpi
+cmake --preset openmp-mpi -DCHAINSIM_BUILD_TESTS=OFF > /dev/null
+cmake --build build/openmp-mpi --parallel "${CHAINSIM_JOBS:-$(nproc)}" --target chainsim
+ctest --test-dir build/openmp-mpi --output-on-failure

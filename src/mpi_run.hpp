@@ -1,0 +1,60 @@
+// MPI ranks share an ensemble (CHAINSIM_ENABLE_MPI builds only; README "Beyond one machine").
+//
+// Each rank runs a share of the members with run_scene (its own Kokkos execution space), chosen
+// by estimated cost; rank 0 gathers the per-rank RunResults (MPI_Gatherv of a packed buffer)
+// and writes the one output file with the serial writer, so the file has the same layout and
+// the same numbers as a single-process run. A member's results do not depend on the other
+// members of its ensemble, so the split changes nothing but the wall time.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "results.hpp"
+#include "run.hpp"
+#include "scene.hpp"
+
+namespace chainsim::mpi {
+
+// MPI_Init / MPI_Finalize around a scope (construct it before Kokkos, destroy it after).
+struct Session {
+  Session(int& argc, char**& argv);
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+};
+
+int rank();
+int size();
+
+// Estimated cost of a member in grain-steps: steps = t_end / dt times the mean number of grains
+// integrated. Without the active window that is N. With it, the window grows from the top at
+// most at the speed of the stiffest contact's linear mode (omega / 2 grains per unit time, the
+// larger of the linear and the kick scale, see time_scales) from window_margin grains, so the
+// mean window is that ramp averaged over the run, capped at N. An upper bound for weak kicks,
+// which is what a balance needs: it orders members by N, dt and the kick.
+double estimated_cost(const Scene& scene, const MemberSpec& m);
+
+// Members of each rank (global indices, ascending): longest-processing-time first, each member
+// to the rank with the least estimated cost so far. Deterministic: the same on every rank.
+std::vector<std::vector<int>> partition(const Scene& scene, int ranks);
+
+// The scene restricted to `members` (global indices), text and run settings unchanged.
+Scene subset(const Scene& scene, const std::vector<int>& members);
+
+// True on every rank when `local_ok` is true on every rank (MPI_Allreduce, logical and).
+bool all_ok(bool local_ok);
+
+// Runs this rank's share of the scene; every rank must call it. The merged results (the whole
+// ensemble) come back on rank 0; other ranks get results with no members. Checkpoints are
+// gathered the same way and handed to options.on_checkpoint on rank 0 only; wall-clock
+// checkpoints are off under MPI (ranks would disagree on when one is due), checkpoint_every
+// works. options.resume (read on every rank) must come from a run with the same number of
+// ranks. `report`: print the load-balance table on stderr (rank 0).
+RunResults run_scene_ranks(const Scene& scene, const RunOptions& options, bool report);
+
+// Stops every rank at once (an error on one rank would otherwise leave the others waiting).
+[[noreturn]] void abort(int code);
+
+}  // namespace chainsim::mpi

@@ -141,6 +141,10 @@ if(CHAINSIM_ENABLE_MPI)
                      ${PROJECT_SOURCE_DIR}/tests/mpi/${_scene}.toml ${PROJECT_BINARY_DIR}/mpi-test/${_name})
     set_tests_properties(mpi_${_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 120)
   endforeach()
+  add_test(NAME mpi_checkpoint_resume
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/mpi/resume.sh ${MPIEXEC_EXECUTABLE} 2 $<TARGET_FILE:chainsim> ${CHAINSIM_H5DIFF}
+                   ${PROJECT_SOURCE_DIR}/tests/mpi/resume.toml ${PROJECT_BINARY_DIR}/mpi-test/resume)
+  set_tests_properties(mpi_checkpoint_resume PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 180)
 endif()
 
 message(STATUS "chainsim ${PROJECT_VERSION} (${CHAINSIM_GIT_REVISION}): backend ${CHAINSIM_BACKEND} "

@@ -997,12 +997,15 @@ int run_parent(const BenchSettings& s) {
     const Row* f2 = find_kernel("openmp", 2, "float", 1.5, members, 2000);
     const Row* f1 = find_kernel("openmp", 1, "float", 1.5, members, 2000);
     std::string line = fmt::format("  M={:<4}", members);
+    bool shared = false;
+    for (const Row* r : {d1, d2, g1, f1, f2}) shared = shared || (r && r->cpu < 0.9 * r->threads);
     if (d1) line += fmt::format(" double p=1.5: {:.3g}/core (>= 7e8 {})", d1->median(), d1->median() >= 7e8 ? "ok" : "MISSED");
     if (d2) line += fmt::format(", {:.3g} on 2 (>= 1.5e9 {})", d2->median(), d2->median() >= 1.5e9 ? "ok" : "MISSED");
     if (d1 && d2) line += fmt::format(", scaling {:.2f}x (>= 1.8 {})", d2->median() / d1->median(), d2->median() / d1->median() >= 1.8 ? "ok" : "MISSED");
     if (g1) line += fmt::format("; p=1.37: {:.3g}/core (>= 2.5e8 {})", g1->median(), g1->median() >= 2.5e8 ? "ok" : "MISSED");
     if (f1 && d1) line += fmt::format("; float/double {:.2f}x on 1", f1->median() / d1->median());
     if (f2 && d2) line += fmt::format(", {:.2f}x on 2 (>= 2 {})", f2->median() / d2->median(), f2->median() / d2->median() >= 2 ? "ok" : "MISSED");
+    if (shared) line += "  [some of these rows ran on a shared core (cpu column): rerun on an idle machine]";
     o << line << "\n";
   }
   double worst_bytes = 0;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <deque>
 #include <numeric>
 #include <stdexcept>
 
@@ -382,17 +383,49 @@ RunResults run_scene_ranks(const Scene& scene, const RunOptions& options, bool r
   const Scene local_scene = subset(scene, mine);
 
   RunOptions o;
-  // Progress summed over the ranks, and one decision for all: any rank asked to stop stops all.
+  // Progress (summed over the ranks) and the stop decision travel in a non-blocking
+  // MPI_Iallreduce posted at every sample and read `lag` samples later: the ranks are coupled
+  // with that much slack instead of meeting at every sample (on shared or noisy cores that runs
+  // them in lockstep with each other's stalls). A stop asked on any rank at sample s stops every
+  // rank at sample s + lag; the progress shown is `lag` samples old (rank 0's own for the first
+  // ones), exact at the last sample, where every rank meets anyway.
+  struct Pending {
+    MPI_Request req = MPI_REQUEST_NULL;
+    double in[4] = {0, 0, 0, 0}, out[4] = {0, 0, 0, 0};
+    RunProgress p;
+  };
+  constexpr std::size_t lag = 8;
+  std::deque<Pending> pending;  // a deque: elements keep their addresses while MPI writes `out`
+  const int M = int(scene.members.size());
+  auto post = [&](const RunProgress& p, bool stop) {
+    Pending& q = pending.emplace_back();
+    q.p = p;
+    q.in[0] = p.grain_steps, q.in[1] = p.failed, q.in[2] = p.finished, q.in[3] = stop;
+    MPI_Iallreduce(q.in, q.out, 4, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD, &q.req);
+  };
+  auto global = [&](Pending& q) {
+    MPI_Wait(&q.req, MPI_STATUS_IGNORE);
+    RunProgress g = q.p;
+    g.grain_steps = q.out[0], g.failed = int(q.out[1]), g.finished = int(q.out[2]), g.members = M;
+    return g;
+  };
   o.on_sample = [&](const RunProgress& p) {
-    double local[3] = {p.grain_steps, double(p.failed), double(p.finished)}, sum[3] = {0, 0, 0};
-    MPI_Allreduce(local, sum, 3, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
-    double wall = p.wall_seconds, wall_max = 0;
-    MPI_Allreduce(&wall, &wall_max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
-    RunProgress g = p;
-    g.grain_steps = sum[0], g.failed = int(sum[1]), g.finished = int(sum[2]), g.members = int(scene.members.size());
-    g.wall_seconds = wall_max;
-    const bool ok = options.on_sample ? options.on_sample(g) : true;
-    return all_ok(ok);
+    const bool last = p.time >= p.t_end;
+    RunProgress shown = p;
+    shown.members = M;
+    bool stop = false;
+    if (last) {
+      post(p, false);
+      for (auto& q : pending) shown = global(q);
+      pending.clear();
+    } else if (pending.size() >= lag) {
+      shown = global(pending.front());
+      stop = pending.front().out[3] > 0;
+      pending.pop_front();
+    }
+    const bool ok = options.on_sample ? options.on_sample(shown) : true;
+    if (!last) post(p, !ok);
+    return !stop;
   };
   o.checkpoint_every = options.checkpoint_every;
   o.checkpoint_wall_seconds = 0;  // simulated-time checkpoints only: every rank agrees on when
@@ -410,6 +443,8 @@ RunResults run_scene_ranks(const Scene& scene, const RunOptions& options, bool r
 
   const auto t0 = clock::now();
   RunResults local = run_scene(local_scene, o);
+  for (auto& q : pending) MPI_Wait(&q.req, MPI_STATUS_IGNORE);  // posted after the stop
+  pending.clear();
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
   MPI_Barrier(MPI_COMM_WORLD);  // the wait here is this rank's idle time
   const double idle = std::chrono::duration<double>(clock::now() - t0).count() - wall;

@@ -119,7 +119,7 @@ build_kokkos() {
       src=$(kokkos_cuda_source "$src") || exit 1
       flags+=(-DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON -DKokkos_ARCH_HOPPER90=ON
               -DCMAKE_CXX_COMPILER="$src/bin/nvcc_wrapper") ;;
-    *) echo "setup-deps: unknown backend '$backend' (openmp, threads, cuda)" >&2; exit 2 ;;
+    *) echo "setup-deps: unknown backend '$backend' (openmp, threads, cuda, or mpi for the MPI packages)" >&2; exit 2 ;;
   esac
   local build="$deps/build/kokkos-$backend"
   rm -rf "$build"

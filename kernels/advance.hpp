@@ -70,6 +70,8 @@ struct Advance {
   using Policy = Kokkos::TeamPolicy<ExecSpace, Kokkos::Schedule<Kokkos::Dynamic>>;
   using TeamMember = typename Policy::member_type;
   static constexpr int NV = Method::values;
+  static constexpr bool on_host =
+      Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
 
   State s;
   int margin;
@@ -126,37 +128,67 @@ struct Advance {
           force[i + 1] = coef[i] * Law::excess(x, p);
         else
           force[i + 1] = coef[i] * Law::power(x, p);
-        if constexpr (TrackPulse)
-          if (float(x) > max_compression[i]) max_compression[i] = float(x);
+        if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
+          max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
       });
       team.team_barrier();
 
-      // Pass 2: m psi'' = f_{i-1} - f_i, then the corrector.
-      for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
-        Real r[NV];
-        for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
-        const Real psi_old = r[0], v_old = r[1], a_old = r[2];
-        Method::predict(r);
-        Method::correct(r, (force[i] - force[i + 1]) * accel_scale);
-        for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
+      // Pass 2: m psi'' = f_{i-1} - f_i, then the corrector, then the observers, which look at
+      // each grain's state before (psi_old, v_old, a_old) and after the step.
+      const double step_start = double(step);
+      auto observe = [&](int i, Real psi_old, Real v_old, Real a_old) {
+        const Real psi = w_row[0][i], v = w_row[1][i], a = w_row[2][i];
         if constexpr (TrackPeaks) {
           // Leading peak: the first maximum of v (a turns from > 0 to <= 0) above the
           // threshold, placed inside the step on the cubic through v and a at both ends.
-          if (peak_time[i] < 0 && a_old > Real(0) && r[2] <= Real(0) && r[1] > peak_threshold) {
+          if (peak_time[i] < 0 && a_old > Real(0) && a <= Real(0) && v > peak_threshold) {
             double frac;
-            peak_value[i] = step_maximum(double(v_old), double(a_old), double(r[1]), double(r[2]), frac) / dt;
-            peak_time[i] = (double(step) + frac) * dt;
+            peak_value[i] = step_maximum(double(v_old), double(a_old), double(v), double(a), frac) / dt;
+            peak_time[i] = (step_start + frac) * dt;
           }
         }
         if constexpr (TrackPulse) {
           // The pulse has passed when v turns negative after the peak: psi is at its maximum.
-          if (peak_time[i] >= 0 && pulse_displacement[i] != pulse_displacement[i] && v_old > Real(0) &&
-              r[1] <= Real(0)) {
-            const Real frac = v_old / (v_old - r[1]);
-            pulse_displacement[i] = float(psi_old + frac * (r[0] - psi_old));  // psi is flat here
+          if (peak_time[i] >= 0 && pulse_displacement[i] != pulse_displacement[i] && v_old > Real(0) && v <= Real(0)) {
+            const Real frac = v_old / (v_old - v);
+            pulse_displacement[i] = float(psi_old + frac * (psi - psi_old));  // psi is flat here
           }
         }
-      });
+        (void)psi, (void)v, (void)a, (void)psi_old, (void)v_old, (void)a_old;
+      };
+      auto corrector = [&](int i, Real& psi_old, Real& v_old, Real& a_old) {
+        Real r[NV];
+        for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
+        psi_old = r[0], v_old = r[1], a_old = r[2];
+        Method::predict(r);
+        Method::correct(r, (force[i] - force[i + 1]) * accel_scale);
+        for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
+      };
+      if constexpr (on_host && TrackPeaks) {
+        // Host: the detectors' branches would keep the corrector loop from vectorising, so it
+        // runs over tiles with a branch-free "anything turned?" test, and the detectors (scalar,
+        // as written) visit only the tiles where something did. Results are bitwise the same.
+        constexpr int tile = 256;
+        for (int t0 = 0; t0 < window; t0 += tile) {
+          const int t1 = t0 + tile < window ? t0 + tile : window;
+          Real psi_old[tile], v_old[tile], a_old[tile];
+          int turned = 0;
+#pragma GCC ivdep
+          for (int i = t0; i < t1; ++i) {
+            corrector(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
+            turned |= int(a_old[i - t0] > Real(0)) & int(w_row[2][i] <= Real(0));
+            if constexpr (TrackPulse) turned |= int(v_old[i - t0] > Real(0)) & int(w_row[1][i] <= Real(0));
+          }
+          if (turned)
+            for (int i = t0; i < t1; ++i) observe(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
+        }
+      } else {
+        for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
+          Real psi_old, v_old, a_old;
+          corrector(i, psi_old, v_old, a_old);
+          observe(i, psi_old, v_old, a_old);
+        });
+      }
       team.team_barrier();
 
       // Every thread reads the same values, so the window stays uniform across the team.

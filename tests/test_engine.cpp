@@ -202,7 +202,7 @@ pulse = true
   for (int threads : {1, 2}) {
     const fs::path out = dir / ("t" + std::to_string(threads) + ".h5");
     const std::string cmd = std::string(CHAINSIM_BINARY) + " run " + (dir / "scene.toml").string() + " -q -o " +
-                            out.string() + " --kokkos-num-threads=" + std::to_string(threads);
+                            out.string() + " --kokkos-threads=" + std::to_string(threads);
     REQUIRE(std::system(cmd.c_str()) == 0);
     runs.push_back(read_results(out.string()));
   }

@@ -19,6 +19,21 @@ namespace {
   throw SceneError(fmt::format("{} = {}: {}", key, value, why));
 }
 
+// Byte offset of the first invalid UTF-8 sequence, or npos. TOML is UTF-8; checking first also
+// keeps malformed bytes away from toml11 3.7.1, whose literal-string parser reads past the end of
+// its buffer on them (found by tests/fuzz).
+std::size_t invalid_utf8(const std::string& s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    const int extra = c < 0x80 ? 0 : (c >> 5) == 0x6 ? 1 : (c >> 4) == 0xE ? 2 : (c >> 3) == 0x1E ? 3 : -1;
+    if (extra < 0 || (extra > 0 && c < 0xC2 && extra == 1) || i + extra >= s.size() + (extra == 0)) return i;
+    for (int k = 1; k <= extra; ++k)
+      if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return i;
+    i += extra + 1;
+  }
+  return std::string::npos;
+}
+
 std::string one_line(std::string s) {
   std::replace(s.begin(), s.end(), '\n', ' ');
   std::string out;
@@ -263,6 +278,10 @@ void set_override(toml::value& root, const std::string& assignment) {
 
 Scene parse_scene(const std::string& text, const std::string& origin,
                   const std::vector<std::string>& overrides) {
+  if (const std::size_t bad = invalid_utf8(text); bad != std::string::npos)
+    throw SceneError(fmt::format("{}: not valid UTF-8 (byte {}); a scene file is UTF-8 text", origin, bad));
+  for (const auto& o : overrides)
+    if (invalid_utf8(o) != std::string::npos) throw SceneError("--set: not valid UTF-8");
   toml::value root;
   try {
     std::istringstream in(text);

@@ -57,14 +57,18 @@ fs::path scratch(const std::string& name) {
   return d / name;
 }
 
-// Starts `chainsim args`, waits `after`, sends `sig`, returns the exit status (128 + n if killed).
-int run_and_signal(const std::string& args, std::chrono::milliseconds after, int sig) {
+// Starts `chainsim args`, waits until `ready` exists (its first checkpoint), then `after` more,
+// sends `sig`, returns the exit status (128 + n if killed). Waiting for the checkpoint rather
+// than a fixed time keeps the test honest on a loaded machine.
+int run_and_signal(const std::string& args, const fs::path& ready, std::chrono::milliseconds after, int sig) {
   const pid_t pid = ::fork();
   if (pid == 0) {
     ::execl("/bin/sh", "sh", "-c", (std::string("exec ") + CHAINSIM_BINARY + " " + args + " 2>/dev/null").c_str(),
             static_cast<char*>(nullptr));
     ::_exit(127);
   }
+  for (int waited = 0; waited < 60000 && !fs::exists(ready); waited += 5)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   std::this_thread::sleep_for(after);
   ::kill(pid, sig);
   int status = 0;
@@ -127,10 +131,12 @@ energy = true
   REQUIRE(run_cli("run " + scene.string() + " -q -o " + ref.string()) == 0);
   const RunResults reference = read_results(ref.string());
   const auto wall = std::chrono::milliseconds(int(1000 * reference.wall_seconds));
+  const fs::path partial = out.string() + ".partial";
+  fs::remove(partial);
   INFO("uninterrupted run took " << reference.wall_seconds << " s");
 
   SECTION("SIGINT") {
-    const int status = run_and_signal("run " + scene.string() + " -q -o " + out.string(), wall / 3, SIGINT);
+    const int status = run_and_signal("run " + scene.string() + " -q -o " + out.string(), partial, wall / 10, SIGINT);
     CHECK(status == 130);
     REQUIRE(fs::exists(out));
     const RunResults partial = read_results(out.string());
@@ -144,12 +150,12 @@ energy = true
     require_same(reference, resumed);
   }
   SECTION("SIGTERM") {
-    CHECK(run_and_signal("run " + scene.string() + " -q -o " + out.string(), wall / 2, SIGTERM) == 143);
+    CHECK(run_and_signal("run " + scene.string() + " -q -o " + out.string(), partial, wall / 10, SIGTERM) == 143);
     CHECK(run_cli("run " + scene.string() + " -q --resume -o " + out.string()) == 0);
     require_same(reference, read_results(out.string()));
   }
   SECTION("kill -9") {
-    CHECK(run_and_signal("run " + scene.string() + " -q -o " + out.string(), wall / 2, SIGKILL) == 128 + 9);
+    CHECK(run_and_signal("run " + scene.string() + " -q -o " + out.string(), partial, wall / 10, SIGKILL) == 128 + 9);
     CHECK_FALSE(fs::exists(out));
     REQUIRE(fs::exists(out.string() + ".partial"));
     const RunResults last = read_results(out.string() + ".partial");

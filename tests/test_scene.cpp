@@ -91,6 +91,7 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
   };
   const std::vector<Case> cases = {
       {"malformed TOML", "[chain\ngrains = 3\n", "", "not valid TOML"},
+      {"not UTF-8", "'i*L\xff" "2.' = 1\n", "", "not valid UTF-8 (byte"},
       {"unknown key", "", "--set chain.grain=10", "chain.grain: unknown key"},
       {"unknown section", "[solver]\nx = 1\n", "", "solver: unknown section"},
       {"p = 0", "", "--set chain.p=0", "chain.p = 0: must be a finite number > 0"},

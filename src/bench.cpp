@@ -508,6 +508,27 @@ void plain_steps(const PlainCase& pc, PlainChain<Real>& c, std::int64_t steps, d
   return plain_two<Law, PlainPeaks::None>(c, steps, Real(p), tile);
 }
 
+// Calibrates the step count to about s.seconds per repetition, then times s.reps repetitions
+// of run(steps) (which returns wall seconds) into r: grain-steps/s per repetition, CPU/wall.
+template <class Run>
+void time_repetitions(Run&& run, double grain_steps_per_step, const BenchSettings& s, Row& r) {
+  std::int64_t steps = std::max<std::int64_t>(1, std::int64_t(2e7 / grain_steps_per_step));
+  double t = run(steps);
+  while (t < 0.03) {
+    steps = std::int64_t(std::ceil(steps * std::min(50.0, 0.06 / std::max(t, 1e-6))));
+    t = run(steps);
+  }
+  r.steps = std::max<std::int64_t>(1, std::llround(steps * s.seconds / t));
+  const double cpu0 = process_cpu_seconds();
+  double wall = 0;
+  for (int k = 0; k < s.reps; ++k) {
+    const double dt = run(r.steps);
+    wall += dt;
+    r.values.push_back(grain_steps_per_step * r.steps / dt);
+  }
+  r.cpu = (process_cpu_seconds() - cpu0) / wall;
+}
+
 template <class Real, class Law>
 Row measure_plain(const PlainCase& pc, int members, int grains, double p, int threads, const BenchSettings& s) {
   std::vector<PlainChain<Real>> chains;
@@ -534,22 +555,7 @@ Row measure_plain(const PlainCase& pc, int members, int grains, double p, int th
   r.watch = pc.variant.rfind("tiled", 0) == 0 ? fmt::format("tile={}", pc.tile) : "";
   // 4 values, force, 2 contact-table entries; the peak detector reads peak_time (and writes both)
   r.bytes_per_grain = 7 * sizeof(Real) + (pc.variant.find("+pk") != std::string::npos ? 16 : 0);
-  const double grain_steps_per_step = double(members) * grains;
-  std::int64_t steps = std::max<std::int64_t>(1, std::int64_t(2e7 / grain_steps_per_step));
-  double t = run(steps);
-  while (t < 0.03) {
-    steps = std::int64_t(std::ceil(steps * std::min(50.0, 0.06 / std::max(t, 1e-6))));
-    t = run(steps);
-  }
-  r.steps = std::max<std::int64_t>(1, std::llround(steps * s.seconds / t));
-  const double cpu0 = process_cpu_seconds();
-  double wall = 0;
-  for (int k = 0; k < s.reps; ++k) {
-    const double dt = run(r.steps);
-    wall += dt;
-    r.values.push_back(grain_steps_per_step * r.steps / dt);
-  }
-  r.cpu = (process_cpu_seconds() - cpu0) / wall;
+  time_repetitions(run, double(members) * grains, s, r);
   for (const auto& c : chains)
     for (int i = 0; i < grains; ++i) r.ok = r.ok && std::isfinite(double(c.r0[i])) && std::isfinite(double(c.r1[i]));
   return r;
@@ -624,22 +630,7 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
           : law == ForceLaw::Quadratic ? "p=2" : "p=5/2";
   r.p = p, r.members = members, r.grains = grains, r.watch = watch;
   r.bytes_per_grain = double(batch.bytes_per_grain());
-  const double grain_steps_per_step = double(members) * grains;
-  std::int64_t steps = std::max<std::int64_t>(1, std::int64_t(2e7 / grain_steps_per_step));
-  double t = run(steps);
-  while (t < 0.03) {
-    steps = std::int64_t(std::ceil(steps * std::min(50.0, 0.06 / std::max(t, 1e-6))));
-    t = run(steps);
-  }
-  r.steps = std::max<std::int64_t>(1, std::llround(steps * s.seconds / t));
-  const double cpu0 = process_cpu_seconds();
-  double wall = 0;
-  for (int k = 0; k < s.reps; ++k) {
-    const double dt = run(r.steps);
-    wall += dt;
-    r.values.push_back(grain_steps_per_step * r.steps / dt);
-  }
-  r.cpu = (process_cpu_seconds() - cpu0) / wall;
+  time_repetitions(run, double(members) * grains, s, r);
   std::vector<MemberProbe> probes;
   batch.probe(false, false, probes);
   for (const auto& pr : probes) r.ok = r.ok && pr.non_finite == 0;

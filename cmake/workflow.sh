@@ -8,6 +8,9 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 job=${1:-main}
+# Shared 2-core machines: OpenMP threads that spin while waiting lose their time slices to other
+# jobs (up to 5x slower measured); passive waiting costs nothing measurable when the machine is idle.
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 preset=${2:-openmp}
 
 build() {

@@ -31,7 +31,6 @@ struct ChainState {
   using Table = Kokkos::View<Real**, Kokkos::LayoutRight, MemorySpace>;
   static constexpr int max_values = 6;
 
-  int values = 0;                // how many r_k the integrator uses
   Grid r[max_values];            // r[k](member, grain), grain N_max = floor
   Grid contact_force;            // (member, contact + 1) excess force; column 0 stays 0
 

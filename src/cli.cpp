@@ -5,7 +5,6 @@
 
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
-#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -14,6 +13,7 @@
 
 #include "chainsim_config.hpp"
 #include "commands.hpp"
+#include "ensemble.hpp"
 #include "hdf5_file.hpp"
 #include "run.hpp"
 #include "scene.hpp"
@@ -88,7 +88,7 @@ double estimated_bytes(const Scene& scene) {
   double bytes = 0;
   const double K = scene.observe.snapshots.size();
   for (const auto& m : scene.members) {
-    const int values = m.method == "gear6" ? 6 : m.method == "gear4" ? 4 : 3;
+    const int values = state_values(m.method);
     const double real = m.precision == Precision::Float ? 4 : 8;
     bytes += (m.grains + 1) * (real * (values + 1) + 2 * 8 * scene.observe.leading_peak);
     bytes += m.grains * K * 2 * 8 * 2;  // snapshots on device and host

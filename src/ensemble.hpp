@@ -67,7 +67,6 @@ class BatchOf final : public Batch {
     constexpr int per_line = int(64 / sizeof(Real));
     const int cols = (max_grains + 1 + per_line - 1) / per_line * per_line;
 
-    state_.values = Method::values;
     for (int k = 0; k < Method::values; ++k)
       state_.r[k] = typename State::Grid("chainsim::state::r" + std::to_string(k), count, cols);
     state_.contact_force = typename State::Grid("chainsim::state::contact_force", count, cols);
@@ -287,6 +286,13 @@ class BatchOf final : public Batch {
   Kokkos::View<MemberProbe*, memory_space> probe_;
   Kokkos::View<double**, Kokkos::LayoutRight, memory_space> snap_v_, snap_d_;
 };
+
+// How many scaled derivatives r_k a method keeps per grain (its state), by scene name.
+inline int state_values(const std::string& method) {
+  if (method == method::Gear6::name) return method::Gear6::values;
+  if (method == method::Verlet::name) return method::Verlet::values;
+  return method::Gear4::values;
+}
 
 // Groups the scene's members by (precision, method) and builds one batch per group.
 template <class ExecSpace>

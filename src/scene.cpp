@@ -26,7 +26,7 @@ std::size_t invalid_utf8(const std::string& s) {
   for (std::size_t i = 0; i < s.size();) {
     const unsigned char c = static_cast<unsigned char>(s[i]);
     const int extra = c < 0x80 ? 0 : (c >> 5) == 0x6 ? 1 : (c >> 4) == 0xE ? 2 : (c >> 3) == 0x1E ? 3 : -1;
-    if (extra < 0 || (extra > 0 && c < 0xC2 && extra == 1) || i + extra >= s.size() + (extra == 0)) return i;
+    if (extra < 0 || (extra == 1 && c < 0xC2) || (extra > 0 && i + extra >= s.size())) return i;
     for (int k = 1; k <= extra; ++k)
       if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return i;
     i += extra + 1;
@@ -43,7 +43,6 @@ std::string one_line(std::string s) {
   return out;
 }
 
-std::string repr(const toml::value& v);
 std::string repr(const toml::value& v) {
   if (v.is_string()) return fmt::format("\"{}\"", v.as_string().str);
   if (v.is_floating()) return fmt::format("{}", v.as_floating());

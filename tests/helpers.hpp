@@ -1,8 +1,11 @@
 // Shared test helpers: scenes from inline TOML, runs on each enabled host backend.
 #pragma once
 
+#include <sys/wait.h>
+
 #include <Kokkos_Core.hpp>
 #include <cmath>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -10,6 +13,17 @@
 #include "scene.hpp"
 
 namespace chainsim::test {
+
+// Runs a shell command and returns its exit status (-1 if it did not exit normally).
+inline int exit_status(const std::string& command) {
+  const int raw = std::system(command.c_str());
+  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+}
+
+// Runs `chainsim ARGS` (the binary of this build) with its output redirected as `redirect` says.
+inline int chainsim_exit(const std::string& args, const std::string& redirect = "> /dev/null 2>&1") {
+  return exit_status(std::string(CHAINSIM_BINARY) + " " + args + " " + redirect);
+}
 
 inline Scene scene_from(const std::string& toml, const std::vector<std::string>& sets = {}) {
   return parse_scene(toml, "test-scene", sets);

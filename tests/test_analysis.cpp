@@ -288,9 +288,7 @@ TEST_CASE("analyze writes /analysis into the file, replaces it, and the CLI maps
   }
 
   auto exit_code = [&](const std::string& args) {
-    const std::string cmd = std::string(CHAINSIM_BINARY) + " " + args + " > " + (dir / "out.txt").string() + " 2>&1";
-    const int raw = std::system(cmd.c_str());
-    return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    return chainsim::test::chainsim_exit(args, "> " + (dir / "out.txt").string() + " 2>&1");
   };
   CHECK(exit_code("analyze " + file + " --json --no-write") == 0);
   {

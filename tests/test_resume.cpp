@@ -76,10 +76,6 @@ int run_and_signal(const std::string& args, const fs::path& ready, std::chrono::
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-int run_cli(const std::string& args) {
-  const int raw = std::system((std::string(CHAINSIM_BINARY) + " " + args + " > /dev/null 2>&1").c_str());
-  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-}
 
 }  // namespace
 
@@ -128,7 +124,7 @@ checkpoint_every = 0.5
 [observe]
 energy = true
 )";
-  REQUIRE(run_cli("run " + scene.string() + " -q -o " + ref.string()) == 0);
+  REQUIRE(chainsim::test::chainsim_exit("run " + scene.string() + " -q -o " + ref.string()) == 0);
   const RunResults reference = read_results(ref.string());
   const auto wall = std::chrono::milliseconds(int(1000 * reference.wall_seconds));
   const fs::path partial = out.string() + ".partial";
@@ -142,8 +138,8 @@ energy = true
     const RunResults partial = read_results(out.string());
     CHECK_FALSE(partial.complete);
     CHECK(partial.checkpoint.present);
-    CHECK(run_cli("info " + out.string()) == 0);
-    CHECK(run_cli("run " + scene.string() + " -q --resume -o " + out.string()) == 0);
+    CHECK(chainsim::test::chainsim_exit("info " + out.string()) == 0);
+    CHECK(chainsim::test::chainsim_exit("run " + scene.string() + " -q --resume -o " + out.string()) == 0);
     const RunResults resumed = read_results(out.string());
     CHECK(resumed.complete);
     CHECK_FALSE(resumed.checkpoint.present);
@@ -151,7 +147,7 @@ energy = true
   }
   SECTION("SIGTERM") {
     CHECK(run_and_signal("run " + scene.string() + " -q -o " + out.string(), partial, wall / 10, SIGTERM) == 143);
-    CHECK(run_cli("run " + scene.string() + " -q --resume -o " + out.string()) == 0);
+    CHECK(chainsim::test::chainsim_exit("run " + scene.string() + " -q --resume -o " + out.string()) == 0);
     require_same(reference, read_results(out.string()));
   }
   SECTION("kill -9") {
@@ -160,8 +156,8 @@ energy = true
     REQUIRE(fs::exists(out.string() + ".partial"));
     const RunResults last = read_results(out.string() + ".partial");
     CHECK(last.checkpoint.present);
-    CHECK(run_cli("info " + out.string() + ".partial") == 0);
-    CHECK(run_cli("run " + scene.string() + " -q --resume -o " + out.string()) == 0);
+    CHECK(chainsim::test::chainsim_exit("info " + out.string() + ".partial") == 0);
+    CHECK(chainsim::test::chainsim_exit("run " + scene.string() + " -q --resume -o " + out.string()) == 0);
     CHECK_FALSE(fs::exists(out.string() + ".partial"));
     require_same(reference, read_results(out.string()));
   }

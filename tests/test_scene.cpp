@@ -1,5 +1,4 @@
 // Scene files: parsing, sweeps, and every kind of bad input the CLI must refuse cleanly.
-#include <sys/wait.h>
 
 #include <catch2/catch.hpp>
 #include <cstdlib>
@@ -39,12 +38,11 @@ fs::path scratch_dir() {
 
 Outcome run_cli(const std::string& args) {
   const fs::path err = scratch_dir() / "stderr.txt";
-  const std::string cmd = std::string(CHAINSIM_BINARY) + " " + args + " > /dev/null 2> " + err.string();
-  const int raw = std::system(cmd.c_str());
+  const int status = chainsim::test::chainsim_exit(args, "> /dev/null 2> " + err.string());
   std::ifstream in(err);
   std::stringstream text;
   text << in.rdbuf();
-  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, text.str()};
+  return {status, text.str()};
 }
 
 }  // namespace

@@ -1,10 +1,9 @@
 // The time-stepping kernel: one team per member, all steps up to the member's step target
 // inside one launch, no host synchronisation in between.
 //
-// Each step is two passes over the member's active grains:
-//   1. contact forces from the predicted positions (grain i + 1 is re-predicted on the fly,
-//      which keeps the pass free of loop-carried dependencies, so it vectorises);
-//   2. predict, accelerate, correct, and the leading-peak detector.
+// Each step computes the contact forces from the predicted positions, then predicts, accelerates
+// and corrects every active grain and runs the observers. On host backends the two are fused over
+// tiles of grains that stay in L1; on GPUs they are two team-wide passes through a force array.
 // Grains below the active window are exactly at rest (the displacement formulation keeps an
 // undisturbed grain at bitwise zero force), so they are simply not visited; the window grows
 // when the grain `margin` above its end stirs beyond `window_threshold`.
@@ -106,7 +105,6 @@ struct Advance {
     const Real* r_row[NV];
     Real* w_row[NV];
     for (int k = 0; k < NV; ++k) w_row[k] = &s.r[k](m, 0), r_row[k] = w_row[k];
-    Real* force = &s.contact_force(m, 0);
     const Real* coef = &s.coefficient(c.profile, 0);
     const Real* inv_scale = &s.inverse_scale(c.profile, 0);
     double* peak_value = TrackPeaks ? &s.peak_value(m, 0) : nullptr;
@@ -117,24 +115,36 @@ struct Advance {
     const Real window_threshold = c.window_threshold;
     const double dt = c.dt;
 
+    // Grains [0, settled) are done observing: their leading peak (and, watching the pulse, its
+    // end) is recorded, so the detectors would never fire there again. Masking them out of the
+    // host's "anything turned?" test keeps the oscillating tail behind the front from sending
+    // every tile through the scalar detectors (float with peaks went from 0.45x to 1.0x the
+    // plain loop; measured in chainsim bench). Results are bitwise the same.
+    auto done_observing = [&](int i) {
+      return (!TrackPeaks || peak_time[i] >= 0) &&
+             (!TrackPulse || pulse_displacement[i] == pulse_displacement[i]);
+    };
+    int settled = 0;
+    if constexpr (on_host && TrackPeaks)
+      while (settled < window && done_observing(settled)) ++settled;
+
     for (std::int64_t step = first; step < last; ++step) {
-      // Pass 1: excess force of contact i (grains i, i + 1) into force[i + 1].
-      for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
+      // Excess force of contact i (grains i, i + 1) from the predicted positions; grain i + 1 is
+      // re-predicted on the fly, which keeps the loop free of loop-carried dependencies.
+      auto contact = [&](int i) {
         Real here[NV], below[NV];
         for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
         const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
         const Real x = Precompressed ? delta * inv_scale[i] : delta;
-        if constexpr (Precompressed)
-          force[i + 1] = coef[i] * Law::excess(x, p);
-        else
-          force[i + 1] = coef[i] * Law::power(x, p);
         if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
           max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
-      });
-      team.team_barrier();
+        if constexpr (Precompressed)
+          return coef[i] * Law::excess(x, p);
+        else
+          return coef[i] * Law::power(x, p);
+      };
 
-      // Pass 2: m psi'' = f_{i-1} - f_i, then the corrector, then the observers, which look at
-      // each grain's state before (psi_old, v_old, a_old) and after the step.
+      // The observers look at each grain's state before (psi_old, v_old, a_old) and after the step.
       const double step_start = double(step);
       auto observe = [&](int i, Real psi_old, Real v_old, Real a_old) {
         const Real psi = w_row[0][i], v = w_row[1][i], a = w_row[2][i];
@@ -156,36 +166,58 @@ struct Advance {
         }
         (void)psi, (void)v, (void)a, (void)psi_old, (void)v_old, (void)a_old;
       };
-      auto corrector = [&](int i, Real& psi_old, Real& v_old, Real& a_old) {
+      // m psi'' = f_{i-1} - f_i (f_above - f_below), then the corrector.
+      auto corrector = [&](int i, Real f_above, Real f_below, Real& psi_old, Real& v_old, Real& a_old) {
         Real r[NV];
         for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
         psi_old = r[0], v_old = r[1], a_old = r[2];
         Method::predict(r);
-        Method::correct(r, (force[i] - force[i + 1]) * accel_scale);
+        Method::correct(r, (f_above - f_below) * accel_scale);
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
       };
-      if constexpr (on_host && TrackPeaks) {
-        // Host: the detectors' branches would keep the corrector loop from vectorising, so it
-        // runs over tiles with a branch-free "anything turned?" test, and the detectors (scalar,
-        // as written) visit only the tiles where something did. Results are bitwise the same.
+
+      if constexpr (on_host) {
+        // Host (a team is one thread): forces and corrector fused over tiles of grains that stay
+        // in L1, with no per-grain force array in memory. A tile's forces read the old state of
+        // grains [t0, t1], and grain t1 is corrected only in the next tile, after its forces.
+        // The detectors' branches would keep the corrector loop from vectorising, so it runs
+        // with a branch-free "anything turned?" test, and the detectors (scalar, as written)
+        // visit only the tiles where something did. Bitwise the same as the device path.
         constexpr int tile = 256;
+        Real f_top = 0;  // force on the tile's first grain from above (the top grain: none)
         for (int t0 = 0; t0 < window; t0 += tile) {
           const int t1 = t0 + tile < window ? t0 + tile : window;
+          Real f[tile + 1];  // f[j]: contact above grain t0 + j
+          f[0] = f_top;
+#pragma GCC ivdep
+          for (int i = t0; i < t1; ++i) f[i - t0 + 1] = contact(i);
+          f_top = f[t1 - t0];
           Real psi_old[tile], v_old[tile], a_old[tile];
           int turned = 0;
 #pragma GCC ivdep
           for (int i = t0; i < t1; ++i) {
-            corrector(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
-            turned |= int(a_old[i - t0] > Real(0)) & int(w_row[2][i] <= Real(0));
-            if constexpr (TrackPulse) turned |= int(v_old[i - t0] > Real(0)) & int(w_row[1][i] <= Real(0));
+            const int j = i - t0;
+            corrector(i, f[j], f[j + 1], psi_old[j], v_old[j], a_old[j]);
+            if constexpr (TrackPeaks) {
+              int t = int(a_old[j] > Real(0)) & int(w_row[2][i] <= Real(0));
+              if constexpr (TrackPulse) t |= int(v_old[j] > Real(0)) & int(w_row[1][i] <= Real(0));
+              turned |= t & int(i >= settled);
+            }
           }
-          if (turned)
-            for (int i = t0; i < t1; ++i) observe(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
+          if (turned) {
+            for (int i = t0 > settled ? t0 : settled; i < t1; ++i)
+              observe(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
+            while (settled < window && done_observing(settled)) ++settled;
+          }
         }
       } else {
+        // Device: two team-wide passes through the per-grain force array (column 0 stays 0).
+        Real* force = &s.contact_force(m, 0);
+        for_each_grain<ExecSpace>(team, 0, window, [&](int i) { force[i + 1] = contact(i); });
+        team.team_barrier();
         for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
           Real psi_old, v_old, a_old;
-          corrector(i, psi_old, v_old, a_old);
+          corrector(i, force[i], force[i + 1], psi_old, v_old, a_old);
           observe(i, psi_old, v_old, a_old);
         });
       }

@@ -32,7 +32,8 @@ struct ChainState {
   static constexpr int max_values = 6;
 
   Grid r[max_values];            // r[k](member, grain), grain N_max = floor
-  Grid contact_force;            // (member, contact + 1) excess force; column 0 stays 0
+  Grid contact_force;            // (member, contact + 1) excess force, column 0 stays 0 (device
+                                 // backends only: on the host the kernel fuses it away)
 
   // Contact tables (profile, contact i between grains i and i+1):
   //   precompressed: excess = coefficient * law.excess(Delta * inverse_scale)

@@ -10,6 +10,7 @@
 // A free contact (gravity off, no precompression) has f = eta * max(overlap, 0)^p directly.
 #pragma once
 
+#include "fast_math.hpp"
 #include "portability.hpp"
 
 namespace chainsim {
@@ -73,11 +74,15 @@ struct FiveHalves {  // p = 5/2: y^2 s - 1 = x (2 + x) s + x / (1 + s)
   }
 };
 
-struct General {  // any p > 0: expm1(p log1p(x)); log1p(-1) = -inf gives exactly -1
+struct General {  // any p > 0: expm1(p log1p(x))
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real p) {
+#ifdef CHAINSIM_DEVICE_PASS
     const Real xc = x > Real(-1) ? x : Real(-1);
-    return math::expm1(p * math::log1p(xc));
+    return math::expm1(p * math::log1p(xc));  // log1p(-1) = -inf gives exactly -1
+#else
+    return fast::excess_power(x, p);  // libm's calls would keep the host loop scalar
+#endif
   }
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real p) {

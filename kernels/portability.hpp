@@ -7,6 +7,12 @@
 #include <Kokkos_MathematicalFunctions.hpp>
 #endif
 
+// Defined while a GPU compiler compiles device code (where libm's math is fast and vector-wide
+// already), so a function can pick its host variant otherwise.
+#if defined(__CUDA_ARCH__) || defined(__HIP_DEVICE_COMPILE__) || defined(__SYCL_DEVICE_ONLY__)
+#define CHAINSIM_DEVICE_PASS 1
+#endif
+
 namespace chainsim::math {
 
 // Kokkos 3.7 moved the math functions from Kokkos::Experimental:: to Kokkos::.

@@ -17,8 +17,8 @@
 //     the kernel's structure (forces from re-predicted positions, then predict + correct);
 //     "tiled" is "two" done tile by tile (bitwise the same result, the tile stays in L1).
 //     Laws: "hertz" = law::Hertz::excess (precompressed form); "pow-libm" = expm1(p log1p(x))
-//     from libm (what law::General does); "pow-vec" = a branch-free log1p/expm1 that the
-//     compiler vectorises (a prototype for the kernel's general-p path).
+//     from libm (the scalar baseline); "pow-vec" = law::General, the kernel's branch-free
+//     log1p/expm1 that the compiler vectorises (kernels/fast_math.hpp).
 //   * fig2: runs/paper-fig2.toml through run_scene (simulation only: no HDF5 output, no
 //     analysis), active window on and off, in the group with the most OpenMP threads.
 #include "bench.hpp"
@@ -182,88 +182,6 @@ std::vector<std::pair<std::string, int>> groups_for(const Axes& a) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// A branch-free log1p / expm1 the compiler vectorises: the prototype of a vectorised general-p
-// force law. log1p: u = 1 + x split as 2^k m, m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(s),
-// s = (m - 1) / (m + 1), plus the rounding u lost, (x - (u - 1)) / u. expm1: y = k ln2 + r,
-// |r| <= ln2 / 2, Taylor series of expm1(r), 2^k (expm1(r) + 1) - 1 = 2^k expm1(r) + (2^k - 1).
-
-template <class Real> struct FloatBits;
-template <> struct FloatBits<double> {
-  using U = std::uint64_t;
-  using I = std::int64_t;
-  static constexpr int mantissa = 52;
-  static constexpr U sqrt_half = 0x3fe6a09e667f3bcdULL, one = 0x3ff0000000000000ULL;
-  static constexpr I bias = 1023;
-  static constexpr double ln2_hi = 6.93147180369123816490e-01, ln2_lo = 1.90821492927058770002e-10;
-  static constexpr double y_min = -60, y_max = 700, shift = 6755399441055744.0;  // 1.5 * 2^52
-};
-template <> struct FloatBits<float> {
-  using U = std::uint32_t;
-  using I = std::int32_t;
-  static constexpr int mantissa = 23;
-  static constexpr U sqrt_half = 0x3f3504f3u, one = 0x3f800000u;
-  static constexpr I bias = 127;
-  static constexpr float ln2_hi = 0.693145751953125f, ln2_lo = 1.428606765330187045e-06f;
-  static constexpr float y_min = -30, y_max = 88, shift = 12582912.0f;  // 1.5 * 2^23
-};
-
-template <class Real>
-inline Real from_bits(typename FloatBits<Real>::U u) {
-  Real r;
-  std::memcpy(&r, &u, sizeof r);
-  return r;
-}
-template <class Real>
-inline typename FloatBits<Real>::U to_bits(Real r) {
-  typename FloatBits<Real>::U u;
-  std::memcpy(&u, &r, sizeof r);
-  return u;
-}
-
-template <class Real>
-inline Real vec_log1p(Real x) {  // x >= -1, finite; x = -1 gives about -709 (float: -87)
-  using B = FloatBits<Real>;
-  using U = typename B::U;
-  // u = 1 + x, at least the smallest normal number (an integer max: u >= 0 orders as its bits)
-  const Real u = from_bits<Real>(std::max(to_bits(Real(1) + x), U(1) << B::mantissa));
-  const Real lost = (x - (u - Real(1))) / u;
-  const U shifted = to_bits(u) + (B::one - B::sqrt_half);
-  const Real k = Real(typename B::I(shifted >> B::mantissa) - B::bias);
-  const Real m = from_bits<Real>((shifted & ((U(1) << B::mantissa) - 1)) + B::sqrt_half);
-  const Real f = m - Real(1);
-  const Real s = f / (Real(2) + f), z = s * s;
-  Real R;
-  if constexpr (std::is_same<Real, double>::value)
-    R = z * (2. / 3 + z * (2. / 5 + z * (2. / 7 + z * (2. / 9 + z * (2. / 11 + z * (2. / 13 + z * (2. / 15 +
-        z * (2. / 17 + z * (2. / 19 + z * (2. / 21))))))))));
-  else
-    R = z * (2.f / 3 + z * (2.f / 5 + z * (2.f / 7 + z * (2.f / 9))));
-  return k * B::ln2_hi + ((Real(2) * s + s * R) + (lost + k * B::ln2_lo));
-}
-
-// No selects or clamps in floating point: GCC sinks the work of a select's other arm into a
-// branch, and then if-conversion refuses the branch (int <-> float conversions "could trap"
-// under the default -ftrapping-math), so the loop stays scalar. Clamps are integer min/max.
-template <class Real>
-inline Real vec_expm1(Real y) {
-  using B = FloatBits<Real>;
-  using U = typename B::U;
-  using I = typename B::I;
-  const Real k = (y * Real(1.4426950408889634) + B::shift) - B::shift;  // nearest integer
-  const Real r = (y - k * B::ln2_hi) - k * B::ln2_lo;
-  Real q;
-  if constexpr (std::is_same<Real, double>::value)
-    q = 1. / 2 + r * (1. / 6 + r * (1. / 24 + r * (1. / 120 + r * (1. / 720 + r * (1. / 5040 + r * (1. / 40320 +
-        r * (1. / 362880 + r * (1. / 3628800 + r * (1. / 39916800 + r * (1. / 479001600 + r * (1. / 6227020800 +
-        r * (1. / 87178291200))))))))))));
-  else
-    q = 1.f / 2 + r * (1.f / 6 + r * (1.f / 24 + r * (1.f / 120 + r * (1.f / 720 + r * (1.f / 5040)))));
-  const Real em = r + r * r * q;
-  const I ki = std::min(std::max(I(k), I(1 - B::bias)), I(B::bias));  // 2^k stays a normal number
-  const Real two_k = from_bits<Real>(U(ki + B::bias) << B::mantissa);
-  return two_k * em + (two_k - Real(1));
-}
-
 // The three precompressed excess laws of the plain loops: (1 + x)^p - 1, -1 once separated.
 struct HertzExcess {
   static constexpr const char* name = "hertz";
@@ -283,18 +201,10 @@ struct LibmExcess {
     return std::expm1(p * std::log1p(xc));
   }
 };
-struct VecExcess {
+struct VecExcess {  // the kernel's general law on the host: fast::excess_power
   static constexpr const char* name = "pow-vec";
   template <class Real>
-  static Real excess(Real x, Real p) {
-    // max(x, -1) in the integer domain: negative floats order like their magnitudes, so an
-    // unsigned min against the bits of -1 maps every x <= -1 to -1 and leaves x > -1 alone.
-    // At x = -1, log1p gives about -709 (double; float -88), expm1 of p times that rounds to
-    // exactly -1 for p >= 0.09 (float: p >= 0.2): a separated contact, without a select.
-    using U = typename FloatBits<Real>::U;
-    const U xb = std::min(to_bits(x), to_bits(Real(-1)));
-    return vec_expm1(p * vec_log1p(from_bits<Real>(xb)));
-  }
+  static Real excess(Real x, Real p) { return law::General::excess(x, p); }
 };
 
 // Worst relative error of VecExcess against a long-double reference, in units of epsilon.
@@ -951,9 +861,9 @@ int run_parent(const BenchSettings& s) {
        "run scalar on tiles with a hit; B/grain = arrays touched.\n"
        "vs plain = kernel / plain three-loop (hertz; pow-libm for general p) of the same group, N and precision. "
        "watch: kernel observer (peaks = leading-peak detector, as runs use it)\n";
-  // The prototype's accuracy (it is a proposal for the kernel; say what it costs in ulps).
+  // The vectorised general law's accuracy (what it costs in ulps against libm).
   const double err_d = vec_excess_error<double>(1.37), err_f = vec_excess_error<float>(1.37);
-  o << fmt::format("pow-vec prototype accuracy, (1+x)^1.37 - 1 over |x| in [1e-16, 30]: worst {:.2f} eps (double), "
+  o << fmt::format("law::General (vectorised) accuracy, (1+x)^1.37 - 1 over |x| in [1e-16, 30]: worst {:.2f} eps (double), "
                    "{:.2f} eps (float); separated contacts give exactly -1\n", err_d, err_f);
   const auto [same_d, found_d] = branch_free_peaks_agree<double>();
   const auto [same_f, found_f] = branch_free_peaks_agree<float>();

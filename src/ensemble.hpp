@@ -53,6 +53,7 @@ class BatchOf final : public Batch {
  public:
   using memory_space = typename ExecSpace::memory_space;
   using State = ChainState<Real, memory_space>;
+  static constexpr bool on_host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
 
   BatchOf(const std::vector<MemberSpec>& all, const std::vector<int>& chosen,
           const BatchOptions& options, const ExecSpace& space = ExecSpace())
@@ -69,7 +70,8 @@ class BatchOf final : public Batch {
 
     for (int k = 0; k < Method::values; ++k)
       state_.r[k] = typename State::Grid("chainsim::state::r" + std::to_string(k), count, cols);
-    state_.contact_force = typename State::Grid("chainsim::state::contact_force", count, cols);
+    // Only the device path keeps a per-grain force array; the host path fuses it away.
+    state_.contact_force = typename State::Grid("chainsim::state::contact_force", count, on_host ? 0 : cols);
     state_.constants = decltype(state_.constants)("chainsim::state::constants", count);
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
@@ -238,7 +240,7 @@ class BatchOf final : public Batch {
 
   std::size_t bytes_per_grain() const override {
     const Watch w = options_.advance.watch;
-    return sizeof(Real) * (Method::values + 1) + (w != Watch::Nothing ? 2 * sizeof(double) : 0) +
+    return sizeof(Real) * (Method::values + (on_host ? 0 : 1)) + (w != Watch::Nothing ? 2 * sizeof(double) : 0) +
            (w == Watch::Pulse ? 2 * sizeof(float) : 0);
   }
 

@@ -77,6 +77,32 @@ TEST_CASE("equilibrium overlaps obey Eq. 4 and the fast force laws equal the pow
   CHECK(check_law(law::Quadratic{}, 2.0) < 1e-14);
   CHECK(check_law(law::FiveHalves{}, 2.5) < 1e-14);
   CHECK(check_law(law::General{}, 1.37) < 1e-14);
+  // The host's General law is a vectorisable log1p/expm1 (kernels/fast_math.hpp). Rounding
+  // y = p log1p(x) already costs |y| eps / 2 whatever computes it (26 eps at p 7.5, x 280), so
+  // the yardstick is libm's expm1(p log1p(x)) in the same precision: at most 2 eps worse,
+  // over 1e-16 <= |x| <= 280, small and large p, and a separated contact gives exactly -1.
+  auto check_general = [](auto real, double p) {
+    using Real = decltype(real);
+    double fast = 0, libm = 0;
+    for (int e = -160; e <= 15; ++e)
+      for (double mantissa : {1.0, 1.7, 3.1, 5.3, 8.9}) {
+        const double mag = mantissa * std::pow(10.0, e / 10.0);
+        for (double x : {mag, -std::min(mag, 0.9999)}) {
+          const Real xr = Real(x);
+          const long double exact = std::expm1l((long double)p * std::log1pl((long double)xr));
+          const long double got = law::General::excess(xr, Real(p));
+          const long double reference = std::expm1(Real(p) * std::log1p(xr));
+          fast = std::max(fast, double(std::fabs((got - exact) / exact)));
+          libm = std::max(libm, double(std::fabs((reference - exact) / exact)));
+        }
+      }
+    for (Real x : {Real(-1), Real(-1.5), Real(-1e30), -std::numeric_limits<Real>::infinity()})
+      CHECK(law::General::excess(x, Real(p)) == Real(-1));
+    const double eps = std::numeric_limits<Real>::epsilon();
+    INFO("p = " << p << ", " << sizeof(Real) * 8 << " bit: fast " << fast / eps << " eps, libm " << libm / eps << " eps");
+    CHECK(fast <= libm + 2 * eps);
+  };
+  for (double p : {0.01, 0.5, 1.37, 3.0, 7.5}) check_general(double{}, p), check_general(float{}, p);
   CHECK(law_for_exponent(1.5) == ForceLaw::Hertz);
   CHECK(law_for_exponent(1.37) == ForceLaw::General);
 }

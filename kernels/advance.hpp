@@ -59,6 +59,7 @@ struct AdvanceOptions {
   Watch watch = Watch::Peaks;
   int window_margin = 16;
   bool active_window = true;
+  bool fused_host = true;  // host backends: the fused tile step (false: the device's two passes)
 };
 
 template <class ExecSpace, class Real, class Method, Watch W>
@@ -75,9 +76,10 @@ struct Advance {
   State s;
   int margin;
   bool active_window;
+  bool fused;
 
   Advance(const State& state, const AdvanceOptions& o)
-      : s(state), margin(o.window_margin), active_window(o.active_window) {}
+      : s(state), margin(o.window_margin), active_window(o.active_window), fused(on_host && o.fused_host) {}
 
   KOKKOS_INLINE_FUNCTION void operator()(const TeamMember& team) const {
     const int m = team.league_rank();
@@ -176,13 +178,14 @@ struct Advance {
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
       };
 
-      if constexpr (on_host) {
+      if (on_host && fused) {
         // Host (a team is one thread): forces and corrector fused over tiles of grains that stay
         // in L1, with no per-grain force array in memory. A tile's forces read the old state of
         // grains [t0, t1], and grain t1 is corrected only in the next tile, after its forces.
         // The detectors' branches would keep the corrector loop from vectorising, so it runs
         // with a branch-free "anything turned?" test, and the detectors (scalar, as written)
-        // visit only the tiles where something did. Bitwise the same as the device path.
+        // visit only the tiles where something did. Bitwise the same as the two passes below
+        // (tested: run.fused_host_kernel = false runs those on the host).
         constexpr int tile = 256;
         Real f_top = 0;  // force on the tile's first grain from above (the top grain: none)
         for (int t0 = 0; t0 < window; t0 += tile) {
@@ -211,7 +214,8 @@ struct Advance {
           }
         }
       } else {
-        // Device: two team-wide passes through the per-grain force array (column 0 stays 0).
+        // Device: two team-wide passes through the per-grain force array (column 0 stays 0);
+        // on the host the straightforward reference of the fused step.
         Real* force = &s.contact_force(m, 0);
         for_each_grain<ExecSpace>(team, 0, window, [&](int i) { force[i + 1] = contact(i); });
         team.team_barrier();

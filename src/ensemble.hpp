@@ -70,8 +70,9 @@ class BatchOf final : public Batch {
 
     for (int k = 0; k < Method::values; ++k)
       state_.r[k] = typename State::Grid("chainsim::state::r" + std::to_string(k), count, cols);
-    // Only the device path keeps a per-grain force array; the host path fuses it away.
-    state_.contact_force = typename State::Grid("chainsim::state::contact_force", count, on_host ? 0 : cols);
+    // Only the two-pass (device) step keeps a per-grain force array; the fused host step has none.
+    const bool fused = on_host && options.advance.fused_host;
+    state_.contact_force = typename State::Grid("chainsim::state::contact_force", count, fused ? 0 : cols);
     state_.constants = decltype(state_.constants)("chainsim::state::constants", count);
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
@@ -240,7 +241,8 @@ class BatchOf final : public Batch {
 
   std::size_t bytes_per_grain() const override {
     const Watch w = options_.advance.watch;
-    return sizeof(Real) * (Method::values + (on_host ? 0 : 1)) + (w != Watch::Nothing ? 2 * sizeof(double) : 0) +
+    const bool fused = on_host && options_.advance.fused_host;
+    return sizeof(Real) * (Method::values + (fused ? 0 : 1)) + (w != Watch::Nothing ? 2 * sizeof(double) : 0) +
            (w == Watch::Pulse ? 2 * sizeof(float) : 0);
   }
 
@@ -304,6 +306,7 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
                     : scene.observe.leading_peak || scene.observe.front ? Watch::Peaks : Watch::Nothing;
   o.advance.window_margin = scene.run.window_margin;
   o.advance.active_window = scene.run.active_window;
+  o.advance.fused_host = scene.run.fused_host_kernel;
   o.window_tolerance = scene.run.window_tolerance;
   o.peak_threshold = scene.observe.peak_threshold;
   std::vector<std::unique_ptr<Batch>> batches;

@@ -125,7 +125,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"chain.material", {"radius", "young", "poisson"}},
       {"kick", {"v_i"}},
       {"integrator", {"method", "dt", "precision", "accuracy"}},
-      {"run", {"t_end", "sample_every", "active_window", "window_margin", "window_tolerance",
+      {"run", {"t_end", "sample_every", "active_window", "fused_host_kernel", "window_margin", "window_tolerance",
                "max_members", "max_energy_drift", "checkpoint_every", "checkpoint_wall_seconds"}},
       {"observe", {"leading_peak", "energy", "front", "pulse", "snapshots", "peak_threshold"}},
       {"output", {"path"}},
@@ -378,6 +378,7 @@ Scene parse_scene(const std::string& text, const std::string& origin,
   if (run.t_end / run.sample_every > 1e6)
     fail("run.sample_every", fmt::format("{}", run.sample_every), "more than 1e6 samples");
   run.active_window = read.boolean("run", "active_window", run.active_window);
+  run.fused_host_kernel = read.boolean("run", "fused_host_kernel", run.fused_host_kernel);
   const double margin = read.number("run", "window_margin", run.window_margin);
   if (!(margin >= 1 && margin <= 1e6) || margin != std::floor(margin))
     fail("run.window_margin", fmt::format("{}", margin), "must be a whole number of grains >= 1");

@@ -112,6 +112,42 @@ TEST_CASE("active window on and off give the same peaks, energies and pulses", "
   CHECK(on.grain_steps < 0.8 * off.grain_steps);  // the window saved work
 }
 
+TEST_CASE("the fused host step equals the two-pass step bitwise", "[kernels][fused]") {
+  // Same arithmetic per grain in another order of loops: every observer must be bitwise equal,
+  // across the laws' fast and general paths, both precisions, gravity on and off.
+  const char* scene_text = R"(
+    [chain]
+    grains = 700
+    p = [1.5, 1.37, 2.5]
+    gravity = [1.0, 0.0]
+    [kick]
+    v_i = [0.01, 3.0]
+    [integrator]
+    method = ["gear4", "gear6", "verlet"]
+    precision = ["double", "float"]
+    dt = 1e-3
+    [run]
+    t_end = 6.0
+    [observe]
+    energy = true
+    pulse = true
+    snapshots = [3.0])";
+  const RunResults fused = run_scene(scene_from(scene_text));
+  const RunResults two_pass = run_scene(scene_from(scene_text, {"run.fused_host_kernel=false"}));
+  auto differences = [](const Table& a, const Table& b) { return test::count_differences(a.data, b.data); };
+  CHECK(fused.member_count() == 72);
+  CHECK(differences(fused.peak_value, two_pass.peak_value) == 0);
+  CHECK(differences(fused.peak_time, two_pass.peak_time) == 0);
+  CHECK(differences(fused.max_compression, two_pass.max_compression) == 0);
+  CHECK(differences(fused.pulse_displacement, two_pass.pulse_displacement) == 0);
+  CHECK(differences(fused.energy_total, two_pass.energy_total) == 0);
+  CHECK(differences(fused.window_grains, two_pass.window_grains) == 0);
+  CHECK(test::count_differences(fused.snapshot_velocity, two_pass.snapshot_velocity) == 0);
+  int peaks = 0;
+  for (double v : fused.peak_value.data) peaks += !std::isnan(v);
+  CHECK(peaks > 10000);  // the observers had something to see
+}
+
 TEST_CASE("the kernel's peaks equal a plain three-loop gear4 with the pow law, to round-off", "[kernels][reference]") {
   const Scene scene = scene_from(R"(
     [chain]

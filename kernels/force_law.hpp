@@ -84,6 +84,8 @@ struct General {  // any p > 0: expm1(p log1p(x))
     return fast::excess_power(x, p);  // libm's calls would keep the host loop scalar
 #endif
   }
+  // Free contacts keep libm's pow: exp(p log o) vectorises too, but rounding p log o costs
+  // |p log o| eps / 2 (37 eps over overlaps 1e-15 .. 1e3 at p 1.37, measured), pow 0.5 eps.
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real p) {
     return o > Real(0) ? math::pow(o, p) : Real(0);
@@ -111,6 +113,17 @@ inline ForceLaw law_for_exponent(double p) {
   if (p == 2.0) return ForceLaw::Quadratic;
   if (p == 2.5) return ForceLaw::FiveHalves;
   return ForceLaw::General;
+}
+
+// The law's name in output files (/members/law) and benchmark tables: the kernel path taken.
+inline const char* law_name(ForceLaw law) {
+  switch (law) {
+    case ForceLaw::Linear: return "linear";
+    case ForceLaw::Hertz: return "hertz";
+    case ForceLaw::Quadratic: return "quadratic";
+    case ForceLaw::FiveHalves: return "five_halves";
+    default: return "general";
+  }
 }
 
 }  // namespace chainsim

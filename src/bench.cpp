@@ -78,7 +78,7 @@ struct Row {
   int threads = 1;
   std::string variant;   // kernel: gear4/gear6/verlet; plain: three/two/tiled; fig2: window-on/off
   std::string real;      // double, float
-  std::string law;       // hertz, pow (kernel: the dispatched law), pow-libm, pow-vec
+  std::string law;       // kernel rows: law_name (hertz, general, ...); plain rows: hertz, linear, pow-libm, pow-vec
   double p = 0;
   int members = 0, grains = 0;
   std::string watch;
@@ -189,7 +189,7 @@ struct HertzExcess {
   static Real excess(Real x, Real p) { return law::Hertz::excess(x, p); }
 };
 struct LinearExcess {  // p = 1: no sqrt, no division; against hertz it prices the sqrt and the divide
-  static constexpr const char* name = "p=1";
+  static constexpr const char* name = "linear";
   template <class Real>
   static Real excess(Real x, Real p) { return law::Linear::excess(x, p); }
 };
@@ -495,7 +495,7 @@ Row measure_plain_case(const PlainCase& pc, int members, int grains, double p, i
     using Real = decltype(real);
     if (pc.law == "hertz") return measure_plain<Real, HertzExcess>(pc, members, grains, p, threads, s);
     if (pc.law == "pow-libm") return measure_plain<Real, LibmExcess>(pc, members, grains, p, threads, s);
-    if (pc.law == "p=1") return measure_plain<Real, LinearExcess>(pc, members, grains, p, threads, s);
+    if (pc.law == "linear") return measure_plain<Real, LinearExcess>(pc, members, grains, p, threads, s);
     return measure_plain<Real, VecExcess>(pc, members, grains, p, threads, s);
   };
   return pc.real == "double" ? with_law(double{}) : with_law(float{});
@@ -535,9 +535,7 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
   Row r;
   r.kind = "kernel", r.backend = std::is_same<Exec, Kokkos::Serial>::value ? "serial" : "openmp";
   r.threads = threads, r.variant = Method::name, r.real = std::is_same<Real, float>::value ? "float" : "double";
-  const ForceLaw law = law_for_exponent(p);
-  r.law = law == ForceLaw::General ? "pow" : law == ForceLaw::Hertz ? "hertz" : law == ForceLaw::Linear ? "p=1"
-          : law == ForceLaw::Quadratic ? "p=2" : "p=5/2";
+  r.law = law_name(law_for_exponent(p));
   r.p = p, r.members = members, r.grains = grains, r.watch = watch;
   r.bytes_per_grain = double(batch.bytes_per_grain());
   time_repetitions(run, double(members) * grains, s, r);
@@ -604,7 +602,7 @@ int run_child(const BenchSettings& s) {
     const int members = std::max(8, threads);
     const std::vector<PlainCase> plain = {
         {"three", "hertz", "double"},      {"three", "hertz", "float"},      {"two", "hertz", "double"},
-        {"two", "hertz", "float"},         {"two", "p=1", "double"},         {"two+pk", "hertz", "double"},
+        {"two", "hertz", "float"},         {"two", "linear", "double"},         {"two+pk", "hertz", "double"},
         {"two+pkbf", "hertz", "double"},   {"two+pkbf", "hertz", "float"},   {"tiled+pkbf", "hertz", "double"},
         {"tiled+pkbf", "hertz", "float"},  {"tiled+pksplit", "hertz", "double"}, {"tiled+pksplit", "hertz", "float"},
         {"three", "pow-libm", "double"},  {"three", "pow-vec", "double"},
@@ -612,7 +610,7 @@ int run_child(const BenchSettings& s) {
     for (int grains : a.grains)
       for (const PlainCase& pc : plain) {
         if (s.baselines == "required" && !(pc.variant == "three" && pc.law == "hertz")) continue;
-        const double p = pc.law == "hertz" ? 1.5 : pc.law == "p=1" ? 1.0 : 1.37;
+        const double p = pc.law == "hertz" ? 1.5 : pc.law == "linear" ? 1.0 : 1.37;
         emit(measure_plain_case(pc, members, grains, p, threads, s));
       }
   }

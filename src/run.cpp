@@ -24,9 +24,7 @@ MemberTable member_table(const Scene& scene) {
     t.grains.push_back(m.grains);
     t.method.push_back(m.method);
     t.precision.push_back(m.precision == Precision::Float ? "float" : "double");
-    const ForceLaw law = law_for_exponent(m.p);
-    t.law.push_back(law == ForceLaw::General ? "general" : law == ForceLaw::Linear ? "p=1"
-                    : law == ForceLaw::Hertz ? "p=3/2" : law == ForceLaw::Quadratic ? "p=2" : "p=5/2");
+    t.law.push_back(law_name(law_for_exponent(m.p)));
   }
   return t;
 }

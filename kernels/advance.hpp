@@ -60,6 +60,10 @@ struct AdvanceOptions {
   int window_margin = 16;
   bool active_window = true;
   bool fused_host = true;  // host backends: the fused tile step (false: the device's two passes)
+  // A member's state (and force array) in team scratch memory for the launch, where it fits:
+  // Auto does so on devices only (host caches already hold a member), On on host backends too
+  // (how the device's scratch path is tested here), Off never.
+  enum class Scratch : int { Auto = 0, On = 1, Off = 2 } scratch = Scratch::Auto;
 };
 
 template <class ExecSpace, class Real, class Method, Watch W>
@@ -73,13 +77,21 @@ struct Advance {
   static constexpr bool on_host =
       Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
 
+  using ScratchRows = Kokkos::View<Real**, Kokkos::LayoutRight, typename ExecSpace::scratch_memory_space,
+                                   Kokkos::MemoryTraits<Kokkos::Unmanaged>>;
+
   State s;
   int margin;
   bool active_window;
   bool fused;
+  int scratch_cols = 0;  // > 0: state rows live in team scratch for the launch (see advance())
 
   Advance(const State& state, const AdvanceOptions& o)
       : s(state), margin(o.window_margin), active_window(o.active_window), fused(on_host && o.fused_host) {}
+
+  // Rows in scratch: the method's values, plus the force array for the two-pass step.
+  int scratch_rows() const { return NV + (fused ? 0 : 1); }
+  std::size_t scratch_bytes(int cols) const { return ScratchRows::shmem_size(scratch_rows(), cols); }
 
   KOKKOS_INLINE_FUNCTION void operator()(const TeamMember& team) const {
     const int m = team.league_rank();
@@ -87,13 +99,41 @@ struct Advance {
     if (first >= last) return;
     const MemberConstants<Real> c = s.constants(m);
     int window = active_window ? s.window(m) : c.grains;
+
+    // The rows the steps work on: the member's rows of the global state, or copies in team
+    // scratch (fast on-chip memory on GPUs) taken here and written back after the last step.
+    // Grain c.grains is the floor (never moves), so it is copied in but not out.
+    Real* rows[NV];
+    Real* force = nullptr;
+    ScratchRows local;
+    if (scratch_cols > 0) {
+      local = ScratchRows(team.team_scratch(0), scratch_rows(), scratch_cols);
+      for_each_grain<ExecSpace>(team, 0, c.grains + 1, [&](int i) {
+        for (int k = 0; k < NV; ++k) local(k, i) = s.r[k](m, i);
+        if (!fused) local(NV, i) = s.contact_force(m, i);
+      });
+      team.team_barrier();
+      for (int k = 0; k < NV; ++k) rows[k] = &local(k, 0);
+      if (!fused) force = &local(NV, 0);
+    } else {
+      for (int k = 0; k < NV; ++k) rows[k] = &s.r[k](m, 0);
+      if (!fused) force = &s.contact_force(m, 0);
+    }
+
     dispatch_law(c.law, [&](auto law) {
       using Law = decltype(law);
       if (c.precompressed)
-        window = steps<Law, true>(team, m, c, first, last, window);
+        window = steps<Law, true>(team, m, c, rows, force, first, last, window);
       else
-        window = steps<Law, false>(team, m, c, first, last, window);
+        window = steps<Law, false>(team, m, c, rows, force, first, last, window);
     });
+
+    if (scratch_cols > 0) {
+      team.team_barrier();
+      for_each_grain<ExecSpace>(team, 0, c.grains, [&](int i) {
+        for (int k = 0; k < NV; ++k) s.r[k](m, i) = local(k, i);
+      });
+    }
     Kokkos::single(Kokkos::PerTeam(team), [&]() {
       s.step(m) = last;
       s.window(m) = window;
@@ -102,11 +142,12 @@ struct Advance {
 
   template <class Law, bool Precompressed>
   KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c,
-                                   std::int64_t first, std::int64_t last, int window) const {
+                                   Real* const* rows, Real* force, std::int64_t first, std::int64_t last,
+                                   int window) const {
     // Unmanaged row pointers: the hot loops index plain arrays.
     const Real* r_row[NV];
     Real* w_row[NV];
-    for (int k = 0; k < NV; ++k) w_row[k] = &s.r[k](m, 0), r_row[k] = w_row[k];
+    for (int k = 0; k < NV; ++k) w_row[k] = rows[k], r_row[k] = rows[k];
     const Real* coef = &s.coefficient(c.profile, 0);
     const Real* inv_scale = &s.inverse_scale(c.profile, 0);
     double* peak_value = TrackPeaks ? &s.peak_value(m, 0) : nullptr;
@@ -216,7 +257,6 @@ struct Advance {
       } else {
         // Device: two team-wide passes through the per-grain force array (column 0 stays 0);
         // on the host the straightforward reference of the fused step.
-        Real* force = &s.contact_force(m, 0);
         for_each_grain<ExecSpace>(team, 0, window, [&](int i) { force[i + 1] = contact(i); });
         team.team_barrier();
         for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
@@ -253,6 +293,16 @@ void advance(const ExecSpace& space, const ChainState<Real, typename ExecSpace::
   auto launch = [&](auto functor) {
     using F = decltype(functor);
     typename F::Policy policy(space, members, on_host ? 1 : 128);
+    // Team scratch where the widest member fits the level-0 limit (Kokkos 3.4 on CUDA: 40 KB,
+    // e.g. gear4 double up to ~1000 grains, float ~2000); otherwise global memory, where the
+    // (member, grain) layout keeps a team's loads coalesced and a GPU's L2 holds the rows.
+    const int cols = int(state.r[0].extent(1));
+    const bool wanted = options.scratch == AdvanceOptions::Scratch::On ||
+                        (options.scratch == AdvanceOptions::Scratch::Auto && !on_host);
+    if (wanted && functor.scratch_bytes(cols) <= std::size_t(F::Policy::scratch_size_max(0))) {
+      functor.scratch_cols = cols;
+      policy.set_scratch_size(0, Kokkos::PerTeam(functor.scratch_bytes(cols)));
+    }
     Kokkos::parallel_for(std::string("chainsim::advance::") + Method::name, policy, functor);
   };
   switch (options.watch) {

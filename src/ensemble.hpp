@@ -307,6 +307,9 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
   o.advance.window_margin = scene.run.window_margin;
   o.advance.active_window = scene.run.active_window;
   o.advance.fused_host = scene.run.fused_host_kernel;
+  o.advance.scratch = scene.run.team_scratch == "on"    ? AdvanceOptions::Scratch::On
+                      : scene.run.team_scratch == "off" ? AdvanceOptions::Scratch::Off
+                                                        : AdvanceOptions::Scratch::Auto;
   o.window_tolerance = scene.run.window_tolerance;
   o.peak_threshold = scene.observe.peak_threshold;
   std::vector<std::unique_ptr<Batch>> batches;

@@ -125,7 +125,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"chain.material", {"radius", "young", "poisson"}},
       {"kick", {"v_i"}},
       {"integrator", {"method", "dt", "precision", "accuracy"}},
-      {"run", {"t_end", "sample_every", "active_window", "fused_host_kernel", "window_margin", "window_tolerance",
+      {"run", {"t_end", "sample_every", "active_window", "fused_host_kernel", "team_scratch", "window_margin", "window_tolerance",
                "max_members", "max_energy_drift", "checkpoint_every", "checkpoint_wall_seconds"}},
       {"observe", {"leading_peak", "energy", "front", "pulse", "snapshots", "peak_threshold"}},
       {"output", {"path"}},
@@ -379,6 +379,9 @@ Scene parse_scene(const std::string& text, const std::string& origin,
     fail("run.sample_every", fmt::format("{}", run.sample_every), "more than 1e6 samples");
   run.active_window = read.boolean("run", "active_window", run.active_window);
   run.fused_host_kernel = read.boolean("run", "fused_host_kernel", run.fused_host_kernel);
+  run.team_scratch = read.string("run", "team_scratch", run.team_scratch);
+  if (run.team_scratch != "auto" && run.team_scratch != "on" && run.team_scratch != "off")
+    fail("run.team_scratch", "\"" + run.team_scratch + "\"", "must be \"auto\", \"on\" or \"off\"");
   const double margin = read.number("run", "window_margin", run.window_margin);
   if (!(margin >= 1 && margin <= 1e6) || margin != std::floor(margin))
     fail("run.window_margin", fmt::format("{}", margin), "must be a whole number of grains >= 1");

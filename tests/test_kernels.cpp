@@ -112,12 +112,13 @@ TEST_CASE("active window on and off give the same peaks, energies and pulses", "
   CHECK(on.grain_steps < 0.8 * off.grain_steps);  // the window saved work
 }
 
-TEST_CASE("the fused host step equals the two-pass step bitwise", "[kernels][fused]") {
-  // Same arithmetic per grain in another order of loops: every observer must be bitwise equal,
+TEST_CASE("the fused host step, the two-pass step and team scratch agree bitwise", "[kernels][fused]") {
+  // Same arithmetic per grain in another order of loops, or on copies of the rows in team
+  // scratch (the GPU's path, run here on the host): every observer must be bitwise equal,
   // across the laws' fast and general paths, both precisions, gravity on and off.
   const char* scene_text = R"(
     [chain]
-    grains = 700
+    grains = 500
     p = [1.5, 1.37, 2.5]
     gravity = [1.0, 0.0]
     [kick]
@@ -132,17 +133,29 @@ TEST_CASE("the fused host step equals the two-pass step bitwise", "[kernels][fus
     energy = true
     pulse = true
     snapshots = [3.0])";
+  // The largest scratch request here (gear6 double, two passes: 7 rows of 504) fits the host's
+  // level-0 limit, so "on" really runs every member from scratch.
+  using Widest = Advance<Kokkos::DefaultHostExecutionSpace, double, method::Gear6, Watch::Pulse>;
+  AdvanceOptions two_pass_options;
+  two_pass_options.fused_host = false;
+  CHECK(Widest(Widest::State(), two_pass_options).scratch_bytes(504) <= std::size_t(Widest::Policy::scratch_size_max(0)));
+
   const RunResults fused = run_scene(scene_from(scene_text));
-  const RunResults two_pass = run_scene(scene_from(scene_text, {"run.fused_host_kernel=false"}));
   auto differences = [](const Table& a, const Table& b) { return test::count_differences(a.data, b.data); };
+  for (const auto& sets : std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
+                                                                {"run.team_scratch=\"on\""},
+                                                                {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
+    const RunResults other = run_scene(scene_from(scene_text, sets));
+    INFO("fused, global rows vs " << sets.front() << (sets.size() > 1 ? ", " + sets.back() : std::string()));
+    CHECK(differences(fused.peak_value, other.peak_value) == 0);
+    CHECK(differences(fused.peak_time, other.peak_time) == 0);
+    CHECK(differences(fused.max_compression, other.max_compression) == 0);
+    CHECK(differences(fused.pulse_displacement, other.pulse_displacement) == 0);
+    CHECK(differences(fused.energy_total, other.energy_total) == 0);
+    CHECK(differences(fused.window_grains, other.window_grains) == 0);
+    CHECK(test::count_differences(fused.snapshot_velocity, other.snapshot_velocity) == 0);
+  }
   CHECK(fused.member_count() == 72);
-  CHECK(differences(fused.peak_value, two_pass.peak_value) == 0);
-  CHECK(differences(fused.peak_time, two_pass.peak_time) == 0);
-  CHECK(differences(fused.max_compression, two_pass.max_compression) == 0);
-  CHECK(differences(fused.pulse_displacement, two_pass.pulse_displacement) == 0);
-  CHECK(differences(fused.energy_total, two_pass.energy_total) == 0);
-  CHECK(differences(fused.window_grains, two_pass.window_grains) == 0);
-  CHECK(test::count_differences(fused.snapshot_velocity, two_pass.snapshot_velocity) == 0);
   int peaks = 0;
   for (double v : fused.peak_value.data) peaks += !std::isnan(v);
   CHECK(peaks > 10000);  // the observers had something to see

@@ -109,6 +109,7 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
       {"kick of wrong type", "", "--set kick.v_i=true", "kick.v_i = true: must be a number, not a boolean"},
       {"unknown method", "", "--set integrator.method=rk4", "integrator.method = \"rk4\": unknown method"},
       {"unknown precision", "", "--set integrator.precision=half", "integrator.precision = \"half\""},
+      {"unknown team scratch", "", "--set run.team_scratch=always", "run.team_scratch = \"always\": must be \"auto\", \"on\" or \"off\""},
       {"b and eta", "", "--set chain.b=1.0 --set chain.eta=2.0", "give only one of b, eta"},
       {"log range through 0", "", "--set 'kick.v_i={ log = [0.0, 1.0], count = 3 }'", "log range needs positive"},
       {"range of count 0", "", "--set 'kick.v_i={ linear = [0.0, 1.0], count = 0 }'", "count must be an integer"},

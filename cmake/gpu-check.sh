@@ -22,10 +22,9 @@
 # device time. A part alone: `bash cmake/gpu-check.sh device tests` (or `... device bench`).
 #
 # Environment (device side): CHAINSIM_BENCH_ARGS replaces the bench arguments (default
-# "--quick"). While `chainsim bench` measures only serial/openmp kernel groups, a CUDA build
-# has no OpenMP group and --quick fails: the script then reruns it as "--quick
-# --backends=serial", whose kernel rows are the device's CPU (Serial) and whose fig2 job runs
-# runs/paper-fig2.toml through run_scene on the default execution space: the GPU figure.
+# "--quick"). On a CUDA build --quick measures a Serial group (the device machine's CPU, with
+# the plain-loop baseline) and a device group (M = 8, 128, 1024 on the GPU), prints the GPU
+# against the CPU figure, and runs the fig2 job on the GPU.
 #
 # The build's absolute paths (CTest's, the tests' CHAINSIM_SOURCE_DIR and CHAINSIM_BINARY) are
 # this checkout's; on the device the copy of the tree is linked to that path when it lives
@@ -144,10 +143,10 @@ device() {
     timeout 150 build/cuda/chainsim bench ${CHAINSIM_BENCH_ARGS:---quick} --json "$out/bench.json" \
       > "$out/bench.txt" 2>&1 || bench_rc=$?
     if [ "$bench_rc" -ne 0 ] && [ -z "${CHAINSIM_BENCH_ARGS:-}" ]; then
-      echo "gpu-check: bench --quick failed (no OpenMP group in a CUDA build?); again with" \
-           "--backends=serial: serial kernels on the CPU, fig2 through run_scene on the GPU" | tee -a "$out/bench.txt"
+      echo "gpu-check: bench --quick failed; again with --backends=device --reps=3 (the GPU group alone)" |
+        tee -a "$out/bench.txt"
       bench_rc=0
-      timeout $((SECONDS - t0 < 90 ? 150 - (SECONDS - t0) : 60)) build/cuda/chainsim bench --quick --backends=serial \
+      timeout $((SECONDS - t0 < 90 ? 150 - (SECONDS - t0) : 60)) build/cuda/chainsim bench --quick --backends=device --reps=3 \
         --json "$out/bench.json" >> "$out/bench.txt" 2>&1 || bench_rc=$?
     fi
     bench_t=$((SECONDS - t0))

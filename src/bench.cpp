@@ -137,6 +137,10 @@ struct Axes {
   std::vector<std::string> methods, precisions;
 };
 
+// A GPU build's default execution space is not the host's: the "device" group measures it.
+constexpr bool has_device =
+    !Kokkos::SpaceAccessibility<Kokkos::HostSpace, Kokkos::DefaultExecutionSpace::memory_space>::accessible;
+
 Axes axes_for(const BenchSettings& s) {
   Axes a;
   if (s.full) {
@@ -144,6 +148,15 @@ Axes axes_for(const BenchSettings& s) {
          {"double", "float"}};
   } else {
     a = {{"openmp"}, {1, 2}, {2, 8}, {2000}, {1.5, 1.37}, {"gear4"}, {"double", "float"}};
+  }
+#ifndef KOKKOS_ENABLE_OPENMP
+  a.backends = {"serial"};  // a CUDA or Threads build
+#endif
+  if (has_device) {
+    // A GPU needs many teams (one per member) to fill its multiprocessors.
+    a.backends.push_back("device");
+    if (s.full) a.members.push_back(1024);
+    else a.members = {8, 128, 1024};
   }
   if (!s.backends.empty()) a.backends = s.backends;
   if (!s.thread_counts.empty()) a.threads = s.thread_counts;
@@ -153,7 +166,8 @@ Axes axes_for(const BenchSettings& s) {
   if (!s.methods.empty()) a.methods = s.methods;
   if (!s.precisions.empty()) a.precisions = s.precisions;
   for (const auto& b : a.backends)
-    if (b != "serial" && b != "openmp") throw std::invalid_argument("bench: --backends: serial or openmp, not " + b);
+    if (b != "serial" && b != "openmp" && !(has_device && b == "device"))
+      throw std::invalid_argument(std::string("bench: --backends: serial") + (has_device ? ", openmp or device" : " or openmp") + ", not " + b);
   for (const auto& m : a.methods)
     if (m != "gear4" && m != "gear6" && m != "verlet")
       throw std::invalid_argument("bench: --methods: gear4, gear6 or verlet, not " + m);
@@ -174,7 +188,7 @@ Axes axes_for(const BenchSettings& s) {
 std::vector<std::pair<std::string, int>> groups_for(const Axes& a) {
   std::vector<std::pair<std::string, int>> g;
   for (const auto& b : a.backends) {
-    if (b == "serial") g.emplace_back(b, 1);
+    if (b == "serial" || b == "device") g.emplace_back(b, 1);
     else
       for (int t : a.threads) g.emplace_back(b, t);
   }
@@ -533,7 +547,10 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
     return seconds_since(t0);
   };
   Row r;
-  r.kind = "kernel", r.backend = std::is_same<Exec, Kokkos::Serial>::value ? "serial" : "openmp";
+  r.kind = "kernel";
+  r.backend = !Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename Exec::memory_space>::accessible ? "device"
+              : std::is_same<Exec, Kokkos::Serial>::value                                              ? "serial"
+                                                                                                      : "openmp";
   r.threads = threads, r.variant = Method::name, r.real = std::is_same<Real, float>::value ? "float" : "double";
   r.law = law_name(law_for_exponent(p));
   r.p = p, r.members = members, r.grains = grains, r.watch = watch;
@@ -580,7 +597,7 @@ int run_child(const BenchSettings& s) {
   const std::string backend = s.child_backend;
   const int threads = s.child_threads;
 #ifdef KOKKOS_ENABLE_OPENMP
-  const int concurrency = backend == "serial" ? 1 : Kokkos::OpenMP::impl_thread_pool_size();
+  const int concurrency = backend != "openmp" ? 1 : Kokkos::OpenMP::impl_thread_pool_size();
 #else
   const int concurrency = 1;  // no OpenMP in this Kokkos (a CUDA or Threads build): serial only
 #endif
@@ -597,7 +614,7 @@ int run_child(const BenchSettings& s) {
   };
   say(fmt::format("bench: {} on {} thread{}", backend, threads, threads > 1 ? "s" : ""));
 
-  if (s.baseline) {
+  if (s.baseline && backend != "device") {  // the plain loops are host code
     // The baseline of issue 5 first, then the variants that locate the kernel's limits.
     const int members = std::max(8, threads);
     const std::vector<PlainCase> plain = {
@@ -630,7 +647,9 @@ int run_child(const BenchSettings& s) {
           for (int members : a.members)
             for (const std::string& watch : watches_for(method, p, members)) {
               Row r;
-              if (backend == "serial") {
+              if (backend == "device") {
+                r = measure_kernel_case<Kokkos::DefaultExecutionSpace>(method, real, members, grains, p, watch, threads, s);
+              } else if (backend == "serial") {
 #ifdef KOKKOS_ENABLE_SERIAL
                 r = measure_kernel_case<Kokkos::Serial>(method, real, members, grains, p, watch, threads, s);
 #else
@@ -797,10 +816,13 @@ int run_parent(const BenchSettings& s) {
   const Axes a = axes_for(s);
   const auto groups = groups_for(a);
   if (groups.empty()) throw std::invalid_argument("bench: nothing to run");
-  // fig2 in the OpenMP group with the most threads (the serial one if that is all there is).
+  // fig2 (run_scene: the default execution space) in the device group, else the OpenMP group
+  // with the most threads, else the first.
   std::size_t fig2_group = 0;
   for (std::size_t g = 0; g < groups.size(); ++g)
-    if (groups[g].first == "openmp" && (groups[fig2_group].first != "openmp" || groups[g].second > groups[fig2_group].second))
+    if (groups[g].first == "device" ||
+        (groups[g].first == "openmp" && groups[fig2_group].first != "device" &&
+         (groups[fig2_group].first != "openmp" || groups[g].second > groups[fig2_group].second)))
       fig2_group = g;
   char scratch_tmpl[] = "/tmp/chainsim-bench-XXXXXX";
   const char* scratch = mkdtemp(scratch_tmpl);
@@ -907,6 +929,20 @@ int run_parent(const BenchSettings& s) {
     if (shared) line += "  [some of these rows ran on a shared core (cpu column): rerun on an idle machine]";
     o << line << "\n";
   }
+  // The GPU against the best CPU figure of the same case in this run (issue 7).
+  for (int members : a.members)
+    for (const std::string real : {"double", "float"}) {
+      const Row* dev = find_kernel("device", 1, real, 1.5, members, 2000);
+      if (!dev) continue;
+      const Row* cpu = nullptr;
+      for (int t : a.threads)
+        if (const Row* r = find_kernel("openmp", t, real, 1.5, members, 2000); r && (!cpu || r->median() > cpu->median())) cpu = r;
+      if (!cpu) cpu = find_kernel("serial", 1, real, 1.5, members, 2000);
+      o << fmt::format("  device M={:<4} {} p=1.5: {:.3g} grain-steps/s", members, real, dev->median());
+      if (cpu) o << fmt::format(" = {:.1f}x {} on {} thread{} ({:.3g})", dev->median() / cpu->median(), cpu->backend, cpu->threads,
+                                cpu->threads > 1 ? "s" : "", cpu->median());
+      o << "\n";
+    }
   double worst_bytes = 0;
   for (const Row& r : rows)
     if (r.kind == "kernel") worst_bytes = std::max(worst_bytes, r.bytes_per_grain);

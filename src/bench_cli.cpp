@@ -21,7 +21,7 @@ void register_bench_command(CLI::App& app, std::function<int()>& action) {
   bench->add_option("--json", s->json_path, "write the results as JSON here");
   bench->add_option("--plot", s->plot_path, "write a PNG plot here (runs/plot_bench.py)");
   bench->add_option("--thread-counts", s->thread_counts, "OpenMP thread counts (default 1 2)")->delimiter(',');
-  bench->add_option("--backends", s->backends, "serial, openmp (quick: openmp; full: both)")->delimiter(',');
+  bench->add_option("--backends", s->backends, "serial, openmp, device (GPU builds) (quick: openmp; full: serial and openmp; GPU builds add device)")->delimiter(',');
   bench->add_option("--members", s->members, "ensemble sizes M")->delimiter(',');
   bench->add_option("--grains", s->grains, "chain lengths N")->delimiter(',');
   bench->add_option("--exponents", s->exponents, "contact exponents p")->delimiter(',');

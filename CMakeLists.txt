@@ -50,16 +50,16 @@ if(NOT _backend_ok)
 endif()
 set(CHAINSIM_EXECUTION_SPACE ${_space_${CHAINSIM_BACKEND}})
 
+# The git revision goes into one generated file, remade before every build (cmake/revision.cmake).
 find_package(Git QUIET)
-set(CHAINSIM_GIT_REVISION "unknown")
-if(GIT_FOUND)
-  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --abbrev=12
-                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE _rev
-                  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _rev_rc)
-  if(_rev_rc EQUAL 0)
-    set(CHAINSIM_GIT_REVISION "${_rev}")
-  endif()
-endif()
+set(CHAINSIM_REVISION_CPP ${PROJECT_BINARY_DIR}/generated/revision.cpp)
+set(REVISION_SOURCE_DIR ${PROJECT_SOURCE_DIR})
+set(REVISION_OUT ${CHAINSIM_REVISION_CPP})
+include(cmake/revision.cmake)
+add_custom_target(chainsim_revision
+  COMMAND ${CMAKE_COMMAND} -DGIT_EXECUTABLE=${GIT_EXECUTABLE} -DREVISION_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DREVISION_OUT=${CHAINSIM_REVISION_CPP} -P ${PROJECT_SOURCE_DIR}/cmake/revision.cmake
+  BYPRODUCTS ${CHAINSIM_REVISION_CPP} VERBATIM)
 
 # Plots need h5py and matplotlib; Debian installs them for /usr/bin/python3, which may not be
 # the python3 on PATH. Take the first interpreter that has both.
@@ -92,7 +92,9 @@ add_library(chainsim_core STATIC
   src/hdf5_file.cpp
   src/info.cpp
   src/analysis.cpp
+  ${CHAINSIM_REVISION_CPP}
 )
+add_dependencies(chainsim_core chainsim_revision)
 target_include_directories(chainsim_core PUBLIC src ${PROJECT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
 target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 chainsim_flags)
 if(CHAINSIM_ENABLE_MPI)

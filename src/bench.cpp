@@ -49,6 +49,7 @@
 
 #include "chainsim_config.hpp"
 #include "ensemble.hpp"
+#include "revision.hpp"
 #include "run.hpp"
 #include "scene.hpp"
 
@@ -849,7 +850,7 @@ int run_parent(const BenchSettings& s) {
                    "g++ {} {} | Kokkos {}.{}.{} | {} | {:.0f} s\n",
                    s.full ? "full" : "quick", today(), cpu_model(), std::thread::hardware_concurrency(), clock_hz / 1e9,
                    __VERSION__, build_flags(), KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100,
-                   CHAINSIM_GIT_REVISION, total);
+                   git_revision(), total);
   o << fmt::format("grain-steps/s: median of {} repetitions of ~{} s [min .. max]; kernel: active window off, watch = {}; "
                    "per core = / threads; cyc/gs = core cycles per grain-step per core; cpu = CPU s / wall s (below the thread "
                    "count: the machine was shared, the row is not a clean measurement)\n",
@@ -961,7 +962,7 @@ int run_parent(const BenchSettings& s) {
     j << "{\n";
     j << fmt::format("  \"tool\": \"chainsim bench\", \"mode\": \"{}\", \"date\": \"{}\",\n", s.full ? "full" : "quick", today());
     j << fmt::format("  \"chainsim_version\": \"{}\", \"git_revision\": \"{}\", \"kokkos_version\": \"{}.{}.{}\",\n",
-                     CHAINSIM_VERSION, CHAINSIM_GIT_REVISION, KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100,
+                     CHAINSIM_VERSION, git_revision(), KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100,
                      KOKKOS_VERSION % 100);
     j << fmt::format("  \"machine\": {{\"cpu\": \"{}\", \"logical_cpus\": {}, \"core_clock_hz\": {:.4g}, \"compiler\": \"g++ {}\", "
                      "\"flags\": \"{}\"}},\n",

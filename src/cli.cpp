@@ -15,6 +15,7 @@
 #include "commands.hpp"
 #include "ensemble.hpp"
 #include "hdf5_file.hpp"
+#include "revision.hpp"
 #include "run.hpp"
 #include "scene.hpp"
 #if CHAINSIM_ENABLE_MPI
@@ -223,7 +224,7 @@ int cli_main(int argc, char** argv) {
 
   CLI::App app{"chainsim: ensembles of vertical granular chains (Kokkos, Gear predictor-corrector)"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", std::string(CHAINSIM_VERSION) + " (" + CHAINSIM_GIT_REVISION + ")");
+  app.set_version_flag("--version", std::string(CHAINSIM_VERSION) + " (" + git_revision() + ")");
 
   std::string scene_path, output, file;
   std::vector<std::string> sets;

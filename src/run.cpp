@@ -7,6 +7,7 @@
 
 #include "chainsim_config.hpp"
 #include "ensemble.hpp"
+#include "revision.hpp"
 
 namespace chainsim {
 namespace {
@@ -277,7 +278,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
 
 void stamp_provenance(RunResults& res, const std::string& backend) {
   res.chainsim_version = CHAINSIM_VERSION;
-  res.git_revision = CHAINSIM_GIT_REVISION;
+  res.git_revision = git_revision();
   res.kokkos_version = fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
   res.backend = backend;
 }

@@ -89,6 +89,8 @@ endif()
 add_library(chainsim_core STATIC
   src/scene.cpp
   src/run.cpp
+  src/batches_double.cpp
+  src/batches_float.cpp
   src/hdf5_file.cpp
   src/info.cpp
   src/analysis.cpp

@@ -539,12 +539,12 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
   BatchOptions o;
   o.advance.watch = watch_of(watch);
   o.advance.active_window = false;  // whole chains: grain-steps = M N steps, exactly
-  BatchOf<Exec, Real, Method> batch(specs, chosen, o);
+  const std::unique_ptr<Batch> batch = make_batch<Exec, Real>(Method::name, specs, chosen, o);
   std::vector<std::int64_t> target(members, 0);
   auto run = [&](std::int64_t steps) {
     for (auto& t : target) t += steps;
     const auto t0 = Clock::now();
-    batch.advance(target);  // one launch, fenced
+    batch->advance(target);  // one launch, fenced
     return seconds_since(t0);
   };
   Row r;
@@ -555,10 +555,10 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
   r.threads = threads, r.variant = Method::name, r.real = std::is_same<Real, float>::value ? "float" : "double";
   r.law = law_name(law_for_exponent(p));
   r.p = p, r.members = members, r.grains = grains, r.watch = watch;
-  r.bytes_per_grain = double(batch.bytes_per_grain());
+  r.bytes_per_grain = double(batch->bytes_per_grain());
   time_repetitions(run, double(members) * grains, s, r);
   std::vector<MemberProbe> probes;
-  batch.probe(false, false, probes);
+  batch->probe(false, false, probes);
   for (const auto& pr : probes) r.ok = r.ok && pr.non_finite == 0;
   return r;
 }

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -298,6 +299,51 @@ inline int state_values(const std::string& method) {
   return method::Gear4::values;
 }
 
+// One batch of the `chosen` members, all of precision Real and of method `method`.
+template <class ExecSpace, class Real>
+std::unique_ptr<Batch> make_batch(const std::string& method, const std::vector<MemberSpec>& all,
+                                  const std::vector<int>& chosen, const BatchOptions& options,
+                                  const ExecSpace& space = ExecSpace()) {
+  if (method == method::Gear4::name) return std::make_unique<BatchOf<ExecSpace, Real, method::Gear4>>(all, chosen, options, space);
+  if (method == method::Gear6::name) return std::make_unique<BatchOf<ExecSpace, Real, method::Gear6>>(all, chosen, options, space);
+  if (method == method::Verlet::name) return std::make_unique<BatchOf<ExecSpace, Real, method::Verlet>>(all, chosen, options, space);
+  throw std::invalid_argument("make_batch: unknown method '" + method + "'");
+}
+
+// make_batch, hence every kernel, is compiled in two files only: src/batches_double.cpp and
+// src/batches_float.cpp, for each execution space of this Kokkos (the kernels are most of the
+// build's compile time, and two files share it over two cores). Elsewhere it is extern.
+#define CHAINSIM_MAKE_BATCH(Space, Real)                                                     \
+  template std::unique_ptr<Batch> make_batch<Space, Real>(                                   \
+      const std::string&, const std::vector<MemberSpec>&, const std::vector<int>&, const BatchOptions&, \
+      const Space&);
+#define CHAINSIM_EXTERN_MAKE_BATCH(Space, Real) extern CHAINSIM_MAKE_BATCH(Space, Real)
+#ifdef KOKKOS_ENABLE_SERIAL
+#define CHAINSIM_ON_SERIAL(M, Real) M(Kokkos::Serial, Real)
+#else
+#define CHAINSIM_ON_SERIAL(M, Real)
+#endif
+#ifdef KOKKOS_ENABLE_OPENMP
+#define CHAINSIM_ON_OPENMP(M, Real) M(Kokkos::OpenMP, Real)
+#else
+#define CHAINSIM_ON_OPENMP(M, Real)
+#endif
+#ifdef KOKKOS_ENABLE_THREADS
+#define CHAINSIM_ON_THREADS(M, Real) M(Kokkos::Threads, Real)
+#else
+#define CHAINSIM_ON_THREADS(M, Real)
+#endif
+#ifdef KOKKOS_ENABLE_CUDA
+#define CHAINSIM_ON_CUDA(M, Real) M(Kokkos::Cuda, Real)
+#else
+#define CHAINSIM_ON_CUDA(M, Real)
+#endif
+// M(space, Real) for every execution space this Kokkos enables.
+#define CHAINSIM_ON_EACH_SPACE(M, Real) \
+  CHAINSIM_ON_SERIAL(M, Real) CHAINSIM_ON_OPENMP(M, Real) CHAINSIM_ON_THREADS(M, Real) CHAINSIM_ON_CUDA(M, Real)
+CHAINSIM_ON_EACH_SPACE(CHAINSIM_EXTERN_MAKE_BATCH, double)
+CHAINSIM_ON_EACH_SPACE(CHAINSIM_EXTERN_MAKE_BATCH, float)
+
 // Groups the scene's members by (precision, method) and builds one batch per group.
 template <class ExecSpace>
 std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecSpace& space = ExecSpace()) {
@@ -319,14 +365,8 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
       for (std::size_t m = 0; m < scene.members.size(); ++m)
         if (scene.members[m].precision == precision && scene.members[m].method == name) chosen.push_back(int(m));
       if (chosen.empty()) continue;
-      auto make = [&](auto real, auto method) -> std::unique_ptr<Batch> {
-        return std::make_unique<BatchOf<ExecSpace, decltype(real), decltype(method)>>(scene.members, chosen, o, space);
-      };
-      const bool dbl = precision == Precision::Double;
-      const std::string n = name;
-      if (n == "gear4") batches.push_back(dbl ? make(double{}, method::Gear4{}) : make(float{}, method::Gear4{}));
-      if (n == "gear6") batches.push_back(dbl ? make(double{}, method::Gear6{}) : make(float{}, method::Gear6{}));
-      if (n == "verlet") batches.push_back(dbl ? make(double{}, method::Verlet{}) : make(float{}, method::Verlet{}));
+      batches.push_back(precision == Precision::Double ? make_batch<ExecSpace, double>(name, scene.members, chosen, o, space)
+                                                        : make_batch<ExecSpace, float>(name, scene.members, chosen, o, space));
     }
   }
   return batches;

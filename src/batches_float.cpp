@@ -1,0 +1,9 @@
+// The float-precision batches: every method's kernels for every execution space of this build
+// (declared extern in ensemble.hpp; batches_double.cpp holds the other precision).
+#include "ensemble.hpp"
+
+namespace chainsim {
+
+CHAINSIM_ON_EACH_SPACE(CHAINSIM_MAKE_BATCH, float)
+
+}  // namespace chainsim

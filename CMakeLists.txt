@@ -15,7 +15,23 @@ option(CHAINSIM_NATIVE "Tune for this CPU (-march=native) and let sqrt vectorise
 option(CHAINSIM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(CHAINSIM_ENABLE_MPI "MPI ranks share an ensemble (Open MPI + Debian's parallel HDF5; cmake/setup-deps.sh openmp mpi)" OFF)
 
-find_package(Kokkos 3.4 REQUIRED)
+# CHAINSIM_KOKKOS_SOURCE (the cuda-compile preset): Kokkos is configured from that source tree
+# as a subproject instead of found installed. Its configured headers are all the chainsim
+# objects need, so `cmake/cuda-compile-check.sh` compiles them without ever building the Kokkos
+# library (it links nothing); the executables would build the library first.
+set(CHAINSIM_KOKKOS_SOURCE "" CACHE PATH "Kokkos source tree to configure as a subproject (empty: find_package)")
+if(CHAINSIM_KOKKOS_SOURCE)
+  # SYSTEM (CMake 3.25): its headers come in as -isystem, as from an installed Kokkos.
+  if(CMAKE_VERSION VERSION_LESS 3.25)
+    message(FATAL_ERROR "CHAINSIM_KOKKOS_SOURCE needs CMake 3.25 (add_subdirectory SYSTEM)")
+  endif()
+  add_subdirectory(${CHAINSIM_KOKKOS_SOURCE} ${PROJECT_BINARY_DIR}/kokkos EXCLUDE_FROM_ALL SYSTEM)
+  get_directory_property(Kokkos_VERSION DIRECTORY ${CHAINSIM_KOKKOS_SOURCE} DEFINITION Kokkos_VERSION)
+  get_directory_property(Kokkos_DEVICES DIRECTORY ${CHAINSIM_KOKKOS_SOURCE} DEFINITION KOKKOS_ENABLED_DEVICES)
+  set(Kokkos_DIR ${CHAINSIM_KOKKOS_SOURCE})
+else()
+  find_package(Kokkos 3.4 REQUIRED)
+endif()
 if(CHAINSIM_ENABLE_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
   # Debian's libhdf5-openmpi-dev: FindHDF5 takes h5pcc (the parallel wrapper) over h5cc.
@@ -125,7 +141,10 @@ if(CHAINSIM_BUILD_TESTS)
   target_link_libraries(chainsim_tests PRIVATE chainsim_core Catch2::Catch2)
   target_compile_definitions(chainsim_tests PRIVATE
     CHAINSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CHAINSIM_BINARY="$<TARGET_FILE:chainsim>")
-  add_dependencies(chainsim_tests chainsim)
+  # The tests run the CLI. Not in the compile-only build: its objects would wait for the link.
+  if(NOT CHAINSIM_KOKKOS_SOURCE)
+    add_dependencies(chainsim_tests chainsim)
+  endif()
   # --warn NoTests: a name ctest mangles (it splits at ";") fails instead of passing empty.
   catch_discover_tests(chainsim_tests EXTRA_ARGS --warn NoTests PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false")
 endif()

@@ -2,9 +2,12 @@
 # Installs chainsim's Debian packages and builds Kokkos 3.4.01 (Debian's trilinos source) into a
 # cached prefix. Idempotent: a second run with everything in place takes a second or two.
 #
-#   cmake/setup-deps.sh [openmp|threads|cuda|mpi]...     (default: openmp)
+#   cmake/setup-deps.sh [openmp|threads|cuda|cuda-source|mpi]...     (default: openmp)
 #
 # mpi builds nothing: it adds Open MPI and Debian's parallel HDF5 (for the openmp-mpi preset).
+# cuda-source builds nothing either: it only prepares the patched CUDA sources
+# ($CHAINSIM_DEPS/src/kokkos-3.4.01-cuda), all that the compile-only check needs
+# (cmake/cuda-compile-check.sh: the cuda-compile preset configures them as a subproject).
 #
 # Prefixes: $CHAINSIM_DEPS/kokkos-<backend>, CHAINSIM_DEPS defaults to ~/.cache/chainsim.
 set -euo pipefail
@@ -119,7 +122,7 @@ build_kokkos() {
       src=$(kokkos_cuda_source "$src") || exit 1
       flags+=(-DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON -DKokkos_ARCH_HOPPER90=ON
               -DCMAKE_CXX_COMPILER="$src/bin/nvcc_wrapper") ;;
-    *) echo "setup-deps: unknown backend '$backend' (openmp, threads, cuda, or mpi for the MPI packages)" >&2; exit 2 ;;
+    *) echo "setup-deps: unknown backend '$backend' (openmp, threads, cuda, cuda-source, or mpi for the MPI packages)" >&2; exit 2 ;;
   esac
   local build="$deps/build/kokkos-$backend"
   rm -rf "$build"
@@ -131,4 +134,12 @@ build_kokkos() {
   rm -rf "$build"
 }
 
-for b in ${kokkos_backends[@]+"${kokkos_backends[@]}"}; do build_kokkos "$b"; done
+for b in ${kokkos_backends[@]+"${kokkos_backends[@]}"}; do
+  if [ "$b" = cuda-source ]; then
+    src=$(kokkos_source) || exit 1
+    src=$(kokkos_cuda_source "$src") || exit 1
+    echo "setup-deps: Kokkos (cuda) patched sources in $src"
+  else
+    build_kokkos "$b"
+  fi
+done

@@ -90,7 +90,7 @@ struct Advance {
       : s(state), margin(o.window_margin), active_window(o.active_window), fused(on_host && o.fused_host) {}
 
   // Rows in scratch: the method's values, plus the force array for the two-pass step.
-  int scratch_rows() const { return NV + (fused ? 0 : 1); }
+  KOKKOS_INLINE_FUNCTION int scratch_rows() const { return NV + (fused ? 0 : 1); }
   std::size_t scratch_bytes(int cols) const { return ScratchRows::shmem_size(scratch_rows(), cols); }
 
   KOKKOS_INLINE_FUNCTION void operator()(const TeamMember& team) const {
@@ -110,11 +110,11 @@ struct Advance {
       local = ScratchRows(team.team_scratch(0), scratch_rows(), scratch_cols);
       for_each_grain<ExecSpace>(team, 0, c.grains + 1, [&](int i) {
         for (int k = 0; k < NV; ++k) local(k, i) = s.r[k](m, i);
-        if (!fused) local(NV, i) = s.contact_force(m, i);
+        if (!fused) local(int(NV), i) = s.contact_force(m, i);  // int(): View takes indices by reference
       });
       team.team_barrier();
       for (int k = 0; k < NV; ++k) rows[k] = &local(k, 0);
-      if (!fused) force = &local(NV, 0);
+      if (!fused) force = &local(int(NV), 0);
     } else {
       for (int k = 0; k < NV; ++k) rows[k] = &s.r[k](m, 0);
       if (!fused) force = &s.contact_force(m, 0);

@@ -168,6 +168,14 @@ if(CHAINSIM_ENABLE_MPI)
            COMMAND ${PROJECT_SOURCE_DIR}/tests/mpi/resume.sh ${MPIEXEC_EXECUTABLE} 2 $<TARGET_FILE:chainsim> ${CHAINSIM_H5DIFF}
                    ${PROJECT_SOURCE_DIR}/tests/mpi/resume.toml ${PROJECT_BINARY_DIR}/mpi-test/resume)
   set_tests_properties(mpi_checkpoint_resume PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 180)
+  add_test(NAME mpi_wall_checkpoint_resume
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/mpi/resume.sh ${MPIEXEC_EXECUTABLE} 2 $<TARGET_FILE:chainsim> ${CHAINSIM_H5DIFF}
+                   ${PROJECT_SOURCE_DIR}/tests/mpi/resume_wall.toml ${PROJECT_BINARY_DIR}/mpi-test/resume_wall)
+  set_tests_properties(mpi_wall_checkpoint_resume PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 180)
+  add_test(NAME mpi_write_error
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/mpi/write_error.sh ${MPIEXEC_EXECUTABLE} 3 $<TARGET_FILE:chainsim>
+                   ${PROJECT_SOURCE_DIR}/tests/mpi/two.toml ${PROJECT_BINARY_DIR}/mpi-test/write_error)
+  set_tests_properties(mpi_write_error PROPERTIES TIMEOUT 150)
 endif()
 
 message(STATUS "chainsim ${PROJECT_VERSION} (${CHAINSIM_GIT_REVISION}): backend ${CHAINSIM_BACKEND} "

@@ -105,7 +105,7 @@ std::string default_output(const std::string& scene_path) {
 int run_command(const std::string& scene_path, const std::string& output, const std::vector<std::string>& sets,
                 bool overwrite, bool quiet, bool resume) {
 #if CHAINSIM_ENABLE_MPI
-  // Under mpirun -np K (K > 1) the ranks share the members; rank 0 talks and writes the file.
+  // Under mpirun -np K (K > 1) the ranks share the members and write the file together; rank 0 talks.
   const int ranks = mpi::size(), rank = mpi::rank();
 #else
   const int ranks = 1, rank = 0;
@@ -169,20 +169,36 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     write_results_partial(r, partial + ".tmp");
     fs::rename(partial + ".tmp", partial);
   };
+  // What the summary line reports (under MPI, of every rank).
+  std::size_t members = 0;
+  int failed = 0;
+  bool complete = false;
+  double wall_seconds = 0, grain_steps = 0;
+  auto summarize = [&](const RunResults& r) {
+    members = r.member_count();
+    for (int c : r.status_code) failed += c != int(Status::Ok) && c != int(Status::Interrupted);
+    complete = r.complete, wall_seconds = r.wall_seconds, grain_steps = r.grain_steps;
+  };
 #if CHAINSIM_ENABLE_MPI
-  RunResults results;
   if (ranks > 1) {
-    if (!quiet && scene.run.checkpoint_wall_seconds > 0 && scene.run.checkpoint_every <= 0)
-      fmt::print(stderr, "chainsim: warning: run.checkpoint_wall_seconds is off under MPI (ranks would disagree on when); "
-                         "use run.checkpoint_every for checkpoints\n");
+    // Every rank writes its members' rows of the checkpoint and of the file (parallel HDF5).
+    auto write_checkpoint = [&](const RunResults& local, const FileShare& share) {
+      write_results_collective(local, share, partial, partial + ".tmp");
+    };
     try {
-      results = mpi::run_scene_ranks(scene, options, report);
+      mpi::RankResults out = mpi::run_scene_ranks(scene, options, write_checkpoint, report);
       resume_from = RunResults{};
-      if (rank == 0) write_results(results, path);
+      write_results_collective(out.local, out.share, path, path + ".partial");
+      summarize(out.local);
+      members = out.share.members, failed = out.failed;
     } catch (const std::invalid_argument& e) {
       // Bad input (a checkpoint of another rank count...), found alike on every rank before any work.
       if (rank == 0) std::cerr << "chainsim: error: " << e.what() << "\n";
       return 2;
+    } catch (const FileError& e) {
+      // The collective writer's failures are agreed: every rank throws it, the file is removed.
+      if (rank == 0) std::cerr << "chainsim: error: " << e.what() << "\n";
+      return 1;
     } catch (const std::exception& e) {
       // One rank failing would leave the others waiting in a collective: stop them all.
       std::cerr << "chainsim: error (rank " << rank << "): " << e.what() << "\n";
@@ -190,25 +206,25 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     }
     if (rank != 0) return g_signal ? 128 + g_signal : 0;
   } else {
-    results = run_scene(scene, options);
+    RunResults results = run_scene(scene, options);
     resume_from = RunResults{};
     write_results(results, path);
+    summarize(results);
   }
 #else
   (void)report, (void)ranks;
   RunResults results = run_scene(scene, options);
   resume_from = RunResults{};
   write_results(results, path);
+  summarize(results);
 #endif
   std::error_code ec;
   fs::remove(partial, ec);  // the file itself now holds everything (and a checkpoint if interrupted)
 
-  int failed = 0;
-  for (int c : results.status_code) failed += c != int(Status::Ok) && c != int(Status::Interrupted);
   if (!quiet)
     fmt::print(stderr, "{} {} members in {:.2f} s, {:.3g} grain-steps/s{}; wrote {}\n",
-               results.complete ? "ran" : "interrupted:", results.member_count(), results.wall_seconds,
-               results.wall_seconds > 0 ? results.grain_steps / results.wall_seconds : 0.0,
+               complete ? "ran" : "interrupted:", members, wall_seconds,
+               wall_seconds > 0 ? grain_steps / wall_seconds : 0.0,
                failed ? fmt::format(", {} members unstable (see info)", failed) : "", path);
   if (g_signal) return 128 + g_signal;
   return 0;

@@ -10,9 +10,16 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <climits>
+#include <cstdint>
 #include <new>
 #include <utility>
 #include <vector>
+
+#include "chainsim_config.hpp"
+#if CHAINSIM_ENABLE_MPI
+#include <mpi.h>
+#endif
 
 namespace chainsim {
 namespace {
@@ -168,8 +175,56 @@ Handle dataset_create_plist(const std::vector<hsize_t>& dims) {
   return dcpl;
 }
 
+// What of the file this process writes. The serial writer: all of it. An MPI rank (the collective
+// writer): its members' rows, what is not per member where it is the lead (rank 0), and its own
+// checkpoint blobs; variable-length string datasets it only creates (parallel HDF5 cannot write
+// their values: rank 0 writes them after the collective close).
+struct Part {
+  bool parallel = false;
+  bool lead = true;
+  hsize_t members = 0, grains = 0;                 // M and N_max of the file
+  const std::vector<std::size_t>* rows = nullptr;  // this process's file rows (parallel)
+  hid_t xfer = H5P_DEFAULT;                        // collective transfers (parallel)
+  std::vector<hsize_t> blob_sizes;                 // every checkpoint blob of the file, in order
+  std::vector<const unsigned char*> blob_data;     // its bytes where this process writes it, else null
+};
+
+// Which elements of a dataset this process writes (parallel only; the serial writer writes all).
+enum class Mine { All, None, Rows };
+
+// Parallel: this process's selection of `dims` (rows: dims[0] is the member), collective transfer;
+// a process with nothing to write still takes part, with an empty selection.
+void write_selection(hid_t dset, hid_t space, const std::vector<hsize_t>& dims, hid_t mem_type,
+                     const void* data, const Part& part, Mine mine, const std::string& name) {
+  hsize_t n = 1;
+  for (hsize_t d : dims) n *= d;
+  hsize_t count = 0;
+  check(H5Sselect_none(space), "cannot select in " + name);
+  if (mine == Mine::All) {
+    check(H5Sselect_all(space), "cannot select in " + name);
+    count = n;
+  } else if (mine == Mine::Rows) {
+    const std::vector<std::size_t>& rows = *part.rows;
+    std::vector<hsize_t> start(dims.size(), 0), block = dims;
+    for (std::size_t i = 0; i < rows.size();) {  // runs of consecutive rows as one hyperslab each
+      std::size_t j = i + 1;
+      while (j < rows.size() && rows[j] == rows[j - 1] + 1) ++j;
+      start[0] = rows[i], block[0] = j - i;
+      check(H5Sselect_hyperslab(space, H5S_SELECT_OR, start.data(), nullptr, block.data(), nullptr),
+            "cannot select rows of " + name);
+      i = j;
+    }
+    count = rows.size() * (n / dims[0]);
+  }
+  const hsize_t mem_dims = std::max<hsize_t>(count, 1);
+  Handle mem = space_handle(H5Screate_simple(1, &mem_dims, nullptr), "cannot create dataspace for " + name);
+  if (count == 0) check(H5Sselect_none(mem), "cannot select in " + name);
+  static const double nothing = 0;
+  check(H5Dwrite(dset, mem_type, mem, space, part.xfer, count ? data : &nothing), "cannot write " + name);
+}
+
 void write_dataset(hid_t loc, const std::string& name, const std::vector<hsize_t>& dims,
-                   hid_t file_type, hid_t mem_type, const void* data) {
+                   hid_t file_type, hid_t mem_type, const void* data, const Part& part, Mine mine) {
   Handle space = space_handle(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                               "cannot create dataspace for " + name);
   Handle dcpl = dataset_create_plist(dims);
@@ -178,26 +233,39 @@ void write_dataset(hid_t loc, const std::string& name, const std::vector<hsize_t
       "cannot create " + name);
   hsize_t n = 1;
   for (hsize_t d : dims) n *= d;
-  if (n > 0)
+  if (n > 0 && !part.parallel)
     check(H5Dwrite(dset, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "cannot write " + name);
+  else if (n > 0)
+    write_selection(dset, space, dims, mem_type, data, part, mine, name);
   if (!dset.close()) fail("cannot close " + name);
 }
 
 void write_doubles(hid_t loc, const std::string& name, const std::vector<hsize_t>& dims,
-                   const double* data) {
-  write_dataset(loc, name, dims, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, data);
+                   const double* data, const Part& part, Mine mine) {
+  write_dataset(loc, name, dims, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, data, part, mine);
 }
 
-void write_table(hid_t loc, const std::string& name, const Table& t) {
-  write_doubles(loc, name, {t.rows, t.cols}, t.data.data());
+// A per-member table: the file's M rows, this process's among them.
+void write_table(hid_t loc, const std::string& name, const Table& t, const Part& part) {
+  write_doubles(loc, name, {part.members, t.cols}, t.data.data(), part, Mine::Rows);
 }
 
-void write_strings(hid_t loc, const std::string& name, const std::vector<std::string>& values) {
+// `count` strings; parallel: the dataset only (see Part).
+void write_strings(hid_t loc, const std::string& name, hsize_t count, const std::vector<std::string>& values,
+                   const Part& part) {
+  Handle type = vlen_string_type();
+  if (part.parallel) {
+    Handle space = space_handle(H5Screate_simple(1, &count, nullptr), "cannot create dataspace for " + name);
+    Handle dcpl = dataset_create_plist({count});
+    Handle dset = dataset_handle(H5Dcreate2(loc, name.c_str(), type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+                                 "cannot create " + name);
+    if (!dset.close()) fail("cannot close " + name);
+    return;
+  }
   std::vector<const char*> ptrs;
   ptrs.reserve(values.size());
   for (const auto& v : values) ptrs.push_back(v.c_str());
-  Handle type = vlen_string_type();
-  write_dataset(loc, name, {values.size()}, type, type, ptrs.data());
+  write_dataset(loc, name, {values.size()}, type, type, ptrs.data(), part, Mine::All);
 }
 
 void write_string_attribute(hid_t loc, const char* name, const std::string& value) {
@@ -291,11 +359,19 @@ void validate(const RunResults& r) {
   }
 }
 
-void write_file(const RunResults& r, const std::string& path) {
-  Handle fapl = file_access_plist();
+// The serial writer's Part: every row and blob of `r`.
+Part whole(const RunResults& r) {
+  Part part;
+  part.members = r.member_count();
+  for (const auto& b : r.checkpoint.blobs) part.blob_sizes.push_back(b.size()), part.blob_data.push_back(b.data());
+  return part;
+}
+
+void write_file(const RunResults& r, const std::string& path, const Part& part, hid_t fapl) {
   Handle file = file_handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl),
                             "cannot create HDF5 file");
 
+  // Attributes: the same value from every process.
   write_string_attribute(file, "chainsim_version", r.chainsim_version);
   write_string_attribute(file, "git_revision", r.git_revision);
   write_string_attribute(file, "kokkos_version", r.kokkos_version);
@@ -307,71 +383,75 @@ void write_file(const RunResults& r, const std::string& path) {
   write_scalar_attribute<double>(file, "grain_steps", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
                                  r.grain_steps);
 
-  const hsize_t m = r.member_count();
+  const hsize_t m = part.members;
+  const Mine rows = Mine::Rows, lead = part.lead ? Mine::All : Mine::None;
   {
     const MemberTable& mt = r.members;
     Handle g = create_group(file, "members");
-    write_doubles(g, "v_i", {m}, mt.v_i.data());
-    write_doubles(g, "p", {m}, mt.p.data());
-    write_doubles(g, "eta", {m}, mt.eta.data());
-    write_doubles(g, "dt", {m}, mt.dt.data());
-    write_doubles(g, "gravity", {m}, mt.gravity.data());
-    write_doubles(g, "mass", {m}, mt.mass.data());
-    write_doubles(g, "diameter", {m}, mt.diameter.data());
-    write_dataset(g, "grains", {m}, H5T_STD_I64LE, H5T_NATIVE_INT64, mt.grains.data());
-    write_strings(g, "method", mt.method);
-    write_strings(g, "precision", mt.precision);
-    write_strings(g, "law", mt.law);
+    write_doubles(g, "v_i", {m}, mt.v_i.data(), part, rows);
+    write_doubles(g, "p", {m}, mt.p.data(), part, rows);
+    write_doubles(g, "eta", {m}, mt.eta.data(), part, rows);
+    write_doubles(g, "dt", {m}, mt.dt.data(), part, rows);
+    write_doubles(g, "gravity", {m}, mt.gravity.data(), part, rows);
+    write_doubles(g, "mass", {m}, mt.mass.data(), part, rows);
+    write_doubles(g, "diameter", {m}, mt.diameter.data(), part, rows);
+    write_dataset(g, "grains", {m}, H5T_STD_I64LE, H5T_NATIVE_INT64, mt.grains.data(), part, rows);
+    write_strings(g, "method", m, mt.method, part);
+    write_strings(g, "precision", m, mt.precision, part);
+    write_strings(g, "law", m, mt.law, part);
   }
   if (r.has_peaks) {
     Handle g = create_group(file, "peaks");
-    write_table(g, "value", r.peak_value);
-    write_table(g, "time", r.peak_time);
+    write_table(g, "value", r.peak_value, part);
+    write_table(g, "time", r.peak_time, part);
   }
   if (r.has_pulse) {
     Handle g = create_group(file, "pulse");
-    write_table(g, "max_compression", r.max_compression);
-    write_table(g, "displacement", r.pulse_displacement);
+    write_table(g, "max_compression", r.max_compression, part);
+    write_table(g, "displacement", r.pulse_displacement, part);
   }
   if (r.has_energy) {
     Handle g = create_group(file, "energy");
-    write_table(g, "time", r.energy_time);
-    write_table(g, "total", r.energy_total);
-    write_table(g, "drift", r.energy_drift);
+    write_table(g, "time", r.energy_time, part);
+    write_table(g, "total", r.energy_total, part);
+    write_table(g, "drift", r.energy_drift, part);
   }
   if (r.has_front) {
     Handle g = create_group(file, "front");
-    write_table(g, "time", r.front_time);
-    write_table(g, "grain", r.front_grain);
-    write_table(g, "window", r.window_grains);
+    write_table(g, "time", r.front_time, part);
+    write_table(g, "grain", r.front_grain, part);
+    write_table(g, "window", r.window_grains, part);
   }
   if (!r.snapshot_request.empty()) {
     const hsize_t k = r.snapshot_request.size();
-    const hsize_t n = m * k == 0 ? r.max_grains() : r.snapshot_velocity.size() / (m * k);
+    const hsize_t local_m = r.member_count();
+    const hsize_t n = part.parallel ? part.grains
+                      : local_m * k == 0 ? r.max_grains() : r.snapshot_velocity.size() / (local_m * k);
     Handle g = create_group(file, "snapshots");
-    write_doubles(g, "requested", {k}, r.snapshot_request.data());
-    write_table(g, "time", r.snapshot_time);
-    write_doubles(g, "velocity", {m, k, n}, r.snapshot_velocity.data());
-    write_doubles(g, "displacement", {m, k, n}, r.snapshot_displacement.data());
+    write_doubles(g, "requested", {k}, r.snapshot_request.data(), part, lead);
+    write_table(g, "time", r.snapshot_time, part);
+    write_doubles(g, "velocity", {m, k, n}, r.snapshot_velocity.data(), part, rows);
+    write_doubles(g, "displacement", {m, k, n}, r.snapshot_displacement.data(), part, rows);
   }
   {
     Handle g = create_group(file, "status");
-    write_dataset(g, "code", {m}, H5T_STD_I32LE, H5T_NATIVE_INT, r.status_code.data());
-    write_dataset(g, "step", {m}, H5T_STD_I64LE, H5T_NATIVE_INT64, r.status_step.data());
-    write_doubles(g, "time", {m}, r.status_time.data());
-    write_strings(g, "message", r.status_message);
+    write_dataset(g, "code", {m}, H5T_STD_I32LE, H5T_NATIVE_INT, r.status_code.data(), part, rows);
+    write_dataset(g, "step", {m}, H5T_STD_I64LE, H5T_NATIVE_INT64, r.status_step.data(), part, rows);
+    write_doubles(g, "time", {m}, r.status_time.data(), part, rows);
+    write_strings(g, "message", m, r.status_message, part);
   }
   if (r.checkpoint.present) {
     const Checkpoint& c = r.checkpoint;
+    const hsize_t cm = part.parallel ? m : c.energy0.size(), sm = part.parallel ? m : c.stopped.size();
     Handle g = create_group(file, "checkpoint");
     write_scalar_attribute<std::int64_t>(g, "samples_done", H5T_STD_I64LE, H5T_NATIVE_INT64, c.samples_done);
-    write_doubles(g, "energy0", {c.energy0.size()}, c.energy0.data());
-    write_dataset(g, "stopped", {c.stopped.size()}, H5T_STD_I32LE, H5T_NATIVE_INT, c.stopped.data());
-    write_strings(g, "blob_names", c.blob_names);
+    write_doubles(g, "energy0", {cm}, c.energy0.data(), part, rows);
+    write_dataset(g, "stopped", {sm}, H5T_STD_I32LE, H5T_NATIVE_INT, c.stopped.data(), part, rows);
+    write_strings(g, "blob_names", part.blob_sizes.size(), c.blob_names, part);
     Handle blobs = create_group(g, "blobs");
-    for (std::size_t b = 0; b < c.blobs.size(); ++b)
-      write_dataset(blobs, std::to_string(b), {c.blobs[b].size()}, H5T_STD_U8LE, H5T_NATIVE_UCHAR,
-                    c.blobs[b].data());
+    for (std::size_t b = 0; b < part.blob_sizes.size(); ++b)
+      write_dataset(blobs, std::to_string(b), {part.blob_sizes[b]}, H5T_STD_U8LE, H5T_NATIVE_UCHAR,
+                    part.blob_data[b], part, part.blob_data[b] ? Mine::All : Mine::None);
   }
   if (!file.close()) fail("cannot close (flush) the file");
 }
@@ -690,6 +770,173 @@ void sync_to_disk(const std::string& path) {
   ::close(fd);
 }
 
+#if CHAINSIM_ENABLE_MPI
+// ---------------------------------------------------------------------------------------------
+// The collective writer (MPI builds)
+
+int world_rank() {
+  int r = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &r);
+  return r;
+}
+int world_size() {
+  int n = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &n);
+  return n;
+}
+
+// f's error message; empty when it succeeds.
+template <class F>
+std::string attempt(F&& f) {
+  try {
+    f();
+    return {};
+  } catch (const std::bad_alloc&) {
+    return "out of memory while writing";
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+}
+
+// Collective: the error of the lowest rank that has one, on every rank; empty when none has.
+std::string agree(const std::string& error) {
+  const int me = world_rank(), n = world_size();
+  int mine = error.empty() ? n : me, first = n;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  if (first == n) return {};
+  int len = me == first ? int(std::min<std::size_t>(error.size(), 4096)) : 0;
+  MPI_Bcast(&len, 1, MPI_INT, first, MPI_COMM_WORLD);
+  std::string msg = me == first ? error.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
+  MPI_Bcast(msg.data(), len, MPI_CHAR, first, MPI_COMM_WORLD);
+  return first == 0 ? msg : msg + " (rank " + std::to_string(first) + ")";
+}
+
+void put(std::string& b, std::uint64_t x) { b.append(reinterpret_cast<const char*>(&x), sizeof x); }
+void put(std::string& b, const std::string& s) {
+  put(b, std::uint64_t(s.size()));
+  b += s;
+}
+struct Unpacker {
+  const std::string& b;
+  std::size_t at = 0;
+  bool done() const { return at == b.size(); }
+  std::uint64_t u64() {
+    std::uint64_t x = 0;
+    if (b.size() - at < sizeof x) throw Failure("truncated exchange between ranks");
+    std::memcpy(&x, b.data() + at, sizeof x);
+    at += sizeof x;
+    return x;
+  }
+  std::string str() {
+    const std::uint64_t n = u64();
+    if (b.size() - at < n) throw Failure("truncated exchange between ranks");
+    at += n;
+    return b.substr(at - n, n);
+  }
+};
+
+// Collective: every rank's `mine` in rank order, on every rank (all) or on rank 0 only.
+std::vector<std::string> collect(const std::string& mine, bool all) {
+  const int n = world_size(), me = world_rank();
+  long long len = static_cast<long long>(mine.size()), total = 0;
+  std::vector<long long> lens(std::size_t(n), 0);
+  MPI_Allgather(&len, 1, MPI_LONG_LONG, lens.data(), 1, MPI_LONG_LONG, MPI_COMM_WORLD);
+  for (long long l : lens) total += l;
+  if (total > INT_MAX) throw Failure("more than 2 GB of strings to collect from the ranks");  // alike on every rank
+  std::vector<int> counts(static_cast<std::size_t>(n)), displs(static_cast<std::size_t>(n));
+  for (int r = 0, at = 0; r < n; ++r) counts[r] = int(lens[r]), displs[r] = at, at += counts[r];
+  std::string buf(all || me == 0 ? std::size_t(total) : 0, '\0');
+  if (all)
+    MPI_Allgatherv(mine.data(), int(len), MPI_CHAR, buf.data(), counts.data(), displs.data(), MPI_CHAR, MPI_COMM_WORLD);
+  else
+    MPI_Gatherv(mine.data(), int(len), MPI_CHAR, buf.data(), counts.data(), displs.data(), MPI_CHAR, 0, MPI_COMM_WORLD);
+  std::vector<std::string> out;
+  if (all || me == 0)
+    for (int r = 0; r < n; ++r) out.push_back(buf.substr(std::size_t(displs[r]), std::size_t(counts[r])));
+  return out;
+}
+
+// This rank's part, checked before anything collective: a bad one fails alike on every rank.
+void check_share(const RunResults& r, const FileShare& share) {
+  validate(r);
+  const std::size_t m = r.member_count();
+  if (share.rows.size() != m)
+    throw Failure("inconsistent share: " + std::to_string(share.rows.size()) + " rows for " + std::to_string(m) + " members");
+  for (std::size_t j = 0; j < m; ++j)
+    if (share.rows[j] >= share.members || (j > 0 && share.rows[j] <= share.rows[j - 1]))
+      throw Failure("inconsistent share: the rows are not ascending rows of a file of " + std::to_string(share.members));
+  auto width = [&](const char* name, const Table& t) {
+    if (t.cols != share.grains)
+      throw Failure(std::string("inconsistent share: ") + name + " has " + std::to_string(t.cols) +
+                    " columns, the file N_max = " + std::to_string(share.grains));
+  };
+  if (r.has_peaks) width("peak_value", r.peak_value);
+  if (r.has_pulse) width("max_compression", r.max_compression);
+  if (r.snapshot_velocity.size() != m * r.snapshot_request.size() * share.grains)
+    throw Failure("inconsistent share: snapshots are not M*K*N_max with the file's N_max");
+  const Checkpoint& c = r.checkpoint;
+  if (c.present && (c.energy0.size() != m || c.stopped.size() != m || c.blob_names.size() != c.blobs.size()))
+    throw Failure("inconsistent share: the checkpoint does not match the members");
+}
+
+// 53 bits of a hash of the text the file takes from one rank (provenance, scene, snapshot times).
+double fingerprint(const RunResults& r) {
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+  auto mix = [&h](const void* p, std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<const unsigned char*>(p)[i]) * 1099511628211ull;
+  };
+  for (const std::string* s : {&r.chainsim_version, &r.git_revision, &r.kokkos_version, &r.backend, &r.scene_text})
+    mix(s->c_str(), s->size() + 1);
+  mix(r.snapshot_request.data(), r.snapshot_request.size() * sizeof(double));
+  return double(h >> 11);
+}
+
+// Collective: what the file takes from any one rank is the same on all of them.
+void check_agreement(const RunResults& r, const FileShare& share) {
+  const char* names[] = {"M",          "N_max",        "the observers", "the samples",  "the snapshot times",
+                         "complete",   "wall_seconds", "grain_steps",   "a checkpoint", "checkpoint samples_done",
+                         "provenance, scene or snapshot times"};
+  const double mine[] = {double(share.members),
+                         double(share.grains),
+                         double(r.has_peaks + 2 * r.has_pulse + 4 * r.has_energy + 8 * r.has_front),
+                         double(r.energy_time.cols + r.front_time.cols),
+                         double(r.snapshot_request.size()),
+                         double(r.complete),
+                         r.wall_seconds,
+                         r.grain_steps,
+                         double(r.checkpoint.present),
+                         double(r.checkpoint.samples_done),
+                         fingerprint(r)};
+  constexpr int n = sizeof mine / sizeof mine[0];
+  double lo[n], hi[n];
+  MPI_Allreduce(mine, lo, n, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
+  MPI_Allreduce(mine, hi, n, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  for (int i = 0; i < n; ++i)
+    if (lo[i] != hi[i]) throw Failure(std::string("the ranks disagree on ") + names[i]);
+  long long rows = static_cast<long long>(share.rows.size()), total = 0;
+  MPI_Allreduce(&rows, &total, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (total != static_cast<long long>(share.members))
+    throw Failure("the ranks hold " + std::to_string(total) + " rows of a file of " + std::to_string(share.members));
+}
+
+// Rank 0, after the collective close: the values of the string datasets write_file created.
+void write_strings_serially(const std::string& path, const std::vector<std::pair<const char*, const std::vector<std::string>*>>& sets) {
+  Handle fapl = file_access_plist();
+  Handle file = file_handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl), "cannot reopen the file for its strings");
+  Handle type = vlen_string_type();
+  for (const auto& [name, values] : sets) {
+    if (values->empty()) continue;
+    Handle dset = dataset_handle(H5Dopen2(file, name, H5P_DEFAULT), std::string("cannot open ") + name);
+    std::vector<const char*> ptrs;
+    ptrs.reserve(values->size());
+    for (const auto& v : *values) ptrs.push_back(v.c_str());
+    check(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()), std::string("cannot write ") + name);
+    if (!dset.close()) fail(std::string("cannot close ") + name);
+  }
+  if (!file.close()) fail("cannot close (flush) the file");
+}
+#endif
+
 }  // namespace
 
 void write_results_partial(const RunResults& r, const std::string& partial_path) {
@@ -703,7 +950,8 @@ void write_results_partial(const RunResults& r, const std::string& partial_path)
     if (fd < 0) throw Failure(std::string("cannot create file: ") + std::strerror(errno));
     ::close(fd);
     created = true;
-    write_file(r, partial_path);
+    Handle fapl = file_access_plist();
+    write_file(r, partial_path, whole(r), fapl);
     sync_to_disk(partial_path);
   } catch (const Failure& e) {
     if (created) std::remove(partial_path.c_str());
@@ -726,6 +974,103 @@ void write_results(const RunResults& r, const std::string& path) {
     throw FileError(path + ": cannot rename " + partial + " to it: " + std::strerror(err));
   }
 }
+
+#if CHAINSIM_ENABLE_MPI
+void write_results_collective(const RunResults& r, const FileShare& share, const std::string& path,
+                              const std::string& staging) {
+  QuietErrors quiet;
+  const int me = world_rank(), ranks = world_size();
+  auto fail_all = [](const std::string& where, const std::string& error) {
+    if (!error.empty()) throw FileError(where + ": " + error);
+  };
+  // 1. Checks and exchanges, failing alike on every rank; nothing exists yet when one fails.
+  fail_all(staging, agree(attempt([&] { check_share(r, share); })));
+  std::vector<std::string> strings, blob_lists;
+  fail_all(staging, agree(attempt([&] {
+    check_agreement(r, share);
+    std::string mine, blobs;
+    for (std::size_t j = 0; j < share.rows.size(); ++j) {
+      put(mine, share.rows[j]);
+      for (const std::string* v : {&r.members.method[j], &r.members.precision[j], &r.members.law[j], &r.status_message[j]})
+        put(mine, *v);
+    }
+    strings = collect(mine, false);
+    if (r.checkpoint.present)
+      for (std::size_t b = 0; b < r.checkpoint.blobs.size(); ++b)
+        put(blobs, r.checkpoint.blob_names[b]), put(blobs, r.checkpoint.blobs[b].size());
+    blob_lists = collect(blobs, true);
+  })));
+
+  Part part;
+  part.parallel = true;
+  part.lead = me == 0;
+  part.members = share.members;
+  part.grains = share.grains;
+  part.rows = &share.rows;
+  std::vector<std::vector<std::string>> columns(4);  // rank 0: method, precision, law, message of every member
+  std::vector<std::string> blob_names;               // every rank's blobs in rank order
+  fail_all(staging, agree(attempt([&] {
+    for (int q = 0; q < ranks; ++q)
+      for (Unpacker u{blob_lists[std::size_t(q)]}; !u.done();) {
+        blob_names.push_back(u.str());
+        part.blob_sizes.push_back(u.u64());
+        part.blob_data.push_back(nullptr);
+      }
+    std::size_t first = 0;  // this rank's first blob in the file
+    for (int q = 0; q < me; ++q)
+      for (Unpacker u{blob_lists[std::size_t(q)]}; !u.done(); u.str(), u.u64()) ++first;
+    for (std::size_t b = 0; b < r.checkpoint.blobs.size() && r.checkpoint.present; ++b)
+      part.blob_data[first + b] = r.checkpoint.blobs[b].data();
+    if (me != 0) return;
+    for (auto& c : columns) c.resize(share.members);
+    for (const std::string& from : strings)
+      for (Unpacker u{from}; !u.done();) {
+        const std::uint64_t row = u.u64();
+        if (row >= share.members) throw Failure("a rank sent a row beyond the file");
+        for (auto& c : columns) c[row] = u.str();
+      }
+    // With POSIX first, as write_results_partial: plain messages for the common failures.
+    const int fd = ::open(staging.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
+    if (fd < 0) throw Failure(std::string("cannot create file: ") + std::strerror(errno));
+    ::close(fd);
+  })));
+
+  // 2. Every rank writes its part; a failure here may leave other ranks inside a collective call,
+  // so it ends the job (the file removed first).
+  try {
+    Handle fapl = file_access_plist();
+    check(H5Pset_fapl_mpio(fapl, MPI_COMM_WORLD, MPI_INFO_NULL), "cannot set MPI-IO file access");
+    check(H5Pset_all_coll_metadata_ops(fapl, true), "cannot set collective metadata");
+    check(H5Pset_coll_metadata_write(fapl, true), "cannot set collective metadata");
+    Handle xfer = plist_handle(H5Pcreate(H5P_DATASET_XFER), "cannot create transfer properties");
+    check(H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE), "cannot set collective transfers");
+    part.xfer = xfer;
+    write_file(r, staging, part, fapl);
+  } catch (const std::exception& e) {
+    std::remove(staging.c_str());
+    std::fprintf(stderr, "chainsim: error (rank %d): %s: %s\n", me, staging.c_str(), e.what());
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+
+  // 3. Rank 0 writes the strings, then renames; every rank learns how that went.
+  std::string error = attempt([&] {
+    if (me != 0) return;
+    write_strings_serially(staging, {{"/members/method", &columns[0]},
+                                     {"/members/precision", &columns[1]},
+                                     {"/members/law", &columns[2]},
+                                     {"/status/message", &columns[3]},
+                                     {"/checkpoint/blob_names", &blob_names}});
+    sync_to_disk(staging);
+  });
+  if (me == 0 && !error.empty()) std::remove(staging.c_str());
+  fail_all(staging, agree(error));
+  if (me == 0 && std::rename(staging.c_str(), path.c_str()) != 0) {
+    error = std::string("cannot rename ") + staging + " to it: " + std::strerror(errno);
+    std::remove(staging.c_str());
+  }
+  fail_all(path, agree(error));
+}
+#endif
 
 RunResults read_results(const std::string& path) {
   QuietErrors quiet;

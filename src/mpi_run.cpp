@@ -5,111 +5,16 @@
 
 #include <algorithm>
 #include <chrono>
-#include <climits>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <deque>
 #include <numeric>
+#include <utility>
 #include <stdexcept>
 
 namespace chainsim::mpi {
 namespace {
-
-// Packs a RunResults into bytes and back: one function, `serialize`, walks the fields for both.
-struct Writer {
-  std::vector<unsigned char> buf;
-  template <class T> void pod(T& x) {
-    const auto* p = reinterpret_cast<const unsigned char*>(&x);
-    buf.insert(buf.end(), p, p + sizeof(T));
-  }
-  template <class T> void vec(std::vector<T>& v) {
-    std::uint64_t n = v.size();
-    pod(n);
-    const auto* p = reinterpret_cast<const unsigned char*>(v.data());
-    buf.insert(buf.end(), p, p + n * sizeof(T));
-  }
-  void vec(std::vector<std::string>& v) {
-    std::uint64_t n = v.size();
-    pod(n);
-    for (auto& s : v) str(s);
-  }
-  void vec(std::vector<std::vector<unsigned char>>& v) {
-    std::uint64_t n = v.size();
-    pod(n);
-    for (auto& b : v) vec(b);
-  }
-  void str(std::string& s) {
-    std::uint64_t n = s.size();
-    pod(n);
-    buf.insert(buf.end(), s.begin(), s.end());
-  }
-};
-
-struct Reader {
-  const unsigned char* p;
-  const unsigned char* end;
-  void need(std::size_t n) {
-    if (std::size_t(end - p) < n) throw std::runtime_error("mpi: truncated results from a rank");
-  }
-  template <class T> void pod(T& x) {
-    need(sizeof(T));
-    std::memcpy(&x, p, sizeof(T));
-    p += sizeof(T);
-  }
-  template <class T> void vec(std::vector<T>& v) {
-    std::uint64_t n = 0;
-    pod(n);
-    need(n * sizeof(T));
-    v.resize(n);
-    if (n) std::memcpy(v.data(), p, n * sizeof(T));
-    p += n * sizeof(T);
-  }
-  void vec(std::vector<std::string>& v) {
-    std::uint64_t n = 0;
-    pod(n);
-    v.resize(n);
-    for (auto& s : v) str(s);
-  }
-  void vec(std::vector<std::vector<unsigned char>>& v) {
-    std::uint64_t n = 0;
-    pod(n);
-    v.resize(n);
-    for (auto& b : v) vec(b);
-  }
-  void str(std::string& s) {
-    std::uint64_t n = 0;
-    pod(n);
-    need(n);
-    s.assign(reinterpret_cast<const char*>(p), n);
-    p += n;
-  }
-};
-
-template <class A> void table(A& a, Table& t) {
-  a.pod(t.rows);
-  a.pod(t.cols);
-  a.vec(t.data);
-}
-
-// Everything per member, the flags and the checkpoint; provenance and the scene text are the
-// same on every rank and come from rank 0's own results.
-template <class A> void serialize(A& a, RunResults& r) {
-  MemberTable& m = r.members;
-  for (auto* v : {&m.v_i, &m.p, &m.eta, &m.dt, &m.gravity, &m.mass, &m.diameter}) a.vec(*v);
-  a.vec(m.grains);
-  for (auto* v : {&m.method, &m.precision, &m.law}) a.vec(*v);
-  a.pod(r.has_peaks), a.pod(r.has_pulse), a.pod(r.has_energy), a.pod(r.has_front);
-  for (Table* t : {&r.peak_value, &r.peak_time, &r.max_compression, &r.pulse_displacement, &r.energy_time,
-                   &r.energy_total, &r.energy_drift, &r.front_time, &r.front_grain, &r.window_grains, &r.snapshot_time})
-    table(a, *t);
-  a.vec(r.snapshot_velocity), a.vec(r.snapshot_displacement);
-  a.vec(r.status_code), a.vec(r.status_step), a.vec(r.status_time), a.vec(r.status_message);
-  Checkpoint& c = r.checkpoint;
-  a.pod(c.present), a.pod(c.samples_done);
-  a.vec(c.energy0), a.vec(c.stopped), a.vec(c.blob_names), a.vec(c.blobs);
-  a.pod(r.complete), a.pod(r.wall_seconds), a.pod(r.grain_steps);
-}
 
 int max_grains(const MemberTable& m) {
   std::int64_t n = 0;
@@ -123,118 +28,55 @@ std::vector<unsigned char> bytes_of(double x) {
   return b;
 }
 
-// Rank 0: the whole ensemble from the ranks' shares, laid out as a single-process run lays it.
-RunResults merge(const Scene& scene, const std::vector<std::vector<int>>& parts, std::vector<RunResults>& shares) {
-  RunResults out;
-  const RunResults& first = shares[0];
-  out.chainsim_version = first.chainsim_version, out.git_revision = first.git_revision;
-  out.kokkos_version = first.kokkos_version, out.backend = first.backend, out.scene_text = first.scene_text;
-  out.has_peaks = first.has_peaks, out.has_pulse = first.has_pulse;
-  out.has_energy = first.has_energy, out.has_front = first.has_front;
-  out.snapshot_request = first.snapshot_request;
-  const std::size_t M = scene.members.size(), K = out.snapshot_request.size(), S = sample_times(scene).size() + 1;
-  int n_max = 0;
-  for (const auto& m : scene.members) n_max = std::max(n_max, m.grains);
-  if (out.has_peaks) out.peak_value = out.peak_time = Table(M, n_max, NAN);
-  if (out.has_pulse) out.max_compression = out.pulse_displacement = Table(M, n_max, NAN);
-  if (out.has_energy) out.energy_time = out.energy_total = out.energy_drift = Table(M, S, NAN);
-  if (out.has_front) out.front_time = out.front_grain = out.window_grains = Table(M, S, NAN);
-  out.snapshot_time = Table(M, K, NAN);
-  out.snapshot_velocity.assign(M * K * n_max, NAN);
-  out.snapshot_displacement.assign(M * K * n_max, NAN);
-  MemberTable& mt = out.members;
-  for (auto* v : {&mt.v_i, &mt.p, &mt.eta, &mt.dt, &mt.gravity, &mt.mass, &mt.diameter}) v->resize(M);
-  mt.grains.resize(M);
-  for (auto* v : {&mt.method, &mt.precision, &mt.law}) v->resize(M);
-  out.status_code.resize(M), out.status_step.resize(M), out.status_time.resize(M), out.status_message.resize(M);
-
-  bool checkpoint = false;
-  for (const auto& s : shares) checkpoint = checkpoint || s.checkpoint.present;
-  Checkpoint& c = out.checkpoint;
-  if (checkpoint) {
-    c.present = true;
-    c.samples_done = first.checkpoint.samples_done;
-    c.energy0.assign(M, 0.0);
-    c.stopped.assign(M, 0);
-    c.blob_names.push_back("mpi/ranks");
-    c.blobs.push_back(bytes_of(double(shares.size())));
-  }
-  out.complete = true;
-  for (std::size_t r = 0; r < shares.size(); ++r) {
-    RunResults& s = shares[r];
-    const std::vector<int>& mine = parts[r];
-    if (s.member_count() != mine.size()) throw std::runtime_error(fmt::format("mpi: rank {} returned {} members, not {}", r, s.member_count(), mine.size()));
-    const std::size_t local_n = std::size_t(max_grains(s.members));
-    for (std::size_t j = 0; j < mine.size(); ++j) {
-      const std::size_t m = std::size_t(mine[j]);
-      const MemberTable& sm = s.members;
-      mt.v_i[m] = sm.v_i[j], mt.p[m] = sm.p[j], mt.eta[m] = sm.eta[j], mt.dt[m] = sm.dt[j];
-      mt.gravity[m] = sm.gravity[j], mt.mass[m] = sm.mass[j], mt.diameter[m] = sm.diameter[j];
-      mt.grains[m] = sm.grains[j], mt.method[m] = sm.method[j], mt.precision[m] = sm.precision[j], mt.law[m] = sm.law[j];
-      auto rows = [&](Table& to, const Table& from) {
-        for (std::size_t i = 0; i < from.cols; ++i) to(m, i) = from(j, i);
-      };
-      if (out.has_peaks) rows(out.peak_value, s.peak_value), rows(out.peak_time, s.peak_time);
-      if (out.has_pulse) rows(out.max_compression, s.max_compression), rows(out.pulse_displacement, s.pulse_displacement);
-      if (out.has_energy)
-        rows(out.energy_time, s.energy_time), rows(out.energy_total, s.energy_total), rows(out.energy_drift, s.energy_drift);
-      if (out.has_front)
-        rows(out.front_time, s.front_time), rows(out.front_grain, s.front_grain), rows(out.window_grains, s.window_grains);
-      rows(out.snapshot_time, s.snapshot_time);
-      for (std::size_t k = 0; k < K; ++k)
-        for (std::size_t i = 0; i < local_n; ++i) {
-          out.snapshot_velocity[(m * K + k) * n_max + i] = s.snapshot_velocity[(j * K + k) * local_n + i];
-          out.snapshot_displacement[(m * K + k) * n_max + i] = s.snapshot_displacement[(j * K + k) * local_n + i];
-        }
-      out.status_code[m] = s.status_code[j], out.status_step[m] = s.status_step[j];
-      out.status_time[m] = s.status_time[j], out.status_message[m] = s.status_message[j];
-      if (checkpoint && s.checkpoint.present) c.energy0[m] = s.checkpoint.energy0[j], c.stopped[m] = s.checkpoint.stopped[j];
-    }
-    if (checkpoint) {
-      const std::string prefix = fmt::format("rank{}/", r);
-      for (std::size_t b = 0; b < s.checkpoint.blob_names.size(); ++b) {
-        c.blob_names.push_back(prefix + s.checkpoint.blob_names[b]);
-        c.blobs.push_back(std::move(s.checkpoint.blobs[b]));
-      }
-      c.blob_names.push_back(prefix + "grain_steps");
-      c.blobs.push_back(bytes_of(s.grain_steps));
-    }
-    out.complete = out.complete && s.complete;
-    out.wall_seconds = std::max(out.wall_seconds, s.wall_seconds);
-    out.grain_steps += s.grain_steps;
-  }
-  return out;
+// A table `cols` wide (NaN beyond the old columns): a rank's tables are as wide as its own
+// longest chain, the file's as the ensemble's.
+void widen(Table& t, std::size_t cols) {
+  if (t.cols == cols) return;
+  Table w(t.rows, cols, NAN);
+  for (std::size_t j = 0; j < t.rows; ++j) std::copy(t.row(j), t.row(j) + std::min(t.cols, cols), w.row(j));
+  t = std::move(w);
 }
 
-// Every rank's share to rank 0 (one MPI_Gatherv of packed bytes); merged there, empty elsewhere.
-RunResults gather(const Scene& scene, const std::vector<std::vector<int>>& parts, RunResults& local) {
-  Writer w;
-  serialize(w, local);
-  if (w.buf.size() > std::size_t(INT_MAX))
-    throw std::runtime_error(fmt::format("mpi: rank {} has {:.3g} GB of results, more than one MPI_Gatherv takes (2 GB)", rank(), w.buf.size() / 1e9));
-  int n = int(w.buf.size());
-  const int ranks = size(), me = rank();
-  std::vector<int> counts(me == 0 ? ranks : 0), displs(me == 0 ? ranks : 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-  std::vector<unsigned char> all;
-  if (me == 0) {
-    long total = 0;
-    for (int r = 0; r < ranks; ++r) displs[r] = int(total), total += counts[r];
-    if (total > long(INT_MAX)) throw std::runtime_error("mpi: more than 2 GB of results to gather on rank 0");
-    all.resize(std::size_t(total));
-  }
-  MPI_Gatherv(w.buf.data(), n, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, 0, MPI_COMM_WORLD);
-  if (me != 0) return RunResults{};
-  std::vector<RunResults> shares(ranks);
-  for (int r = 0; r < ranks; ++r) {
-    if (r == 0) {
-      shares[0] = local;  // provenance and scene text too
-      continue;
+// This rank's results as its rows of the whole file: N_max wide, the root attributes agreed by
+// every rank (collective), checkpoint blobs under rank<r>/ (rank 0 adds mpi/ranks first).
+RankResults file_part(const std::vector<int>& mine, RunResults local, std::size_t members, int n_max) {
+  const int me = rank();
+  const std::size_t N = std::size_t(n_max), local_n = std::size_t(max_grains(local.members));
+  const std::size_t M = local.member_count(), K = local.snapshot_request.size();
+  if (local.has_peaks) widen(local.peak_value, N), widen(local.peak_time, N);
+  if (local.has_pulse) widen(local.max_compression, N), widen(local.pulse_displacement, N);
+  if (local_n != N)
+    for (auto* v : {&local.snapshot_velocity, &local.snapshot_displacement}) {
+      std::vector<double> w(M * K * N, NAN);
+      for (std::size_t jk = 0; jk < M * K; ++jk) std::copy_n(v->data() + jk * local_n, local_n, w.data() + jk * N);
+      *v = std::move(w);
     }
-    Reader rd{all.data() + displs[r], all.data() + displs[r] + counts[r]};
-    serialize(rd, shares[r]);
+  const double own_grain_steps = local.grain_steps;
+  int complete = local.complete ? 1 : 0, failed = 0;
+  for (int c : local.status_code) failed += c != int(Status::Ok) && c != int(Status::Interrupted);
+  MPI_Allreduce(MPI_IN_PLACE, &complete, 1, MPI_INT, MPI_LAND, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, &local.wall_seconds, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);  // the slowest rank's
+  MPI_Allreduce(MPI_IN_PLACE, &local.grain_steps, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);   // whole numbers: exact
+  local.complete = complete != 0;
+  Checkpoint& c = local.checkpoint;
+  if (c.present) {
+    const std::string prefix = fmt::format("rank{}/", me);
+    for (auto& name : c.blob_names) name = prefix + name;
+    c.blob_names.push_back(prefix + "grain_steps");
+    c.blobs.push_back(bytes_of(own_grain_steps));
+    if (me == 0) {
+      c.blob_names.insert(c.blob_names.begin(), "mpi/ranks");
+      c.blobs.insert(c.blobs.begin(), bytes_of(double(size())));
+    }
   }
-  return merge(scene, parts, shares);
+  RankResults out;
+  out.local = std::move(local);
+  out.share.members = members;
+  out.share.grains = N;
+  out.share.rows.assign(mine.begin(), mine.end());
+  out.failed = failed;
+  return out;
 }
 
 // This rank's part of a checkpoint file written by a run with the same number of ranks.
@@ -375,33 +217,49 @@ Scene subset(const Scene& scene, const std::vector<int>& members) {
   return s;
 }
 
-RunResults run_scene_ranks(const Scene& scene, const RunOptions& options, bool report) {
+RankResults run_scene_ranks(const Scene& scene, const RunOptions& options, const CheckpointWriter& write_checkpoint,
+                            bool report) {
   using clock = std::chrono::steady_clock;
   const int ranks = size(), me = rank();
   const auto parts = partition(scene, ranks);
   const std::vector<int>& mine = parts[me];
   const Scene local_scene = subset(scene, mine);
+  int n_max = 0;
+  for (const auto& m : scene.members) n_max = std::max(n_max, m.grains);
 
   RunOptions o;
-  // Progress (summed over the ranks) and the stop decision travel in a non-blocking
-  // MPI_Iallreduce posted at every sample and read `lag` samples later: the ranks are coupled
-  // with that much slack instead of meeting at every sample (on shared or noisy cores that runs
-  // them in lockstep with each other's stalls). A stop asked on any rank at sample s stops every
-  // rank at sample s + lag; the progress shown is `lag` samples old (rank 0's own for the first
-  // ones), exact at the last sample, where every rank meets anyway.
+  // Progress (summed over the ranks), the stop decision and the wall-clock checkpoint decision
+  // travel in a non-blocking MPI_Iallreduce posted at every sample and read `lag` samples later:
+  // the ranks are coupled with that much slack instead of meeting at every sample (on shared or
+  // noisy cores that runs them in lockstep with each other's stalls). A stop asked on any rank at
+  // sample s stops every rank at sample s + lag; the progress shown is `lag` samples old (rank
+  // 0's own for the first ones), exact at the last sample, where every rank meets anyway.
   struct Pending {
     MPI_Request req = MPI_REQUEST_NULL;
-    double in[4] = {0, 0, 0, 0}, out[4] = {0, 0, 0, 0};
+    double in[5] = {0, 0, 0, 0, 0}, out[5] = {0, 0, 0, 0, 0};
     RunProgress p;
   };
   constexpr std::size_t lag = 8;
   std::deque<Pending> pending;  // a deque: elements keep their addresses while MPI writes `out`
+  // An exception leaving run_scene (a checkpoint write failing alike on every rank) still
+  // completes the requests every rank posted.
+  struct Drain {
+    std::deque<Pending>& pending;
+    ~Drain() {
+      for (auto& q : pending) MPI_Wait(&q.req, MPI_STATUS_IGNORE);
+    }
+  } drain{pending};
   const int M = int(scene.members.size());
-  auto post = [&](const RunProgress& p, bool stop) {
+  // Wall-clock checkpoints: rank 0's clock asks, the reduction carries the request, and every
+  // rank checkpoints at the sample where it arrives (one request in flight at a time).
+  const double wall_every = options.checkpoint_wall_seconds;
+  auto last_checkpoint = clock::now();
+  bool wall_asked = false, wall_due = false;
+  auto post = [&](const RunProgress& p, bool stop, bool ask) {
     Pending& q = pending.emplace_back();
     q.p = p;
-    q.in[0] = p.grain_steps, q.in[1] = p.failed, q.in[2] = p.finished, q.in[3] = stop;
-    MPI_Iallreduce(q.in, q.out, 4, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD, &q.req);
+    q.in[0] = p.grain_steps, q.in[1] = p.failed, q.in[2] = p.finished, q.in[3] = stop, q.in[4] = ask;
+    MPI_Iallreduce(q.in, q.out, 5, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD, &q.req);
   };
   auto global = [&](Pending& q) {
     MPI_Wait(&q.req, MPI_STATUS_IGNORE);
@@ -415,25 +273,33 @@ RunResults run_scene_ranks(const Scene& scene, const RunOptions& options, bool r
     shown.members = M;
     bool stop = false;
     if (last) {
-      post(p, false);
+      post(p, false, false);
       for (auto& q : pending) shown = global(q);
       pending.clear();
     } else if (pending.size() >= lag) {
       shown = global(pending.front());
       stop = pending.front().out[3] > 0;
+      wall_due = pending.front().out[4] > 0;
+      if (wall_due) wall_asked = false;
       pending.pop_front();
     }
     const bool ok = options.on_sample ? options.on_sample(shown) : true;
-    if (!last) post(p, !ok);
+    if (!last) {
+      const bool ask = me == 0 && wall_every > 0 && !wall_asked &&
+                       std::chrono::duration<double>(clock::now() - last_checkpoint).count() >= wall_every;
+      wall_asked = wall_asked || ask;
+      post(p, !ok, ask);
+    }
     return !stop;
   };
   o.checkpoint_every = options.checkpoint_every;
-  o.checkpoint_wall_seconds = 0;  // simulated-time checkpoints only: every rank agrees on when
-  if (options.on_checkpoint)
+  o.checkpoint_wall_seconds = 0;  // rank clocks differ: the agreed request below instead
+  o.checkpoint_due = [&] { return std::exchange(wall_due, false); };
+  if (write_checkpoint)
     o.on_checkpoint = [&](const RunResults& r) {
-      RunResults copy = r;
-      RunResults merged = gather(scene, parts, copy);
-      if (me == 0) options.on_checkpoint(merged);
+      RankResults part = file_part(mine, r, scene.members.size(), n_max);
+      write_checkpoint(part.local, part.share);
+      last_checkpoint = clock::now();
     };
   RunResults from;
   if (options.resume) {
@@ -454,12 +320,10 @@ RunResults run_scene_ranks(const Scene& scene, const RunOptions& options, bool r
   double row[6] = {double(mine.size()), cost, local.grain_steps, wall, idle, local.wall_seconds};
   std::vector<double> rows(me == 0 ? 6 * ranks : 0);
   MPI_Gather(row, 6, MPI_DOUBLE, rows.data(), 6, MPI_DOUBLE, 0, MPI_COMM_WORLD);
-
-  RunResults merged = gather(scene, parts, local);
   if (me == 0 && report) {
     double total_cost = 0, max_wall = 0, sum_wall = 0;
     for (int r = 0; r < ranks; ++r) total_cost += rows[6 * r + 1], max_wall = std::max(max_wall, rows[6 * r + 3]), sum_wall += rows[6 * r + 3];
-    fmt::print(stderr, "load balance, {} ranks (cost: estimated grain-steps; idle: waiting at the final gather):\n", ranks);
+    fmt::print(stderr, "load balance, {} ranks (cost: estimated grain-steps; idle: waiting for the slowest rank):\n", ranks);
     fmt::print(stderr, "  rank  members   est. cost  share   grain-steps    wall s    idle s\n");
     for (int r = 0; r < ranks; ++r) {
       const double* x = &rows[6 * r];
@@ -468,7 +332,7 @@ RunResults run_scene_ranks(const Scene& scene, const RunOptions& options, bool r
     }
     fmt::print(stderr, "  imbalance (max / mean wall): {:.3f}\n", sum_wall > 0 ? max_wall * ranks / sum_wall : 1.0);
   }
-  return merged;
+  return file_part(mine, std::move(local), scene.members.size(), n_max);
 }
 
 }  // namespace chainsim::mpi

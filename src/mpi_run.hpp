@@ -1,16 +1,19 @@
 // MPI ranks share an ensemble (CHAINSIM_ENABLE_MPI builds only; README "Beyond one machine").
 //
 // Each rank runs a share of the members with run_scene (its own Kokkos execution space), chosen
-// by estimated cost; rank 0 gathers the per-rank RunResults (MPI_Gatherv of a packed buffer)
-// and writes the one output file with the serial writer, so the file has the same layout and
-// the same numbers as a single-process run. A member's results do not depend on the other
-// members of its ensemble, so the split changes nothing but the wall time.
+// by estimated cost, and writes its members' rows of the one output file together with the other
+// ranks (write_results_collective: parallel HDF5), so the file has the same layout and the same
+// numbers as a single-process run. A member's results do not depend on the other members of its
+// ensemble, so the split changes nothing but the wall time.
 #pragma once
 
 #include <cstddef>
 #include <string>
 #include <vector>
 
+#include <functional>
+
+#include "hdf5_file.hpp"
 #include "results.hpp"
 #include "run.hpp"
 #include "scene.hpp"
@@ -46,13 +49,24 @@ Scene subset(const Scene& scene, const std::vector<int>& members);
 // True on every rank when `local_ok` is true on every rank (MPI_Allreduce, logical and).
 bool all_ok(bool local_ok);
 
-// Runs this rank's share of the scene; every rank must call it. The merged results (the whole
-// ensemble) come back on rank 0; other ranks get results with no members. Checkpoints are
-// gathered the same way and handed to options.on_checkpoint on rank 0 only; wall-clock
-// checkpoints are off under MPI (ranks would disagree on when one is due), checkpoint_every
-// works. options.resume (read on every rank) must come from a run with the same number of
-// ranks. `report`: print the load-balance table on stderr (rank 0).
-RunResults run_scene_ranks(const Scene& scene, const RunOptions& options, bool report);
+// This rank's part of the output file and what the summary needs.
+struct RankResults {
+  RunResults local;  // this rank's members (N_max wide); root attributes agreed by every rank
+  FileShare share;   // their rows in the file
+  int failed = 0;    // unstable members, all ranks
+};
+
+// Writes a checkpoint collectively (every rank calls it at the same sample).
+using CheckpointWriter = std::function<void(const RunResults& local, const FileShare& share)>;
+
+// Runs this rank's share of the scene; every rank must call it, and then write the file with
+// write_results_collective(result.local, result.share, ...). Checkpoints (options.checkpoint_every,
+// and options.checkpoint_wall_seconds by rank 0's clock, agreed by all ranks a few samples later)
+// go to write_checkpoint on every rank; options.on_checkpoint is not used. options.resume (read on
+// every rank) must come from a run with the same number of ranks. `report`: print the
+// load-balance table on stderr (rank 0).
+RankResults run_scene_ranks(const Scene& scene, const RunOptions& options, const CheckpointWriter& write_checkpoint,
+                            bool report);
 
 // Stops every rank at once (an error on one rank would otherwise leave the others waiting).
 [[noreturn]] void abort(int code);

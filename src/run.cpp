@@ -249,7 +249,8 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
       if (interrupted) checkpoint(s + 1);
       break;
     }
-    const bool due = (options.checkpoint_every > 0 && times[s] - last_checkpoint_time >= options.checkpoint_every * (1 - 1e-12)) ||
+    const bool asked = options.checkpoint_due && options.checkpoint_due();
+    const bool due = asked || (options.checkpoint_every > 0 && times[s] - last_checkpoint_time >= options.checkpoint_every * (1 - 1e-12)) ||
                      (options.checkpoint_wall_seconds > 0 && wall() - last_checkpoint_wall >= options.checkpoint_wall_seconds);
     if (due && options.on_checkpoint && s + 1 < times.size()) {
       checkpoint(s + 1);

@@ -23,6 +23,9 @@ struct RunOptions {
   // `checkpoint_wall_seconds` of wall time (0: off), handed to on_checkpoint (which writes them).
   double checkpoint_every = 0, checkpoint_wall_seconds = 0;
   std::function<void(const RunResults&)> on_checkpoint;
+  // An outside request to checkpoint after this sample (MPI: the ranks' agreed wall-clock
+  // decision), asked after every sample that does not stop the run.
+  std::function<bool()> checkpoint_due;
   // Continue from this file's checkpoint instead of starting at t = 0.
   const RunResults* resume = nullptr;
 };

@@ -2,7 +2,7 @@
 # Checkpoint and --resume under MPI (ctest, MPI builds):
 #   resume.sh MPIEXEC NP CHAINSIM H5DIFF SCENE OUTDIR
 # Runs the scene on NP ranks, sends SIGTERM to mpirun once the first periodic checkpoint exists
-# (so every rank has its handlers), resumes on NP ranks, and compares with the uninterrupted
+# (so every rank has its handlers; no checkpoint within a minute fails), resumes on NP ranks, and compares with the uninterrupted
 # single-process run: only the root attribute wall_seconds may differ. A resume on NP + 1 ranks
 # is refused (exit 2, one line).
 set -euo pipefail
@@ -14,6 +14,7 @@ mpi=("$mpiexec" --oversubscribe --allow-run-as-root)
 "${mpi[@]}" -np "$np" "$chainsim" run "$scene" -o "$out/ranks.h5" -q 2> "$out/first.log" &
 pid=$!
 for _ in $(seq 600); do [ -f "$out/ranks.h5.partial" ] && break; sleep 0.1; done
+[ -f "$out/ranks.h5.partial" ] || { kill -TERM "$pid"; cat "$out/first.log"; echo "resume: no periodic checkpoint" >&2; exit 1; }
 kill -TERM "$pid"
 wait "$pid" || true
 "$chainsim" info "$out/ranks.h5" > "$out/interrupted.txt" || { cat "$out/first.log"; echo "resume: no file after SIGTERM" >&2; exit 1; }

@@ -179,14 +179,78 @@ Handle dataset_create_plist(const std::vector<hsize_t>& dims) {
 // writer): its members' rows, what is not per member where it is the lead (rank 0), and its own
 // checkpoint blobs; variable-length string datasets it only creates (parallel HDF5 cannot write
 // their values: rank 0 writes them after the collective close).
+#if CHAINSIM_ENABLE_MPI
+// HDF5 1.10 maps a union of hyperslabs to chunks element by element (15 s for 4096 members of
+// 2000 grains on 2 ranks here), so the rows first travel to the rank that writes their block:
+// rank q writes file rows [lo, hi) as one hyperslab, and only chunks at block edges are shared.
+struct Blocks {
+  hsize_t lo = 0, hi = 0;                  // this rank's block of file rows
+  std::vector<int> send_rows, send_at;     // local rows to each rank (local rows ascend: in order)
+  std::vector<int> recv_rows, recv_at;     // rows from each rank
+  std::vector<std::size_t> order;          // block row (from lo) of each received row
+};
+
+// Collective. `rows`: this rank's file rows, ascending.
+Blocks make_blocks(const std::vector<std::size_t>& rows, hsize_t members) {
+  int ranks = 1, me = 0;
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  MPI_Comm_rank(MPI_COMM_WORLD, &me);
+  auto lo_of = [&](int q) { return members * hsize_t(q) / hsize_t(ranks); };
+  Blocks b;
+  b.lo = lo_of(me), b.hi = lo_of(me + 1);
+  b.send_rows.assign(std::size_t(ranks), 0), b.send_at.assign(std::size_t(ranks), 0);
+  b.recv_rows.assign(std::size_t(ranks), 0), b.recv_at.assign(std::size_t(ranks), 0);
+  int q = 0;
+  for (std::size_t row : rows) {
+    while (row >= lo_of(q + 1)) ++q;
+    ++b.send_rows[std::size_t(q)];
+  }
+  MPI_Alltoall(b.send_rows.data(), 1, MPI_INT, b.recv_rows.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  for (std::size_t r = 1; r < std::size_t(ranks); ++r)
+    b.send_at[r] = b.send_at[r - 1] + b.send_rows[r - 1], b.recv_at[r] = b.recv_at[r - 1] + b.recv_rows[r - 1];
+  const std::size_t total = std::size_t(b.recv_at.back() + b.recv_rows.back());
+  std::vector<unsigned long long> mine(rows.begin(), rows.end()), ids(total);
+  MPI_Alltoallv(mine.data(), b.send_rows.data(), b.send_at.data(), MPI_UNSIGNED_LONG_LONG, ids.data(),
+                b.recv_rows.data(), b.recv_at.data(), MPI_UNSIGNED_LONG_LONG, MPI_COMM_WORLD);
+  if (total != b.hi - b.lo) throw Failure("the ranks' rows do not cover the file");
+  for (unsigned long long id : ids) {
+    if (id < b.lo || id >= b.hi) throw Failure("a rank sent a row outside the block");
+    b.order.push_back(std::size_t(id - b.lo));
+  }
+  return b;
+}
+
+// Collective: this rank's block of a per-member dataset, from every rank's rows (row_bytes each).
+std::vector<unsigned char> to_block(const Blocks& b, const void* data, std::size_t row_bytes) {
+  const std::size_t ranks = b.send_rows.size();
+  std::vector<int> sc(ranks), sd(ranks), rc(ranks), rd(ranks);
+  auto bytes = [&](int rows) {
+    const unsigned long long n = static_cast<unsigned long long>(rows) * row_bytes;
+    if (n > INT_MAX) throw Failure("more than 2 GB of one dataset between two ranks");
+    return int(n);
+  };
+  for (std::size_t r = 0; r < ranks; ++r) {
+    sc[r] = bytes(b.send_rows[r]), sd[r] = bytes(b.send_at[r]);
+    rc[r] = bytes(b.recv_rows[r]), rd[r] = bytes(b.recv_at[r]);
+  }
+  std::vector<unsigned char> got(b.order.size() * row_bytes), block(got.size());
+  MPI_Alltoallv(data, sc.data(), sd.data(), MPI_BYTE, got.data(), rc.data(), rd.data(), MPI_BYTE, MPI_COMM_WORLD);
+  for (std::size_t k = 0; k < b.order.size(); ++k)
+    std::memcpy(block.data() + b.order[k] * row_bytes, got.data() + k * row_bytes, row_bytes);
+  return block;
+}
+#endif
+
 struct Part {
   bool parallel = false;
   bool lead = true;
   hsize_t members = 0, grains = 0;                 // M and N_max of the file
-  const std::vector<std::size_t>* rows = nullptr;  // this process's file rows (parallel)
   hid_t xfer = H5P_DEFAULT;                        // collective transfers (parallel)
   std::vector<hsize_t> blob_sizes;                 // every checkpoint blob of the file, in order
   std::vector<const unsigned char*> blob_data;     // its bytes where this process writes it, else null
+#if CHAINSIM_ENABLE_MPI
+  const Blocks* blocks = nullptr;                  // where the rows are written (parallel)
+#endif
 };
 
 // Which elements of a dataset this process writes (parallel only; the serial writer writes all).
@@ -203,21 +267,29 @@ void write_selection(hid_t dset, hid_t space, const std::vector<hsize_t>& dims, 
   if (mine == Mine::All) {
     check(H5Sselect_all(space), "cannot select in " + name);
     count = n;
-  } else if (mine == Mine::Rows) {
-    const std::vector<std::size_t>& rows = *part.rows;
-    std::vector<hsize_t> start(dims.size(), 0), block = dims;
-    for (std::size_t i = 0; i < rows.size();) {  // runs of consecutive rows as one hyperslab each
-      std::size_t j = i + 1;
-      while (j < rows.size() && rows[j] == rows[j - 1] + 1) ++j;
-      start[0] = rows[i], block[0] = j - i;
-      check(H5Sselect_hyperslab(space, H5S_SELECT_OR, start.data(), nullptr, block.data(), nullptr),
-            "cannot select rows of " + name);
-      i = j;
-    }
-    count = rows.size() * (n / dims[0]);
   }
-  const hsize_t mem_dims = std::max<hsize_t>(count, 1);
-  Handle mem = space_handle(H5Screate_simple(1, &mem_dims, nullptr), "cannot create dataspace for " + name);
+#if CHAINSIM_ENABLE_MPI
+  std::vector<unsigned char> block;
+  if (mine == Mine::Rows) {  // this rank's block, one hyperslab
+    const Blocks& b = *part.blocks;
+    const hsize_t inner = n / dims[0];
+    block = to_block(b, data, inner * H5Tget_size(mem_type));
+    data = block.data();
+    std::vector<hsize_t> start(dims.size(), 0), extent = dims;
+    start[0] = b.lo, extent[0] = b.hi - b.lo;
+    if (b.hi > b.lo)
+      check(H5Sselect_hyperslab(space, H5S_SELECT_SET, start.data(), nullptr, extent.data(), nullptr),
+            "cannot select rows of " + name);
+    count = (b.hi - b.lo) * inner;
+  }
+#endif
+  // Memory shaped as the selection: HDF5 1.10 maps any other shape to chunks element by element.
+  std::vector<hsize_t> mem_dims = mine == Mine::All ? dims : std::vector<hsize_t>{std::max<hsize_t>(count, 1)};
+#if CHAINSIM_ENABLE_MPI
+  if (mine == Mine::Rows && count > 0) mem_dims = dims, mem_dims[0] = part.blocks->hi - part.blocks->lo;
+#endif
+  Handle mem = space_handle(H5Screate_simple(int(mem_dims.size()), mem_dims.data(), nullptr),
+                            "cannot create dataspace for " + name);
   if (count == 0) check(H5Sselect_none(mem), "cannot select in " + name);
   static const double nothing = 0;
   check(H5Dwrite(dset, mem_type, mem, space, part.xfer, count ? data : &nothing), "cannot write " + name);
@@ -1006,7 +1078,6 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
   part.lead = me == 0;
   part.members = share.members;
   part.grains = share.grains;
-  part.rows = &share.rows;
   std::vector<std::vector<std::string>> columns(4);  // rank 0: method, precision, law, message of every member
   std::vector<std::string> blob_names;               // every rank's blobs in rank order
   fail_all(staging, agree(attempt([&] {
@@ -1045,6 +1116,8 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
     Handle xfer = plist_handle(H5Pcreate(H5P_DATASET_XFER), "cannot create transfer properties");
     check(H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE), "cannot set collective transfers");
     part.xfer = xfer;
+    const Blocks blocks = make_blocks(share.rows, share.members);
+    part.blocks = &blocks;
     write_file(r, staging, part, fapl);
   } catch (const std::exception& e) {
     std::remove(staging.c_str());

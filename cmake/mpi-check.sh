@@ -2,8 +2,10 @@
 # The MPI build and its tests (README "Beyond one machine (MPI)"): installs Open MPI and Debian's
 # parallel HDF5, builds build/openmp-mpi (the chainsim binary only: the Catch2 suite is the
 # openmp build's), and runs the mpirun tests (tests/mpi/compare.sh: -np 2 and -np 3 bitwise the
-# single-process run, more ranks than members, an unstable member, SIGTERM + --resume). From a
-# clean clone on 2 cores: 2.5 min in all (the build; 4 min when the cores are shared), 21 s of tests.
+# single-process run, more ranks than members, an unstable member; resume.sh: SIGTERM + --resume
+# with simulated-time and wall-clock checkpoints; write_error.sh: a failed write ends every rank
+# alike). Written collectively (parallel HDF5). From a clean clone on 2 cores: about 2.5 min for
+# the build (more when the cores are shared), 40 s of tests.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 cmake/setup-deps.sh openmp mpi

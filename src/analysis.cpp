@@ -375,8 +375,7 @@ class Writer {
     for (hsize_t d : dims) total *= d;
     if (total != v.size()) fail("internal: " + name + " has the wrong size");
     Id space(checked(H5Screate_simple(int(dims.size()), dims.data(), nullptr), "cannot create dataspace"), H5Sclose);
-    // Per-grain tables are chunked by member and compressed; a replaced /analysis is not reclaimed
-    // by HDF5 (h5repack does), so keep each one small.
+    // Per-grain tables are chunked by member and compressed.
     Id dcpl(checked(H5Pcreate(H5P_DATASET_CREATE), "cannot create dataset properties"), H5Pclose);
     if (dims.size() == 2 && dims[0] > 0 && dims[1] >= 64) {
       const hsize_t chunk[2] = {1, dims[1]};
@@ -392,31 +391,48 @@ class Writer {
     if (total > 0) check(H5Dwrite(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), "cannot write " + name);
   }
 
+  // Strings are fixed-length (NUL-padded to the longest): variable-length ones live in HDF5's
+  // global heap, which is never freed when /analysis is replaced, so the file would grow with
+  // every analyze; fixed-length data returns to the file's free-space manager.
   void strings(hid_t loc, const std::string& name, const std::vector<std::string>& v) const {
-    Id type(string_type(), H5Tclose);
+    std::size_t width = 1;
+    for (const auto& x : v) width = std::max(width, x.size());
+    Id type(string_type(width), H5Tclose);
     const hsize_t n = v.size();
     Id space(checked(H5Screate_simple(1, &n, nullptr), "cannot create dataspace"), H5Sclose);
     Id dset(checked(H5Dcreate2(loc, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                     "cannot create " + name),
             H5Dclose);
-    std::vector<const char*> ptr;
-    for (const auto& s : v) ptr.push_back(s.c_str());
-    if (n > 0) check(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptr.data()), "cannot write " + name);
+    std::string packed(width * v.size(), '\0');
+    for (std::size_t i = 0; i < v.size(); ++i) packed.replace(i * width, v[i].size(), v[i]);
+    if (n > 0) check(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, packed.data()), "cannot write " + name);
   }
 
   void string_attribute(hid_t loc, const char* name, const std::string& value) const {
-    Id type(string_type(), H5Tclose);
+    Id type(string_type(value.size()), H5Tclose);
     Id space(checked(H5Screate(H5S_SCALAR), "cannot create dataspace"), H5Sclose);
     Id attr(checked(H5Acreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT), std::string("cannot create attribute ") + name),
             H5Aclose);
-    const char* ptr = value.c_str();
-    check(H5Awrite(attr, type, &ptr), std::string("cannot write attribute ") + name);
+    const std::string padded = value.empty() ? std::string(1, '\0') : value;
+    check(H5Awrite(attr, type, padded.data()), std::string("cannot write attribute ") + name);
+  }
+
+  // A scalar string dataset, for text too long for an attribute's 64 KB (the JSON).
+  void text_dataset(hid_t loc, const char* name, const std::string& value) const {
+    Id type(string_type(value.size()), H5Tclose);
+    Id space(checked(H5Screate(H5S_SCALAR), "cannot create dataspace"), H5Sclose);
+    Id set(checked(H5Dcreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                   std::string("cannot create dataset ") + name),
+           H5Dclose);
+    const std::string padded = value.empty() ? std::string(1, '\0') : value;
+    check(H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, padded.data()), std::string("cannot write ") + name);
   }
 
  private:
-  hid_t string_type() const {
+  hid_t string_type(std::size_t width) const {  // fixed-length UTF-8, NUL-padded
     const hid_t t = checked(H5Tcopy(H5T_C_S1), "cannot create string type");
-    if (H5Tset_size(t, H5T_VARIABLE) < 0 || H5Tset_cset(t, H5T_CSET_UTF8) < 0) {
+    if (H5Tset_size(t, std::max<std::size_t>(width, 1)) < 0 || H5Tset_strpad(t, H5T_STR_NULLPAD) < 0 ||
+        H5Tset_cset(t, H5T_CSET_UTF8) < 0) {
       H5Tclose(t);
       fail("cannot create string type");
     }
@@ -693,7 +709,7 @@ void write_analysis(const Analysis& an, const std::string& path) {
   std::size_t N = 0;
   for (const auto& a : an.members) N = std::max(N, a.speed_profile.size());
   Id g(w.group(file, "analysis"), H5Gclose);
-  w.string_attribute(g, "json", analysis_json(an));
+  w.text_dataset(g, "json", analysis_json(an));
   w.string_attribute(g, "chainsim_version", CHAINSIM_VERSION);
   w.string_attribute(g, "description",
                      "chainsim analyze: leading-peak power law per member (window, local exponents over octaves), "

@@ -440,7 +440,13 @@ Part whole(const RunResults& r) {
 }
 
 void write_file(const RunResults& r, const std::string& path, const Part& part, hid_t fapl) {
-  Handle file = file_handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl),
+  // Free space tracked across opens, so `chainsim analyze` replacing /analysis reuses the old
+  // one's space instead of growing the file (~50 KB per analyze for paper-fig2 before). Serial
+  // files only: parallel HDF5 1.10 does not support persistent free-space managers.
+  Handle fcpl = plist_handle(H5Pcreate(H5P_FILE_CREATE), "cannot create file properties");
+  if (!part.parallel)
+    check(H5Pset_file_space_strategy(fcpl, H5F_FSPACE_STRATEGY_FSM_AGGR, 1, 1), "cannot set the file space strategy");
+  Handle file = file_handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl, fapl),
                             "cannot create HDF5 file");
 
   // Attributes: the same value from every process.

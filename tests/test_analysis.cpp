@@ -266,6 +266,11 @@ TEST_CASE("analyze writes /analysis into the file, replaces it, and the CLI maps
   const Analysis a = analyze(r);
   write_analysis(a, file);
   write_analysis(analyze(r, parse_window("30:300")), file);  // replaces the first
+  // Replacing /analysis reuses its space: the file does not grow with every analyze (it grew
+  // by the JSON, ~40 KB for paper-fig2, each time while strings were variable-length).
+  const auto settled_size = fs::file_size(file);
+  for (int k = 0; k < 3; ++k) write_analysis(analyze(r, parse_window("30:300")), file);
+  CHECK(fs::file_size(file) <= settled_size + 2048);
 
   const RunResults back = read_results(file);  // the file stays a chainsim file
   CHECK(back.member_count() == 2);

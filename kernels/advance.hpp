@@ -174,7 +174,7 @@ struct Advance {
     for (std::int64_t step = first; step < last; ++step) {
       // Excess force of contact i (grains i, i + 1) from the predicted positions; grain i + 1 is
       // re-predicted on the fly, which keeps the loop free of loop-carried dependencies.
-      auto contact = [&](int i) {
+      auto contact = [&](int i) CHAINSIM_INLINE_LAMBDA {
         Real here[NV], below[NV];
         for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
         const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
@@ -210,7 +210,7 @@ struct Advance {
         (void)psi, (void)v, (void)a, (void)psi_old, (void)v_old, (void)a_old;
       };
       // m psi'' = f_{i-1} - f_i (f_above - f_below), then the corrector.
-      auto corrector = [&](int i, Real f_above, Real f_below, Real& psi_old, Real& v_old, Real& a_old) {
+      auto corrector = [&](int i, Real f_above, Real f_below, Real& psi_old, Real& v_old, Real& a_old) CHAINSIM_INLINE_LAMBDA {
         Real r[NV];
         for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
         psi_old = r[0], v_old = r[1], a_old = r[2];
@@ -225,7 +225,8 @@ struct Advance {
         // grains [t0, t1], and grain t1 is corrected only in the next tile, after its forces.
         // The detectors' branches would keep the corrector loop from vectorising, so it runs
         // with a branch-free "anything turned?" test, and the detectors (scalar, as written)
-        // visit only the tiles where something did. Bitwise the same as the two passes below
+        // visit only the tiles where something did; tiles wholly behind `settled` skip the test
+        // and the saving of old values altogether. Bitwise the same as the two passes below
         // (tested: run.fused_host_kernel = false runs those on the host).
         constexpr int tile = 256;
         Real f_top = 0;  // force on the tile's first grain from above (the top grain: none)
@@ -236,6 +237,14 @@ struct Advance {
 #pragma GCC ivdep
           for (int i = t0; i < t1; ++i) f[i - t0 + 1] = contact(i);
           f_top = f[t1 - t0];
+          if (!TrackPeaks || t1 <= settled) {  // nothing left to observe here: corrector only
+#pragma GCC ivdep
+            for (int i = t0; i < t1; ++i) {
+              Real psi_old, v_old, a_old;
+              corrector(i, f[i - t0], f[i - t0 + 1], psi_old, v_old, a_old);
+            }
+            continue;
+          }
           Real psi_old[tile], v_old[tile], a_old[tile];
           int turned = 0;
 #pragma GCC ivdep

@@ -13,6 +13,15 @@
 #define CHAINSIM_DEVICE_PASS 1
 #endif
 
+// Marks a lambda the host's vector loops call: GCC's inliner gives up on lambdas called from
+// several loops (then "statement clobbers memory" and the loop stays scalar: measured 5x slower).
+// nvcc's front end gets no attribute (its builds' host loops are not the fast path).
+#if defined(__GNUC__) && !defined(__CUDACC__)
+#define CHAINSIM_INLINE_LAMBDA __attribute__((always_inline))
+#else
+#define CHAINSIM_INLINE_LAMBDA
+#endif
+
 namespace chainsim::math {
 
 // Kokkos 3.7 moved the math functions from Kokkos::Experimental:: to Kokkos::.

@@ -396,6 +396,8 @@ Scene parse_scene(const std::string& text, const std::string& origin,
   run.checkpoint_wall_seconds = read.number("run", "checkpoint_wall_seconds", run.checkpoint_wall_seconds);
   if (!(run.checkpoint_wall_seconds >= 0))
     fail("run.checkpoint_wall_seconds", fmt::format("{}", run.checkpoint_wall_seconds), "must be >= 0 (0: off)");
+  for (auto& m : scene.members)
+    if (m.auto_dt) m.dt = std::min(m.dt, energy_time_step(m, run.t_end, run.max_energy_drift));
   for (const auto& m : scene.members)
     if (m.dt >= run.t_end)
       fail("integrator.dt", fmt::format("{}", m.dt), fmt::format("must be smaller than run.t_end = {}", run.t_end));
@@ -454,6 +456,18 @@ double auto_time_step(const MemberSpec& m) {
     return omega > 0 ? std::min(0.5, f.C * std::pow(m.accuracy, 1 / f.q)) / omega : HUGE_VAL;
   };
   return std::min(step(t.linear, linear), step(t.kick, kick));
+}
+
+double energy_time_step(const MemberSpec& m, double t_end, double max_energy_drift) {
+  // Measured on a 2-grain chain (p 1.01, v_i 1e-6: both modes fully excited, the worst case)
+  // at dt 2e-3 .. 2.5e-4: |drift| grows linearly in time at c omega (omega dt)^5, gear4 c =
+  // 6.5e-3, gear6 1.4e-3. Long chains excite the top mode far less (paper-fig2 at the accuracy
+  // step drifted 1.6e-4 where this predicts 1e-1), so the bound costs them steps it need not.
+  if (m.method == "verlet") return HUGE_VAL;  // symplectic: bounded energy error, no drift
+  const double omega = time_scales(m).linear;
+  if (!(omega > 0) || !(t_end > 0)) return HUGE_VAL;
+  const double c = m.method == "gear6" ? 1.4e-3 : 6.5e-3;
+  return std::pow(0.25 * max_energy_drift / (c * omega * t_end), 0.2) / omega;
 }
 
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {

@@ -40,6 +40,12 @@ TimeScales time_scales(const MemberSpec& m);
 // there is no time scale at all.
 double auto_time_step(const MemberSpec& m);
 
+// dt = "auto", second bound (applied once the run section is known): Gear4 and Gear6 are not
+// symplectic, so their energy error grows with the run; the step keeps the worst case (the
+// highest linear mode fully excited, as in very short chains) below a quarter of
+// run.max_energy_drift over run.t_end. Infinite for Verlet and where there is no linear mode.
+double energy_time_step(const MemberSpec& m, double t_end, double max_energy_drift);
+
 struct RunSpec {
   double t_end = 0;
   double sample_every = 0;   // 0: t_end / 100

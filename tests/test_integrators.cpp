@@ -103,10 +103,12 @@ TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, 
     energy = true)");
   const MemberSpec base = scene.members[0];
   std::vector<std::pair<std::string, MemberSpec>> cases;
-  auto add = [&](const std::string& name, auto change) {
+  std::vector<double> drift_bound;  // dt = auto at peak accuracy 1e-4: measured worst 2.3e-4 (v_i = 1e3)
+  auto add = [&](const std::string& name, auto change, double bound = 1e-3) {
+    drift_bound.push_back(bound);
     MemberSpec m = base;
     change(m);
-    if (m.auto_dt) m.dt = auto_time_step(m);
+    if (m.auto_dt) m.dt = std::min(auto_time_step(m), energy_time_step(m, 10.0, scene.run.max_energy_drift));
     cases.emplace_back(name, m);
   };
   add("v_i = 1e-9", [](MemberSpec& m) { m.v_i = 1e-9; });
@@ -115,6 +117,17 @@ TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, 
   add("p = 1.01", [](MemberSpec& m) { m.p = 1.01, m.eta = 2.01 * 5657.0; });
   add("p = 3", [](MemberSpec& m) { m.p = 3.0, m.eta = 4 * 5657.0; });
   add("N = 2", [](MemberSpec& m) { m.grains = 2; });
+  // Both modes of a 2-grain chain fully excited, p near 1: the peak-accuracy step alone let
+  // Gear4 drift past the 1% stop by t = 0.7; the energy bound keeps the drift near its design
+  // value, a quarter of run.max_energy_drift (measured 2.4e-3, 1.5e-3, 2.2e-3).
+  const double energy_bound = 0.3 * scene.run.max_energy_drift;
+  add("N = 2, v_i = 1e-9, p = 1.01", [](MemberSpec& m) { m.grains = 2, m.v_i = 1e-9, m.p = 1.01, m.eta = 2.01 * 5657.0; },
+      energy_bound);
+  add("N = 2, v_i = 1e-9, p = 1.01, gear6", [](MemberSpec& m) {
+    m.grains = 2, m.v_i = 1e-9, m.p = 1.01, m.eta = 2.01 * 5657.0, m.method = "gear6";
+  }, energy_bound);
+  add("N = 3, v_i = 1e-6, p = 0.5", [](MemberSpec& m) { m.grains = 3, m.v_i = 1e-6, m.p = 0.5, m.eta = 1.5 * 5657.0; },
+      energy_bound);
   add("N = 1e5", [](MemberSpec& m) { m.grains = 100000; });
   add("1e6 steps", [](MemberSpec& m) { m.grains = 30, m.auto_dt = false, m.dt = 1e-5; });
   add("dt far too large", [](MemberSpec& m) { m.auto_dt = false, m.dt = 0.05; });
@@ -135,10 +148,11 @@ TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, 
       CHECK(numbers == 0);  // an unstable member's peaks are not written as numbers
     } else {
       CHECK(r.status_code[m] == int(Status::Ok));
-      CHECK(drift < 1e-3);  // dt = auto (peak accuracy 1e-4): measured worst 2.3e-4 (v_i = 1e3)
+      CHECK(drift < drift_bound[m]);
     }
   }
-  CHECK(r.status_step[7] == 1000000);
+  for (std::size_t m = 0; m < cases.size(); ++m)
+    if (cases[m].first == "1e6 steps") CHECK(r.status_step[m] == 1000000);
 }
 
 TEST_CASE("dt = auto meets its accuracy target from v_i = 1e-6 to 1e3", "[integrators][auto]") {

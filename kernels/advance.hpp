@@ -60,6 +60,8 @@ struct AdvanceOptions {
   int window_margin = 16;
   bool active_window = true;
   bool fused_host = true;  // host backends: the fused tile step (false: the device's two passes)
+  // The fused step runs on host spaces only, and keeps no per-grain force array.
+  bool fused_on(bool host_space) const { return host_space && fused_host; }
   // A member's state (and force array) in team scratch memory for the launch, where it fits:
   // Auto does so on devices only (host caches already hold a member), On on host backends too
   // (how the device's scratch path is tested here), Off never.
@@ -87,7 +89,7 @@ struct Advance {
   int scratch_cols = 0;  // > 0: state rows live in team scratch for the launch (see advance())
 
   Advance(const State& state, const AdvanceOptions& o)
-      : s(state), margin(o.window_margin), active_window(o.active_window), fused(on_host && o.fused_host) {}
+      : s(state), margin(o.window_margin), active_window(o.active_window), fused(o.fused_on(on_host)) {}
 
   // Rows in scratch: the method's values, plus the force array for the two-pass step.
   KOKKOS_INLINE_FUNCTION int scratch_rows() const { return NV + (fused ? 0 : 1); }
@@ -110,7 +112,9 @@ struct Advance {
       local = ScratchRows(team.team_scratch(0), scratch_rows(), scratch_cols);
       for_each_grain<ExecSpace>(team, 0, c.grains + 1, [&](int i) {
         for (int k = 0; k < NV; ++k) local(k, i) = s.r[k](m, i);
-        if (!fused) local(int(NV), i) = s.contact_force(m, i);  // int(): View takes indices by reference
+        // The force row is rebuilt every step; only column 0 (no contact above the top) is read
+        // before it is written, and it must be 0. int(): View takes indices by reference.
+        if (!fused) local(int(NV), i) = Real(0);
       });
       team.team_barrier();
       for (int k = 0; k < NV; ++k) rows[k] = &local(k, 0);

@@ -413,8 +413,7 @@ class Writer {
     Id space(checked(H5Screate(H5S_SCALAR), "cannot create dataspace"), H5Sclose);
     Id attr(checked(H5Acreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT), std::string("cannot create attribute ") + name),
             H5Aclose);
-    const std::string padded = value.empty() ? std::string(1, '\0') : value;
-    check(H5Awrite(attr, type, padded.data()), std::string("cannot write attribute ") + name);
+    check(H5Awrite(attr, type, value.c_str()), std::string("cannot write attribute ") + name);  // "" reads its NUL
   }
 
   // A scalar string dataset, for text too long for an attribute's 64 KB (the JSON).
@@ -424,8 +423,7 @@ class Writer {
     Id set(checked(H5Dcreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                    std::string("cannot create dataset ") + name),
            H5Dclose);
-    const std::string padded = value.empty() ? std::string(1, '\0') : value;
-    check(H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, padded.data()), std::string("cannot write ") + name);
+    check(H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, value.c_str()), std::string("cannot write ") + name);
   }
 
  private:

@@ -316,13 +316,8 @@ void plain_three(PlainChain<Real>& c, std::int64_t steps, Real p) {
 
 // Bitwise select without a branch: GCC cannot sink `a`'s computation into a conditional block.
 inline double blend(bool pick_a, double a, double b) {
-  std::uint64_t x, y;
-  std::memcpy(&x, &a, 8);
-  std::memcpy(&y, &b, 8);
   const std::uint64_t m = -std::uint64_t(pick_a);
-  x = (x & m) | (y & ~m);
-  std::memcpy(&a, &x, 8);
-  return a;
+  return fast::from_bits<double>((fast::to_bits(a) & m) | (fast::to_bits(b) & ~m));
 }
 
 enum class PlainPeaks { None, Branchy, BranchFree, Split };

@@ -72,8 +72,8 @@ class BatchOf final : public Batch {
     for (int k = 0; k < Method::values; ++k)
       state_.r[k] = typename State::Grid("chainsim::state::r" + std::to_string(k), count, cols);
     // Only the two-pass (device) step keeps a per-grain force array; the fused host step has none.
-    const bool fused = on_host && options.advance.fused_host;
-    state_.contact_force = typename State::Grid("chainsim::state::contact_force", count, fused ? 0 : cols);
+    state_.contact_force =
+        typename State::Grid("chainsim::state::contact_force", count, options.advance.fused_on(on_host) ? 0 : cols);
     state_.constants = decltype(state_.constants)("chainsim::state::constants", count);
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
@@ -242,8 +242,7 @@ class BatchOf final : public Batch {
 
   std::size_t bytes_per_grain() const override {
     const Watch w = options_.advance.watch;
-    const bool fused = on_host && options_.advance.fused_host;
-    return sizeof(Real) * (Method::values + (fused ? 0 : 1)) + (w != Watch::Nothing ? 2 * sizeof(double) : 0) +
+    return sizeof(Real) * (Method::values + (options_.advance.fused_on(on_host) ? 0 : 1)) + (w != Watch::Nothing ? 2 * sizeof(double) : 0) +
            (w == Watch::Pulse ? 2 * sizeof(float) : 0);
   }
 

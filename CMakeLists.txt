@@ -108,6 +108,7 @@ add_library(chainsim_core STATIC
   src/batches_double.cpp
   src/batches_float.cpp
   src/hdf5_file.cpp
+  src/output_files.cpp
   src/info.cpp
   src/analysis.cpp
   ${CHAINSIM_REVISION_CPP}

@@ -14,6 +14,7 @@
 
 #include "chainsim_config.hpp"
 #include "hdf5_file.hpp"
+#include "output_files.hpp"
 
 namespace chainsim {
 namespace {
@@ -696,12 +697,78 @@ void print_analysis(const Analysis& an, std::ostream& os) {
   }
 }
 
+namespace {
+
+void write_analysis_group(const Writer& w, const Analysis& an, hid_t file);
+
+// A copy of the results file without its /analysis, built in memory (core driver): every root
+// attribute, and every other root object by H5Ocopy (chunks copied as they are, not recompressed).
+hid_t copy_without_analysis(const Writer& w, hid_t src) {
+  Id fapl(w.checked(H5Pcreate(H5P_FILE_ACCESS), "cannot create file access properties"), H5Pclose);
+  w.check(H5Pset_fapl_core(fapl, 1 << 20, false), "cannot set the in-memory file driver");
+  const hid_t dst = w.checked(H5Fcreate("analysis-copy", H5F_ACC_TRUNC, H5P_DEFAULT, fapl), "cannot create the copy");
+  Id closer(dst, H5Fclose);
+  auto copy_attribute = [](hid_t loc, const char* name, const H5A_info_t*, void* to) -> herr_t {
+    const hid_t attr = H5Aopen(loc, name, H5P_DEFAULT);
+    if (attr < 0) return -1;
+    Id a(attr, H5Aclose), type(H5Aget_type(attr), H5Tclose), space(H5Aget_space(attr), H5Sclose);
+    if (type.id < 0 || space.id < 0) return -1;
+    const hssize_t n = H5Sget_simple_extent_npoints(space);
+    if (n < 0) return -1;
+    std::vector<unsigned char> buf(std::size_t(n) * H5Tget_size(type) + 1);
+    if (H5Aread(attr, type, buf.data()) < 0) return -1;
+    Id copy(H5Acreate2(*static_cast<hid_t*>(to), name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    const herr_t written = copy.id < 0 ? -1 : H5Awrite(copy, type, buf.data());
+    if (H5Tdetect_class(type, H5T_VLEN) > 0 || H5Tis_variable_str(type) > 0)
+      H5Dvlen_reclaim(type, space, H5P_DEFAULT, buf.data());
+    return written < 0 ? -1 : 0;
+  };
+  hid_t to = dst;
+  w.check(H5Aiterate2(src, H5_INDEX_NAME, H5_ITER_INC, nullptr, copy_attribute, &to), "cannot copy the root attributes");
+  struct Objects {
+    hid_t dst;
+  } objects{dst};
+  auto copy_object = [](hid_t loc, const char* name, const H5L_info_t*, void* data) -> herr_t {
+    if (std::string(name) == "analysis") return 0;
+    return H5Ocopy(loc, name, static_cast<Objects*>(data)->dst, name, H5P_DEFAULT, H5P_DEFAULT) < 0 ? -1 : 0;
+  };
+  w.check(H5Literate(src, H5_INDEX_NAME, H5_ITER_INC, nullptr, copy_object, &objects), "cannot copy the results");
+  closer.id = H5I_INVALID_HID;
+  return dst;
+}
+
+std::vector<unsigned char> image_of(const Writer& w, hid_t file) {
+  w.check(H5Fflush(file, H5F_SCOPE_GLOBAL), "cannot flush the analysis");
+  const ssize_t size = H5Fget_file_image(file, nullptr, 0);
+  if (size < 0) w.fail("cannot take the file's image");
+  std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
+  if (H5Fget_file_image(file, bytes.data(), bytes.size()) != size) w.fail("cannot take the file's image");
+  return bytes;
+}
+
+}  // namespace
+
+// The file with the new /analysis replaces the old one whole (PATH.tmp, flushed, renamed):
+// an interrupted or failed analyze leaves the results as they were, and a repeated one does
+// not grow the file. PATH.lock keeps a run on the same path from being overwritten meanwhile.
 void write_analysis(const Analysis& an, const std::string& path) {
   Quiet quiet;
   Writer w(path);
-  Id file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
-  if (file.id < 0) w.fail("cannot open for writing the analysis");
-  if (H5Lexists(file, "analysis", H5P_DEFAULT) > 0) w.check(H5Ldelete(file, "analysis", H5P_DEFAULT), "cannot replace /analysis");
+  const FileLock lock(path);
+  std::vector<unsigned char> image;
+  {
+    Id src(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (src.id < 0) w.fail("cannot open for writing the analysis");
+    Id file(copy_without_analysis(w, src), H5Fclose);
+    write_analysis_group(w, an, file);
+    image = image_of(w, file);
+  }
+  replace_file(path, path + ".tmp", image);
+}
+
+namespace {
+
+void write_analysis_group(const Writer& w, const Analysis& an, hid_t file) {
 
   const std::size_t M = an.members.size();
   std::size_t N = 0;
@@ -803,7 +870,8 @@ void write_analysis(const Analysis& an, const std::string& path) {
   };
   scalings("crossover_scaling", an.crossover);
   scalings("solitary_scaling", an.solitary);
-  if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) w.fail("cannot flush the analysis");
 }
+
+}  // namespace
 
 }  // namespace chainsim

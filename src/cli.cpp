@@ -5,7 +5,11 @@
 
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
+#include <time.h>
+
+#include <atomic>
 #include <csignal>
+#include <memory>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +19,7 @@
 #include "commands.hpp"
 #include "ensemble.hpp"
 #include "hdf5_file.hpp"
+#include "output_files.hpp"
 #include "revision.hpp"
 #include "run.hpp"
 #include "scene.hpp"
@@ -31,13 +36,31 @@ namespace {
 namespace fs = std::filesystem;
 
 volatile std::sig_atomic_t g_signal = 0;
-// The first SIGINT/SIGTERM asks the run to stop after this sample (checkpoint kept); a second
-// one kills at once.
+std::atomic<long long> g_signal_ns{0};  // when the first one came (CLOCK_MONOTONIC)
+static_assert(std::atomic<long long>::is_always_lock_free);
+
+// Repeats of the first signal within this time are the same request: coreutils' timeout sends
+// SIGTERM to the child and then to its process group, and a user's Ctrl-C may bounce.
+constexpr long long kRepeatWindowNs = 2'000'000'000;
+
+long long monotonic_ns() {
+  timespec t{};
+  ::clock_gettime(CLOCK_MONOTONIC, &t);
+  return static_cast<long long>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+}
+
+// The first SIGINT/SIGTERM asks the run to stop (checked between launches: within about a
+// second) and write everything, checkpoint included. Repeats within kRepeatWindowNs are
+// ignored; a later one kills at once (the last periodic checkpoint in PATH.partial survives).
 extern "C" void on_signal(int sig) {
+  const long long now = monotonic_ns();  // clock_gettime is async-signal-safe
   if (g_signal) {
+    if (now - g_signal_ns.load() < kRepeatWindowNs) return;
     std::signal(sig, SIG_DFL);
     std::raise(sig);
+    return;
   }
+  g_signal_ns.store(now);
   g_signal = sig;
 }
 
@@ -45,33 +68,17 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Output path checks that can be made before any compute: parent writable, no clobbering.
-void check_output(const std::string& path, bool overwrite, bool resume) {
-  if (path.empty()) throw UsageError("output.path: empty; give -o PATH or [output] path");
-  const fs::path p(path);
-  if (fs::exists(p) && !overwrite && !resume)
-    throw UsageError(fmt::format("output.path = \"{}\": file exists (pass --overwrite to replace it)", path));
-  if (fs::is_directory(p)) throw UsageError(fmt::format("output.path = \"{}\": is a directory", path));
-  std::error_code ec;
-  if (p.has_parent_path()) fs::create_directories(p.parent_path(), ec);
-  const std::string probe = path + ".probe";
-  {
-    std::ofstream f(probe, std::ios::binary | std::ios::app);
-    if (!f) throw UsageError(fmt::format("output.path = \"{}\": cannot write there", path));
-  }
-  fs::remove(probe, ec);
-}
+int g_rank = 0, g_ranks = 1;  // MPI_COMM_WORLD under mpirun (set once MPI is up)
 
-// The file to resume from: PATH itself when an interrupted run left it, else the last periodic
-// checkpoint PATH.partial.
-RunResults find_checkpoint(const std::string& path) {
-  for (const std::string& candidate : {path, path + ".partial"}) {
-    if (!fs::exists(candidate)) continue;
-    RunResults r = read_results(candidate);
-    if (r.complete) throw UsageError(fmt::format("--resume: {} is a finished run; nothing to resume", candidate));
-    if (r.checkpoint.present) return r;
-  }
-  throw UsageError(fmt::format("--resume: no checkpoint at {} or {}.partial", path, path));
+// One error line. Bad input is found alike on every MPI rank: rank 0 alone says it.
+int say(const std::string& what, int status) {
+  if (g_ranks > 1) std::cerr << "chainsim: error (rank " << g_rank << "): " << what << "\n";
+  else std::cerr << "chainsim: error: " << what << "\n";
+  return status;
+}
+int say_agreed(const std::string& what, int status) {
+  if (g_rank == 0) std::cerr << "chainsim: error: " << what << "\n";
+  return status;
 }
 
 long available_memory_bytes() {
@@ -85,25 +92,55 @@ long available_memory_bytes() {
   return -1;
 }
 
+// Everything that grows with members, grains, samples and snapshots, at its peak (the final
+// write): the device state and observers, the host's result tables, the file built in memory
+// (at most the tables' size: HDF5's core driver), and a checkpoint's copy of the state.
 double estimated_bytes(const Scene& scene) {
-  double bytes = 0;
-  const double K = scene.observe.snapshots.size();
+  const double M = double(scene.members.size());
+  const double K = double(scene.observe.snapshots.size());
+  const double S = double(sample_times(scene).size() + 1);
+  const ObserveSpec& o = scene.observe;
+  double n_max = 0, device = 0;
   for (const auto& m : scene.members) {
-    const int values = state_values(m.method);
+    n_max = std::max(n_max, double(m.grains));
     const double real = m.precision == Precision::Float ? 4 : 8;
-    bytes += (m.grains + 1) * (real * (values + 1) + 2 * 8 * scene.observe.leading_peak);
-    bytes += m.grains * K * 2 * 8 * 2;  // snapshots on device and host
-    bytes += m.grains * 8 * 4 * scene.observe.leading_peak;  // host copies of the peaks
+    const double state = (m.grains + 1) * real * (state_values(m.method) + 1);
+    device += 2 * state + (m.grains + 1) * (16 * o.leading_peak + 8 * o.pulse) + m.grains * K * 2 * 8;
   }
-  return bytes;
+  const double per_grain = 2 * o.leading_peak + 2 * o.pulse + 2 * K;     // tables M x N_max
+  const double per_sample = 3 * o.energy + 3 * o.front;                  // tables M x S
+  const double tables = 8 * M * (n_max * per_grain + S * per_sample + K + 64);
+  return device + 2 * tables + 2 * n_max * 8 * 4 * o.leading_peak;  // + the gathers' copies
 }
+
+// Members taking more steps than this need --force: about 3 hours of one core for 1000 grains
+// (a typo in dt or t_end is the usual cause). Step counts that do not fit are refused anyway.
+constexpr double kMaxStepsWithoutForce = 1e10;
 
 std::string default_output(const std::string& scene_path) {
   return (fs::path("out") / fs::path(scene_path).stem()).string() + ".h5";
 }
 
+#if CHAINSIM_ENABLE_MPI
+// MPI: rank 0 checks the output and takes its lock; every rank learns the outcome (one line,
+// printed once) before any work.
+std::unique_ptr<RunFiles> claim_files(const std::string& path, const std::string& scene_path, bool overwrite,
+                                      bool resume, int rank, int ranks) {
+  std::unique_ptr<RunFiles> files;
+  std::string error;
+  try {
+    files = std::make_unique<RunFiles>(path, scene_path, overwrite, resume, rank == 0);
+  } catch (const OutputRefused& e) {
+    error = e.what();
+  }
+  if (ranks > 1) error = mpi::first_error(error);
+  if (!error.empty()) throw OutputRefused(error);
+  return files;
+}
+#endif
+
 int run_command(const std::string& scene_path, const std::string& output, const std::vector<std::string>& sets,
-                bool overwrite, bool quiet, bool resume) {
+                bool overwrite, bool quiet, bool resume, bool force) {
 #if CHAINSIM_ENABLE_MPI
   // Under mpirun -np K (K > 1) the ranks share the members and write the file together; rank 0 talks.
   const int ranks = mpi::size(), rank = mpi::rank();
@@ -117,14 +154,25 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     for (const auto& w : scene.warnings) fmt::print(stderr, "chainsim: warning: {}\n", w);
   const std::string path = !output.empty() ? output : !scene.output_path.empty() ? scene.output_path
                                                                                  : default_output(scene_path);
+  for (const auto& m : scene.members)
+    if (!force && scene.run.t_end / m.dt > kMaxStepsWithoutForce)
+      throw UsageError(fmt::format("integrator.dt = {}: {:.3g} steps to run.t_end = {} for one member, more than {:.0e} "
+                                   "(pass --force to run it anyway)", m.dt, scene.run.t_end / m.dt, scene.run.t_end,
+                                   kMaxStepsWithoutForce));
   const double need = estimated_bytes(scene);
   const long have = available_memory_bytes();
   if (have > 0 && need > 0.8 * double(have))
-    throw UsageError(fmt::format("scene needs about {:.3g} GB, more than 80% of the {:.3g} GB available",
-                                 need / 1e9, double(have) / 1e9));
-  check_output(path, overwrite, resume);
+    throw UsageError(fmt::format("the scene needs about {:.3g} GB, more than 80% of the {:.3g} GB available "
+                                 "(fewer members, samples or snapshots, or observe less)", need / 1e9, double(have) / 1e9));
+#if CHAINSIM_ENABLE_MPI
+  const std::unique_ptr<RunFiles> claimed = claim_files(path, scene_path, overwrite, resume, rank, ranks);
+  const RunFiles& files = *claimed;
+#else
+  const RunFiles files(path, scene_path, overwrite, resume);
+#endif
   RunResults resume_from;
-  if (resume) resume_from = find_checkpoint(path);
+  std::string resumed_from;
+  if (resume) resume_from = files.newest_checkpoint(resumed_from);
 #if CHAINSIM_ENABLE_MPI
   const auto& names = resume_from.checkpoint.blob_names;
   if (resume && ranks == 1 && std::find(names.begin(), names.end(), "mpi/ranks") != names.end())
@@ -154,20 +202,40 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     }
     return g_signal == 0;
   };
+  if (ranks == 1) options.stop_requested = [] { return g_signal != 0; };
   if (resume) {
     options.resume = &resume_from;
-    if (!quiet)
-      fmt::print(stderr, "resuming from sample {} (t = {:.6g})\n", resume_from.checkpoint.samples_done,
-                 resume_from.checkpoint.samples_done > 0 ? sample_times(scene)[resume_from.checkpoint.samples_done - 1] : 0.0);
+    if (!quiet) fmt::print(stderr, "{}\n", resumed_from);
   }
-  // Periodic checkpoints go to PATH.partial, written beside and renamed over it, so a kill at
-  // any moment leaves the previous checkpoint whole.
-  const std::string partial = path + ".partial";
+  // Periodic checkpoints: PATH.tmp renamed over PATH.partial, so a kill at any moment leaves
+  // the previous one whole. One that cannot be written (a full disk) is reported and the run
+  // goes on: the previous checkpoint stays, and the next one tries again.
+  double last_checkpoint = -1;  // simulated time of the last checkpoint written (-1: none)
+  auto checkpoint_failed = [&](const FileError& e, double t) {
+    if (rank == 0)
+      fmt::print(stderr, "{}chainsim: warning: checkpoint at t = {:.6g} not written: {}; the run goes on{}\n",
+                 tty && !quiet ? "\n" : "", t, e.what(),
+                 last_checkpoint >= 0 ? fmt::format(" (the last one, t = {:.6g}, is kept)", last_checkpoint) : "");
+  };
+  auto checkpoint_time = [](const RunResults& r) {
+    return r.status_time.empty() ? 0.0 : *std::max_element(r.status_time.begin(), r.status_time.end());
+  };
   options.checkpoint_every = scene.run.checkpoint_every;
   options.checkpoint_wall_seconds = scene.run.checkpoint_wall_seconds;
   options.on_checkpoint = [&](const RunResults& r) {
-    write_results_partial(r, partial + ".tmp");
-    fs::rename(partial + ".tmp", partial);
+    try {
+      files.write_checkpoint(r);
+      last_checkpoint = checkpoint_time(r);
+    } catch (const FileError& e) {
+      checkpoint_failed(e, checkpoint_time(r));
+    }
+  };
+  // The final write failing keeps PATH.partial: say so, and how to go on.
+  auto final_failed = [&](const FileError& e) {
+    return FileError(std::string(e.what()) +
+                     (last_checkpoint >= 0 || resume
+                          ? fmt::format("; the last checkpoint is kept in {}: free space, then --resume", files.partial())
+                          : std::string()));
   };
   // What the summary line reports (under MPI, of every rank).
   std::size_t members = 0;
@@ -183,12 +251,22 @@ int run_command(const std::string& scene_path, const std::string& output, const 
   if (ranks > 1) {
     // Every rank writes its members' rows of the checkpoint and of the file (parallel HDF5).
     auto write_checkpoint = [&](const RunResults& local, const FileShare& share) {
-      write_results_collective(local, share, partial, partial + ".tmp");
+      try {
+        write_results_collective(local, share, files.partial(), files.staging());
+        last_checkpoint = checkpoint_time(local);
+      } catch (const FileError& e) {  // agreed: every rank has it
+        checkpoint_failed(e, checkpoint_time(local));
+      }
     };
     try {
       mpi::RankResults out = mpi::run_scene_ranks(scene, options, write_checkpoint, report);
       resume_from = RunResults{};
-      write_results_collective(out.local, out.share, path, path + ".partial");
+      try {
+        write_results_collective(out.local, out.share, path, files.staging());
+      } catch (const FileError& e) {
+        throw final_failed(e);
+      }
+      if (rank == 0) files.final_written();
       summarize(out.local);
       members = out.share.members, failed = out.failed;
     } catch (const std::invalid_argument& e) {
@@ -205,21 +283,19 @@ int run_command(const std::string& scene_path, const std::string& output, const 
       mpi::abort(1);
     }
     if (rank != 0) return g_signal ? 128 + g_signal : 0;
-  } else {
+  } else
+#endif
+  {
+    (void)report, (void)ranks;
     RunResults results = run_scene(scene, options);
     resume_from = RunResults{};
-    write_results(results, path);
+    try {
+      files.write_final(results);
+    } catch (const FileError& e) {
+      throw final_failed(e);
+    }
     summarize(results);
   }
-#else
-  (void)report, (void)ranks;
-  RunResults results = run_scene(scene, options);
-  resume_from = RunResults{};
-  write_results(results, path);
-  summarize(results);
-#endif
-  std::error_code ec;
-  fs::remove(partial, ec);  // the file itself now holds everything (and a checkpoint if interrupted)
 
   if (!quiet)
     fmt::print(stderr, "{} {} members in {:.2f} s, {:.3g} grain-steps/s{}; wrote {}\n",
@@ -244,7 +320,7 @@ int cli_main(int argc, char** argv) {
 
   std::string scene_path, output, file;
   std::vector<std::string> sets;
-  bool overwrite = false, quiet = false, resume = false;
+  bool overwrite = false, quiet = false, resume = false, force = false;
   CLI::App* run = app.add_subcommand("run", "run a scene and write its HDF5 file");
   run->add_option("scene", scene_path, "scene file (TOML)")->required();
   run->add_option("-o,--output", output, "output file (overrides output.path)");
@@ -252,6 +328,7 @@ int cli_main(int argc, char** argv) {
   run->add_flag("--overwrite", overwrite, "replace an existing output file");
   run->add_flag("-q,--quiet", quiet, "no progress on stderr");
   run->add_flag("--resume", resume, "continue an interrupted run from its checkpoint (same scene and --set)");
+  run->add_flag("--force", force, "run members of more than 1e10 steps");
 
   CLI::App* info = app.add_subcommand("info", "summarise a chainsim HDF5 file");
   info->add_option("file", file, "HDF5 file")->required();
@@ -278,26 +355,23 @@ int cli_main(int argc, char** argv) {
     if (!getenv("OMP_PROC_BIND")) setenv("OMP_PROC_BIND", "false", 0);  // quiets Kokkos' warning
 #if CHAINSIM_ENABLE_MPI
     std::optional<mpi::Session> mpi_session;  // before Kokkos, finalised after it
-    if (*run) mpi_session.emplace(argc, argv);
+    if (*run) mpi_session.emplace(argc, argv), g_rank = mpi::rank(), g_ranks = mpi::size();
 #endif
     Kokkos::ScopeGuard kokkos(argc, argv);
-    if (*run) return run_command(scene_path, output, sets, overwrite, quiet, resume);
+    if (*run) return run_command(scene_path, output, sets, overwrite, quiet, resume, force);
     if (action) return action();
   } catch (const SceneError& e) {
-    std::cerr << "chainsim: error: " << e.what() << "\n";
-    return 2;
+    return say_agreed(e.what(), 2);
   } catch (const UsageError& e) {
-    std::cerr << "chainsim: error: " << e.what() << "\n";
-    return 2;
+    return say_agreed(e.what(), 2);
   } catch (const std::invalid_argument& e) {
-    std::cerr << "chainsim: error: " << e.what() << "\n";
-    return 2;
+    return say_agreed(e.what(), 2);
   } catch (const FileError& e) {
-    std::cerr << "chainsim: error: " << e.what() << "\n";
-    return 1;
+    return say(e.what(), 1);
+  } catch (const std::bad_alloc&) {
+    return say("out of memory (fewer members, grains, samples or snapshots; the run's start line shows its estimate)", 1);
   } catch (const std::exception& e) {
-    std::cerr << "chainsim: error: " << e.what() << "\n";
-    return 1;
+    return say(e.what(), 1);
   }
   return 0;
 }

@@ -41,6 +41,15 @@ std::string hdf5_detail() {
         return 0;
       },
       &detail);
+  // System errors come as a multi-line dump of the write call ("... errno = 28, error message =
+  // 'No space left on device', buf = 0x..."): the user gets the reason, on one line.
+  const std::string::size_type at = detail.find("error message = '");
+  if (at != std::string::npos) {
+    const std::string::size_type from = at + 17, to = detail.find('\'', from);
+    const std::string::size_type what = detail.find_first_of(":,(");
+    detail = detail.substr(0, std::min(what, at)) + ": " + detail.substr(from, to == std::string::npos ? to : to - from);
+  }
+  std::replace_if(detail.begin(), detail.end(), [](char c) { return c == '\n' || c == '\r'; }, ' ');
   return detail;
 }
 
@@ -431,6 +440,15 @@ void validate(const RunResults& r) {
   }
 }
 
+std::vector<unsigned char> file_image(hid_t file) {
+  check(H5Fflush(file, H5F_SCOPE_GLOBAL), "cannot flush the file");
+  const ssize_t size = H5Fget_file_image(file, nullptr, 0);
+  if (size < 0) fail("cannot take the file's image");
+  std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
+  if (H5Fget_file_image(file, bytes.data(), bytes.size()) != size) fail("cannot take the file's image");
+  return bytes;
+}
+
 // The serial writer's Part: every row and blob of `r`.
 Part whole(const RunResults& r) {
   Part part;
@@ -439,15 +457,13 @@ Part whole(const RunResults& r) {
   return part;
 }
 
-void write_file(const RunResults& r, const std::string& path, const Part& part, hid_t fapl) {
-  // Free space tracked across opens, so `chainsim analyze` replacing /analysis reuses the old
-  // one's space instead of growing the file (~50 KB per analyze for paper-fig2 before). Serial
-  // files only: parallel HDF5 1.10 does not support persistent free-space managers.
-  Handle fcpl = plist_handle(H5Pcreate(H5P_FILE_CREATE), "cannot create file properties");
-  if (!part.parallel)
-    check(H5Pset_file_space_strategy(fcpl, H5F_FSPACE_STRATEGY_FSM_AGGR, 1, 1), "cannot set the file space strategy");
-  Handle file = file_handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl, fapl),
-                            "cannot create HDF5 file");
+// `image`: the serial writer builds the file in memory (core driver) and takes its bytes here
+// before closing it. No persistent free-space manager: an image taken before the close lacks
+// what the close would settle, and reads back as corrupt (`chainsim analyze` rewrites the whole
+// file instead of reusing space in place).
+void write_file(const RunResults& r, const std::string& path, const Part& part, hid_t fapl,
+                std::vector<unsigned char>* image = nullptr) {
+  Handle file = file_handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), "cannot create HDF5 file");
 
   // Attributes: the same value from every process.
   write_string_attribute(file, "chainsim_version", r.chainsim_version);
@@ -531,6 +547,7 @@ void write_file(const RunResults& r, const std::string& path, const Part& part, 
       write_dataset(blobs, std::to_string(b), {part.blob_sizes[b]}, H5T_STD_U8LE, H5T_NATIVE_UCHAR,
                     part.blob_data[b], part, part.blob_data[b] ? Mine::All : Mine::None);
   }
+  if (image) *image = file_image(file);
   if (!file.close()) fail("cannot close (flush) the file");
 }
 
@@ -839,13 +856,66 @@ RunResults read_file(const std::string& path) {
   return r;
 }
 
-// Best effort: the data reaches the disk before the rename makes it the file (no empty file under
-// the final name after a crash). A file system that cannot fsync is not an error.
+#if CHAINSIM_ENABLE_MPI
+// The data reaches the disk before the rename makes it the file (no empty file under the final
+// name after a crash). A file system that cannot fsync (EINVAL, EROFS) is not an error; an I/O
+// error or a full disk found by fsync is.
 void sync_to_disk(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return;
-  ::fsync(fd);
+  const int status = ::fsync(fd), err = errno;
   ::close(fd);
+  if (status != 0 && err != EINVAL && err != EROFS && err != ENOTSUP)
+    throw Failure(std::string("cannot flush to disk: ") + std::strerror(err));
+}
+#endif
+
+// The directory entry of a rename reaches the disk too: after a power cut the new name is there.
+void sync_directory_of(const std::string& path) {
+  const std::string::size_type slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;
+  ::fsync(fd);  // best effort: the file itself is already whole on the disk
+  ::close(fd);
+}
+
+// Writes `bytes` to `path` (created or truncated) and flushes them to the disk. A full disk, a
+// file-size limit or an I/O error is one Failure with the system's reason; `created` says
+// whether the file exists by then (the caller removes it).
+void write_bytes(const std::string& path, const std::vector<unsigned char>& bytes, bool& created) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) throw Failure(std::string("cannot create file: ") + std::strerror(errno));
+  created = true;
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : ENOSPC;
+      ::close(fd);
+      throw Failure(std::string("cannot write: ") + std::strerror(err));
+    }
+    done += std::size_t(n);
+  }
+  const int synced = ::fsync(fd), err = errno;
+  if (synced != 0 && err != EINVAL && err != EROFS && err != ENOTSUP) {  // those cannot sync: fine
+    ::close(fd);
+    throw Failure(std::string("cannot write (fsync): ") + std::strerror(err));
+  }
+  if (::close(fd) != 0) throw Failure(std::string("cannot write (close): ") + std::strerror(errno));
+}
+
+// The serial file: built in memory by HDF5's core driver (no backing store), then written with
+// POSIX calls. HDF5 never writes to the disk itself: with it doing so, a write it could not
+// finish (a full disk) left the file open inside the library, which retried the flush at exit
+// and crashed (H5F__close_cb, SIGSEGV), and the same name could not be created again.
+std::vector<unsigned char> serial_image(const RunResults& r, const std::string& label) {
+  Handle fapl = plist_handle(H5Pcreate(H5P_FILE_ACCESS), "cannot create file access properties");
+  check(H5Pset_fapl_core(fapl, 1 << 20, false), "cannot set the in-memory file driver");
+  std::vector<unsigned char> image;
+  write_file(r, label, whole(r), fapl, &image);
+  return image;
 }
 
 #if CHAINSIM_ENABLE_MPI
@@ -1022,35 +1092,42 @@ void write_results_partial(const RunResults& r, const std::string& partial_path)
   bool created = false;  // only a file this call created is removed on failure
   try {
     validate(r);
-    // Create it with POSIX first: a plain message for the common failures (no such directory,
-    // permission denied), and nothing of the caller's (say a directory) is removed afterwards.
-    const int fd = ::open(partial_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
-    if (fd < 0) throw Failure(std::string("cannot create file: ") + std::strerror(errno));
-    ::close(fd);
-    created = true;
-    Handle fapl = file_access_plist();
-    write_file(r, partial_path, whole(r), fapl);
-    sync_to_disk(partial_path);
+    write_bytes(partial_path, serial_image(r, partial_path), created);
   } catch (const Failure& e) {
     if (created) std::remove(partial_path.c_str());
     throw FileError(partial_path + ": " + e.what());
   } catch (const std::bad_alloc&) {
     if (created) std::remove(partial_path.c_str());
     throw FileError(partial_path + ": out of memory while writing");
-  } catch (...) {
-    if (created) std::remove(partial_path.c_str());
-    throw;
   }
 }
 
-void write_results(const RunResults& r, const std::string& path) {
-  const std::string partial = path + ".partial";
-  write_results_partial(r, partial);
-  if (std::rename(partial.c_str(), path.c_str()) != 0) {
+void write_results(const RunResults& r, const std::string& path, const std::string& staging) {
+  write_results_partial(r, staging);
+  if (std::rename(staging.c_str(), path.c_str()) != 0) {
     const int err = errno;
-    std::remove(partial.c_str());
-    throw FileError(path + ": cannot rename " + partial + " to it: " + std::strerror(err));
+    std::remove(staging.c_str());
+    throw FileError(path + ": cannot rename " + staging + " to it: " + std::strerror(err));
   }
+  sync_directory_of(path);
+}
+
+void write_results(const RunResults& r, const std::string& path) { write_results(r, path, path + ".tmp"); }
+
+void replace_file(const std::string& path, const std::string& staging, const std::vector<unsigned char>& bytes) {
+  bool created = false;
+  try {
+    write_bytes(staging, bytes, created);
+  } catch (const Failure& e) {
+    if (created) std::remove(staging.c_str());
+    throw FileError(staging + ": " + e.what());
+  }
+  if (std::rename(staging.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(staging.c_str());
+    throw FileError(path + ": cannot rename " + staging + " to it: " + std::strerror(err));
+  }
+  sync_directory_of(path);
 }
 
 #if CHAINSIM_ENABLE_MPI
@@ -1146,6 +1223,8 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
   if (me == 0 && std::rename(staging.c_str(), path.c_str()) != 0) {
     error = std::string("cannot rename ") + staging + " to it: " + std::strerror(errno);
     std::remove(staging.c_str());
+  } else if (me == 0) {
+    sync_directory_of(path);
   }
   fail_all(path, agree(error));
 }

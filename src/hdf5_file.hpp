@@ -45,14 +45,19 @@ struct FileError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Writes the whole file to `path + ".partial"`, then renames it to `path` (atomic replace: a reader
-// sees the old file or the new one, never half of one). On failure nothing is left at the partial
-// path, `path` is untouched, and FileError is thrown.
-void write_results(const RunResults& r, const std::string& path);
+// Writes the whole file to `staging`, flushes it to the disk, renames it to `path` (atomic
+// replace: a reader sees the old file or the new one, never half of one) and flushes the
+// directory. The file is built in memory and written with POSIX calls, so a full disk or a size
+// limit is one FileError. On failure nothing is left at `staging` and `path` is untouched.
+void write_results(const RunResults& r, const std::string& path, const std::string& staging);
+void write_results(const RunResults& r, const std::string& path);  // staging: path + ".tmp"
 
-// Writes the whole file to `partial_path` itself, with no rename (checkpoints of an unfinished run:
-// pass results with complete == false, and the file's `complete` attribute is 0). The `complete`
-// attribute is r.complete. On failure the file is removed and FileError is thrown.
+// The same for any bytes (a file built elsewhere in memory, e.g. by `chainsim analyze`).
+void replace_file(const std::string& path, const std::string& staging, const std::vector<unsigned char>& bytes);
+
+// Writes the whole file to `partial_path` itself, flushed, with no rename. The `complete`
+// attribute is r.complete. On failure the file is removed (if this call created it) and
+// FileError is thrown.
 void write_results_partial(const RunResults& r, const std::string& partial_path);
 
 // MPI builds: one file written by every rank of MPI_COMM_WORLD at once (parallel HDF5). Each rank

@@ -46,6 +46,9 @@ std::vector<std::vector<int>> partition(const Scene& scene, int ranks);
 // The scene restricted to `members` (global indices), text and run settings unchanged.
 Scene subset(const Scene& scene, const std::vector<int>& members);
 
+// The error of the lowest rank that has one (empty: none has), on every rank.
+std::string first_error(const std::string& mine);
+
 // True on every rank when `local_ok` is true on every rank (MPI_Allreduce, logical and).
 bool all_ok(bool local_ok);
 

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -215,7 +216,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   };
 
   gather_progress();
-  if (first_sample == 0) {
+  if (!options.resume) {  // a resumed run has its t = 0 row (and energy0) from the checkpoint
     observe(0);
     take_snapshots(0.0);
   }
@@ -224,18 +225,40 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   progress.members = int(M);
   bool interrupted = false;
   double last_checkpoint_time = first_sample ? times[first_sample - 1] : 0.0, last_checkpoint_wall = wall();
+  // Steps per launch: launches of about options.launch_seconds, so that a stop request waits no
+  // longer than that. Where launches end changes nothing: a member's state carries its step and
+  // window, so the results are bitwise those of one launch per sample.
+  std::int64_t chunk = 1;
   for (std::size_t s = first_sample; s < times.size(); ++s) {
     const auto before_steps = steps;
     const auto before_windows = windows;
-    for (auto& b : batches) {
-      std::vector<std::int64_t> targets;
-      for (int m : b->members)
-        targets.push_back(stopped[m] ? steps[m] : std::llround(times[s] / scene.members[m].dt));
-      b->advance(targets);
+    bool stop_now = false, more = true;
+    while (more && !stop_now) {
+      const auto launch_start = clock::now();
+      more = false;
+      for (auto& b : batches) {
+        std::vector<std::int64_t> targets;
+        for (int m : b->members) {
+          const std::int64_t target = stopped[m] ? steps[m] : std::llround(times[s] / scene.members[m].dt);
+          targets.push_back(std::min(target, steps[m] + chunk));
+          more = more || targets.back() < target;
+          steps[m] = targets.back();
+        }
+        b->advance(targets);
+      }
+      const double took = std::chrono::duration<double>(clock::now() - launch_start).count();
+      const double scale = took > 0 ? options.launch_seconds / took : 8.0;
+      chunk = std::clamp<std::int64_t>(std::int64_t(double(chunk) * std::clamp(scale, 0.125, 8.0)), 1, std::int64_t(1) << 40);
+      stop_now = options.stop_requested && options.stop_requested();
     }
     gather_progress();
     for (std::size_t m = 0; m < M; ++m)  // the window grows within a launch: count its mean
       grain_steps += double(steps[m] - before_steps[m]) * 0.5 * (before_windows[m] + windows[m]);
+    if (more) {  // stopped mid-sample: sample s is not done
+      interrupted = true;
+      checkpoint(s);
+      break;
+    }
     observe(s + 1);
     take_snapshots(times[s]);
 

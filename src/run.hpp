@@ -26,6 +26,12 @@ struct RunOptions {
   // An outside request to checkpoint after this sample (MPI: the ranks' agreed wall-clock
   // decision), asked after every sample that does not stop the run.
   std::function<bool()> checkpoint_due;
+  // Asked between launches, each of at most about `launch_seconds` of wall time (the steps of a
+  // launch adapt to the measured speed): true stops the run there, mid-sample if need be, with
+  // a checkpoint to resume from. So a signal is honoured within about that time whatever dt.
+  // MPI ranks leave it unset: they stop together at an agreed sample (on_sample).
+  std::function<bool()> stop_requested;
+  double launch_seconds = 0.1;
   // Continue from this file's checkpoint instead of starting at t = 0.
   const RunResults* resume = nullptr;
 };

@@ -281,13 +281,14 @@ TEST_CASE("a checkpoint is written in place and marked incomplete", "[hdf5]") {
   CHECK_FALSE(read.complete);
   require_same(r, read);
 
-  // Overwriting a checkpoint, and finishing over it, both work.
+  // Overwriting a checkpoint works; finishing beside it leaves it alone (the run removes it
+  // only once the file is whole on the disk: RunFiles::write_final).
   r.wall_seconds = 99.0;
   chainsim::write_results_partial(r, partial);
   CHECK(chainsim::read_results(partial).wall_seconds == 99.0);
   r.complete = true;
   chainsim::write_results(r, dir.file("run.h5"));
-  CHECK_FALSE(fs::exists(partial));
+  CHECK(fs::exists(partial));
   CHECK(chainsim::read_results(dir.file("run.h5")).complete);
 }
 
@@ -373,9 +374,9 @@ TEST_CASE("a failed write throws FileError and leaves nothing", "[hdf5]") {
     const std::string path = "/nonexistent-dir/x.h5";
     REQUIRE_THROWS_AS(chainsim::write_results(make_results(), path), FileError);
     REQUIRE_THROWS_WITH(chainsim::write_results(make_results(), path),
-                        Contains(path + ".partial: cannot create file"));
+                        Contains(path + ".tmp: cannot create file"));
     CHECK_FALSE(fs::exists(path));
-    CHECK_FALSE(fs::exists(path + ".partial"));
+    CHECK_FALSE(fs::exists(path + ".tmp"));
   }
   SECTION("inconsistent results") {
     TempDir dir;

@@ -1,0 +1,78 @@
+// The files one run keeps beside its output PATH, and the rules for touching them. chainsim
+// creates, replaces or removes only these, PATH itself only when the run ends (or with
+// --overwrite), and nothing else:
+//
+//   PATH.lock     taken (flock) before any work and held to the end: a second run on the same
+//                 PATH refuses at start, naming the holder
+//   PATH.partial  the last periodic checkpoint; it survives until PATH is whole on the disk
+//   PATH.tmp      every file (checkpoint or final) is written here, flushed, then renamed into place
+//
+// So a kill -9, a full disk or a crash at any moment leaves PATH (if it was there), the last
+// checkpoint, or both, never a half-written file under either name.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+#include "results.hpp"
+
+namespace chainsim {
+
+// Refusals before any work (bad path, file in the way, another run holds the lock): one line,
+// exit status 2.
+struct OutputRefused : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+// PATH.lock, held for a scope: an exclusive flock on a small file that names its holder (pid,
+// host, start). A second holder is refused with one line naming the first. `chainsim analyze`,
+// which replaces PATH, takes it too.
+class FileLock {
+ public:
+  FileLock() = default;
+  explicit FileLock(const std::string& path);  // throws OutputRefused
+  ~FileLock() { release(); }
+  FileLock(FileLock&& o) noexcept : lock_(std::move(o.lock_)), fd_(o.fd_) { o.fd_ = -1; }
+  FileLock& operator=(FileLock&& o) noexcept;
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+  void release();  // removes PATH.lock while still holding it: a run that opened it retries
+
+ private:
+  std::string lock_;
+  int fd_ = -1;
+};
+
+class RunFiles {
+ public:
+  // Checks the whole output path and takes the lock: no NUL byte, PATH and its companions
+  // regular files or absent, the directory writable (created if missing), the scene file none
+  // of them, PATH absent unless --overwrite or --resume, and no checkpoint of an earlier run
+  // unless --resume (continue it) or --overwrite (discard it). `lead` false (MPI ranks other
+  // than 0): names only, no checks, no lock.
+  RunFiles(std::string path, const std::string& scene_path, bool overwrite, bool resume, bool lead = true);
+  RunFiles(const RunFiles&) = delete;
+  RunFiles& operator=(const RunFiles&) = delete;
+
+  const std::string& path() const { return path_; }
+  const std::string& partial() const { return partial_; }
+  const std::string& staging() const { return staging_; }
+
+  // --resume: the newest valid checkpoint of PATH (an interrupted run) and PATH.partial (the
+  // last periodic one), by simulated time; `which` says in one line where it came from.
+  RunResults newest_checkpoint(std::string& which) const;
+
+  // A periodic checkpoint: PATH.tmp, flushed, renamed to PATH.partial. Throws FileError.
+  void write_checkpoint(const RunResults& r) const;
+  // The run's file: PATH.tmp, flushed, renamed to PATH; then PATH.partial, now redundant, is
+  // removed. Throws FileError with PATH.partial untouched.
+  void write_final(const RunResults& r) const;
+  // After a final file written elsewhere (the collective MPI writer): PATH.partial is redundant.
+  void final_written() const;
+
+ private:
+  std::string path_, partial_, staging_, lock_path_;
+  FileLock lock_;
+};
+
+}  // namespace chainsim

@@ -56,6 +56,42 @@ void collect_grain_observers(const Scene& scene, std::vector<std::unique_ptr<Bat
     gather(res.max_compression, res.pulse_displacement, [](Batch& b, auto& c, auto& d) { b.pulse(c, d); }, false);
 }
 
+// How many steps the next launch may take so that it lasts about `seconds`: from the measured
+// speed (grain-steps per second) and the work a launch of k steps can grow to. Each member's
+// window grows at most at twice the stiffest contact's linear speed (time_scales: omega / 2
+// grains per unit time), so k steps cost at most sum_m k (w_m + g_m k) grain-steps; solved for
+// k. Without that bound a launch over a small window that reached the floor inside it took 100x
+// its estimate. The first launch is one step; each may grow the next at most 8x.
+class LaunchPacer {
+ public:
+  LaunchPacer(const Scene& scene, double seconds) : seconds_(seconds) {
+    for (const MemberSpec& m : scene.members) {
+      const TimeScales ts = time_scales(m);
+      growth_.push_back(scene.run.active_window ? std::max(ts.linear, ts.kick) * m.dt : 0.0);
+    }
+  }
+
+  std::int64_t steps(const std::vector<int>& windows, const std::vector<int>& stopped) {
+    if (rate_ <= 0) return last_ = 1;
+    double w = 0, g = 0;
+    for (std::size_t m = 0; m < windows.size(); ++m)
+      if (!stopped[m]) w += windows[m], g += growth_[m];
+    const double budget = rate_ * seconds_;
+    const double k = g > 0 ? (std::sqrt(w * w + 4 * g * budget) - w) / (2 * g) : w > 0 ? budget / w : 1e18;
+    return last_ = std::clamp<std::int64_t>(std::int64_t(std::min(k, 8.0 * double(last_))), 1, std::int64_t(1) << 40);
+  }
+
+  void measured(double grain_steps, double seconds) {
+    if (grain_steps > 0 && seconds > 0) rate_ = grain_steps / seconds;
+  }
+
+ private:
+  double seconds_;
+  std::vector<double> growth_;  // grains per step, at most
+  double rate_ = 0;
+  std::int64_t last_ = 1;
+};
+
 template <class ExecSpace>
 RunResults run_with(const Scene& scene, const RunOptions& options, const std::string& backend) {
   using clock = std::chrono::steady_clock;
@@ -228,13 +264,16 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   // Steps per launch: launches of about options.launch_seconds, so that a stop request waits no
   // longer than that. Where launches end changes nothing: a member's state carries its step and
   // window, so the results are bitwise those of one launch per sample.
-  std::int64_t chunk = 1;
+  LaunchPacer pacer(scene, options.launch_seconds);
   for (std::size_t s = first_sample; s < times.size(); ++s) {
     const auto before_steps = steps;
     const auto before_windows = windows;
     bool stop_now = false, more = true;
     while (more && !stop_now) {
       const auto launch_start = clock::now();
+      const std::int64_t chunk = pacer.steps(windows, stopped);
+      const auto launch_steps = steps;
+      const auto launch_windows = windows;
       more = false;
       for (auto& b : batches) {
         std::vector<std::int64_t> targets;
@@ -242,13 +281,14 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
           const std::int64_t target = stopped[m] ? steps[m] : std::llround(times[s] / scene.members[m].dt);
           targets.push_back(std::min(target, steps[m] + chunk));
           more = more || targets.back() < target;
-          steps[m] = targets.back();
         }
         b->advance(targets);
       }
-      const double took = std::chrono::duration<double>(clock::now() - launch_start).count();
-      const double scale = took > 0 ? options.launch_seconds / took : 8.0;
-      chunk = std::clamp<std::int64_t>(std::int64_t(double(chunk) * std::clamp(scale, 0.125, 8.0)), 1, std::int64_t(1) << 40);
+      gather_progress();
+      double work = 0;
+      for (std::size_t m = 0; m < M; ++m)
+        work += double(steps[m] - launch_steps[m]) * 0.5 * (launch_windows[m] + windows[m]);
+      pacer.measured(work, std::chrono::duration<double>(clock::now() - launch_start).count());
       stop_now = options.stop_requested && options.stop_requested();
     }
     gather_progress();

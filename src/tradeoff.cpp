@@ -4,6 +4,8 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <cstdlib>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -195,7 +197,17 @@ void register_tradeoff_command(CLI::App& app, std::function<int()>& action) {
   CLI::App* cmd = app.add_subcommand("tradeoff", "measure speed against accuracy for a scene's chain and kicks");
   cmd->add_option("scene", args->scene, "scene file (its first member's chain, all its kicks, its dt as the base)")->required();
   cmd->add_option("--set", args->sets, "override a scene key")->take_all();
-  cmd->add_option("--factors", args->factors, "dt multiples of the scene's dt to try (default 4 2 1 0.5 0.25)");
+  // Each factor a finite number in (0, 1e3]: dt = factor x the scene's dt must be a time step.
+  cmd->add_option("--factors", args->factors, "dt multiples of the scene's dt to try (default 4 2 1 0.5 0.25)")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            char* end = nullptr;
+            const double x = std::strtod(text.c_str(), &end);
+            if (end == text.c_str() || *end != '\0' || !(x > 0 && x <= 1e3))
+              return "each factor must be a number in (0, 1000], not " + text;
+            return {};
+          },
+          "(0, 1000]"));
   cmd->add_option("--exponent-error", args->exponent_target, "target for the recommendation (default 1e-3)");
   cmd->add_option("--peak-error", args->peak_target, "target for the recommendation (default 1e-4)");
   cmd->add_option("--repeat", args->repeat, "time each row as the median of this many runs (default 3)")

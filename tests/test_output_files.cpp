@@ -483,3 +483,14 @@ TEST_CASE("step counts beyond the bound need --force and memory beyond the machi
   CHECK(memory.seconds < 10);
   CHECK_FALSE(fs::exists(out));
 }
+
+TEST_CASE("tradeoff refuses factors that are no multiple of a time step", "[output][cli]") {
+  // 420e20c ran --factors -1 and recommended a negative dt.
+  for (const char* f : {"-1", "0", "nan", "inf", "1e9", "abc"}) {
+    const Outcome o = run(std::string("tradeoff ") + CHAINSIM_SOURCE_DIR + "/runs/tradeoff.toml --factors " + f);
+    INFO(o.err);
+    CHECK(o.status == 2);
+    CHECK(lines(o.err) == 1);
+    CHECK_THAT(o.err, Contains(std::string("--factors: each factor must be a number in (0, 1000], not ") + f));
+  }
+}

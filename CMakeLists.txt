@@ -175,8 +175,8 @@ if(CHAINSIM_ENABLE_MPI)
   set_tests_properties(mpi_wall_checkpoint_resume PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 180)
   add_test(NAME mpi_write_error
            COMMAND ${PROJECT_SOURCE_DIR}/tests/mpi/write_error.sh ${MPIEXEC_EXECUTABLE} 3 $<TARGET_FILE:chainsim>
-                   ${PROJECT_SOURCE_DIR}/tests/mpi/two.toml ${PROJECT_BINARY_DIR}/mpi-test/write_error)
-  set_tests_properties(mpi_write_error PROPERTIES TIMEOUT 150)
+                   ${CHAINSIM_H5DIFF} ${PROJECT_BINARY_DIR}/mpi-test/write_error ${PROJECT_SOURCE_DIR}/tests/mpi)
+  set_tests_properties(mpi_write_error PROPERTIES TIMEOUT 400)
 endif()
 
 message(STATUS "chainsim ${PROJECT_VERSION} (${CHAINSIM_GIT_REVISION}): backend ${CHAINSIM_BACKEND} "

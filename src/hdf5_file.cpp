@@ -53,9 +53,23 @@ std::string hdf5_detail() {
   return detail;
 }
 
+#if CHAINSIM_ENABLE_MPI
+// Set while every rank is inside the collective part of a parallel write (its staging path).
+// A failure there must not unwind: the handles' destructors would close datasets and the file
+// collectively while the other ranks are still writing, and every rank would wait forever in
+// mismatched collectives (seen on a full disk: one rank in MPI_File_close, one in a metadata
+// sync point). So it ends the job at once.
+const char* g_collective_write = nullptr;
+[[noreturn]] void abort_collective(const std::string& why);
+#endif
+
 [[noreturn]] void fail(const std::string& what) {
   const std::string detail = hdf5_detail();
-  throw Failure(detail.empty() ? what : what + " (" + detail + ")");
+  const std::string message = detail.empty() ? what : what + " (" + detail + ")";
+#if CHAINSIM_ENABLE_MPI
+  if (g_collective_write) abort_collective(message);
+#endif
+  throw Failure(message);
 }
 
 // Silences HDF5's automatic printing of its error stack for one scope, and restores the caller's
@@ -933,6 +947,16 @@ int world_size() {
   return n;
 }
 
+void abort_collective(const std::string& why) {
+  const char* staging = g_collective_write;
+  std::remove(staging);
+  std::fprintf(stderr, "chainsim: error (rank %d): %s: %s; every rank is stopped (a failure inside a collective "
+               "write), the last checkpoint is kept\n", world_rank(), staging, why.c_str());
+  std::fflush(stderr);
+  MPI_Abort(MPI_COMM_WORLD, 1);
+  std::abort();
+}
+
 // f's error message; empty when it succeeds.
 template <class F>
 std::string attempt(F&& f) {
@@ -1190,7 +1214,8 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
   })));
 
   // 2. Every rank writes its part; a failure here may leave other ranks inside a collective call,
-  // so it ends the job (the file removed first).
+  // so it ends the job (the file removed first; see g_collective_write).
+  g_collective_write = staging.c_str();
   try {
     Handle fapl = file_access_plist();
     check(H5Pset_fapl_mpio(fapl, MPI_COMM_WORLD, MPI_INFO_NULL), "cannot set MPI-IO file access");
@@ -1203,10 +1228,9 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
     part.blocks = &blocks;
     write_file(r, staging, part, fapl);
   } catch (const std::exception& e) {
-    std::remove(staging.c_str());
-    std::fprintf(stderr, "chainsim: error (rank %d): %s: %s\n", me, staging.c_str(), e.what());
-    MPI_Abort(MPI_COMM_WORLD, 1);
+    abort_collective(e.what());
   }
+  g_collective_write = nullptr;
 
   // 3. Rank 0 writes the strings, then renames; every rank learns how that went.
   std::string error = attempt([&] {

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
+#include <sys/resource.h>
 #include <time.h>
 
 #include <atomic>
@@ -81,15 +82,27 @@ int say_agreed(const std::string& what, int status) {
   return status;
 }
 
+// The machine's available memory, or less where this process's address space is limited
+// (ulimit -v, a batch system's limit): what it may still map. -1 when unknown.
 long available_memory_bytes() {
-  std::ifstream meminfo("/proc/meminfo");
-  std::string key;
-  long kb = 0;
-  while (meminfo >> key >> kb) {
-    if (key == "MemAvailable:") return kb * 1024;
-    meminfo.ignore(256, '\n');
+  auto field = [](const char* file, const std::string& name) {
+    std::ifstream in(file);
+    std::string key;
+    long kb = -1;
+    while (in >> key) {
+      if (key == name) return (in >> kb) ? kb * 1024 : -1L;
+      in.ignore(1 << 16, '\n');
+    }
+    return -1L;
+  };
+  long have = field("/proc/meminfo", "MemAvailable:");
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_AS, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
+    const long mapped = field("/proc/self/status", "VmSize:");
+    const long left = long(limit.rlim_cur) - std::max(mapped, 0L);
+    have = have < 0 ? left : std::min(have, left);
   }
-  return -1;
+  return have;
 }
 
 // Everything that grows with members, grains, samples and snapshots, at its peak (the final
@@ -161,7 +174,7 @@ int run_command(const std::string& scene_path, const std::string& output, const 
                                    kMaxStepsWithoutForce));
   const double need = estimated_bytes(scene);
   const long have = available_memory_bytes();
-  if (have > 0 && need > 0.8 * double(have))
+  if (have >= 0 && need > 0.8 * double(have))
     throw UsageError(fmt::format("the scene needs about {:.3g} GB, more than 80% of the {:.3g} GB available "
                                  "(fewer members, samples or snapshots, or observe less)", need / 1e9, double(have) / 1e9));
 #if CHAINSIM_ENABLE_MPI

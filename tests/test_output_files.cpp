@@ -470,7 +470,7 @@ TEST_CASE("step counts beyond the bound need --force and memory beyond the machi
   INFO(steps.err);
   CHECK(steps.status == 2);
   CHECK(lines(steps.err) == 1);
-  CHECK_THAT(steps.err, Contains("integrator.dt = 1e-09: 4e+10 steps"));
+  CHECK_THAT(steps.err, Contains("integrator.dt = 1e-09: 2e+10 steps"));
   CHECK_THAT(steps.err, Contains("--force"));
   // 10^4 members x 5 10^5 samples of energy and front tables: about 480 GB.
   const Outcome memory = run("run " + scene.string() + " -o " + out.string() +
@@ -481,6 +481,15 @@ TEST_CASE("step counts beyond the bound need --force and memory beyond the machi
   CHECK(lines(memory.err) == 1);
   CHECK_THAT(memory.err, Contains("the scene needs about"));
   CHECK(memory.seconds < 10);
+  // The same where the address space is limited (ulimit -v, batch systems): 64 members of 10^6
+  // grains need ~20 GB; with 3 GB of address space it is refused before work, not a bad_alloc.
+  const Outcome limited = run("run " + scene.string() + " -o " + out.string() +
+                              " --set chain.grains=1000000 --set 'kick.v_i={ linear = [0.1, 1.0], count = 64 }'",
+                              "ulimit -v 3000000; exec");
+  INFO(limited.err);
+  CHECK(limited.status == 2);
+  CHECK(lines(limited.err) == 1);
+  CHECK_THAT(limited.err, Contains("the scene needs about"));
   CHECK_FALSE(fs::exists(out));
 }
 

@@ -245,10 +245,12 @@ int run_command(const std::string& scene_path, const std::string& output, const 
   };
   // The final write failing keeps PATH.partial: say so, and how to go on.
   auto final_failed = [&](const FileError& e) {
-    return FileError(std::string(e.what()) +
-                     (last_checkpoint >= 0 || resume
-                          ? fmt::format("; the last checkpoint is kept in {}: free space, then --resume", files.partial())
-                          : std::string()));
+    std::string kept;
+    if (fs::exists(files.partial()))
+      kept = fmt::format("; the last checkpoint is kept in {}: free space, then --resume", files.partial());
+    else if (resume && fs::exists(path))
+      kept = fmt::format("; {} still holds the checkpoint this run resumed from", path);
+    return FileError(std::string(e.what()) + kept);
   };
   // What the summary line reports (under MPI, of every rank).
   std::size_t members = 0;

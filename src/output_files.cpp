@@ -72,15 +72,15 @@ std::string read_text(int fd) {
 
 // Takes PATH.lock: an exclusive flock on a file whose inode is still the one under the name
 // (a run that finished may remove the name between our open and our flock).
-int take_lock(const std::string& lock) {
-  const std::string path = lock.substr(0, lock.size() - 5);  // the output it protects
+int take_lock(const std::string& lock, const std::string& what) {
+  auto refuse = [&](const std::string& why) { throw OutputRefused(what + ": " + why); };
   for (int attempt = 0; attempt < 100; ++attempt) {
     const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-    if (fd < 0) refuse(path, fmt::format("cannot create the lock file {}: {}", printable(lock), std::strerror(errno)));
+    if (fd < 0) refuse(fmt::format("cannot create the lock file {}: {}", printable(lock), std::strerror(errno)));
     const std::string held = read_text(fd);
     if (!held.empty() && held.rfind(kLockTag, 0) != 0) {
       ::close(fd);
-      refuse(path, fmt::format("{} exists and is not a chainsim lock file: move it away", printable(lock)));
+      refuse(fmt::format("{} exists and is not a chainsim lock file: move it away", printable(lock)));
     }
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;
@@ -88,7 +88,7 @@ int take_lock(const std::string& lock) {
       if (err == EWOULDBLOCK) {
         std::string holder = held.substr(held.rfind(kLockTag, 0) == 0 ? std::strlen(kLockTag) : 0);
         while (!holder.empty() && holder.back() == '\n') holder.pop_back();
-        refuse(path, fmt::format("another chainsim run is writing it ({}): wait for it to end, or choose another -o",
+        refuse(fmt::format("another chainsim run is writing it ({}): wait for it to end, or choose another -o",
                                  holder.empty() ? "starting" : printable(holder)));
       }
       // File systems without flock (some NFS mounts): go on unlocked rather than not at all.
@@ -107,7 +107,7 @@ int take_lock(const std::string& lock) {
     }
     ::close(fd);  // the name now belongs to a newer lock file: take that one
   }
-  refuse(path, fmt::format("cannot take the lock {}: it keeps being replaced", printable(lock)));
+  refuse(fmt::format("cannot take the lock {}: it keeps being replaced", printable(lock)));
 }
 
 // Progress of a checkpoint: the steps its members have done (a mid-sample checkpoint counts).
@@ -157,7 +157,7 @@ RunFiles::RunFiles(std::string path, const std::string& scene_path, bool overwri
   if (kind_of(path_) == Kind::Regular && !overwrite && !resume)
     refuse(path_, "file exists (pass --overwrite to replace it, or --resume to continue an interrupted run)");
 
-  FileLock lock(path_);
+  FileLock lock(path_, fmt::format("output.path = \"{}\"", printable(path_)));
   {
     struct stat st {};
     if (kind_of(partial_, &st) == Kind::Regular && st.st_size > 0 && !resume && !overwrite)
@@ -169,7 +169,8 @@ RunFiles::RunFiles(std::string path, const std::string& scene_path, bool overwri
   lock_ = std::move(lock);
 }
 
-FileLock::FileLock(const std::string& path) : lock_(path + ".lock"), fd_(take_lock(lock_)) {}
+FileLock::FileLock(const std::string& path, const std::string& what)
+    : lock_(path + ".lock"), fd_(take_lock(lock_, what.empty() ? printable(path) : what)) {}
 
 FileLock& FileLock::operator=(FileLock&& o) noexcept {
   if (this != &o) {

@@ -30,7 +30,8 @@ struct OutputRefused : std::invalid_argument {
 class FileLock {
  public:
   FileLock() = default;
-  explicit FileLock(const std::string& path);  // throws OutputRefused
+  // `what` starts the refusal's line (default: the path).
+  explicit FileLock(const std::string& path, const std::string& what = "");  // throws OutputRefused
   ~FileLock() { release(); }
   FileLock(FileLock&& o) noexcept : lock_(std::move(o.lock_)), fd_(o.fd_) { o.fd_ = -1; }
   FileLock& operator=(FileLock&& o) noexcept;

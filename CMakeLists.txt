@@ -43,7 +43,8 @@ if(CHAINSIM_ENABLE_MPI AND NOT HDF5_IS_PARALLEL)
                       "Install it with: cmake/setup-deps.sh openmp mpi")
 endif()
 find_package(fmt REQUIRED)
-find_package(toml11 REQUIRED)
+# toml++ (Debian libtomlplusplus-dev), used header-only by src/scene.cpp: only its headers are needed.
+find_path(TOMLPLUSPLUS_INCLUDE_DIR toml++/toml.h REQUIRED)
 find_package(CLI11 REQUIRED)
 
 # The backend must exist in the Kokkos we found; say plainly what is missing.
@@ -118,9 +119,7 @@ target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 ch
 if(CHAINSIM_ENABLE_MPI)
   target_link_libraries(chainsim_core PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
 endif()
-if(TARGET toml11::toml11)
-  target_link_libraries(chainsim_core PRIVATE toml11::toml11)
-endif()
+target_include_directories(chainsim_core PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
 
 add_executable(chainsim src/main.cpp src/cli.cpp src/analysis_cli.cpp src/bench_cli.cpp src/bench.cpp src/tradeoff.cpp)
 target_link_libraries(chainsim PRIVATE chainsim_core)

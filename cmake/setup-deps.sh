@@ -22,7 +22,7 @@ mkdir -p "$deps"
 sudo_if_needed() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
 
 packages=(build-essential cmake ninja-build pkg-config dpkg-dev
-          libhdf5-dev hdf5-tools catch2 libtoml11-dev libcli11-dev libfmt-dev
+          libhdf5-dev hdf5-tools catch2 libtomlplusplus-dev libcli11-dev libfmt-dev
           python3-h5py python3-matplotlib python3-numpy)
 kokkos_backends=()
 for b in "${backends[@]}"; do

@@ -1,6 +1,7 @@
 // A scene: what to simulate, read from TOML, validated, and expanded into ensemble members.
 #pragma once
 
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -24,6 +25,7 @@ struct MemberSpec {
   double dt = 5e-4;
   bool auto_dt = false;     // dt = "auto": chosen by auto_time_step from `accuracy`
   double accuracy = 1e-4;   // target relative error of the leading peak, for dt = "auto"
+  std::int64_t steps = 0;   // llround(run.t_end / dt), at most 1e15: filled once the scene is validated
 };
 
 // The two frequencies that bound the time step: the fastest linear mode of the precompressed
@@ -80,7 +82,10 @@ struct Scene {
 };
 
 // Reads a scene file; `overrides` are "key=value" strings (value in TOML syntax, or a bare
-// string) applied before validation. Throws SceneError.
+// string) applied before validation. Throws SceneError, one line naming the key and the text
+// written. A scene (with its overrides) is at most 1 MiB of UTF-8; numbers must fit their type
+// (int64, or a double: 1e400 and 1e-400 are refused, subnormals such as 4.9e-324 accepted); a
+// member may take at most 1e15 steps; a given sample_every must not be below any member's dt.
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
 Scene parse_scene(const std::string& toml_text, const std::string& origin,
                   const std::vector<std::string>& overrides = {});

@@ -1,8 +1,12 @@
 // Scene files: parsing, sweeps, and every kind of bad input the CLI must refuse cleanly.
 
 #include <catch2/catch.hpp>
+#include <algorithm>
+#include <cfloat>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fmt/format.h>
 #include <fstream>
 #include <sstream>
 
@@ -99,7 +103,7 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
       {"N fractional", "", "--set chain.grains=10.5", "chain.grains = 10.5"},
       {"N not a number", "", "--set chain.grains='\"many\"'", "chain.grains = \"many\": must be a number"},
       {"dt = 0", "", "--set integrator.dt=0", "integrator.dt = 0"},
-      {"dt < 0", "", "--set integrator.dt=-1e-3", "integrator.dt = -0.001"},
+      {"dt < 0", "", "--set integrator.dt=-1e-3", "integrator.dt = -1e-3"},
       {"dt >= t_end", "", "--set integrator.dt=0.5", "integrator.dt = 0.5: must be smaller than run.t_end"},
       {"t_end = 0", "", "--set run.t_end=0", "run.t_end = 0"},
       {"negative mass", "", "--set chain.mass=-1", "chain.mass = -1"},
@@ -116,9 +120,9 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
       {"empty sweep", "", "--set kick.v_i=[]", "kick.v_i = []: an empty list sweeps nothing"},
       {"sweep too big", "", "--set 'kick.v_i={ linear = [0.0, 1.0], count = 200001 }'", "run.max_members = 100000"},
       {"sample_every = 0", "", "--set run.sample_every=0", "run.sample_every = 0"},
-      {"snapshots not a list", "", "--set observe.snapshots=5.0", "observe.snapshots = 5: must be a list"},
-      {"negative snapshot", "", "--set observe.snapshots=[-1.0]", "observe.snapshots = [-1]"},
-      {"threshold out of range", "", "--set observe.peak_threshold=2.0", "observe.peak_threshold = 2"},
+      {"snapshots not a list", "", "--set observe.snapshots=5.0", "observe.snapshots = 5.0: must be a list"},
+      {"negative snapshot", "", "--set observe.snapshots=[-1.0]", "observe.snapshots = [-1.0]"},
+      {"threshold out of range", "", "--set observe.peak_threshold=2.0", "observe.peak_threshold = 2.0"},
       {"observer not a boolean", "", "--set observe.energy=1", "observe.energy = 1: must be true or false"},
       {"material with p != 1.5", "", "--set 'chain.material={ radius = 1.0, young = 1.0, poisson = 0.3 }' --set chain.p=2.0", "chain.p = 1.5"},
       {"--set without =", "", "--set kick.v_i", "--set = \"kick.v_i\": expected key=value"},
@@ -154,4 +158,236 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
   std::getline(kept, content);
   CHECK(content == "keep me");
   fs::remove_all(dir);
+}
+
+// ---- Issue 16, item 9-15: hostile scenes. Each must end in one SceneError line (or parse), fast.
+
+namespace {
+
+// The SceneError's text, or "" when the scene parses.
+std::string scene_error(const std::string& toml, const std::vector<std::string>& sets = {}) {
+  try {
+    (void)parse_scene(toml, "test-scene", sets);
+  } catch (const SceneError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The error must be one line (no control character at all) and name what the user wrote.
+void check_error(const std::string& what, const std::string& toml, const std::vector<std::string>& sets,
+                 const std::vector<std::string>& expect) {
+  INFO(what);
+  const std::string e = scene_error(toml, sets);
+  INFO(e.substr(0, 300));
+  REQUIRE(!e.empty());
+  CHECK(std::none_of(e.begin(), e.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7F; }));
+  for (const auto& s : expect) CHECK_THAT(e, Catch::Matchers::Contains(s));
+}
+
+template <class F>
+double seconds(F&& f) {
+  const auto t0 = std::chrono::steady_clock::now();
+  f();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::string repeat(const std::string& s, std::size_t n) {
+  std::string out;
+  out.reserve(s.size() * n);
+  for (std::size_t i = 0; i < n; ++i) out += s;
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("deep nesting is refused, not a stack overflow (toml11 crashed at depth 10000)", "[scene][hostile]") {
+  const std::string deep = repeat("[", 10000) + repeat("]", 10000);
+  CHECK(seconds([&] { check_error("depth 10000 list", std::string(minimal) + "[observe]\nsnapshots = " + deep + "\n", {},
+                                  {"observe.snapshots = [[[[", "nested value depth"}); }) < 1.0);
+  CHECK(seconds([&] { check_error("depth 10000 via --set", minimal, {"kick.v_i=" + deep}, {"kick.v_i = [[[[", "--set"}); }) < 1.0);
+  const std::string tables = "x = " + repeat("{a=", 10000) + "1" + repeat("}", 10000) + "\n";
+  CHECK(seconds([&] { check_error("depth 10000 inline tables", tables + minimal, {}, {"nested value depth"}); }) < 1.0);
+  // Dotted keys and headers nest tables without toml++'s value limit: 1e5 levels parse (on the
+  // parser's big stack) and are refused as unknown keys.
+  const std::string dotted = "[observe]\n" + repeat("x.", 100000) + "x = 1\n";
+  CHECK(seconds([&] { check_error("1e5-deep dotted key", std::string(minimal) + dotted, {}, {"observe.x: unknown key"}); }) < 1.0);
+  const std::string header = "[observe." + repeat("x.", 100000) + "x]\n";
+  CHECK(seconds([&] { check_error("1e5-deep header", std::string(minimal) + header, {}, {"observe.x: unknown key"}); }) < 1.0);
+}
+
+TEST_CASE("long scenes: capped at 1 MiB, and parsed in linear time below it (toml11 was quadratic)", "[scene][hostile]") {
+  // 2 MB on one line (toml11: > 200 s) and 1e6 dotted keys (> 120 s): refused by size at once.
+  const std::string list2mb = std::string(minimal) + "[observe]\nsnapshots = [" + repeat("0.001, ", 300000) + "0.001]\n";
+  REQUIRE(list2mb.size() > 2000000);
+  CHECK(seconds([&] { check_error("2 MB list", list2mb, {}, {"test-scene: ", "bytes; a scene is at most 1 MiB"}); }) < 1.0);
+  std::string keys = std::string(minimal) + "[observe]\n";
+  for (int i = 0; i < 1000000; ++i) keys += "x.k" + std::to_string(i) + " = 1\n";
+  CHECK(seconds([&] { check_error("1e6 dotted keys", keys, {}, {"at most 1 MiB"}); }) < 1.0);
+  CHECK(seconds([&] { check_error("2 MB --set", minimal, {"observe.snapshots=[" + repeat("0.001, ", 300000) + "0.001]"},
+                                  {"with its --set values", "at most 1 MiB"}); }) < 1.0);
+  // Just below the cap: a 0.9 MB one-line list parses (and is a valid list of snapshots) ...
+  const std::string list = std::string(minimal) + "[observe]\nsnapshots = [" + repeat("0.001, ", 140000) + "0.001]\n";
+  REQUIRE(list.size() < (1u << 20));
+  CHECK(seconds([&] { CHECK(scene_from(list).observe.snapshots.size() == 140001); }) < 1.0);
+  // ... and so do 60000 dotted keys (0.8 MB), refused by name.
+  std::string some = std::string(minimal) + "[observe]\n";
+  for (int i = 0; i < 60000; ++i) some += "x.k" + std::to_string(i) + " = 1\n";
+  REQUIRE(some.size() < (1u << 20));
+  CHECK(seconds([&] { check_error("6e4 dotted keys", some, {}, {"observe.x: unknown key in [observe]"}); }) < 1.0);
+}
+
+TEST_CASE("UTF-8: every ill-formed class is refused wherever it stands (toml11 over-read in literal strings)",
+          "[scene][hostile]") {
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"overlong 2-byte", "\xC0\xAF"},        {"overlong 2-byte C1", "\xC1\xBF"},
+      {"overlong 3-byte", "\xE0\x80\xAF"},    {"overlong 3-byte E0 9F", "\xE0\x9F\xBF"},
+      {"overlong 4-byte", "\xF0\x80\x80\xAF"}, {"overlong 4-byte F0 8F", "\xF0\x8F\xBF\xBF"},
+      {"surrogate D800", "\xED\xA0\x80"},     {"surrogate DFFF", "\xED\xBF\xBF"},
+      {"U+110000", "\xF4\x90\x80\x80"},       {"F5 lead", "\xF5\x80\x80\x80"},
+      {"FF", "\xFF"},                         {"lone continuation", "\x80"},
+      {"truncated 2-byte", "\xC3"},           {"truncated 3-byte", "\xE2\x82"},
+      {"truncated 4-byte", "\xF0\x9F\x98"},
+  };
+  for (const auto& [what, bytes] : bad) {
+    const std::vector<std::pair<std::string, std::string>> places = {
+        {"literal string", "[output]\npath = 'a" + bytes + "b'\n"},
+        {"basic string", "[output]\npath = \"a" + bytes + "b\"\n"},
+        {"multi-line literal", "[output]\npath = '''a" + bytes + "b'''\n"},
+        {"comment", "# a" + bytes + "b\n"},
+        {"bare key position", "[output]\n" + bytes + " = 1\n"},
+        {"quoted key", "[output]\n'" + bytes + "' = 1\n"},
+        {"at the end", "[output]\npath = 'a" + bytes},
+    };
+    for (const auto& [where, extra] : places)
+      check_error(what + " in " + where, std::string(minimal) + extra, {}, {"not valid UTF-8 (byte "});
+    check_error(what + " in a bare --set", minimal, {"output.path=a" + bytes}, {"--set", "not valid UTF-8"});
+    check_error(what + " in a --set string", minimal, {"output.path='a" + bytes + "'"}, {"--set", "not valid UTF-8"});
+  }
+  // The boundaries of the valid ranges pass, in strings and keys alike.
+  for (const std::string good : {"\xC2\x80", "\xDF\xBF", "\xE0\xA0\x80", "\xED\x9F\xBF", "\xEE\x80\x80", "\xEF\xBF\xBF",
+                                 "\xF0\x90\x80\x80", "\xF4\x8F\xBF\xBF", "\xC3\xA9"}) {
+    const Scene s = scene_from(std::string(minimal) + "# " + good + "\n[output]\npath = 'o" + good + ".h5'\n");
+    CHECK(s.output_path == "o" + good + ".h5");
+  }
+}
+
+TEST_CASE("numbers the parser cannot hold are refused by key and text, never clamped", "[scene][hostile]") {
+  // toml11 made 1e-400 a 0 (an un-kicked run), 1e400 DBL_MAX and 2^63 INT64_MAX.
+  check_error("underflow", std::string(minimal) + "[observe]\npeak_threshold = 1e-400\n", {},
+              {"observe.peak_threshold = 1e-400: underflows to 0"});
+  check_error("underflow in --set", minimal, {"kick.v_i=1e-400"}, {"kick.v_i = 1e-400: underflows to 0"});
+  check_error("negative underflow in a list", minimal, {"kick.v_i=[1.0, -2.5e-400]"}, {"kick.v_i = -2.5e-400: underflows"});
+  check_error("overflow", "[run]\nt_end = 1e400\n" + std::string(minimal).substr(0, std::string(minimal).find("[run]")), {},
+              {"run.t_end = 1e400", "out of range"});
+  check_error("negative overflow", minimal, {"kick.v_i=-1e400"}, {"kick.v_i = -1e400", "out of range"});
+  check_error("overflow in [run] is t_end's", std::string(minimal) + "sample_every = 1e-3\n", {"run.t_end=1e400"},
+              {"run.t_end = 1e400"});
+  CHECK_THAT(scene_error(std::string(minimal) + "sample_every = 1e-3\n", {"run.t_end=1e400"}),
+             !Catch::Matchers::Contains("sample_every"));
+  check_error("2^63", std::string(minimal) + "max_members = 9223372036854775808\n", {},
+              {"run.max_members = 9223372036854775808", "out of range"});
+  check_error("-2^63 - 1", minimal, {"chain.grains=-9223372036854775809"}, {"chain.grains = -9223372036854775809", "out of range"});
+  // Huge floats for whole-number keys: refused by name before any cast.
+  check_error("max_members = 1e300", minimal, {"run.max_members=1e300"}, {"run.max_members = 1e300: must be a whole number"});
+  check_error("grains = 1e20", minimal, {"chain.grains=1e20"}, {"chain.grains = 1e20"});
+  check_error("window_margin = 1e300", minimal, {"run.window_margin=1e300"}, {"run.window_margin = 1e300"});
+  check_error("window_margin = 2.5", minimal, {"run.window_margin=2.5"}, {"run.window_margin = 2.5"});
+  check_error("max_members = nan", minimal, {"run.max_members=nan"}, {"run.max_members = nan"});
+  CHECK(scene_from(minimal, {"run.max_members=2e3"}).run.max_members == 2000);
+  // Subnormals are representable (with fewer digits): accepted. A zero written as one is zero.
+  CHECK(scene_from(minimal, {"run.window_tolerance=4.9e-324"}).run.window_tolerance == 4.9406564584124654e-324);
+  CHECK(scene_from(minimal, {"run.window_tolerance=2.2e-310"}).run.window_tolerance == std::strtod("2.2e-310", nullptr));
+  CHECK(scene_from(minimal, {"kick.v_i=0.0e-400"}).members[0].v_i == 0.0);
+  CHECK(scene_from(minimal, {"run.checkpoint_wall_seconds=1.7976931348623157e308"}).run.checkpoint_wall_seconds == DBL_MAX);
+}
+
+TEST_CASE("valid numbers parse to the same double as strtod, bit for bit", "[scene]") {
+  // As toml11 did (both round correctly): the literal forms of TOML, many exponents.
+  std::vector<std::string> lits = {"0.1", "1e-3", "5e-4", "2.5e-3", "6.02214076e23", "2.2250738585072014e-308",
+                                   "1_000.000_1", "+3.5", "0.30000000000000004", "1E2", "9007199254740993.0", "123456789012345678901234567890.0"};
+  std::uint64_t state = 12345;
+  for (int i = 0; i < 3000; ++i) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    const int exp = int((state >> 33) % 400) - 300;
+    lits.push_back(fmt::format("{}.{}e{}", (state >> 20) % 10, (state >> 7) % 1000000000000ULL, exp));
+  }
+  std::string list = "[";
+  for (const auto& l : lits) list += (list.size() > 1 ? ", " : "") + l;
+  const Scene s = scene_from(minimal, {"kick.v_i=" + list + "]", "chain.gravity=0", "chain.mass=1e-300"});
+  REQUIRE(s.members.size() == lits.size());
+  for (std::size_t i = 0; i < lits.size(); ++i) {
+    std::string plain = lits[i];
+    plain.erase(std::remove(plain.begin(), plain.end(), '_'), plain.end());
+    INFO(lits[i]);
+    CHECK(s.members[i].v_i == std::strtod(plain.c_str(), nullptr));
+  }
+}
+
+TEST_CASE("step and sample counts must fit: no run of 1e298 steps reported complete", "[scene][hostile]") {
+  check_error("dt = 1e-300", minimal, {"integrator.dt=1e-300"}, {"integrator.dt = 1e-300", "run.t_end = 0.01", "at most 1e15"});
+  check_error("t_end = 1e30", minimal, {"run.t_end=1e30", "run.sample_every=1e28"},
+              {"integrator.dt = 1e-3", "run.t_end = 1e30", "at most 1e15"});
+  check_error("auto at accuracy 1e-300", minimal, {"integrator.dt=\"auto\"", "integrator.accuracy=1e-300"},
+              {"integrator.dt = \"auto\"", "integrator.accuracy = 1e-300", "at most 1e15"});
+  check_error("one member of a sweep", minimal, {"integrator.dt=[1e-3, 1e-300]"}, {"integrator.dt = 1e-300 for member 1"});
+  // The longest member's step count, for the CLI's bound.
+  const Scene s = scene_from(minimal, {"integrator.dt=[1e-3, 2.5e-4]"});
+  CHECK(s.members[0].steps == 10);
+  CHECK(s.members[1].steps == 40);
+  CHECK(scene_from(minimal, {"run.t_end=1e12"}).members[0].steps == 1000000000000000LL);
+}
+
+TEST_CASE("sample_every below a member's dt is refused, naming both", "[scene][hostile]") {
+  check_error("explicit dt", minimal, {"run.sample_every=1e-4"}, {"run.sample_every = 1e-4", "integrator.dt = 1e-3"});
+  check_error("a swept dt", minimal, {"run.sample_every=2e-3", "integrator.dt=[1e-3, 5e-3]"},
+              {"run.sample_every = 2e-3", "integrator.dt = 0.005 for member 1"});
+  check_error("dt = auto", minimal, {"run.sample_every=1e-6", "integrator.dt=\"auto\""},
+              {"run.sample_every = 1e-6", "integrator.dt = \"auto\" (= "});
+  // Left out, it is t_end / 100 but at least the largest step: no sample time twice.
+  CHECK(scene_from(minimal).run.sample_every == 1e-3);
+  CHECK(scene_from(minimal, {"run.t_end=1.0"}).run.sample_every == 0.01);
+  const std::vector<double> times = sample_times(scene_from(minimal));
+  CHECK(times.size() == 10);
+}
+
+TEST_CASE("overrides (--set): one line per value, a dotted key, and errors that name the --set", "[scene][hostile]") {
+  // toml11 read the first line and stored the rest in the scene's text.
+  check_error("newline", minimal, {"kick.v_i=1.0\nchain.grains=3"}, {"--set = \"kick.v_i=1.0\\nchain.grains=3\"", "control character"});
+  check_error("CR", minimal, {"kick.v_i=1.0\r"}, {"--set", "\\r", "control character"});
+  check_error("NUL", minimal, {std::string("kick.v_i=1.0\0x", 14)}, {"--set", "\\x00"});
+  check_error("escape", minimal, {"output.path=a\x1b[2Jb"}, {"--set", "\\x1B"});
+  CHECK(scene_from(minimal, {"kick.v_i=\t2.0"}).members[0].v_i == 2.0);  // a tab is whitespace
+  for (const std::string key : {"chain..grains", ".kick", "kick.", "chain grains", "chain.\"p\"", "ch/ain.p", " "})
+    check_error("key " + key, minimal, {key + "=3"}, {"--set = \"" + key + "=3\"", "not a dotted key"});
+  check_error("unknown key from --set", minimal, {"chain.grain=10"}, {"chain.grain: unknown key in [chain] (from --set chain.grain=10)"});
+  check_error("number error in --set", minimal, {"chain.p=1e999"}, {"chain.p = 1e999", "--set", "out of range"});
+  // The stored text is the scene plus one comment line per --set, as before.
+  const Scene s = scene_from(minimal, {"kick.v_i=2.0", "output.path=out/a.h5"});
+  CHECK(s.text == std::string(minimal) + "\n# --set kick.v_i=2.0\n# --set output.path=out/a.h5");
+  CHECK(s.output_path == "out/a.h5");
+}
+
+TEST_CASE("physically impossible chains are refused before the run, with the reason", "[scene][hostile]") {
+  // The bottom's static overlap (m g N / eta)^(1/p) = (1e6 * 2000 / 14142.5)^(2/3) ~ 2700 > D = 100.
+  check_error("self-overlapping static chain", minimal, {"chain.grains=2000", "chain.mass=1e6"},
+              {"chain: the static chain overlaps itself", "(m g N / eta)^(1/p)", "chain.diameter = 100"});
+  check_error("member of a sweep", minimal, {"chain.mass=[1.0, 1e6]", "chain.grains=2000"}, {"overlaps itself (member 1)"});
+  check_error("mass 1e308", minimal, {"chain.mass=1e308"}, {"chain.mass = 1e308", "beyond a double"});
+  check_error("mass 1e39 in float", minimal,
+              {"chain.mass=1e39", "integrator.precision=\"float\"", "chain.gravity=0", "kick.v_i=0"},
+              {"chain.mass = 1e39", "beyond a float"});
+  check_error("young = inf", minimal, {"chain.material={ radius = 50.0, young = inf, poisson = 0.3 }"},
+              {"chain.material.young = inf", "finite"});
+  check_error("eta = inf", minimal, {"chain.eta=inf"}, {"chain.eta = inf", "finite"});
+  check_error("b = 1e308", minimal, {"chain.b=1e308"}, {"chain.b = 1e308: makes eta = inf, beyond a double"});
+  // Just touching is fine: gravity 0, or light grains.
+  CHECK(scene_from(minimal, {"chain.grains=2000", "chain.mass=1.0"}).members.size() == 1);
+}
+
+TEST_CASE("every message is one line with control characters escaped", "[scene][hostile]") {
+  check_error("control character in a key", std::string(minimal) + "\"a\\u0001b\" = 1\n", {}, {"run.a\\x01b: unknown key"});
+  check_error("newline in a string value", minimal, {"integrator.method=\"rk\\n4\""}, {"integrator.method = \"rk\\n4\""});
+  check_error("parse error", "[chain\ngrains = 3\n", {}, {"test-scene:", "not valid TOML"});
+  check_error("long value", minimal, {"integrator.method=\"" + std::string(5000, 'x') + "\""}, {"(5002 bytes)", "unknown method"});
 }

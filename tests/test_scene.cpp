@@ -389,5 +389,11 @@ TEST_CASE("every message is one line with control characters escaped", "[scene][
   check_error("control character in a key", std::string(minimal) + "\"a\\u0001b\" = 1\n", {}, {"run.a\\x01b: unknown key"});
   check_error("newline in a string value", minimal, {"integrator.method=\"rk\\n4\""}, {"integrator.method = \"rk\\n4\""});
   check_error("parse error", "[chain\ngrains = 3\n", {}, {"test-scene:", "not valid TOML"});
+  // toml++ 3.3 breaks a precondition of its own on these (an assert, or an assumption: UB).
+  for (const std::string bad : {"[[[a]]]\n", "[[ [1]]]\n", "[[[]]\n", "[[=\n"})
+    check_error("header " + bad, std::string(minimal) + bad, {}, {"test-scene:", "not valid TOML"});
+  // ... and reaches an "unreachable" on non-ASCII where whitespace may stand (UB before the fix).
+  for (const std::string bad : {"gr\xC3\xB6\xC3\x9F" "e = 1\n", "x\xD2\x87 = 1\n", "x = 1 \xE2\xB4\x80\n", "x\xEF\xBB\xBE = 1\n"})
+    check_error("non-ASCII bare key " + bad, std::string(minimal) + bad, {}, {"test-scene:", "not valid TOML"});
   check_error("long value", minimal, {"integrator.method=\"" + std::string(5000, 'x') + "\""}, {"(5002 bytes)", "unknown method"});
 }

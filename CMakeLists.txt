@@ -120,6 +120,11 @@ if(CHAINSIM_ENABLE_MPI)
   target_link_libraries(chainsim_core PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
 endif()
 target_include_directories(chainsim_core PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
+# nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); scene.cpp
+# has no device code, so nvcc_wrapper hands it to the host compiler alone.
+if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
+  set_source_files_properties(src/scene.cpp PROPERTIES COMPILE_OPTIONS --host-only)
+endif()
 
 add_executable(chainsim src/main.cpp src/cli.cpp src/analysis_cli.cpp src/bench_cli.cpp src/bench.cpp src/tradeoff.cpp)
 target_link_libraries(chainsim PRIVATE chainsim_core)

@@ -38,6 +38,7 @@ if(CHAINSIM_ENABLE_MPI)
   set(HDF5_PREFER_PARALLEL TRUE)
 endif()
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(ZLIB REQUIRED)  # crc32 of the checkpoint checksums (HDF5's deflate needs it anyway)
 if(CHAINSIM_ENABLE_MPI AND NOT HDF5_IS_PARALLEL)
   message(FATAL_ERROR "CHAINSIM_ENABLE_MPI=ON needs the parallel HDF5 (found a serial one). "
                       "Install it with: cmake/setup-deps.sh openmp mpi")
@@ -114,7 +115,7 @@ add_library(chainsim_core STATIC
 )
 add_dependencies(chainsim_core chainsim_revision)
 target_include_directories(chainsim_core PUBLIC src ${PROJECT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
-target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 chainsim_flags)
+target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 ZLIB::ZLIB chainsim_flags)
 if(CHAINSIM_ENABLE_MPI)
   target_link_libraries(chainsim_core PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
 endif()

@@ -5,6 +5,7 @@
 #include <hdf5.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -248,6 +249,8 @@ struct Part {
   hid_t xfer = H5P_DEFAULT;                        // collective transfers (parallel)
   std::vector<hsize_t> blob_sizes;                 // every checkpoint blob of the file, in order
   std::vector<const unsigned char*> blob_data;     // its bytes where this process writes it, else null
+  std::vector<std::uint32_t> blob_crc;             // crc32 of every blob, in order
+  std::vector<std::pair<std::string, std::uint64_t>> digest;  // of what a resume takes (resume_digest)
 #if CHAINSIM_ENABLE_MPI
   const Blocks* blocks = nullptr;                  // where the rows are written (parallel)
 #endif
@@ -357,6 +360,32 @@ void write_scalar_attribute(hid_t loc, const char* name, hid_t file_type, hid_t 
   check(H5Awrite(attr, mem_type, &value), std::string("cannot write attribute ") + name);
 }
 
+// A 1-D attribute of n values (a null dataspace when n = 0).
+void write_array_attribute(hid_t loc, const char* name, hid_t file_type, hid_t mem_type, hsize_t n, const void* data) {
+  Handle space = space_handle(n ? H5Screate_simple(1, &n, nullptr) : H5Screate(H5S_NULL), "cannot create dataspace");
+  Handle attr = attribute_handle(H5Acreate2(loc, name, file_type, space, H5P_DEFAULT, H5P_DEFAULT),
+                                 std::string("cannot create attribute ") + name);
+  if (n) check(H5Awrite(attr, mem_type, data), std::string("cannot write attribute ") + name);
+}
+
+// The checksums of a checkpoint (see resume_digest). The item names are fixed-length strings:
+// nothing a reader checks against lives in the global heap.
+void write_checksums(hid_t g, const Part& part) {
+  std::size_t width = 1;
+  for (const auto& [name, sum] : part.digest) width = std::max(width, name.size() + 1);
+  std::vector<char> names(part.digest.size() * width, '\0');
+  std::vector<std::uint64_t> sums;
+  for (std::size_t i = 0; i < part.digest.size(); ++i) {
+    std::memcpy(names.data() + i * width, part.digest[i].first.data(), part.digest[i].first.size());
+    sums.push_back(part.digest[i].second);
+  }
+  Handle type = type_handle(H5Tcopy(H5T_C_S1), "cannot create string type");
+  check(H5Tset_size(type, width), "cannot create string type");
+  write_array_attribute(g, "checksummed", type, type, part.digest.size(), names.data());
+  write_array_attribute(g, "checksums", H5T_STD_U64LE, H5T_NATIVE_UINT64, sums.size(), sums.data());
+  write_array_attribute(g, "blob_crc32", H5T_STD_U32LE, H5T_NATIVE_UINT32, part.blob_crc.size(), part.blob_crc.data());
+}
+
 Handle create_group(hid_t loc, const char* name) {
   Handle gcpl = plist_handle(H5Pcreate(H5P_GROUP_CREATE), "cannot create group properties");
   check(H5Pset_obj_track_times(gcpl, false), "cannot set group properties");
@@ -431,11 +460,98 @@ void validate(const RunResults& r) {
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Checkpoint checksums. A resume takes the device state (the blobs) and everything else of the
+// file as the run's results so far, so all of it is checksummed, as attributes of /checkpoint
+// only (complete files keep their bytes): `blob_crc32` (crc32 of each blob) and, per item below,
+// `checksummed` (its name) and `checksums` (its digest). An item's digest is the sum mod 2^64 of
+// the hashes of its rows, each hash including the row's file index: a rank holding some rows
+// adds its part, and MPI_Allreduce gives the serial writer's value.
+
+std::uint32_t crc_of(const void* p, std::size_t n) {
+  return n ? std::uint32_t(crc32_z(0, static_cast<const Bytef*>(p), n)) : 0;  // crc32(0, NULL, 0) = 0 too
+}
+
+// crc32 and adler32 (zlib) of (row, bytes): 64 bits, and any single flipped bit changes the crc.
+std::uint64_t row_hash(std::uint64_t row, const void* p, std::size_t n) {
+  unsigned char index[8];
+  std::memcpy(index, &row, sizeof index);
+  uLong crc = crc32_z(0, index, sizeof index), adler = adler32_z(1, index, sizeof index);
+  if (n > 0) crc = crc32_z(crc, static_cast<const Bytef*>(p), n), adler = adler32_z(adler, static_cast<const Bytef*>(p), n);
+  return (std::uint64_t(crc & 0xffffffffu) << 32) | (adler & 0xffffffffu);
+}
+
+// The items; `rows`: the file row of each of r's members (null: row j is member j); `lead`: this
+// process adds the items that are not per member; `blob_names`: every blob name of the file.
+std::vector<std::pair<std::string, std::uint64_t>> resume_digest(const RunResults& r, const std::vector<std::size_t>* rows,
+                                                                 bool lead, const std::vector<std::string>& blob_names) {
+  std::vector<std::pair<std::string, std::uint64_t>> d;
+  const std::size_t m = r.member_count();
+  auto row_of = [&](std::size_t j) -> std::uint64_t { return rows ? (*rows)[j] : j; };
+  auto whole = [&](const char* name, const void* p, std::size_t n) { d.emplace_back(name, lead ? row_hash(0, p, n) : 0); };
+  auto per_member = [&](const char* name, std::size_t bytes_per_row, auto row_data) {
+    std::uint64_t sum = 0;
+    for (std::size_t j = 0; j < m; ++j) sum += row_hash(row_of(j), row_data(j), bytes_per_row);
+    d.emplace_back(name, sum);
+  };
+  auto vec = [&](const char* name, const auto& v) {
+    if (v.size() != m) throw Failure(std::string("inconsistent results: ") + name + " is not one per member");
+    per_member(name, sizeof v[0], [&](std::size_t j) { return &v[j]; });
+  };
+  auto strings = [&](const char* name, const std::vector<std::string>& v) {
+    std::uint64_t sum = 0;
+    for (std::size_t j = 0; j < m; ++j) sum += row_hash(row_of(j), v[j].data(), v[j].size());
+    d.emplace_back(name, sum);
+  };
+  auto table = [&](const char* name, bool present, const Table& t) {
+    if (!present) return (void)d.emplace_back(name, 0);
+    per_member(name, t.cols * sizeof(double), [&](std::size_t j) { return t.row(j); });
+  };
+  whole("scene", r.scene_text.data(), r.scene_text.size());
+  const MemberTable& mt = r.members;
+  vec("/members/v_i", mt.v_i), vec("/members/p", mt.p), vec("/members/eta", mt.eta), vec("/members/dt", mt.dt);
+  vec("/members/gravity", mt.gravity), vec("/members/mass", mt.mass), vec("/members/diameter", mt.diameter);
+  vec("/members/grains", mt.grains);
+  strings("/members/method", mt.method), strings("/members/precision", mt.precision), strings("/members/law", mt.law);
+  table("/peaks/value", r.has_peaks, r.peak_value), table("/peaks/time", r.has_peaks, r.peak_time);
+  table("/pulse/max_compression", r.has_pulse, r.max_compression);
+  table("/pulse/displacement", r.has_pulse, r.pulse_displacement);
+  table("/energy/time", r.has_energy, r.energy_time), table("/energy/total", r.has_energy, r.energy_total);
+  table("/energy/drift", r.has_energy, r.energy_drift);
+  table("/front/time", r.has_front, r.front_time), table("/front/grain", r.has_front, r.front_grain);
+  table("/front/window", r.has_front, r.window_grains);
+  const std::size_t k = r.snapshot_request.size();
+  whole("/snapshots/requested", r.snapshot_request.data(), k * sizeof(double));
+  table("/snapshots/time", k > 0, r.snapshot_time);
+  const std::size_t block = m > 0 && k > 0 ? r.snapshot_velocity.size() / m : 0;  // one member's K x N values
+  per_member("/snapshots/velocity", block * sizeof(double), [&](std::size_t j) { return r.snapshot_velocity.data() + j * block; });
+  per_member("/snapshots/displacement", block * sizeof(double),
+             [&](std::size_t j) { return r.snapshot_displacement.data() + j * block; });
+  vec("/status/code", r.status_code), vec("/status/step", r.status_step), vec("/status/time", r.status_time);
+  strings("/status/message", r.status_message);
+  const Checkpoint& c = r.checkpoint;
+  vec("/checkpoint/energy0", c.energy0), vec("/checkpoint/stopped", c.stopped);
+  std::uint64_t names = 0;
+  for (std::size_t b = 0; b < blob_names.size(); ++b) names += row_hash(b, blob_names[b].data(), blob_names[b].size());
+  d.emplace_back("/checkpoint/blob_names", lead ? names : 0);
+  // The run loop's own numbers: where it continues, its totals so far, and that it is unfinished.
+  const std::int64_t done = c.samples_done, complete = r.complete;
+  unsigned char run[32];
+  std::memcpy(run, &done, 8), std::memcpy(run + 8, &r.grain_steps, 8), std::memcpy(run + 16, &r.wall_seconds, 8);
+  std::memcpy(run + 24, &complete, 8);
+  whole("/checkpoint samples_done, grain_steps, wall_seconds, complete", run, sizeof run);
+  return d;
+}
+
 // The serial writer's Part: every row and blob of `r`.
 Part whole(const RunResults& r) {
   Part part;
   part.members = r.member_count();
-  for (const auto& b : r.checkpoint.blobs) part.blob_sizes.push_back(b.size()), part.blob_data.push_back(b.data());
+  for (const auto& b : r.checkpoint.blobs) {
+    part.blob_sizes.push_back(b.size()), part.blob_data.push_back(b.data());
+    part.blob_crc.push_back(crc_of(b.data(), b.size()));
+  }
+  if (r.checkpoint.present) part.digest = resume_digest(r, nullptr, true, r.checkpoint.blob_names);
   return part;
 }
 
@@ -523,6 +639,7 @@ void write_file(const RunResults& r, const std::string& path, const Part& part, 
     const hsize_t cm = part.parallel ? m : c.energy0.size(), sm = part.parallel ? m : c.stopped.size();
     Handle g = create_group(file, "checkpoint");
     write_scalar_attribute<std::int64_t>(g, "samples_done", H5T_STD_I64LE, H5T_NATIVE_INT64, c.samples_done);
+    write_checksums(g, part);
     write_doubles(g, "energy0", {cm}, c.energy0.data(), part, rows);
     write_dataset(g, "stopped", {sm}, H5T_STD_I32LE, H5T_NATIVE_INT, c.stopped.data(), part, rows);
     write_strings(g, "blob_names", part.blob_sizes.size(), c.blob_names, part);
@@ -717,6 +834,50 @@ bool has_group(hid_t file, const char* name) {
   return true;
 }
 
+// The values of a 1-D numeric attribute of `loc` (none for a null dataspace).
+template <class T>
+std::vector<T> read_array_attribute(hid_t loc, const char* name, hid_t mem_type) {
+  const std::string what = std::string("/checkpoint attribute ") + name;
+  Handle attr = attribute_handle(H5Aopen(loc, name, H5P_DEFAULT), "cannot open " + what);
+  Handle type = type_handle(H5Aget_type(attr), "cannot read the type of " + what);
+  if (H5Tget_class(type) != H5T_INTEGER) throw Failure(what + " is not an integer array");
+  Handle space = space_handle(H5Aget_space(attr), "cannot read the shape of " + what);
+  const hssize_t n = H5Sget_simple_extent_npoints(space);
+  if (n < 0 || H5Sget_simple_extent_ndims(space) > 1) throw Failure(what + " is not a 1-D array");
+  std::vector<T> v(static_cast<std::size_t>(n));
+  if (n > 0) check(H5Aread(attr, mem_type, v.data()), "cannot read " + what);
+  return v;
+}
+
+// A checkpoint is resumed only as it was written: every blob against its crc32, everything else a
+// resume takes against its digest. A file from before checksums is marked unchecked.
+void verify_checkpoint(hid_t g, RunResults& r) {
+  Checkpoint& c = r.checkpoint;
+  const htri_t has = H5Aexists(g, "checksums");
+  if (has < 0) fail("cannot read the /checkpoint attributes");
+  if (has == 0) {
+    c.unchecked = true;
+    return;
+  }
+  const std::string damaged = " fails its checksum: the file is damaged; rerun with --overwrite";
+  std::vector<std::string> names;
+  {
+    Handle attr = attribute_handle(H5Aopen(g, "checksummed", H5P_DEFAULT), "cannot open /checkpoint attribute checksummed");
+    names = read_string_values(attr, true, "/checkpoint attribute checksummed");
+  }
+  const auto sums = read_array_attribute<std::uint64_t>(g, "checksums", H5T_NATIVE_UINT64);
+  const auto crcs = read_array_attribute<std::uint32_t>(g, "blob_crc32", H5T_NATIVE_UINT32);
+  if (names.size() != sums.size()) throw Failure("the checkpoint's checksum list" + damaged);
+  if (crcs.size() != c.blobs.size()) throw Failure("the checkpoint's blob checksums" + damaged);
+  for (const auto& [name, sum] : resume_digest(r, nullptr, true, c.blob_names)) {
+    const auto at = std::find(names.begin(), names.end(), name);
+    if (at == names.end()) throw Failure("the checkpoint has no checksum of " + name + ": the file is damaged; rerun with --overwrite");
+    if (sums[std::size_t(at - names.begin())] != sum) throw Failure("checkpoint data " + name + damaged);
+  }
+  for (std::size_t b = 0; b < c.blobs.size(); ++b)
+    if (crc_of(c.blobs[b].data(), c.blobs[b].size()) != crcs[b]) throw Failure("checkpoint blob " + c.blob_names[b] + damaged);
+}
+
 // Plain file checks first, so the common mistakes get plain messages.
 void check_readable(const std::string& path) {
   struct stat st {};
@@ -835,6 +996,7 @@ RunResults read_file(const std::string& path) {
     c.blob_names = read_strings(file, "/checkpoint/blob_names", blob_count);
     for (std::size_t b = 0; b < c.blob_names.size(); ++b)
       c.blobs.push_back(read_array<unsigned char>(file, "/checkpoint/blobs/" + std::to_string(b), 1, H5T_NATIVE_UCHAR).data);
+    verify_checkpoint(g, r);
   }
   return r;
 }
@@ -1075,7 +1237,8 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
     strings = collect(mine, false);
     if (r.checkpoint.present)
       for (std::size_t b = 0; b < r.checkpoint.blobs.size(); ++b)
-        put(blobs, r.checkpoint.blob_names[b]), put(blobs, r.checkpoint.blobs[b].size());
+        put(blobs, r.checkpoint.blob_names[b]), put(blobs, r.checkpoint.blobs[b].size()),
+            put(blobs, crc_of(r.checkpoint.blobs[b].data(), r.checkpoint.blobs[b].size()));
     blob_lists = collect(blobs, true);
   })));
 
@@ -1091,13 +1254,16 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
       for (Unpacker u{blob_lists[std::size_t(q)]}; !u.done();) {
         blob_names.push_back(u.str());
         part.blob_sizes.push_back(u.u64());
+        part.blob_crc.push_back(std::uint32_t(u.u64()));
         part.blob_data.push_back(nullptr);
       }
     std::size_t first = 0;  // this rank's first blob in the file
     for (int q = 0; q < me; ++q)
-      for (Unpacker u{blob_lists[std::size_t(q)]}; !u.done(); u.str(), u.u64()) ++first;
+      for (Unpacker u{blob_lists[std::size_t(q)]}; !u.done(); u.str(), u.u64(), u.u64()) ++first;
     for (std::size_t b = 0; b < r.checkpoint.blobs.size() && r.checkpoint.present; ++b)
       part.blob_data[first + b] = r.checkpoint.blobs[b].data();
+    // This rank's share of the checksums: its rows, and rank 0 what is not per member.
+    if (r.checkpoint.present) part.digest = resume_digest(r, &share.rows, me == 0, blob_names);
     if (me != 0) return;
     for (auto& c : columns) c.resize(share.members);
     for (const std::string& from : strings)
@@ -1111,6 +1277,14 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
     if (fd < 0) throw Failure(std::string("cannot create file: ") + std::strerror(errno));
     ::close(fd);
   })));
+
+  // The checksums of the whole file, on every rank (the items are in the same order on all).
+  if (!part.digest.empty()) {
+    std::vector<std::uint64_t> sums;
+    for (const auto& item : part.digest) sums.push_back(item.second);
+    MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+    for (std::size_t i = 0; i < sums.size(); ++i) part.digest[i].second = sums[i];
+  }
 
   // 2. Every rank writes its part; a failure here may leave other ranks inside a collective call,
   // so it ends the job (the file removed first).

@@ -24,6 +24,10 @@
 //   /status/step                                    int64  [M]
 //   /status/time                                    double [M]
 //   /status/message                                 variable-length UTF-8 strings [M]
+//   /checkpoint                                     only in files of unfinished runs:
+//     samples_done (attribute), energy0 [M], stopped [M], blob_names [B], blobs/0..B-1 (uint8)
+//     checksums of what a resume takes, as attributes: blob_crc32 (uint32 [B], zlib's crc32 of
+//     each blob), checksummed (fixed-length strings: the items) and checksums (uint64, one each)
 //
 // NaN marks "no value". 2-D and 3-D datasets are chunked by member (one row, or one member's K x N
 // block; small rows are grouped to about 64 KiB, large ones capped at 1 MiB) and compressed with
@@ -75,7 +79,9 @@ void write_results_collective(const RunResults& local, const FileShare& share, c
                               const std::string& staging);
 
 // Reads a file written by write_results or write_results_partial. A missing, unreadable, non-HDF5,
-// truncated or corrupt file, or one without the layout above, throws FileError.
+// truncated or corrupt file, or one without the layout above, throws FileError; so does a
+// checkpoint whose checksums fail ("PATH: checkpoint blob batch0/r0 fails its checksum: ..."); one
+// written before checksums reads with checkpoint.unchecked set.
 RunResults read_results(const std::string& path);
 
 // A compact summary: provenance, members (one table row each) and the observers present.

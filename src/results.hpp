@@ -42,6 +42,10 @@ struct Checkpoint {
   std::vector<int> stopped;                // members taken out (unstable)
   std::vector<std::string> blob_names;     // "batch0/r0", ...
   std::vector<std::vector<unsigned char>> blobs;
+  // Set by read_results for a file whose /checkpoint carries no checksums (written before they
+  // existed): nothing vouches for it, so a resume refuses it. A file whose checksums fail does
+  // not read at all.
+  bool unchecked = false;
 };
 
 struct RunResults {

@@ -99,10 +99,26 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
     const RunResults& from = *options.resume;
     const Checkpoint& c = from.checkpoint;
     if (!c.present) throw std::runtime_error("resume: the file holds no checkpoint");
+    // read_results has checked the checksums; what it could not check against is the scene.
+    // invalid_argument: alike on every MPI rank, before any work (exit 2, no abort).
+    if (c.unchecked)
+      throw std::invalid_argument("resume: the checkpoint carries no checksums (written by an older chainsim), so nothing "
+                                  "vouches for it; rerun with --overwrite");
     if (from.scene_text != scene.text)
       throw std::invalid_argument("resume: the scene differs from the one the checkpoint was made with");
     if (from.member_count() != M || c.energy0.size() != M || c.stopped.size() != M)
       throw std::runtime_error("resume: the checkpoint does not match the scene's members");
+    const MemberTable expect = member_table(scene);
+    const MemberTable& got = from.members;
+    if (got.v_i != expect.v_i || got.p != expect.p || got.eta != expect.eta || got.dt != expect.dt ||
+        got.gravity != expect.gravity || got.mass != expect.mass || got.diameter != expect.diameter ||
+        got.grains != expect.grains || got.method != expect.method || got.precision != expect.precision ||
+        got.law != expect.law)
+      throw std::invalid_argument("resume: the checkpoint's member table differs from the scene's; rerun with --overwrite");
+    // Checkpoints are taken after sample 1 at the earliest and before the last one.
+    if (c.samples_done < 1 || c.samples_done >= std::int64_t(times.size()))
+      throw std::invalid_argument(fmt::format("resume: the checkpoint's samples_done = {} is outside [1, {}] for this scene; "
+                                              "rerun with --overwrite", c.samples_done, std::int64_t(times.size()) - 1));
     res = from;
     res.checkpoint = Checkpoint{};
     energy0 = c.energy0;

@@ -1,4 +1,5 @@
 // Nothing lost: checkpoints, resume (bitwise), interruption by signals and by kill -9.
+#include <hdf5.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -8,6 +9,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <iterator>
 #include <random>
 #include <thread>
 
@@ -162,4 +165,161 @@ energy = true
     require_same(reference, read_results(out.string()));
   }
   fs::remove_all(scene.parent_path());
+}
+
+namespace {
+
+std::string bytes_of(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// Flips one bit of a dataset's stored values (as a damaged disk or a bad copy would), in place.
+void flip_bit(const fs::path& file, const std::string& dataset, std::size_t byte, int bit) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t d = H5Dopen2(f, dataset.c_str(), H5P_DEFAULT);
+  REQUIRE(d >= 0);
+  const hid_t type = H5Dget_type(d), space = H5Dget_space(d);
+  std::vector<unsigned char> raw(std::size_t(H5Sget_simple_extent_npoints(space)) * H5Tget_size(type));
+  REQUIRE(byte < raw.size());
+  REQUIRE(H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, raw.data()) >= 0);
+  raw[byte] ^= static_cast<unsigned char>(1u << bit);
+  REQUIRE(H5Dwrite(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, raw.data()) >= 0);
+  H5Tclose(type), H5Sclose(space), H5Dclose(d);
+  REQUIRE(H5Fclose(f) >= 0);
+}
+
+void set_samples_done(const fs::path& file, std::int64_t value) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t g = H5Gopen2(f, "/checkpoint", H5P_DEFAULT);
+  REQUIRE(g >= 0);
+  const hid_t a = H5Aopen(g, "samples_done", H5P_DEFAULT);
+  REQUIRE(a >= 0);
+  REQUIRE(H5Awrite(a, H5T_NATIVE_INT64, &value) >= 0);
+  H5Aclose(a), H5Gclose(g);
+  REQUIRE(H5Fclose(f) >= 0);
+}
+
+void drop_checksums(const fs::path& file) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  for (const char* name : {"checksums", "checksummed", "blob_crc32"})
+    REQUIRE(H5Adelete_by_name(f, "/checkpoint", name, H5P_DEFAULT) >= 0);
+  REQUIRE(H5Fclose(f) >= 0);
+}
+
+// `chainsim run SCENE -q -o FILE --resume` with this build's binary or CHAINSIM_TEST_BINARY (the
+// same cases against another build): the exit status and the non-empty lines of stderr.
+std::pair<int, int> resume_cli(const fs::path& scene, const fs::path& file) {
+  const char* other = std::getenv("CHAINSIM_TEST_BINARY");
+  const std::string binary = other && *other ? other : CHAINSIM_BINARY;
+  const fs::path err = file.string() + ".err";
+  const int status = chainsim::test::exit_status("OMP_NUM_THREADS=1 " + binary + " run " + scene.string() + " -q -o " +
+                                                 file.string() + " --resume > /dev/null 2> " + err.string());
+  std::ifstream in(err);
+  int lines = 0;
+  for (std::string line; std::getline(in, line);) lines += line.find_first_not_of(" \t") != std::string::npos;
+  fs::remove(err);
+  return {status, lines};
+}
+
+const char* damage_scene = R"(
+[chain]
+grains = 200
+[kick]
+v_i = [0.05, 4.0]
+[integrator]
+method = ["gear4", "verlet"]
+dt = 1e-3
+[run]
+t_end = 2.0
+sample_every = 0.25
+[observe]
+energy = true
+front = true
+pulse = true
+snapshots = [1.0]
+)";
+
+}  // namespace
+
+// Item 11 of issue 16: a checkpoint was trusted blindly, so flipped bits or an out-of-range
+// samples_done resumed into a "complete" file of wrong or NaN data. Fails on 420e20c (every
+// damaged copy resumes with exit 0); now each refuses with one line and leaves the file as it was.
+TEST_CASE("a damaged checkpoint refuses to resume, with one line, and the file is left untouched", "[resume][damage]") {
+  const fs::path scene_file = scratch("damage.toml"), checkpoint = scratch("damage.h5");
+  std::ofstream(scene_file) << damage_scene;
+  const Scene scene = load_scene(scene_file.string());
+  const std::size_t samples = sample_times(scene).size();
+  std::size_t seen = 0;
+  RunOptions stop;
+  stop.on_sample = [&](const RunProgress&) { return ++seen < 3; };
+  const RunResults part = run_scene(scene, stop);
+  REQUIRE(part.checkpoint.present);
+  write_results(part, checkpoint.string());  // what an interrupted `chainsim run` leaves at PATH
+
+  struct Damage {
+    std::string what;
+    std::function<void(const fs::path&)> apply;
+  };
+  const std::vector<Damage> damages = {
+      {"a bit of a blob", [](const fs::path& f) { flip_bit(f, "/checkpoint/blobs/0", 17, 3); }},
+      {"a bit of the last blob", [&](const fs::path& f) {
+         flip_bit(f, "/checkpoint/blobs/" + std::to_string(part.checkpoint.blobs.size() - 1), 0, 0);
+       }},
+      {"a bit of /members/v_i", [](const fs::path& f) { flip_bit(f, "/members/v_i", 3, 5); }},
+      {"a bit of /checkpoint/energy0", [](const fs::path& f) { flip_bit(f, "/checkpoint/energy0", 8 + 6, 1); }},
+      {"a bit of /checkpoint/stopped", [](const fs::path& f) { flip_bit(f, "/checkpoint/stopped", 0, 0); }},
+      {"a bit of /peaks/value", [](const fs::path& f) { flip_bit(f, "/peaks/value", 8 * 5 + 2, 7); }},
+      {"a bit of /energy/total", [](const fs::path& f) { flip_bit(f, "/energy/total", 8 + 7, 4); }},
+      {"a bit of /status/step", [](const fs::path& f) { flip_bit(f, "/status/step", 0, 2); }},
+      {"a bit of /snapshots/velocity", [](const fs::path& f) { flip_bit(f, "/snapshots/velocity", 100, 6); }},
+      {"samples_done = 0", [](const fs::path& f) { set_samples_done(f, 0); }},
+      {"samples_done = -1", [](const fs::path& f) { set_samples_done(f, -1); }},
+      {"samples_done = the sample count", [&](const fs::path& f) { set_samples_done(f, std::int64_t(samples)); }},
+      {"no checksums (a checkpoint of 420e20c)", [](const fs::path& f) { drop_checksums(f); }},
+  };
+  const fs::path copy = scratch("damaged.h5");
+  for (const Damage& d : damages) {
+    INFO(d.what);
+    fs::copy_file(checkpoint, copy, fs::copy_options::overwrite_existing);
+    d.apply(copy);
+    const std::string before = bytes_of(copy);
+    const auto [status, lines] = resume_cli(scene_file, copy);
+    CHECK((status == 1 || status == 2));
+    CHECK(lines == 1);
+    const bool untouched = bytes_of(copy) == before;  // not CHECK(a == b): no binary dump on failure
+    CHECK(untouched);
+    CHECK_FALSE(fs::exists(copy.string() + ".partial"));
+  }
+  // The undamaged checkpoint resumes (through the CLI: its checksums hold).
+  fs::copy_file(checkpoint, copy, fs::copy_options::overwrite_existing);
+  CHECK(resume_cli(scene_file, copy) == std::pair<int, int>{0, 0});
+  CHECK(read_results(copy.string()).complete);
+  fs::remove_all(scratch("").parent_path());
+}
+
+TEST_CASE("resume refuses a samples_done outside [1, samples - 1] even where the checksums hold", "[resume][damage]") {
+  const Scene scene = scene_from(damage_scene);
+  const std::int64_t samples = std::int64_t(sample_times(scene).size());
+  std::size_t seen = 0;
+  RunOptions stop;
+  stop.on_sample = [&](const RunProgress&) { return ++seen < 2; };
+  const RunResults part = run_scene(scene, stop);
+  REQUIRE(part.checkpoint.present);
+  for (std::int64_t bad : {std::int64_t(0), std::int64_t(-1), samples, samples + 5}) {
+    INFO("samples_done = " << bad);
+    RunResults from = part;
+    from.checkpoint.samples_done = bad;
+    RunOptions resume;
+    resume.resume = &from;
+    CHECK_THROWS_AS(run_scene(scene, resume), std::invalid_argument);
+  }
+  RunResults from = part;
+  from.members.v_i[1] = 4.5;  // a member table that is not the scene's
+  RunOptions resume;
+  resume.resume = &from;
+  CHECK_THROWS_AS(run_scene(scene, resume), std::invalid_argument);
 }

@@ -696,11 +696,9 @@ void print_analysis(const Analysis& an, std::ostream& os) {
   }
 }
 
-void write_analysis(const Analysis& an, const std::string& path) {
-  Quiet quiet;
-  Writer w(path);
-  Id file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
-  if (file.id < 0) w.fail("cannot open for writing the analysis");
+namespace {
+
+void write_analysis_into(const Analysis& an, hid_t file, const Writer& w) {
   if (H5Lexists(file, "analysis", H5P_DEFAULT) > 0) w.check(H5Ldelete(file, "analysis", H5P_DEFAULT), "cannot replace /analysis");
 
   const std::size_t M = an.members.size();
@@ -803,6 +801,31 @@ void write_analysis(const Analysis& an, const std::string& path) {
   };
   scalings("crossover_scaling", an.crossover);
   scalings("solitary_scaling", an.solitary);
+}
+
+}  // namespace
+
+void write_analysis(const Analysis& an, const std::string& path) {
+  Writer w(path);
+  // A damaged file can crash libhdf5 here too: the write reads what read_results did not (an old
+  // /analysis, the free-space records). So a child rehearses the whole write on an in-memory image
+  // of the file (core driver, nothing written back); the file is written only after that went
+  // through, and a file that crashes the rehearsal stays as it was.
+  read_isolated(path, [&] {
+    Quiet quiet;
+    Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    if (fapl.id < 0 || H5Pset_fapl_core(fapl, 1 << 20, false) < 0) w.fail("cannot set up the rehearsal of the analysis");
+    Id file(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl), H5Fclose);
+    if (file.id < 0) w.fail("cannot open for writing the analysis");
+    write_analysis_into(an, file, w);
+    const hid_t id = std::exchange(file.id, H5I_INVALID_HID);
+    if (H5Fclose(id) < 0) w.fail("cannot write the analysis (the file's metadata is damaged?)");
+    return std::string();
+  });
+  Quiet quiet;
+  Id file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+  if (file.id < 0) w.fail("cannot open for writing the analysis");
+  write_analysis_into(an, file, w);
   if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) w.fail("cannot flush the analysis");
 }
 

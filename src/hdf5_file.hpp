@@ -35,6 +35,7 @@
 // read, the has_* flags are set from which groups exist; nothing else is optional.
 #pragma once
 
+#include <functional>
 #include <iosfwd>
 #include <stdexcept>
 #include <string>
@@ -81,8 +82,15 @@ void write_results_collective(const RunResults& local, const FileShare& share, c
 // Reads a file written by write_results or write_results_partial. A missing, unreadable, non-HDF5,
 // truncated or corrupt file, or one without the layout above, throws FileError; so does a
 // checkpoint whose checksums fail ("PATH: checkpoint blob batch0/r0 fails its checksum: ..."); one
-// written before checksums reads with checkpoint.unchecked set.
+// written before checksums reads with checkpoint.unchecked set. The HDF5 reading happens in a
+// child process (read_isolated): a file that crashes libhdf5 throws FileError too.
 RunResults read_results(const std::string& path);
+
+// Runs `work` in a forked child process and returns what it returns. For work that makes libhdf5
+// read `path`, which a damaged file can make crash or spin: a signal in the child (a CPU limit far
+// above any real read ends a stuck one) becomes FileError "PATH: corrupt file (...)"; a FileError
+// thrown by `work` is rethrown here with its message. The child must not touch MPI or Kokkos.
+std::string read_isolated(const std::string& path, const std::function<std::string()>& work);
 
 // A compact summary: provenance, members (one table row each) and the observers present.
 void print_info(const RunResults& r, std::ostream& os);

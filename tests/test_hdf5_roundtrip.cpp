@@ -1,16 +1,23 @@
 // HDF5 persistence: a full round trip, the empty and partial cases, and every way a file can be
 // wrong producing a FileError with a clear message.
+#include <fcntl.h>
 #include <hdf5.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "hdf5_file.hpp"
 
@@ -439,4 +446,150 @@ TEST_CASE("status names", "[info]") {
   CHECK(std::string(chainsim::status_name(Status::Overlap)) == "overlap");
   CHECK(std::string(chainsim::status_name(Status::EnergyDrift)) == "energy-drift");
   CHECK(std::string(chainsim::status_name(Status::Interrupted)) == "interrupted");
+}
+
+namespace {
+
+// The chainsim binary the CLI cases run: this build's, or CHAINSIM_TEST_BINARY (to run the same
+// cases against another build, e.g. an older commit).
+std::string cli_binary() {
+  const char* other = std::getenv("CHAINSIM_TEST_BINARY");
+  return other && *other ? other : CHAINSIM_BINARY;
+}
+
+struct Outcome {
+  int exit = -1;       // exit status, -1 if killed
+  int signal = 0;      // the signal that ended it
+  bool timed_out = false;
+  std::vector<std::string> lines;  // non-empty stderr lines
+};
+
+// Starts `chainsim ARGS...` with stdout discarded and stderr to `err_file`.
+pid_t start_cli(const std::vector<std::string>& args, const std::string& err_file) {
+  const std::string binary = cli_binary();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int err = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), null = ::open("/dev/null", O_WRONLY);
+    ::dup2(err, 2), ::dup2(null, 1);
+    ::setenv("OMP_NUM_THREADS", "1", 1), ::setenv("OMP_PROC_BIND", "false", 1);
+    std::vector<char*> argv{const_cast<char*>(binary.c_str())};
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(binary.c_str(), argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// Waits for a start_cli, killing it after `timeout` from now (a hang is a failure too, not a
+// stuck test run).
+Outcome finish_cli(pid_t pid, const std::string& err_file, std::chrono::milliseconds timeout) {
+  Outcome o;
+  int status = 0;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      o.timed_out = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (WIFEXITED(status)) o.exit = WEXITSTATUS(status);
+  if (WIFSIGNALED(status) && !o.timed_out) o.signal = WTERMSIG(status);
+  std::ifstream in(err_file);
+  for (std::string line; std::getline(in, line);)
+    if (line.find_first_not_of(" \t\r") != std::string::npos) o.lines.push_back(line);
+  return o;
+}
+
+Outcome run_cli(const std::vector<std::string>& args, const std::string& err_file, std::chrono::milliseconds timeout) {
+  return finish_cli(start_cli(args, err_file), err_file, timeout);
+}
+
+// What is wrong with an outcome; empty when it succeeded or failed as it must (exit 1, one line).
+std::string judge(const Outcome& o) {
+  if (o.timed_out) return "hang";
+  if (o.signal) return "signal " + std::to_string(o.signal);
+  if (o.exit == 0) return {};
+  if (o.exit == 1 && o.lines.size() == 1) return {};
+  return "exit " + std::to_string(o.exit) + " with " + std::to_string(o.lines.size()) + " lines";
+}
+
+}  // namespace
+
+// Item 8 of issue 16: three byte flips in the first 40 KB of an output crashed info and analyze
+// (7 of 150, in H5HG_read). Fails on 420e20c (signals); with the reader in a child process none.
+TEST_CASE("corrupt files: info, analyze and read_results fail with one line, never a signal or a hang",
+          "[hdf5][corrupt]") {
+  TempDir dir;
+  const std::string scene = dir.file("small.toml"), original = dir.file("small.h5");
+  write_text(scene, R"(
+[chain]
+grains = 300
+[kick]
+v_i = [0.01, 1.0, 4.0]
+[integrator]
+dt = 1e-3
+[run]
+t_end = 2.0
+sample_every = 0.1
+[observe]
+energy = true
+front = true
+pulse = true
+snapshots = [1.0]
+)");
+  {
+    const Outcome made = run_cli({"run", scene, "-q", "-o", original}, dir.file("run.err"), std::chrono::seconds(120));
+    REQUIRE(judge(made).empty());
+    REQUIRE(made.exit == 0);
+    CHECK(run_cli({"analyze", original}, dir.file("a.err"), std::chrono::seconds(60)).exit == 0);  // an old /analysis too
+  }
+  const std::string bytes = read_bytes(original);
+  const std::size_t span = std::min<std::size_t>(bytes.size(), 40 * 1024);
+  std::mt19937 rng(20261216);
+  constexpr int kCases = 150;
+  const auto limit = std::chrono::seconds(10);
+  int ok[3] = {0, 0, 0};
+  std::vector<std::string> bad;
+  const std::string path = dir.file("corrupt.h5");
+  const char* commands[] = {"info", "analyze"};
+  for (int c = 0; c < kCases; ++c) {
+    std::string copy = bytes;
+    for (int f = 0; f < 3; ++f) copy[rng() % span] ^= char(1 + rng() % 255);
+    const std::string name = "case " + std::to_string(c) + ": ";
+    // info and analyze on copies of their own, at the same time as read_results here.
+    pid_t pids[2];
+    for (int k = 0; k < 2; ++k) {
+      write_text(dir.file(commands[k]) + ".h5", copy);
+      pids[k] = start_cli({commands[k], dir.file(commands[k]) + ".h5"}, dir.file(commands[k]) + ".err");
+    }
+    write_text(path, copy);
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      chainsim::read_results(path);
+      ++ok[2];
+    } catch (const FileError& e) {
+      const std::string what = e.what();
+      if (what.rfind(path + ": ", 0) != 0 || what.find('\n') != std::string::npos)
+        bad.push_back(name + "read_results: FileError not one line naming the file: " + what);
+    } catch (const std::exception& e) {
+      bad.push_back(name + "read_results threw something else than FileError: " + e.what());
+    }
+    if (std::chrono::steady_clock::now() - start > limit) bad.push_back(name + "read_results took over 10 s");
+    for (int k = 0; k < 2; ++k) {
+      const Outcome o = finish_cli(pids[k], dir.file(commands[k]) + ".err", limit);
+      const std::string wrong = judge(o);
+      if (!wrong.empty()) bad.push_back(name + commands[k] + ": " + wrong);
+      ok[k] += o.exit == 0;
+    }
+  }
+  INFO("read fine (the flips hit unread bytes): info " << ok[0] << ", analyze " << ok[1] << ", read_results " << ok[2]
+                                                        << " of " << kCases);
+  std::string listing;
+  for (const auto& b : bad) listing += b + "\n";
+  INFO(listing);
+  CHECK(bad.empty());
 }

@@ -126,6 +126,14 @@ void print_info(const RunResults& r, std::ostream& os) {
   std::string obs;
   for (const auto& o : observers) obs += (obs.empty() ? "" : "; ") + o;
   os << "observers: " << (obs.empty() ? "none" : obs) << '\n';
+  if (r.checkpoint.present) {
+    // read_results has verified the checksums of a checkpoint that has them (or refused the file).
+    const Checkpoint& c = r.checkpoint;
+    os << fmt::format("checkpoint: after sample {}, {} state blob{}; {}\n", c.samples_done, c.blobs.size(),
+                      c.blobs.size() == 1 ? "" : "s",
+                      c.unchecked ? "no checksums (written by an older chainsim): --resume refuses it"
+                                  : "checksums hold");
+  }
   if (m == 0) return;
 
   // The member table; the observer columns only for the observers present.

@@ -298,6 +298,53 @@ TEST_CASE("a checkpoint is written in place and marked incomplete", "[hdf5]") {
   CHECK(chainsim::read_results(dir.file("run.h5")).complete);
 }
 
+TEST_CASE("a checkpoint keeps its checksums through a write and a read; a flipped blob bit fails them", "[hdf5][checksums]") {
+  TempDir dir;
+  RunResults r = make_results();
+  r.complete = false;
+  auto& c = r.checkpoint;
+  c.present = true;
+  c.samples_done = 4;
+  c.energy0 = {1.0, 2.0, kNaN};
+  c.stopped = {0, 1, 0};
+  c.blob_names = {"batch0/r0", "batch0/step", "batch1/r0"};
+  c.blobs = {std::vector<unsigned char>(1000, 3), std::vector<unsigned char>(8, 0), std::vector<unsigned char>(40, 9)};
+  const std::string path = dir.file("ckpt.h5");
+  chainsim::write_results_partial(r, path);
+  const RunResults back = chainsim::read_results(path);
+  require_same(r, back);
+  CHECK(back.checkpoint.blobs == c.blobs);
+  CHECK(back.checkpoint.blob_names == c.blob_names);
+  CHECK_FALSE(back.checkpoint.unchecked);
+
+  // A checkpoint without blobs (blob_crc32 has a null dataspace) verifies too.
+  RunResults bare = r;
+  bare.checkpoint.blob_names.clear(), bare.checkpoint.blobs.clear();
+  chainsim::write_results_partial(bare, dir.file("bare.h5"));
+  CHECK(chainsim::read_results(dir.file("bare.h5")).checkpoint.blobs.empty());
+
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  const hid_t d = H5Dopen2(f, "/checkpoint/blobs/2", H5P_DEFAULT);
+  std::vector<unsigned char> blob(40);
+  REQUIRE(H5Dread(d, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT, blob.data()) >= 0);
+  blob[39] ^= 0x10;
+  REQUIRE(H5Dwrite(d, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT, blob.data()) >= 0);
+  H5Dclose(d);
+  H5Fclose(f);
+  REQUIRE_THROWS_WITH(chainsim::read_results(path),
+                      path + ": checkpoint blob batch1/r0 fails its checksum: the file is damaged; rerun with --overwrite");
+}
+
+TEST_CASE("complete files carry no checksums", "[hdf5][checksums]") {
+  TempDir dir;
+  chainsim::write_results(make_results(), dir.file("done.h5"));
+  const hid_t f = H5Fopen(dir.file("done.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  REQUIRE(f >= 0);
+  CHECK(H5Lexists(f, "checkpoint", H5P_DEFAULT) == 0);
+  H5Fclose(f);
+}
+
 TEST_CASE("write_results replaces an existing file and leaves no partial file", "[hdf5]") {
   TempDir dir;
   const std::string path = dir.file("run.h5");
@@ -436,6 +483,18 @@ TEST_CASE("print_info summarises members, observers and status", "[hdf5][info]")
   chainsim::print_info(r, plain);
   CHECK_THAT(plain.str(), Contains("INCOMPLETE"));
   CHECK_THAT(plain.str(), Contains("observers: none"));
+  CHECK_THAT(plain.str(), !Contains("checkpoint:"));
+
+  r.checkpoint.present = true;
+  r.checkpoint.samples_done = 7;
+  r.checkpoint.blobs.resize(2);
+  std::ostringstream with;
+  chainsim::print_info(r, with);
+  CHECK_THAT(with.str(), Contains("checkpoint: after sample 7, 2 state blobs; checksums hold"));
+  r.checkpoint.unchecked = true;
+  std::ostringstream old;
+  chainsim::print_info(r, old);
+  CHECK_THAT(old.str(), Contains("no checksums (written by an older chainsim): --resume refuses it"));
 }
 
 TEST_CASE("status names", "[info]") {

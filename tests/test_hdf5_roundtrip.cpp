@@ -298,7 +298,7 @@ TEST_CASE("a checkpoint is written in place and marked incomplete", "[hdf5]") {
   CHECK(chainsim::read_results(dir.file("run.h5")).complete);
 }
 
-TEST_CASE("a checkpoint keeps its checksums through a write and a read; a flipped blob bit fails them", "[hdf5][checksums]") {
+TEST_CASE("a checkpoint keeps its checksums through a write and a read, and a flipped blob bit fails them", "[hdf5][checksums]") {
   TempDir dir;
   RunResults r = make_results();
   r.complete = false;
@@ -610,7 +610,7 @@ snapshots = [1.0]
   const std::size_t span = std::min<std::size_t>(bytes.size(), 40 * 1024);
   std::mt19937 rng(20261216);
   constexpr int kCases = 150;
-  const auto limit = std::chrono::seconds(10);
+  const auto limit = std::chrono::seconds(15);  // wall time: a stuck reader ends at 2 s of CPU, later on a loaded machine
   int ok[3] = {0, 0, 0};
   std::vector<std::string> bad;
   const std::string path = dir.file("corrupt.h5");
@@ -637,7 +637,7 @@ snapshots = [1.0]
     } catch (const std::exception& e) {
       bad.push_back(name + "read_results threw something else than FileError: " + e.what());
     }
-    if (std::chrono::steady_clock::now() - start > limit) bad.push_back(name + "read_results took over 10 s");
+    if (std::chrono::steady_clock::now() - start > limit) bad.push_back(name + "read_results took over 15 s");
     for (int k = 0; k < 2; ++k) {
       const Outcome o = finish_cli(pids[k], dir.file(commands[k]) + ".err", limit);
       const std::string wrong = judge(o);

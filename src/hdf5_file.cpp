@@ -1360,7 +1360,7 @@ void each_field(R& r, F&& f) {
 struct PipeOut {
   int fd;
   bool ok = true;
-  std::vector<char> buf = std::vector<char>(std::size_t(1) << 20);
+  std::vector<char> buf = std::vector<char>(std::size_t(1) << 16);  // larger pieces bypass it
   std::size_t used = 0;
   void raw(const char* p, std::size_t n) {
     while (ok && n > 0) {
@@ -1382,7 +1382,7 @@ struct Truncated {};
 
 struct PipeIn {
   int fd;
-  std::vector<char> buf = std::vector<char>(std::size_t(1) << 20);
+  std::vector<char> buf = std::vector<char>(std::size_t(1) << 16);  // larger pieces bypass it
   std::size_t at = 0, end = 0;
   // Up to n bytes straight from the pipe; 0 at its end.
   std::size_t raw(char* p, std::size_t n) {

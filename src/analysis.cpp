@@ -751,19 +751,21 @@ std::vector<unsigned char> image_of(const Writer& w, hid_t file) {
 // The file with the new /analysis replaces the old one whole (PATH.tmp, flushed, renamed):
 // an interrupted or failed analyze leaves the results as they were, and a repeated one does
 // not grow the file. PATH.lock keeps a run on the same path from being overwritten meanwhile.
+// The copy reads all of the old file (an old /analysis included), which a damaged file can make
+// libhdf5 crash on: it is built in a child (read_isolated), and only its bytes come back.
 void write_analysis(const Analysis& an, const std::string& path) {
-  Quiet quiet;
   Writer w(path);
   const FileLock lock(path);
-  std::vector<unsigned char> image;
-  {
+  const std::string image = read_isolated(path, [&] {
+    Quiet quiet;
     Id src(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
     if (src.id < 0) w.fail("cannot open for writing the analysis");
     Id file(copy_without_analysis(w, src), H5Fclose);
     write_analysis_group(w, an, file);
-    image = image_of(w, file);
-  }
-  replace_file(path, path + ".tmp", image);
+    const std::vector<unsigned char> bytes = image_of(w, file);
+    return std::string(bytes.begin(), bytes.end());
+  });
+  replace_file(path, path + ".tmp", std::vector<unsigned char>(image.begin(), image.end()));
 }
 
 namespace {

@@ -3,16 +3,22 @@
 
 #include <fcntl.h>
 #include <hdf5.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <climits>
 #include <cstdint>
+#include <functional>
 #include <new>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -271,6 +277,8 @@ struct Part {
   hid_t xfer = H5P_DEFAULT;                        // collective transfers (parallel)
   std::vector<hsize_t> blob_sizes;                 // every checkpoint blob of the file, in order
   std::vector<const unsigned char*> blob_data;     // its bytes where this process writes it, else null
+  std::vector<std::uint32_t> blob_crc;             // crc32 of every blob, in order
+  std::vector<std::pair<std::string, std::uint64_t>> digest;  // of what a resume takes (resume_digest)
 #if CHAINSIM_ENABLE_MPI
   const Blocks* blocks = nullptr;                  // where the rows are written (parallel)
 #endif
@@ -380,6 +388,32 @@ void write_scalar_attribute(hid_t loc, const char* name, hid_t file_type, hid_t 
   check(H5Awrite(attr, mem_type, &value), std::string("cannot write attribute ") + name);
 }
 
+// A 1-D attribute of n values (a null dataspace when n = 0).
+void write_array_attribute(hid_t loc, const char* name, hid_t file_type, hid_t mem_type, hsize_t n, const void* data) {
+  Handle space = space_handle(n ? H5Screate_simple(1, &n, nullptr) : H5Screate(H5S_NULL), "cannot create dataspace");
+  Handle attr = attribute_handle(H5Acreate2(loc, name, file_type, space, H5P_DEFAULT, H5P_DEFAULT),
+                                 std::string("cannot create attribute ") + name);
+  if (n) check(H5Awrite(attr, mem_type, data), std::string("cannot write attribute ") + name);
+}
+
+// The checksums of a checkpoint (see resume_digest). The item names are fixed-length strings:
+// nothing a reader checks against lives in the global heap.
+void write_checksums(hid_t g, const Part& part) {
+  std::size_t width = 1;
+  for (const auto& [name, sum] : part.digest) width = std::max(width, name.size() + 1);
+  std::vector<char> names(part.digest.size() * width, '\0');
+  std::vector<std::uint64_t> sums;
+  for (std::size_t i = 0; i < part.digest.size(); ++i) {
+    std::memcpy(names.data() + i * width, part.digest[i].first.data(), part.digest[i].first.size());
+    sums.push_back(part.digest[i].second);
+  }
+  Handle type = type_handle(H5Tcopy(H5T_C_S1), "cannot create string type");
+  check(H5Tset_size(type, width), "cannot create string type");
+  write_array_attribute(g, "checksummed", type, type, part.digest.size(), names.data());
+  write_array_attribute(g, "checksums", H5T_STD_U64LE, H5T_NATIVE_UINT64, sums.size(), sums.data());
+  write_array_attribute(g, "blob_crc32", H5T_STD_U32LE, H5T_NATIVE_UINT32, part.blob_crc.size(), part.blob_crc.data());
+}
+
 Handle create_group(hid_t loc, const char* name) {
   Handle gcpl = plist_handle(H5Pcreate(H5P_GROUP_CREATE), "cannot create group properties");
   check(H5Pset_obj_track_times(gcpl, false), "cannot set group properties");
@@ -463,11 +497,98 @@ std::vector<unsigned char> file_image(hid_t file) {
   return bytes;
 }
 
+// ---------------------------------------------------------------------------------------------
+// Checkpoint checksums. A resume takes the device state (the blobs) and everything else of the
+// file as the run's results so far, so all of it is checksummed, as attributes of /checkpoint
+// only (complete files keep their bytes): `blob_crc32` (crc32 of each blob) and, per item below,
+// `checksummed` (its name) and `checksums` (its digest). An item's digest is the sum mod 2^64 of
+// the hashes of its rows, each hash including the row's file index: a rank holding some rows
+// adds its part, and MPI_Allreduce gives the serial writer's value.
+
+std::uint32_t crc_of(const void* p, std::size_t n) {
+  return n ? std::uint32_t(crc32_z(0, static_cast<const Bytef*>(p), n)) : 0;  // crc32(0, NULL, 0) = 0 too
+}
+
+// crc32 and adler32 (zlib) of (row, bytes): 64 bits, and any single flipped bit changes the crc.
+std::uint64_t row_hash(std::uint64_t row, const void* p, std::size_t n) {
+  unsigned char index[8];
+  std::memcpy(index, &row, sizeof index);
+  uLong crc = crc32_z(0, index, sizeof index), adler = adler32_z(1, index, sizeof index);
+  if (n > 0) crc = crc32_z(crc, static_cast<const Bytef*>(p), n), adler = adler32_z(adler, static_cast<const Bytef*>(p), n);
+  return (std::uint64_t(crc & 0xffffffffu) << 32) | (adler & 0xffffffffu);
+}
+
+// The items; `rows`: the file row of each of r's members (null: row j is member j); `lead`: this
+// process adds the items that are not per member; `blob_names`: every blob name of the file.
+std::vector<std::pair<std::string, std::uint64_t>> resume_digest(const RunResults& r, const std::vector<std::size_t>* rows,
+                                                                 bool lead, const std::vector<std::string>& blob_names) {
+  std::vector<std::pair<std::string, std::uint64_t>> d;
+  const std::size_t m = r.member_count();
+  auto row_of = [&](std::size_t j) -> std::uint64_t { return rows ? (*rows)[j] : j; };
+  auto whole = [&](const char* name, const void* p, std::size_t n) { d.emplace_back(name, lead ? row_hash(0, p, n) : 0); };
+  auto per_member = [&](const char* name, std::size_t bytes_per_row, auto row_data) {
+    std::uint64_t sum = 0;
+    for (std::size_t j = 0; j < m; ++j) sum += row_hash(row_of(j), row_data(j), bytes_per_row);
+    d.emplace_back(name, sum);
+  };
+  auto vec = [&](const char* name, const auto& v) {
+    if (v.size() != m) throw Failure(std::string("inconsistent results: ") + name + " is not one per member");
+    per_member(name, sizeof v[0], [&](std::size_t j) { return &v[j]; });
+  };
+  auto strings = [&](const char* name, const std::vector<std::string>& v) {
+    std::uint64_t sum = 0;
+    for (std::size_t j = 0; j < m; ++j) sum += row_hash(row_of(j), v[j].data(), v[j].size());
+    d.emplace_back(name, sum);
+  };
+  auto table = [&](const char* name, bool present, const Table& t) {
+    if (!present) return (void)d.emplace_back(name, 0);
+    per_member(name, t.cols * sizeof(double), [&](std::size_t j) { return t.row(j); });
+  };
+  whole("scene", r.scene_text.data(), r.scene_text.size());
+  const MemberTable& mt = r.members;
+  vec("/members/v_i", mt.v_i), vec("/members/p", mt.p), vec("/members/eta", mt.eta), vec("/members/dt", mt.dt);
+  vec("/members/gravity", mt.gravity), vec("/members/mass", mt.mass), vec("/members/diameter", mt.diameter);
+  vec("/members/grains", mt.grains);
+  strings("/members/method", mt.method), strings("/members/precision", mt.precision), strings("/members/law", mt.law);
+  table("/peaks/value", r.has_peaks, r.peak_value), table("/peaks/time", r.has_peaks, r.peak_time);
+  table("/pulse/max_compression", r.has_pulse, r.max_compression);
+  table("/pulse/displacement", r.has_pulse, r.pulse_displacement);
+  table("/energy/time", r.has_energy, r.energy_time), table("/energy/total", r.has_energy, r.energy_total);
+  table("/energy/drift", r.has_energy, r.energy_drift);
+  table("/front/time", r.has_front, r.front_time), table("/front/grain", r.has_front, r.front_grain);
+  table("/front/window", r.has_front, r.window_grains);
+  const std::size_t k = r.snapshot_request.size();
+  whole("/snapshots/requested", r.snapshot_request.data(), k * sizeof(double));
+  table("/snapshots/time", k > 0, r.snapshot_time);
+  const std::size_t block = m > 0 && k > 0 ? r.snapshot_velocity.size() / m : 0;  // one member's K x N values
+  per_member("/snapshots/velocity", block * sizeof(double), [&](std::size_t j) { return r.snapshot_velocity.data() + j * block; });
+  per_member("/snapshots/displacement", block * sizeof(double),
+             [&](std::size_t j) { return r.snapshot_displacement.data() + j * block; });
+  vec("/status/code", r.status_code), vec("/status/step", r.status_step), vec("/status/time", r.status_time);
+  strings("/status/message", r.status_message);
+  const Checkpoint& c = r.checkpoint;
+  vec("/checkpoint/energy0", c.energy0), vec("/checkpoint/stopped", c.stopped);
+  std::uint64_t names = 0;
+  for (std::size_t b = 0; b < blob_names.size(); ++b) names += row_hash(b, blob_names[b].data(), blob_names[b].size());
+  d.emplace_back("/checkpoint/blob_names", lead ? names : 0);
+  // The run loop's own numbers: where it continues, its totals so far, and that it is unfinished.
+  const std::int64_t done = c.samples_done, complete = r.complete;
+  unsigned char run[32];
+  std::memcpy(run, &done, 8), std::memcpy(run + 8, &r.grain_steps, 8), std::memcpy(run + 16, &r.wall_seconds, 8);
+  std::memcpy(run + 24, &complete, 8);
+  whole("/checkpoint samples_done, grain_steps, wall_seconds, complete", run, sizeof run);
+  return d;
+}
+
 // The serial writer's Part: every row and blob of `r`.
 Part whole(const RunResults& r) {
   Part part;
   part.members = r.member_count();
-  for (const auto& b : r.checkpoint.blobs) part.blob_sizes.push_back(b.size()), part.blob_data.push_back(b.data());
+  for (const auto& b : r.checkpoint.blobs) {
+    part.blob_sizes.push_back(b.size()), part.blob_data.push_back(b.data());
+    part.blob_crc.push_back(crc_of(b.data(), b.size()));
+  }
+  if (r.checkpoint.present) part.digest = resume_digest(r, nullptr, true, r.checkpoint.blob_names);
   return part;
 }
 
@@ -553,6 +674,7 @@ void write_file(const RunResults& r, const std::string& path, const Part& part, 
     const hsize_t cm = part.parallel ? m : c.energy0.size(), sm = part.parallel ? m : c.stopped.size();
     Handle g = create_group(file, "checkpoint");
     write_scalar_attribute<std::int64_t>(g, "samples_done", H5T_STD_I64LE, H5T_NATIVE_INT64, c.samples_done);
+    write_checksums(g, part);
     write_doubles(g, "energy0", {cm}, c.energy0.data(), part, rows);
     write_dataset(g, "stopped", {sm}, H5T_STD_I32LE, H5T_NATIVE_INT, c.stopped.data(), part, rows);
     write_strings(g, "blob_names", part.blob_sizes.size(), c.blob_names, part);
@@ -748,6 +870,50 @@ bool has_group(hid_t file, const char* name) {
   return true;
 }
 
+// The values of a 1-D numeric attribute of `loc` (none for a null dataspace).
+template <class T>
+std::vector<T> read_array_attribute(hid_t loc, const char* name, hid_t mem_type) {
+  const std::string what = std::string("/checkpoint attribute ") + name;
+  Handle attr = attribute_handle(H5Aopen(loc, name, H5P_DEFAULT), "cannot open " + what);
+  Handle type = type_handle(H5Aget_type(attr), "cannot read the type of " + what);
+  if (H5Tget_class(type) != H5T_INTEGER) throw Failure(what + " is not an integer array");
+  Handle space = space_handle(H5Aget_space(attr), "cannot read the shape of " + what);
+  const hssize_t n = H5Sget_simple_extent_npoints(space);
+  if (n < 0 || H5Sget_simple_extent_ndims(space) > 1) throw Failure(what + " is not a 1-D array");
+  std::vector<T> v(static_cast<std::size_t>(n));
+  if (n > 0) check(H5Aread(attr, mem_type, v.data()), "cannot read " + what);
+  return v;
+}
+
+// A checkpoint is resumed only as it was written: every blob against its crc32, everything else a
+// resume takes against its digest. A file from before checksums is marked unchecked.
+void verify_checkpoint(hid_t g, RunResults& r) {
+  Checkpoint& c = r.checkpoint;
+  const htri_t has = H5Aexists(g, "checksums");
+  if (has < 0) fail("cannot read the /checkpoint attributes");
+  if (has == 0) {
+    c.unchecked = true;
+    return;
+  }
+  const std::string damaged = " fails its checksum: the file is damaged; rerun with --overwrite";
+  std::vector<std::string> names;
+  {
+    Handle attr = attribute_handle(H5Aopen(g, "checksummed", H5P_DEFAULT), "cannot open /checkpoint attribute checksummed");
+    names = read_string_values(attr, true, "/checkpoint attribute checksummed");
+  }
+  const auto sums = read_array_attribute<std::uint64_t>(g, "checksums", H5T_NATIVE_UINT64);
+  const auto crcs = read_array_attribute<std::uint32_t>(g, "blob_crc32", H5T_NATIVE_UINT32);
+  if (names.size() != sums.size()) throw Failure("the checkpoint's checksum list" + damaged);
+  if (crcs.size() != c.blobs.size()) throw Failure("the checkpoint's blob checksums" + damaged);
+  for (const auto& [name, sum] : resume_digest(r, nullptr, true, c.blob_names)) {
+    const auto at = std::find(names.begin(), names.end(), name);
+    if (at == names.end()) throw Failure("the checkpoint has no checksum of " + name + ": the file is damaged; rerun with --overwrite");
+    if (sums[std::size_t(at - names.begin())] != sum) throw Failure("checkpoint data " + name + damaged);
+  }
+  for (std::size_t b = 0; b < c.blobs.size(); ++b)
+    if (crc_of(c.blobs[b].data(), c.blobs[b].size()) != crcs[b]) throw Failure("checkpoint blob " + c.blob_names[b] + damaged);
+}
+
 // Plain file checks first, so the common mistakes get plain messages.
 void check_readable(const std::string& path) {
   struct stat st {};
@@ -866,6 +1032,7 @@ RunResults read_file(const std::string& path) {
     c.blob_names = read_strings(file, "/checkpoint/blob_names", blob_count);
     for (std::size_t b = 0; b < c.blob_names.size(); ++b)
       c.blobs.push_back(read_array<unsigned char>(file, "/checkpoint/blobs/" + std::to_string(b), 1, H5T_NATIVE_UCHAR).data);
+    verify_checkpoint(g, r);
   }
   return r;
 }
@@ -1176,7 +1343,8 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
     strings = collect(mine, false);
     if (r.checkpoint.present)
       for (std::size_t b = 0; b < r.checkpoint.blobs.size(); ++b)
-        put(blobs, r.checkpoint.blob_names[b]), put(blobs, r.checkpoint.blobs[b].size());
+        put(blobs, r.checkpoint.blob_names[b]), put(blobs, r.checkpoint.blobs[b].size()),
+            put(blobs, crc_of(r.checkpoint.blobs[b].data(), r.checkpoint.blobs[b].size()));
     blob_lists = collect(blobs, true);
   })));
 
@@ -1192,13 +1360,16 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
       for (Unpacker u{blob_lists[std::size_t(q)]}; !u.done();) {
         blob_names.push_back(u.str());
         part.blob_sizes.push_back(u.u64());
+        part.blob_crc.push_back(std::uint32_t(u.u64()));
         part.blob_data.push_back(nullptr);
       }
     std::size_t first = 0;  // this rank's first blob in the file
     for (int q = 0; q < me; ++q)
-      for (Unpacker u{blob_lists[std::size_t(q)]}; !u.done(); u.str(), u.u64()) ++first;
+      for (Unpacker u{blob_lists[std::size_t(q)]}; !u.done(); u.str(), u.u64(), u.u64()) ++first;
     for (std::size_t b = 0; b < r.checkpoint.blobs.size() && r.checkpoint.present; ++b)
       part.blob_data[first + b] = r.checkpoint.blobs[b].data();
+    // This rank's share of the checksums: its rows, and rank 0 what is not per member.
+    if (r.checkpoint.present) part.digest = resume_digest(r, &share.rows, me == 0, blob_names);
     if (me != 0) return;
     for (auto& c : columns) c.resize(share.members);
     for (const std::string& from : strings)
@@ -1212,6 +1383,14 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
     if (fd < 0) throw Failure(std::string("cannot create file: ") + std::strerror(errno));
     ::close(fd);
   })));
+
+  // The checksums of the whole file, on every rank (the items are in the same order on all).
+  if (!part.digest.empty()) {
+    std::vector<std::uint64_t> sums;
+    for (const auto& item : part.digest) sums.push_back(item.second);
+    MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+    for (std::size_t i = 0; i < sums.size(); ++i) part.digest[i].second = sums[i];
+  }
 
   // 2. Every rank writes its part; a failure here may leave other ranks inside a collective call,
   // so it ends the job (the file removed first; see g_collective_write).
@@ -1254,17 +1433,275 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
 }
 #endif
 
-RunResults read_results(const std::string& path) {
-  QuietErrors quiet;
-  try {
-    return read_file(path);
-  } catch (const Failure& e) {
-    throw FileError(path + ": " + e.what());
-  } catch (const std::bad_alloc&) {
-    throw FileError(path + ": out of memory (corrupt dataset sizes?)");
-  } catch (const std::length_error&) {
-    throw FileError(path + ": dataset too large (corrupt dataset sizes?)");
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Reading in a child process. libhdf5 trusts a file's metadata: a few flipped bytes can make it
+// read through wild pointers (H5HG_read on a damaged global heap, for one) and crash the process,
+// which no check before the read can rule out. So the child reads, and the parent gets the
+// results as bytes through a pipe (the same binary on both ends: host byte order) or one error.
+
+// Every field of RunResults, for the payload both ways; a new field must be added here.
+template <class R, class F>
+void each_field(R& r, F&& f) {
+  auto& m = r.members;
+  f(m.v_i), f(m.p), f(m.eta), f(m.dt), f(m.gravity), f(m.mass), f(m.diameter), f(m.grains), f(m.method);
+  f(m.precision), f(m.law);
+  f(r.has_peaks), f(r.peak_value), f(r.peak_time), f(r.has_pulse), f(r.max_compression), f(r.pulse_displacement);
+  f(r.has_energy), f(r.energy_time), f(r.energy_total), f(r.energy_drift);
+  f(r.has_front), f(r.front_time), f(r.front_grain), f(r.window_grains);
+  f(r.snapshot_request), f(r.snapshot_time), f(r.snapshot_velocity), f(r.snapshot_displacement);
+  f(r.status_code), f(r.status_step), f(r.status_time), f(r.status_message);
+  auto& c = r.checkpoint;
+  f(c.present), f(c.samples_done), f(c.energy0), f(c.stopped), f(c.blob_names), f(c.blobs), f(c.unchecked);
+  f(r.chainsim_version), f(r.git_revision), f(r.kokkos_version), f(r.backend), f(r.scene_text);
+  f(r.complete), f(r.wall_seconds), f(r.grain_steps);
+}
+
+// Buffered ends of the pipe: the payload streams through (a large file's tables are not copied
+// into one buffer first, which made the read of a 130 MB file take twice as long).
+struct PipeOut {
+  int fd;
+  bool ok = true;
+  std::vector<char> buf = std::vector<char>(std::size_t(1) << 16);  // larger pieces bypass it
+  std::size_t used = 0;
+  void raw(const char* p, std::size_t n) {
+    while (ok && n > 0) {
+      const ssize_t w = ::write(fd, p, n);
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) ok = false;
+      else p += w, n -= std::size_t(w);
+    }
   }
+  void flush() { raw(buf.data(), used), used = 0; }
+  void bytes(const void* p, std::size_t n) {
+    if (used + n > buf.size()) flush();
+    if (n >= buf.size()) return raw(static_cast<const char*>(p), n);
+    std::memcpy(buf.data() + used, p, n), used += n;
+  }
+};
+
+struct Truncated {};
+
+struct PipeIn {
+  int fd;
+  std::vector<char> buf = std::vector<char>(std::size_t(1) << 16);  // larger pieces bypass it
+  std::size_t at = 0, end = 0;
+  // Up to n bytes straight from the pipe; 0 at its end.
+  std::size_t raw(char* p, std::size_t n) {
+    for (;;) {
+      const ssize_t r = ::read(fd, p, n);
+      if (r < 0 && errno == EINTR) continue;
+      return r > 0 ? std::size_t(r) : 0;
+    }
+  }
+  void bytes(void* out, std::size_t n) {
+    char* p = static_cast<char*>(out);
+    const std::size_t have = std::min(n, end - at);
+    std::memcpy(p, buf.data() + at, have), at += have, p += have, n -= have;
+    while (n >= buf.size()) {  // large: no detour through the buffer
+      const std::size_t r = raw(p, n);
+      if (r == 0) throw Truncated{};
+      p += r, n -= r;
+    }
+    while (n > 0) {
+      at = 0, end = raw(buf.data(), buf.size());
+      if (end == 0) throw Truncated{};
+      const std::size_t k = std::min(n, end);
+      std::memcpy(p, buf.data(), k), at = k, p += k, n -= k;
+    }
+  }
+  std::string rest() {
+    std::string s(buf.data() + at, end - at);
+    for (std::size_t r; (r = raw(buf.data(), buf.size())) > 0;) s.append(buf.data(), r);
+    return s;
+  }
+};
+
+template <class Sink>
+struct Packer {
+  Sink& out;
+  template <class T>
+  void operator()(const T& x) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    out.bytes(&x, sizeof x);
+  }
+  void operator()(const std::string& s) { (*this)(std::uint64_t(s.size())), out.bytes(s.data(), s.size()); }
+  void operator()(const Table& t) { (*this)(std::uint64_t(t.rows)), (*this)(std::uint64_t(t.cols)), (*this)(t.data); }
+  template <class T>
+  void operator()(const std::vector<T>& v) {
+    (*this)(std::uint64_t(v.size()));
+    if constexpr (std::is_trivially_copyable_v<T>)
+      out.bytes(v.data(), v.size() * sizeof(T));
+    else
+      for (const T& x : v) (*this)(x);
+  }
+};
+
+// The parent's end; the sizes are the child's own (this binary's), read from an intact stream.
+template <class Source>
+struct Unpack {
+  Source& in;
+  std::size_t count() {
+    std::uint64_t n = 0;
+    in.bytes(&n, sizeof n);
+    return std::size_t(n);
+  }
+  template <class T>
+  void operator()(T& x) {
+    in.bytes(&x, sizeof x);
+  }
+  void operator()(std::string& s) {
+    s.resize(count());
+    in.bytes(s.data(), s.size());
+  }
+  void operator()(Table& t) {
+    std::uint64_t rows = 0, cols = 0;
+    in.bytes(&rows, sizeof rows), in.bytes(&cols, sizeof cols);
+    t.rows = std::size_t(rows), t.cols = std::size_t(cols);
+    (*this)(t.data);
+  }
+  template <class T>
+  void operator()(std::vector<T>& v) {
+    v.resize(count());
+    if constexpr (std::is_trivially_copyable_v<T>)
+      in.bytes(v.data(), v.size() * sizeof(T));
+    else
+      for (T& x : v) (*this)(x);
+  }
+};
+
+// The reader's CPU time limit: a damaged file can also send libhdf5 round a loop for ever (4 of
+// 500 fuzzed files at 420e20c). Far above any real read (a file reads at well over 100 MB/s; this
+// allows 10 MB/s), so only a reader that is stuck meets it.
+rlim_t cpu_seconds_for(const std::string& path) {
+  struct stat st {};
+  const double bytes = ::stat(path.c_str(), &st) == 0 ? double(st.st_size) : 0;
+  return rlim_t(2 + bytes / 1e7);
+}
+
+// `compute` runs in a forked child; `emit(PipeOut&, value)` sends its value, `absorb(PipeIn&, T&)`
+// takes it in the parent. A FileError of `compute` is rethrown here with its message.
+template <class T, class Compute, class Emit, class Absorb>
+T isolated(const std::string& path, Compute&& compute, Emit&& emit, Absorb&& absorb) {
+  int fds[2];
+  if (::pipe(fds) != 0) throw FileError(path + ": cannot create a pipe to the reader: " + std::strerror(errno));
+#ifdef F_SETPIPE_SZ
+  ::fcntl(fds[1], F_SETPIPE_SZ, 1 << 20);  // fewer round trips for a large file (Linux; best effort)
+#endif
+  const rlim_t cpu = cpu_seconds_for(path);
+  std::fflush(nullptr);  // nothing buffered is written twice
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    const int err = errno;
+    ::close(fds[0]), ::close(fds[1]);
+    throw FileError(path + ": cannot start the reader: " + std::strerror(err));
+  }
+  if (pid == 0) {  // the child: only HDF5 and the pipe; _exit, so no atexit handler or buffer of the parent's runs
+    ::close(fds[0]);
+    // libhdf5 prints some findings on a damaged file straight to stderr: the parent's one line says it.
+    const int null = ::open("/dev/null", O_WRONLY);
+    if (null >= 0) ::dup2(null, STDERR_FILENO), ::close(null);
+    // A caller's crash handler (a test framework's, say) is not for this child: a crash here is
+    // the finding, reported by the parent.
+    for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGXCPU}) std::signal(sig, SIG_DFL);
+    const rlimit no_core{0, 0}, limit{cpu, cpu + 5};
+    ::setrlimit(RLIMIT_CORE, &no_core);
+    ::setrlimit(RLIMIT_CPU, &limit);
+    PipeOut out{fds[1]};
+    std::string error;
+    try {
+      const auto value = compute();
+      out.bytes("+", 1);
+      emit(out, value);
+    } catch (const FileError& e) {
+      error = e.what();
+    } catch (const std::bad_alloc&) {
+      error = path + ": out of memory while reading";
+    } catch (...) {
+      error = path + ": the reader failed";
+    }
+    if (!error.empty()) out.bytes("-", 1), out.bytes(error.data(), error.size());
+    out.flush();
+    ::close(fds[1]);  // the parent goes on while this process is torn down
+    ::_exit(out.ok ? 0 : 3);
+  }
+  ::close(fds[1]);
+  // However the parent leaves, the child is reaped (and ended first if it is still reading).
+  struct Child {
+    pid_t pid;
+    int fd;
+    bool reaped = false;
+    int status = 0;
+    int wait() {
+      ::close(fd), fd = -1;
+      while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+      }
+      reaped = true;
+      return status;
+    }
+    ~Child() {
+      if (reaped) return;
+      ::kill(pid, SIGKILL);
+      wait();
+    }
+  } child{pid, fds[0]};
+  PipeIn in{fds[0]};
+  T value{};
+  char tag = 0;
+  bool truncated = false;
+  std::string error;
+  try {
+    in.bytes(&tag, 1);
+    if (tag == '+') absorb(in, value);
+    if (tag == '-') error = in.rest();
+  } catch (const Truncated&) {
+    truncated = true;
+  }
+  const int status = child.wait();
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    throw FileError(path + (sig == SIGXCPU ? ": corrupt file (the HDF5 library was stuck reading it)"
+                            : sig == SIGKILL ? ": the reader was killed (out of memory reading a corrupt file?)"
+                                             : ": corrupt file (the HDF5 library crashed reading it)"));
+  }
+  if (truncated || !WIFEXITED(status) || WEXITSTATUS(status) != 0 || (tag != '+' && tag != '-'))
+    throw FileError(path + ": the reader failed");
+  if (tag == '-') throw FileError(error);
+  return value;
+}
+
+}  // namespace
+
+std::string read_isolated(const std::string& path, const std::function<std::string()>& work) {
+  return isolated<std::string>(
+      path, work, [](PipeOut& out, const std::string& s) { out.bytes(s.data(), s.size()); },
+      [](PipeIn& in, std::string& s) { s = in.rest(); });
+}
+
+RunResults read_results(const std::string& path) {
+  auto read = [&path] {
+    QuietErrors quiet;
+    try {
+      return read_file(path);
+    } catch (const Failure& e) {
+      throw FileError(path + ": " + e.what());
+    } catch (const std::bad_alloc&) {
+      throw FileError(path + ": out of memory (corrupt dataset sizes?)");
+    } catch (const std::length_error&) {
+      throw FileError(path + ": dataset too large (corrupt dataset sizes?)");
+    }
+  };
+  return isolated<RunResults>(
+      path, read,
+      [](PipeOut& out, const RunResults& r) {
+        Packer<PipeOut> p{out};
+        each_field(r, p);
+      },
+      [](PipeIn& in, RunResults& r) {
+        Unpack<PipeIn> u{in};
+        each_field(r, u);
+      });
 }
 
 }  // namespace chainsim

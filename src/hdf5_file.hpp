@@ -24,6 +24,10 @@
 //   /status/step                                    int64  [M]
 //   /status/time                                    double [M]
 //   /status/message                                 variable-length UTF-8 strings [M]
+//   /checkpoint                                     only in files of unfinished runs:
+//     samples_done (attribute), energy0 [M], stopped [M], blob_names [B], blobs/0..B-1 (uint8)
+//     checksums of what a resume takes, as attributes: blob_crc32 (uint32 [B], zlib's crc32 of
+//     each blob), checksummed (fixed-length strings: the items) and checksums (uint64, one each)
 //
 // NaN marks "no value". 2-D and 3-D datasets are chunked by member (one row, or one member's K x N
 // block; small rows are grouped to about 64 KiB, large ones capped at 1 MiB) and compressed with
@@ -31,6 +35,7 @@
 // read, the has_* flags are set from which groups exist; nothing else is optional.
 #pragma once
 
+#include <functional>
 #include <iosfwd>
 #include <stdexcept>
 #include <string>
@@ -80,8 +85,17 @@ void write_results_collective(const RunResults& local, const FileShare& share, c
                               const std::string& staging);
 
 // Reads a file written by write_results or write_results_partial. A missing, unreadable, non-HDF5,
-// truncated or corrupt file, or one without the layout above, throws FileError.
+// truncated or corrupt file, or one without the layout above, throws FileError; so does a
+// checkpoint whose checksums fail ("PATH: checkpoint blob batch0/r0 fails its checksum: ..."); one
+// written before checksums reads with checkpoint.unchecked set. The HDF5 reading happens in a
+// child process (read_isolated): a file that crashes libhdf5 throws FileError too.
 RunResults read_results(const std::string& path);
+
+// Runs `work` in a forked child process and returns what it returns. For work that makes libhdf5
+// read `path`, which a damaged file can make crash or spin: a signal in the child (a CPU limit far
+// above any real read ends a stuck one) becomes FileError "PATH: corrupt file (...)"; a FileError
+// thrown by `work` is rethrown here with its message. The child must not touch MPI or Kokkos.
+std::string read_isolated(const std::string& path, const std::function<std::string()>& work);
 
 // A compact summary: provenance, members (one table row each) and the observers present.
 void print_info(const RunResults& r, std::ostream& os);

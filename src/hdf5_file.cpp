@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstring>
 #include <climits>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <new>
@@ -928,6 +929,23 @@ void check_readable(const std::string& path) {
   ::close(fd);
 }
 
+// What the readers of a results file index by: a member's grain count within the per-grain
+// tables (other damaged numbers give wrong numbers, not wrong memory). A flipped byte that leaves the
+// layout whole can still make /members/grains 24876 in a 300-column table (`analyze` then read
+// past its rows: SIGSEGV, found by the corrupt-file test).
+void check_values(const RunResults& r) {
+  const std::size_t n = r.has_peaks ? r.peak_value.cols : r.has_pulse ? r.max_compression.cols : 0;
+  const std::size_t k = r.snapshot_request.size(), m = r.member_count();
+  const std::size_t snap_n = m * k > 0 ? r.snapshot_velocity.size() / (m * k) : 0;
+  const MemberTable& mt = r.members;
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::int64_t g = mt.grains[j];
+    if (g < 2 || (n > 0 && std::size_t(g) > n) || (snap_n > 0 && std::size_t(g) > snap_n))
+      throw Failure("damaged values: /members/grains[" + std::to_string(j) + "] = " + std::to_string(g) +
+                    " does not fit the per-grain tables");
+  }
+}
+
 RunResults read_file(const std::string& path) {
   check_readable(path);
   Handle fapl = file_access_plist();
@@ -1034,6 +1052,7 @@ RunResults read_file(const std::string& path) {
       c.blobs.push_back(read_array<unsigned char>(file, "/checkpoint/blobs/" + std::to_string(b), 1, H5T_NATIVE_UCHAR).data);
     verify_checkpoint(g, r);
   }
+  check_values(r);
   return r;
 }
 

@@ -134,6 +134,7 @@ RunResults share_of(const RunResults& from, const std::vector<int>& mine, int me
       }
   Checkpoint& c = s.checkpoint;
   c.present = true;
+  c.unchecked = fc.unchecked;  // a checkpoint without checksums is refused under MPI too
   c.samples_done = fc.samples_done;
   for (int m : mine) c.energy0.push_back(fc.energy0[m]), c.stopped.push_back(fc.stopped[m]);
   const std::string prefix = fmt::format("rank{}/", me);

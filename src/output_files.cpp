@@ -107,7 +107,7 @@ int take_lock(const std::string& lock, const std::string& what) {
     }
     ::close(fd);  // the name now belongs to a newer lock file: take that one
   }
-  refuse(fmt::format("cannot take the lock {}: it keeps being replaced", printable(lock)));
+  throw OutputRefused(what + ": " + fmt::format("cannot take the lock {}: it keeps being replaced", printable(lock)));
 }
 
 // Progress of a checkpoint: the steps its members have done (a mid-sample checkpoint counts).

@@ -3,7 +3,7 @@
 # --quick` on the GPU, then the GPU model and the grain-steps/s figures, printed last.
 #
 # Nothing is compiled on the device machine (it has nvcc, but not chainsim's HDF5, fmt, CLI11,
-# toml11 and Catch2 development files, and no registry to fetch them). The CUDA build is made
+# toml++ and Catch2 development files, and no registry to fetch them). The CUDA build is made
 # here and carried as one bundle: build/cuda's executables and CTest files (tests discovered
 # at build time), plus the shared libraries they load (HDF5 and its dependencies, libfmt,
 # libcudart). Kokkos is linked statically, so its prefix (~/.cache/chainsim/kokkos-cuda) is not

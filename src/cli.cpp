@@ -77,8 +77,14 @@ int say(const std::string& what, int status) {
   else std::cerr << "chainsim: error: " << what << "\n";
   return status;
 }
+// Under mpirun the ranks then meet before they exit: a rank that exited first (non-zero) would
+// have mpirun kill rank 0 before its line is out. An error only some ranks have (they would
+// never meet) ends the job after a few seconds instead of hanging.
 int say_agreed(const std::string& what, int status) {
-  if (g_rank == 0) std::cerr << "chainsim: error: " << what << "\n";
+  if (g_rank == 0) std::cerr << "chainsim: error: " << what << "\n" << std::flush;
+#if CHAINSIM_ENABLE_MPI
+  if (g_ranks > 1 && !mpi::barrier_within(5.0)) mpi::abort(status);
+#endif
   return status;
 }
 
@@ -362,6 +368,10 @@ int cli_main(int argc, char** argv) {
     return 2;
   }
 
+#if CHAINSIM_ENABLE_MPI
+  // Before Kokkos, finalised after it, and alive while an error is said (say_agreed).
+  std::optional<mpi::Session> mpi_session;
+#endif
   try {
     if (*info) {
       print_info(read_results(file), std::cout);
@@ -369,7 +379,6 @@ int cli_main(int argc, char** argv) {
     }
     if (!getenv("OMP_PROC_BIND")) setenv("OMP_PROC_BIND", "false", 0);  // quiets Kokkos' warning
 #if CHAINSIM_ENABLE_MPI
-    std::optional<mpi::Session> mpi_session;  // before Kokkos, finalised after it
     if (*run) mpi_session.emplace(argc, argv), g_rank = mpi::rank(), g_ranks = mpi::size();
 #endif
     Kokkos::ScopeGuard kokkos(argc, argv);

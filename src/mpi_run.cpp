@@ -10,6 +10,7 @@
 #include <cstring>
 #include <deque>
 #include <numeric>
+#include <thread>
 #include <utility>
 #include <stdexcept>
 
@@ -181,6 +182,18 @@ std::string first_error(const std::string& mine) {
   std::string msg = me == first ? mine.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
   MPI_Bcast(msg.data(), len, MPI_CHAR, first, MPI_COMM_WORLD);
   return msg;
+}
+
+bool barrier_within(double seconds) {
+  MPI_Request request = MPI_REQUEST_NULL;
+  MPI_Ibarrier(MPI_COMM_WORLD, &request);
+  const auto start = std::chrono::steady_clock::now();
+  for (int done = 0;;) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) return true;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > seconds) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
 }
 
 bool all_ok(bool local_ok) {

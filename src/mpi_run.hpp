@@ -49,6 +49,9 @@ Scene subset(const Scene& scene, const std::vector<int>& members);
 // The error of the lowest rank that has one (empty: none has), on every rank.
 std::string first_error(const std::string& mine);
 
+// MPI_Barrier that gives up after `seconds` (false): for ranks that may not all get there.
+bool barrier_within(double seconds);
+
 // True on every rank when `local_ok` is true on every rank (MPI_Allreduce, logical and).
 bool all_ok(bool local_ok);
 

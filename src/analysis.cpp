@@ -725,14 +725,11 @@ hid_t copy_without_analysis(const Writer& w, hid_t src) {
   };
   hid_t to = dst;
   w.check(H5Aiterate2(src, H5_INDEX_NAME, H5_ITER_INC, nullptr, copy_attribute, &to), "cannot copy the root attributes");
-  struct Objects {
-    hid_t dst;
-  } objects{dst};
-  auto copy_object = [](hid_t loc, const char* name, const H5L_info_t*, void* data) -> herr_t {
+  auto copy_object = [](hid_t loc, const char* name, const H5L_info_t*, void* to) -> herr_t {
     if (std::string(name) == "analysis") return 0;
-    return H5Ocopy(loc, name, static_cast<Objects*>(data)->dst, name, H5P_DEFAULT, H5P_DEFAULT) < 0 ? -1 : 0;
+    return H5Ocopy(loc, name, *static_cast<hid_t*>(to), name, H5P_DEFAULT, H5P_DEFAULT) < 0 ? -1 : 0;
   };
-  w.check(H5Literate(src, H5_INDEX_NAME, H5_ITER_INC, nullptr, copy_object, &objects), "cannot copy the results");
+  w.check(H5Literate(src, H5_INDEX_NAME, H5_ITER_INC, nullptr, copy_object, &to), "cannot copy the results");
   closer.id = H5I_INVALID_HID;
   return dst;
 }

@@ -152,7 +152,7 @@ std::unique_ptr<RunFiles> claim_files(const std::string& path, const std::string
   } catch (const OutputRefused& e) {
     error = e.what();
   }
-  if (ranks > 1) error = mpi::first_error(error);
+  if (ranks > 1) error = agree(error);  // only rank 0 checks: no rank suffix
   if (!error.empty()) throw OutputRefused(error);
   return files;
 }
@@ -235,9 +235,6 @@ int run_command(const std::string& scene_path, const std::string& output, const 
       fmt::print(stderr, "{}chainsim: warning: checkpoint at t = {:.6g} not written: {}; the run goes on{}\n",
                  tty && !quiet ? "\n" : "", t, e.what(),
                  last_checkpoint >= 0 ? fmt::format(" (the last one, t = {:.6g}, is kept)", last_checkpoint) : "");
-  };
-  auto checkpoint_time = [](const RunResults& r) {
-    return r.status_time.empty() ? 0.0 : *std::max_element(r.status_time.begin(), r.status_time.end());
   };
   options.checkpoint_every = scene.run.checkpoint_every;
   options.checkpoint_wall_seconds = scene.run.checkpoint_wall_seconds;

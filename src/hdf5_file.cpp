@@ -1156,18 +1156,6 @@ std::string attempt(F&& f) {
   }
 }
 
-// Collective: the error of the lowest rank that has one, on every rank; empty when none has.
-std::string agree(const std::string& error) {
-  const int me = world_rank(), n = world_size();
-  int mine = error.empty() ? n : me, first = n;
-  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
-  if (first == n) return {};
-  int len = me == first ? int(std::min<std::size_t>(error.size(), 4096)) : 0;
-  MPI_Bcast(&len, 1, MPI_INT, first, MPI_COMM_WORLD);
-  std::string msg = me == first ? error.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
-  MPI_Bcast(msg.data(), len, MPI_CHAR, first, MPI_COMM_WORLD);
-  return first == 0 ? msg : msg + " (rank " + std::to_string(first) + ")";
-}
 
 void put(std::string& b, std::uint64_t x) { b.append(reinterpret_cast<const char*>(&x), sizeof x); }
 void put(std::string& b, const std::string& s) {
@@ -1297,47 +1285,68 @@ void write_strings_serially(const std::string& path, const std::vector<std::pair
 
 }  // namespace
 
-void write_results_partial(const RunResults& r, const std::string& partial_path) {
-  QuietErrors quiet;
+#if CHAINSIM_ENABLE_MPI
+std::string agree(const std::string& error) {
+  const int me = world_rank(), n = world_size();
+  int mine = error.empty() ? n : me, first = n;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  if (first == n) return {};
+  int len = me == first ? int(std::min<std::size_t>(error.size(), 4096)) : 0;
+  MPI_Bcast(&len, 1, MPI_INT, first, MPI_COMM_WORLD);
+  std::string msg = me == first ? error.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
+  MPI_Bcast(msg.data(), len, MPI_CHAR, first, MPI_COMM_WORLD);
+  return first == 0 ? msg : msg + " (rank " + std::to_string(first) + ")";
+}
+#endif
+
+namespace {
+
+// `bytes` at `path`, flushed; on failure nothing of this call's is left there.
+void write_whole(const std::string& path, const std::vector<unsigned char>& bytes) {
   bool created = false;  // only a file this call created is removed on failure
   try {
-    validate(r);
-    write_bytes(partial_path, serial_image(r, partial_path), created);
+    write_bytes(path, bytes, created);
   } catch (const Failure& e) {
-    if (created) std::remove(partial_path.c_str());
-    throw FileError(partial_path + ": " + e.what());
-  } catch (const std::bad_alloc&) {
-    if (created) std::remove(partial_path.c_str());
-    throw FileError(partial_path + ": out of memory while writing");
+    if (created) std::remove(path.c_str());
+    throw FileError(path + ": " + e.what());
   }
 }
 
-void write_results(const RunResults& r, const std::string& path, const std::string& staging) {
-  write_results_partial(r, staging);
+void move_into_place(const std::string& staging, const std::string& path) {
   if (std::rename(staging.c_str(), path.c_str()) != 0) {
     const int err = errno;
     std::remove(staging.c_str());
     throw FileError(path + ": cannot rename " + staging + " to it: " + std::strerror(err));
   }
   sync_directory_of(path);
+}
+
+}  // namespace
+
+void write_results_partial(const RunResults& r, const std::string& partial_path) {
+  QuietErrors quiet;
+  std::vector<unsigned char> image;
+  try {
+    validate(r);
+    image = serial_image(r, partial_path);
+  } catch (const Failure& e) {
+    throw FileError(partial_path + ": " + e.what());
+  } catch (const std::bad_alloc&) {
+    throw FileError(partial_path + ": out of memory while writing");
+  }
+  write_whole(partial_path, image);
+}
+
+void write_results(const RunResults& r, const std::string& path, const std::string& staging) {
+  write_results_partial(r, staging);
+  move_into_place(staging, path);
 }
 
 void write_results(const RunResults& r, const std::string& path) { write_results(r, path, path + ".tmp"); }
 
 void replace_file(const std::string& path, const std::string& staging, const std::vector<unsigned char>& bytes) {
-  bool created = false;
-  try {
-    write_bytes(staging, bytes, created);
-  } catch (const Failure& e) {
-    if (created) std::remove(staging.c_str());
-    throw FileError(staging + ": " + e.what());
-  }
-  if (std::rename(staging.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    std::remove(staging.c_str());
-    throw FileError(path + ": cannot rename " + staging + " to it: " + std::strerror(err));
-  }
-  sync_directory_of(path);
+  write_whole(staging, bytes);
+  move_into_place(staging, path);
 }
 
 #if CHAINSIM_ENABLE_MPI

@@ -41,6 +41,7 @@
 #include <string>
 #include <vector>
 
+#include "chainsim_config.hpp"
 #include "results.hpp"
 
 namespace chainsim {
@@ -83,6 +84,12 @@ struct FileShare {
 // call, where the other ranks could wait forever, removes `staging` and aborts the job (MPI_Abort).
 void write_results_collective(const RunResults& local, const FileShare& share, const std::string& path,
                               const std::string& staging);
+
+#if CHAINSIM_ENABLE_MPI
+// Collective over MPI_COMM_WORLD: the error of the lowest rank that has one (with "(rank N)"
+// where that is not rank 0), on every rank; empty when no rank has one.
+std::string agree(const std::string& error);
+#endif
 
 // Reads a file written by write_results or write_results_partial. A missing, unreadable, non-HDF5,
 // truncated or corrupt file, or one without the layout above, throws FileError; so does a

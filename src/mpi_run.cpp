@@ -172,18 +172,6 @@ void abort(int code) {
   std::abort();
 }
 
-std::string first_error(const std::string& mine) {
-  const int me = rank(), n = size();
-  int mine_rank = mine.empty() ? n : me, first = n;
-  MPI_Allreduce(&mine_rank, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
-  if (first == n) return {};
-  int len = me == first ? int(std::min<std::size_t>(mine.size(), 4096)) : 0;
-  MPI_Bcast(&len, 1, MPI_INT, first, MPI_COMM_WORLD);
-  std::string msg = me == first ? mine.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
-  MPI_Bcast(msg.data(), len, MPI_CHAR, first, MPI_COMM_WORLD);
-  return msg;
-}
-
 bool barrier_within(double seconds) {
   MPI_Request request = MPI_REQUEST_NULL;
   MPI_Ibarrier(MPI_COMM_WORLD, &request);

@@ -46,9 +46,6 @@ std::vector<std::vector<int>> partition(const Scene& scene, int ranks);
 // The scene restricted to `members` (global indices), text and run settings unchanged.
 Scene subset(const Scene& scene, const std::vector<int>& members);
 
-// The error of the lowest rank that has one (empty: none has), on every rank.
-std::string first_error(const std::string& mine);
-
 // MPI_Barrier that gives up after `seconds` (false): for ranks that may not all get there.
 bool barrier_within(double seconds);
 

@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -116,11 +117,6 @@ double progress_of(const RunResults& r) {
                          [](double a, std::int64_t b) { return a + double(b); });
 }
 
-double time_of(const RunResults& r) {
-  double t = 0;
-  for (double x : r.status_time) t = std::max(t, x);
-  return t;
-}
 
 }  // namespace
 
@@ -188,6 +184,12 @@ void FileLock::release() {
   fd_ = -1;
 }
 
+double checkpoint_time(const RunResults& r) {
+  double t = 0;
+  for (double x : r.status_time) t = std::max(t, x);
+  return t;
+}
+
 RunResults RunFiles::newest_checkpoint(std::string& which) const {
   struct Found {
     const std::string* name;
@@ -216,10 +218,10 @@ RunResults RunFiles::newest_checkpoint(std::string& which) const {
   std::size_t best = 0;  // ties go to PATH, the first
   for (std::size_t k = 1; k < found.size(); ++k)
     if (progress_of(found[k].r) > progress_of(found[best].r)) best = k;
-  which = fmt::format("resuming from {} (t = {:.6g})", printable(*found[best].name), time_of(found[best].r));
+  which = fmt::format("resuming from {} (t = {:.6g})", printable(*found[best].name), checkpoint_time(found[best].r));
   if (found.size() > 1)
     which += fmt::format("; {} holds an older checkpoint (t = {:.6g})", printable(*found[1 - best].name),
-                         time_of(found[1 - best].r));
+                         checkpoint_time(found[1 - best].r));
   else if (!unreadable.empty())
     which += fmt::format("; skipped {}", unreadable);
   return std::move(found[best].r);

@@ -44,6 +44,9 @@ class FileLock {
   int fd_ = -1;
 };
 
+// The simulated time a checkpoint has reached (its furthest member).
+double checkpoint_time(const RunResults& r);
+
 class RunFiles {
  public:
   // Checks the whole output path and takes the lock: no NUL byte, PATH and its companions

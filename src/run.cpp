@@ -308,8 +308,7 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
       pacer.measured(work, std::chrono::duration<double>(clock::now() - launch_start).count());
       stop_now = options.stop_requested && options.stop_requested();
     }
-    gather_progress();
-    for (std::size_t m = 0; m < M; ++m)  // the window grows within a launch: count its mean
+    for (std::size_t m = 0; m < M; ++m)  // steps, windows: as gathered after the last launch
       grain_steps += double(steps[m] - before_steps[m]) * 0.5 * (before_windows[m] + windows[m]);
     if (more) {  // stopped mid-sample: sample s is not done
       interrupted = true;

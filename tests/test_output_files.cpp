@@ -47,18 +47,25 @@ struct Outcome {
   double seconds = 0;
 };
 
-// Runs `sh -c "PREFIX chainsim ARGS"` (PREFIX default "exec"), stderr captured; a hard timeout (SIGKILL) so that a
-// hang fails the test instead of stalling the suite.
-Outcome run(const std::string& args, const std::string& prefix = "", std::chrono::seconds limit = 120s) {
-  const fs::path err = scratch("stderr-" + std::to_string(std::random_device{}()) + ".txt");
-  const auto t0 = std::chrono::steady_clock::now();
+// Starts `sh -c "PREFIX chainsim ARGS REDIRECT"` in a process group of its own (PREFIX default
+// "exec", so the pid is chainsim's).
+pid_t start(const std::string& args, const std::string& redirect = "2>/dev/null", const std::string& prefix = "") {
   const pid_t pid = ::fork();
   if (pid == 0) {
     ::setpgid(0, 0);
-    const std::string cmd = (prefix.empty() ? "exec" : prefix) + " " + CHAINSIM_BINARY + " " + args + " 2> " + err.string() + " > /dev/null";
+    const std::string cmd = (prefix.empty() ? "exec" : prefix) + " " + CHAINSIM_BINARY + " " + args + " " + redirect;
     ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
+  return pid;
+}
+
+// Runs it to the end, stderr captured; a hard timeout (SIGKILL) so that a hang fails the test
+// instead of stalling the suite.
+Outcome run(const std::string& args, const std::string& prefix = "", std::chrono::seconds limit = 120s) {
+  const fs::path err = scratch("stderr-" + std::to_string(std::random_device{}()) + ".txt");
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = start(args, "2> " + err.string() + " > /dev/null", prefix);
   int status = 0;
   while (::waitpid(pid, &status, WNOHANG) == 0) {
     if (std::chrono::steady_clock::now() - t0 > limit) {
@@ -126,15 +133,6 @@ bool wait_for(F f, std::chrono::milliseconds limit = 60000ms) {
   return f();
 }
 
-pid_t start(const std::string& args) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::execl("/bin/sh", "sh", "-c", (std::string("exec ") + CHAINSIM_BINARY + " " + args + " 2>/dev/null").c_str(),
-            static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  return pid;
-}
 
 int finish(pid_t pid) {
   int status = 0;

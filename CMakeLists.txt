@@ -44,7 +44,7 @@ if(CHAINSIM_ENABLE_MPI AND NOT HDF5_IS_PARALLEL)
                       "Install it with: cmake/setup-deps.sh openmp mpi")
 endif()
 find_package(fmt REQUIRED)
-# toml++ (Debian libtomlplusplus-dev), used header-only by src/scene.cpp: only its headers are needed.
+# toml++ (Debian libtomlplusplus-dev), used header-only by src/model/scene.cpp: only its headers are needed.
 find_path(TOMLPLUSPLUS_INCLUDE_DIR toml++/toml.h REQUIRED)
 find_package(CLI11 REQUIRED)
 
@@ -104,15 +104,17 @@ if(CHAINSIM_NATIVE AND NOT CHAINSIM_BACKEND STREQUAL "cuda")
   target_compile_options(chainsim_flags INTERFACE -march=native -fno-math-errno)
 endif()
 
+# The library: scene -> ensemble -> kernels -> results -> HDF5 -> analysis (see README "Layout").
 add_library(chainsim_core STATIC
-  src/scene.cpp
-  src/run.cpp
-  src/batches_double.cpp
-  src/batches_float.cpp
-  src/hdf5_file.cpp
-  src/output_files.cpp
-  src/info.cpp
-  src/analysis.cpp
+  src/model/scene.cpp
+  src/ensemble/run.cpp
+  src/ensemble/footprint.cpp
+  src/ensemble/batches_double.cpp
+  src/ensemble/batches_float.cpp
+  src/io/hdf5_file.cpp
+  src/io/output_files.cpp
+  src/analysis/info.cpp
+  src/analysis/analysis.cpp
   ${CHAINSIM_REVISION_CPP}
 )
 add_dependencies(chainsim_core chainsim_revision)
@@ -125,13 +127,15 @@ target_include_directories(chainsim_core PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
 # nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); scene.cpp
 # has no device code, so nvcc_wrapper hands it to the host compiler alone.
 if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
-  set_source_files_properties(src/scene.cpp PROPERTIES COMPILE_OPTIONS --host-only)
+  set_source_files_properties(src/model/scene.cpp PROPERTIES COMPILE_OPTIONS --host-only)
 endif()
 
-add_executable(chainsim src/main.cpp src/cli.cpp src/analysis_cli.cpp src/bench_cli.cpp src/bench.cpp src/tradeoff.cpp)
+# The user binary: the subcommands.
+add_executable(chainsim src/cli/main.cpp src/cli/cli.cpp src/cli/analysis_cli.cpp src/cli/tradeoff.cpp
+                        src/bench/bench_cli.cpp src/bench/bench.cpp)
 target_link_libraries(chainsim PRIVATE chainsim_core)
 if(CHAINSIM_ENABLE_MPI)
-  target_sources(chainsim PRIVATE src/mpi_run.cpp)
+  target_sources(chainsim PRIVATE src/parallel/mpi_run.cpp)
   target_link_libraries(chainsim PRIVATE MPI::MPI_CXX)
 endif()
 if(TARGET CLI11::CLI11)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fuzzes the scene parser (tests/fuzz/fuzz_scene.cpp) with libFuzzer under ASan + UBSan. toml++ is
-# header-only (src/scene.cpp), so the sanitizers instrument the TOML parser too.
+# header-only (src/model/scene.cpp), so the sanitizers instrument the TOML parser too.
 #   cmake/fuzz.sh [seconds]     (default 60; CI runs a short pass)
 # The corpus in tests/fuzz/corpus grows as the fuzzer finds new paths; crashes land in
 # build/fuzz/ and fail this script.
@@ -9,11 +9,11 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 seconds=${1:-60}
 command -v clang++ >/dev/null || { echo "fuzz: installing clang"; apt-get install -y -qq clang libclang-rt-14-dev >/dev/null; }
 mkdir -p build/fuzz
-# NDEBUG as in the release build: toml++'s asserts are then no-ops (src/scene.cpp), as shipped;
+# NDEBUG as in the release build: toml++'s asserts are then no-ops (src/model/scene.cpp), as shipped;
 # a violated precondition that matters shows as a sanitizer report.
 flags=(-std=c++17 -O1 -g -DNDEBUG -pthread -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -Isrc)
-[ build/fuzz/fuzz_scene -nt src/scene.cpp ] && [ build/fuzz/fuzz_scene -nt tests/fuzz/fuzz_scene.cpp ] ||
-  clang++ "${flags[@]}" tests/fuzz/fuzz_scene.cpp src/scene.cpp -lfmt -o build/fuzz/fuzz_scene
+[ build/fuzz/fuzz_scene -nt src/model/scene.cpp ] && [ build/fuzz/fuzz_scene -nt tests/fuzz/fuzz_scene.cpp ] ||
+  clang++ "${flags[@]}" tests/fuzz/fuzz_scene.cpp src/model/scene.cpp -lfmt -o build/fuzz/fuzz_scene
 # Work on a copy: new inputs go to build/fuzz/corpus; the committed seeds stay small.
 rm -rf build/fuzz/corpus && cp -r tests/fuzz/corpus build/fuzz/corpus
 cd build/fuzz

@@ -15,7 +15,7 @@
 
 namespace chainsim {
 
-// Runtime tag of a member's force law, picked once on the host (see law_for_exponent).
+// Runtime tag of a member's force law, picked once on the host (src/ensemble/laws.hpp).
 enum class ForceLaw : int { Linear = 0, Hertz = 1, Quadratic = 2, FiveHalves = 3, General = 4 };
 
 namespace law {
@@ -103,26 +103,6 @@ KOKKOS_FORCEINLINE_FUNCTION void dispatch_law(ForceLaw tag, F&& f) {
     case ForceLaw::Quadratic: f(law::Quadratic{}); break;
     case ForceLaw::FiveHalves: f(law::FiveHalves{}); break;
     default: f(law::General{}); break;
-  }
-}
-
-// The fast path for an exponent, when there is one; exact comparisons on purpose.
-inline ForceLaw law_for_exponent(double p) {
-  if (p == 1.0) return ForceLaw::Linear;
-  if (p == 1.5) return ForceLaw::Hertz;
-  if (p == 2.0) return ForceLaw::Quadratic;
-  if (p == 2.5) return ForceLaw::FiveHalves;
-  return ForceLaw::General;
-}
-
-// The law's name in output files (/members/law) and benchmark tables: the kernel path taken.
-inline const char* law_name(ForceLaw law) {
-  switch (law) {
-    case ForceLaw::Linear: return "linear";
-    case ForceLaw::Hertz: return "hertz";
-    case ForceLaw::Quadratic: return "quadratic";
-    case ForceLaw::FiveHalves: return "five_halves";
-    default: return "general";
   }
 }
 

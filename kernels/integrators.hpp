@@ -9,8 +9,6 @@
 
 namespace chainsim {
 
-enum class Method : int { Gear4 = 0, Gear6 = 1, Verlet = 2 };
-
 namespace method {
 
 // The paper's "third-order" Gear predictor-corrector: 4 values, corrector for a second-order

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "run.hpp"
-#include "scene.hpp"
+#include "ensemble/run.hpp"
+#include "model/scene.hpp"
 
 namespace chainsim::test {
 

@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "analysis.hpp"
-#include "hdf5_file.hpp"
+#include "analysis/analysis.hpp"
+#include "io/hdf5_file.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;

@@ -9,9 +9,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "../kernels/force_law.hpp"
-#include "hdf5_file.hpp"
-#include "ensemble.hpp"
+#include "kernels/force_law.hpp"
+#include "io/hdf5_file.hpp"
+#include "ensemble/batch.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;
@@ -49,7 +49,7 @@ TEST_CASE("an unkicked chain under gravity stays bitwise at rest for 1e5 steps",
 }
 
 TEST_CASE("equilibrium overlaps obey Eq. 4 and the fast force laws equal the pow path", "[engine][laws]") {
-  const double mass = 1, g = 1, eta = 2.5 * 5657, p = 1.5;
+  const double mass = 1, g = 1, eta = paper::hertz_eta, p = 1.5;
   double worst = 0;
   for (int n = 1; n <= 100000; n = n * 3 + 1) {
     const double delta = equilibrium_overlap(mass, g, eta, p, n);

@@ -19,7 +19,7 @@
 #include <string>
 #include <thread>
 
-#include "hdf5_file.hpp"
+#include "io/hdf5_file.hpp"
 
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;

@@ -113,20 +113,20 @@ TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, 
   };
   add("v_i = 1e-9", [](MemberSpec& m) { m.v_i = 1e-9; });
   add("v_i = 1e3", [](MemberSpec& m) { m.v_i = 1e3; });
-  add("p = 1", [](MemberSpec& m) { m.p = 1.0, m.eta = 2 * 5657.0; });
-  add("p = 1.01", [](MemberSpec& m) { m.p = 1.01, m.eta = 2.01 * 5657.0; });
-  add("p = 3", [](MemberSpec& m) { m.p = 3.0, m.eta = 4 * 5657.0; });
+  add("p = 1", [](MemberSpec& m) { m.p = 1.0, m.eta = 2 * paper::b; });
+  add("p = 1.01", [](MemberSpec& m) { m.p = 1.01, m.eta = 2.01 * paper::b; });
+  add("p = 3", [](MemberSpec& m) { m.p = 3.0, m.eta = 4 * paper::b; });
   add("N = 2", [](MemberSpec& m) { m.grains = 2; });
   // Both modes of a 2-grain chain fully excited, p near 1: the peak-accuracy step alone let
   // Gear4 drift past the 1% stop by t = 0.7; the energy bound keeps the drift near its design
   // value, a quarter of run.max_energy_drift (measured 2.4e-3, 1.5e-3, 2.2e-3).
   const double energy_bound = 0.3 * scene.run.max_energy_drift;
-  add("N = 2, v_i = 1e-9, p = 1.01", [](MemberSpec& m) { m.grains = 2, m.v_i = 1e-9, m.p = 1.01, m.eta = 2.01 * 5657.0; },
+  add("N = 2, v_i = 1e-9, p = 1.01", [](MemberSpec& m) { m.grains = 2, m.v_i = 1e-9, m.p = 1.01, m.eta = 2.01 * paper::b; },
       energy_bound);
   add("N = 2, v_i = 1e-9, p = 1.01, gear6", [](MemberSpec& m) {
-    m.grains = 2, m.v_i = 1e-9, m.p = 1.01, m.eta = 2.01 * 5657.0, m.method = "gear6";
+    m.grains = 2, m.v_i = 1e-9, m.p = 1.01, m.eta = 2.01 * paper::b, m.method = "gear6";
   }, energy_bound);
-  add("N = 3, v_i = 1e-6, p = 0.5", [](MemberSpec& m) { m.grains = 3, m.v_i = 1e-6, m.p = 0.5, m.eta = 1.5 * 5657.0; },
+  add("N = 3, v_i = 1e-6, p = 0.5", [](MemberSpec& m) { m.grains = 3, m.v_i = 1e-6, m.p = 0.5, m.eta = 1.5 * paper::b; },
       energy_bound);
   add("N = 1e5", [](MemberSpec& m) { m.grains = 100000; });
   add("1e6 steps", [](MemberSpec& m) { m.grains = 30, m.auto_dt = false, m.dt = 1e-5; });

@@ -3,7 +3,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
-#include "ensemble.hpp"
+#include "ensemble/batch.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;

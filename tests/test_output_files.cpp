@@ -17,7 +17,7 @@
 #include <sstream>
 #include <thread>
 
-#include "hdf5_file.hpp"
+#include "io/hdf5_file.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;

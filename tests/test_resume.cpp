@@ -14,7 +14,7 @@
 #include <random>
 #include <thread>
 
-#include "hdf5_file.hpp"
+#include "io/hdf5_file.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;

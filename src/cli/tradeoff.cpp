@@ -12,11 +12,11 @@
 #include <fstream>
 #include <map>
 
-#include "analysis.hpp"
+#include "analysis/analysis.hpp"
 #include "chainsim_config.hpp"
-#include "commands.hpp"
-#include "run.hpp"
-#include "scene.hpp"
+#include "cli/commands.hpp"
+#include "ensemble/run.hpp"
+#include "model/scene.hpp"
 
 namespace chainsim {
 namespace {

@@ -1,4 +1,4 @@
-#include "cli.hpp"
+#include "cli/cli.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>
@@ -17,18 +17,18 @@
 #include <iostream>
 
 #include "chainsim_config.hpp"
-#include "commands.hpp"
-#include "ensemble.hpp"
-#include "hdf5_file.hpp"
-#include "output_files.hpp"
-#include "revision.hpp"
-#include "run.hpp"
-#include "scene.hpp"
+#include "cli/commands.hpp"
+#include "ensemble/footprint.hpp"
+#include "io/hdf5_file.hpp"
+#include "io/output_files.hpp"
+#include "common/revision.hpp"
+#include "ensemble/run.hpp"
+#include "model/scene.hpp"
 #if CHAINSIM_ENABLE_MPI
 #include <algorithm>
 #include <optional>
 
-#include "mpi_run.hpp"
+#include "parallel/mpi_run.hpp"
 #endif
 
 namespace chainsim {
@@ -109,27 +109,6 @@ long available_memory_bytes() {
     have = have < 0 ? left : std::min(have, left);
   }
   return have;
-}
-
-// Everything that grows with members, grains, samples and snapshots, at its peak (the final
-// write): the device state and observers, the host's result tables, the file built in memory
-// (at most the tables' size: HDF5's core driver), and a checkpoint's copy of the state.
-double estimated_bytes(const Scene& scene) {
-  const double M = double(scene.members.size());
-  const double K = double(scene.observe.snapshots.size());
-  const double S = double(sample_times(scene).size() + 1);
-  const ObserveSpec& o = scene.observe;
-  double n_max = 0, device = 0;
-  for (const auto& m : scene.members) {
-    n_max = std::max(n_max, double(m.grains));
-    const double real = m.precision == Precision::Float ? 4 : 8;
-    const double state = (m.grains + 1) * real * (state_values(m.method) + 1);
-    device += 2 * state + (m.grains + 1) * (16 * o.leading_peak + 8 * o.pulse) + m.grains * K * 2 * 8;
-  }
-  const double per_grain = 2 * o.leading_peak + 2 * o.pulse + 2 * K;     // tables M x N_max
-  const double per_sample = 3 * o.energy + 3 * o.front;                  // tables M x S
-  const double tables = 8 * M * (n_max * per_grain + S * per_sample + K + 64);
-  return device + 2 * tables + 2 * n_max * 8 * 4 * o.leading_peak;  // + the gathers' copies
 }
 
 // Members taking more steps than this need --force: about 3 hours of one core for 1000 grains

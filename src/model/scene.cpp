@@ -1,4 +1,4 @@
-#include "scene.hpp"
+#include "model/scene.hpp"
 
 #include <fmt/format.h>
 #include <pthread.h>
@@ -740,7 +740,7 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
       m.eta = 2.5 * material_b;
     } else if (!eta_given) {
       // V = b delta^(p+1), so f = (p + 1) b delta^p: eta = 5b/2 for Hertz (paper, after Eq. 3).
-      const double b = has_b ? m.eta : 5657.0;
+      const double b = has_b ? m.eta : paper::b;
       m.eta = (m.p + 1.0) * b;
     }
     // A key's text as written where it is one value, else this member's value.

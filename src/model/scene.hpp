@@ -15,10 +15,17 @@ struct SceneError : std::runtime_error {
 
 enum class Precision { Double, Float };
 
+// The paper's units and chain (g = 1, diameter 100, mass 1) and its Hertz constant: the potential
+// V = b delta^(5/2), so the force f = eta delta^(3/2) with eta = 5b/2 (paper, after Eq. 3).
+namespace paper {
+constexpr double b = 5657.0;
+constexpr double hertz_eta = 2.5 * b;
+}  // namespace paper
+
 // One member of the ensemble: a chain, a kick and an integrator.
 struct MemberSpec {
   int grains = 2000;
-  double diameter = 100.0, mass = 1.0, eta = 2.5 * 5657.0, p = 1.5, gravity = 1.0;
+  double diameter = 100.0, mass = 1.0, eta = paper::hertz_eta, p = 1.5, gravity = 1.0;
   double v_i = 0.0;
   std::string method = "gear4";
   Precision precision = Precision::Double;

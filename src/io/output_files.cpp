@@ -1,4 +1,4 @@
-#include "output_files.hpp"
+#include "io/output_files.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -15,7 +15,7 @@
 #include <numeric>
 #include <utility>
 
-#include "hdf5_file.hpp"
+#include "io/hdf5_file.hpp"
 
 namespace chainsim {
 namespace {

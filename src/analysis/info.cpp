@@ -9,7 +9,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "hdf5_file.hpp"
+#include "io/hdf5_file.hpp"
 
 namespace chainsim {
 

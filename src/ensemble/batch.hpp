@@ -9,9 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "../kernels/advance.hpp"
-#include "../kernels/observers.hpp"
-#include "scene.hpp"
+#include "kernels/advance.hpp"
+#include "kernels/observers.hpp"
+#include "ensemble/laws.hpp"
+#include "model/scene.hpp"
 
 namespace chainsim {
 
@@ -291,13 +292,6 @@ class BatchOf final : public Batch {
   Kokkos::View<double**, Kokkos::LayoutRight, memory_space> snap_v_, snap_d_;
 };
 
-// How many scaled derivatives r_k a method keeps per grain (its state), by scene name.
-inline int state_values(const std::string& method) {
-  if (method == method::Gear6::name) return method::Gear6::values;
-  if (method == method::Verlet::name) return method::Verlet::values;
-  return method::Gear4::values;
-}
-
 // One batch of the `chosen` members, all of precision Real and of method `method`.
 template <class ExecSpace, class Real>
 std::unique_ptr<Batch> make_batch(const std::string& method, const std::vector<MemberSpec>& all,
@@ -309,8 +303,8 @@ std::unique_ptr<Batch> make_batch(const std::string& method, const std::vector<M
   throw std::invalid_argument("make_batch: unknown method '" + method + "'");
 }
 
-// make_batch, hence every kernel, is compiled in two files only: src/batches_double.cpp and
-// src/batches_float.cpp, for each execution space of this Kokkos (the kernels are most of the
+// make_batch, hence every kernel, is compiled in two files only: src/ensemble/batches_double.cpp and
+// src/ensemble/batches_float.cpp, for each execution space of this Kokkos (the kernels are most of the
 // build's compile time, and two files share it over two cores). Elsewhere it is extern.
 #define CHAINSIM_MAKE_BATCH(Space, Real)                                                     \
   template std::unique_ptr<Batch> make_batch<Space, Real>(                                   \

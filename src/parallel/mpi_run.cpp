@@ -1,4 +1,4 @@
-#include "mpi_run.hpp"
+#include "parallel/mpi_run.hpp"
 
 #include <fmt/format.h>
 #include <mpi.h>

@@ -1,11 +1,11 @@
 // `chainsim analyze FILE.h5 [--json] [--window A:B] [--no-write]`: the power-law analysis of a run
-// (src/analysis.hpp), printed as tables or JSON and stored in the file under /analysis.
+// (src/analysis/analysis.hpp), printed as tables or JSON and stored in the file under /analysis.
 #include <iostream>
 #include <memory>
 
-#include "analysis.hpp"
-#include "commands.hpp"
-#include "hdf5_file.hpp"
+#include "analysis/analysis.hpp"
+#include "cli/commands.hpp"
+#include "io/hdf5_file.hpp"
 
 namespace chainsim {
 

@@ -1,8 +1,8 @@
 // `chainsim bench`: the command line; the measuring lives in bench.cpp.
 #include <memory>
 
-#include "bench.hpp"
-#include "commands.hpp"
+#include "bench/bench.hpp"
+#include "cli/commands.hpp"
 
 namespace chainsim {
 

@@ -1,6 +1,6 @@
 // The float-precision batches: every method's kernels for every execution space of this build
-// (declared extern in ensemble.hpp; batches_double.cpp holds the other precision).
-#include "ensemble.hpp"
+// (declared extern in batch.hpp; batches_double.cpp holds the other precision).
+#include "ensemble/batch.hpp"
 
 namespace chainsim {
 

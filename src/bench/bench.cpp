@@ -21,7 +21,7 @@
 //     log1p/expm1 that the compiler vectorises (kernels/fast_math.hpp).
 //   * fig2: runs/paper-fig2.toml through run_scene (simulation only: no HDF5 output, no
 //     analysis), active window on and off, in the group with the most OpenMP threads.
-#include "bench.hpp"
+#include "bench/bench.hpp"
 
 #include <fmt/format.h>
 #include <spawn.h>
@@ -48,10 +48,11 @@
 #include <thread>
 
 #include "chainsim_config.hpp"
-#include "ensemble.hpp"
-#include "revision.hpp"
-#include "run.hpp"
-#include "scene.hpp"
+#include "ensemble/batch.hpp"
+#include "common/revision.hpp"
+#include "io/json.hpp"
+#include "ensemble/run.hpp"
+#include "model/scene.hpp"
 
 extern char** environ;
 
@@ -272,7 +273,7 @@ struct PlainChain {
     r0 = a[0], r1 = a[1], r2 = a[2], r3 = a[3], force = a[4], coef = a[5], inv = a[6];
     peak_value = allocate<double>(grains);
     peak_time = allocate<double>(grains);
-    const double mass = 1, gravity = 1, eta = 2.5 * 5657.0;
+    const double mass = 1, gravity = 1, eta = paper::hertz_eta;
     for (int i = 0; i < n; ++i) {
       coef[i] = Real(mass * gravity * (i + 1));
       inv[i] = Real(1.0 / equilibrium_overlap(mass, gravity, eta, p, i + 1));
@@ -799,15 +800,6 @@ const Row* plain_for(const std::vector<Row>& rows, const Row& k) {
   return nullptr;
 }
 
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
-  }
-  return o;
-}
-
 int run_parent(const BenchSettings& s) {
   const Axes a = axes_for(s);
   const auto groups = groups_for(a);
@@ -959,9 +951,9 @@ int run_parent(const BenchSettings& s) {
     j << fmt::format("  \"chainsim_version\": \"{}\", \"git_revision\": \"{}\", \"kokkos_version\": \"{}.{}.{}\",\n",
                      CHAINSIM_VERSION, git_revision(), KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100,
                      KOKKOS_VERSION % 100);
-    j << fmt::format("  \"machine\": {{\"cpu\": \"{}\", \"logical_cpus\": {}, \"core_clock_hz\": {:.4g}, \"compiler\": \"g++ {}\", "
+    j << fmt::format("  \"machine\": {{\"cpu\": {}, \"logical_cpus\": {}, \"core_clock_hz\": {:.4g}, \"compiler\": {}, "
                      "\"flags\": \"{}\"}},\n",
-                     json_escape(cpu_model()), std::thread::hardware_concurrency(), clock_hz, json_escape(__VERSION__),
+                     json::string(cpu_model()), std::thread::hardware_concurrency(), clock_hz, json::string(std::string("g++ ") + __VERSION__),
                      build_flags());
     j << fmt::format("  \"settings\": {{\"reps\": {}, \"seconds_per_rep\": {}, \"watch\": \"{}\", \"active_window\": false, "
                      "\"grain_steps\": \"members * grains * steps\"}},\n",

@@ -1,4 +1,4 @@
-#include "run.hpp"
+#include "ensemble/run.hpp"
 
 #include <fmt/format.h>
 
@@ -7,8 +7,8 @@
 #include <cmath>
 
 #include "chainsim_config.hpp"
-#include "ensemble.hpp"
-#include "revision.hpp"
+#include "ensemble/batch.hpp"
+#include "common/revision.hpp"
 
 namespace chainsim {
 namespace {

@@ -1,6 +1,6 @@
 // The double-precision batches: every method's kernels for every execution space of this build
-// (declared extern in ensemble.hpp; batches_float.cpp holds the other precision).
-#include "ensemble.hpp"
+// (declared extern in batch.hpp; batches_float.cpp holds the other precision).
+#include "ensemble/batch.hpp"
 
 namespace chainsim {
 

@@ -14,7 +14,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "results.hpp"
+#include "ensemble/results.hpp"
 
 namespace chainsim {
 

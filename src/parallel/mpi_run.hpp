@@ -13,10 +13,10 @@
 
 #include <functional>
 
-#include "hdf5_file.hpp"
-#include "results.hpp"
-#include "run.hpp"
-#include "scene.hpp"
+#include "io/hdf5_file.hpp"
+#include "ensemble/results.hpp"
+#include "ensemble/run.hpp"
+#include "model/scene.hpp"
 
 namespace chainsim::mpi {
 

@@ -4,8 +4,8 @@
 #include <functional>
 #include <string>
 
-#include "results.hpp"
-#include "scene.hpp"
+#include "ensemble/results.hpp"
+#include "model/scene.hpp"
 
 namespace chainsim {
 

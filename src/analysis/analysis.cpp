@@ -1,5 +1,5 @@
 // Power-law analysis of a run; what is measured and how is documented in analysis.hpp.
-#include "analysis.hpp"
+#include "analysis/analysis.hpp"
 
 #include <fmt/format.h>
 #include <hdf5.h>
@@ -13,8 +13,9 @@
 #include <utility>
 
 #include "chainsim_config.hpp"
-#include "hdf5_file.hpp"
-#include "output_files.hpp"
+#include "io/hdf5_file.hpp"
+#include "io/json.hpp"
+#include "io/output_files.hpp"
 
 namespace chainsim {
 namespace {
@@ -272,47 +273,26 @@ using ChainKey = std::tuple<double, double, double, double>;  // p, eta, mass, g
 // ---------------------------------------------------------------------------------------------
 // JSON
 
-std::string json_number(double x) {
-  if (!std::isfinite(x)) return "null";
-  return fmt::format("{:.10g}", x);
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char ch : s) {
-    switch (ch) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(ch) < 0x20) out += fmt::format("\\u{:04x}", int(ch));
-        else out += ch;
-    }
-  }
-  return out + "\"";
-}
-
 std::string json_fit(const PowerLawFit& f) {
   return fmt::format(R"({{"exponent": {}, "exponent_stderr": {}, "prefactor": {}, "r2": {}, "points": {}}})",
-                     json_number(f.exponent), json_number(f.exponent_error), json_number(f.prefactor),
-                     json_number(f.r2), f.points);
+                     json::number(f.exponent), json::number(f.exponent_error), json::number(f.prefactor),
+                     json::number(f.r2), f.points);
 }
 
 std::string json_local(const std::vector<LocalExponent>& local) {
   std::string s = "[";
   for (std::size_t i = 0; i < local.size(); ++i)
     s += fmt::format(R"({}{{"n_min": {}, "n_max": {}, "exponent": {}, "exponent_stderr": {}}})", i ? ", " : "",
-                     local[i].n_min, local[i].n_max, json_number(local[i].exponent),
-                     json_number(local[i].exponent_error));
+                     local[i].n_min, local[i].n_max, json::number(local[i].exponent),
+                     json::number(local[i].exponent_error));
   return s + "]";
 }
 
 std::string json_law(const DepthLaw& l) {
   return fmt::format(
       R"({{"exponent": {}, "exponent_stderr": {}, "r2": {}, "unit": {}, "power_law": {}, "local_spread": {}, "verdict": {}, "local_exponents": {}}})",
-      json_number(l.fit.exponent), json_number(l.fit.exponent_error), json_number(l.fit.r2), json_string(l.unit),
-      l.power_law ? "true" : "false", json_number(l.local_spread), json_string(l.verdict), json_local(l.local));
+      json::number(l.fit.exponent), json::number(l.fit.exponent_error), json::number(l.fit.r2), json::string(l.unit),
+      l.power_law ? "true" : "false", json::number(l.local_spread), json::string(l.verdict), json_local(l.local));
 }
 
 std::string json_scaling(const ChainScaling& c) {
@@ -320,8 +300,8 @@ std::string json_scaling(const ChainScaling& c) {
   for (std::size_t i = 0; i < c.members.size(); ++i) members += (i ? ", " : "") + std::to_string(c.members[i]);
   members += "]";
   return fmt::format(R"({{"relation": {}, "p": {}, "eta": {}, "mass": {}, "gravity": {}, "fit": {}, "expected": {}, "members": {}}})",
-                     json_string(c.relation), json_number(c.p), json_number(c.eta), json_number(c.mass),
-                     json_number(c.gravity), json_fit(c.fit), json_number(c.expected), members);
+                     json::string(c.relation), json::number(c.p), json::number(c.eta), json::number(c.mass),
+                     json::number(c.gravity), json_fit(c.fit), json::number(c.expected), members);
 }
 
 std::string fmt_or_dash(double x, const char* spec) {
@@ -588,23 +568,23 @@ std::string analysis_json(const Analysis& an) {
     for (std::size_t k = 0; k < a.width_checks.size(); ++k) {
       const auto& w = a.width_checks[k];
       checks += fmt::format(R"({}{{"time": {}, "grain": {}, "snapshot_width": {}, "profile_width": {}}})", k ? ", " : "",
-                            json_number(w.time), w.grain, json_number(w.snapshot_width), json_number(w.profile_width));
+                            json::number(w.time), w.grain, json::number(w.snapshot_width), json::number(w.profile_width));
     }
     checks += "]";
     std::string solitary = "null";
     if (a.horizontal)
       solitary = fmt::format(
           R"({{"speed": {}, "speed_stderr": {}, "peak_velocity": {}, "peak_ratio": {}, "peak_variation": {}, "displacement": {}, "width": {}}})",
-          json_number(a.solitary.speed), json_number(a.solitary.speed_error), json_number(a.solitary.peak_velocity),
-          json_number(a.solitary.peak_ratio), json_number(a.solitary.peak_variation),
-          json_number(a.solitary.displacement), json_number(a.solitary.width));
+          json::number(a.solitary.speed), json::number(a.solitary.speed_error), json::number(a.solitary.peak_velocity),
+          json::number(a.solitary.peak_ratio), json::number(a.solitary.peak_variation),
+          json::number(a.solitary.displacement), json::number(a.solitary.width));
     s += fmt::format(
         R"({}{{"index": {}, "v_i": {}, "p": {}, "gravity": {}, "eta": {}, "grains": {}, "status": {}, "exponent": {}, "exponent_stderr": {}, "exponent_systematic": {}, "window": [{}, {}], "usable_depth": {}, "points": {}, "r2": {}, "regime": {}, "top_ratio": {}, "top_ratio_range": [{}, {}], "crossover_depth": {}, "crossover_note": {}, "quasisolitary_fraction": {}, "local_exponents": {}, "properties": {{"speed": {}, "pulse_length": {}, "displacement": {}, "peak_velocity": {}}}, "width_checks": {}, "solitary": {}}})",
-        i ? ", " : "", a.index, json_number(a.v_i), json_number(a.p), json_number(a.gravity), json_number(a.eta), a.grains,
-        json_string(a.status), json_number(a.peak.exponent), json_number(a.peak.exponent_error),
-        json_number(a.systematic), a.n_min, a.n_max, a.usable_depth, a.peak.points, json_number(a.peak.r2),
-        json_string(a.regime), json_number(a.top_ratio), json_number(a.top_ratio_min), json_number(a.top_ratio_max),
-        json_number(a.crossover_depth), json_string(a.crossover_note), json_number(a.quasisolitary_fraction),
+        i ? ", " : "", a.index, json::number(a.v_i), json::number(a.p), json::number(a.gravity), json::number(a.eta), a.grains,
+        json::string(a.status), json::number(a.peak.exponent), json::number(a.peak.exponent_error),
+        json::number(a.systematic), a.n_min, a.n_max, a.usable_depth, a.peak.points, json::number(a.peak.r2),
+        json::string(a.regime), json::number(a.top_ratio), json::number(a.top_ratio_min), json::number(a.top_ratio_max),
+        json::number(a.crossover_depth), json::string(a.crossover_note), json::number(a.quasisolitary_fraction),
         json_local(a.local), json_law(a.speed), json_law(a.pulse_length), json_law(a.displacement),
         json_law(a.peak_velocity), checks, solitary);
   }
@@ -777,7 +757,7 @@ void write_analysis_group(const Writer& w, const Analysis& an, hid_t file) {
   w.string_attribute(g, "chainsim_version", CHAINSIM_VERSION);
   w.string_attribute(g, "description",
                      "chainsim analyze: leading-peak power law per member (window, local exponents over octaves), "
-                     "regime from /pulse/max_compression, signal properties as power laws in depth; see src/analysis.hpp");
+                     "regime from /pulse/max_compression, signal properties as power laws in depth; see src/analysis/analysis.hpp");
 
   auto column = [&](auto get) {
     std::vector<double> v;

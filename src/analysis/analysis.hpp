@@ -39,7 +39,7 @@
 #include <string>
 #include <vector>
 
-#include "results.hpp"
+#include "ensemble/results.hpp"
 
 namespace chainsim {
 

@@ -1,5 +1,5 @@
 // HDF5 persistence of RunResults; the layout is documented in hdf5_file.hpp.
-#include "hdf5_file.hpp"
+#include "io/hdf5_file.hpp"
 
 #include <fcntl.h>
 #include <hdf5.h>

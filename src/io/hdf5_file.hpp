@@ -42,7 +42,7 @@
 #include <vector>
 
 #include "chainsim_config.hpp"
-#include "results.hpp"
+#include "ensemble/results.hpp"
 
 namespace chainsim {
 

@@ -1,0 +1,15 @@
+// Subcommands defined outside cli.cpp (each in its own file beside it; the bench in src/bench/).
+// Each adds itself to the CLI11 app and, when chosen on the command line, sets `action` to the function that runs it (called inside Kokkos' scope).
+// Errors: throw SceneError / std::invalid_argument for bad input (exit 2), anything else exit 1.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace chainsim {
+
+void register_analyze_command(CLI::App& app, std::function<int()>& action);  // analysis_cli.cpp
+void register_bench_command(CLI::App& app, std::function<int()>& action);    // src/bench/bench_cli.cpp
+void register_tradeoff_command(CLI::App& app, std::function<int()>& action); // tradeoff.cpp
+
+}  // namespace chainsim

@@ -1,0 +1,36 @@
+#include "ensemble/footprint.hpp"
+
+#include <algorithm>
+
+#include "kernels/integrators.hpp"
+
+namespace chainsim {
+
+// How many scaled derivatives r_k a method keeps per grain (its state), by scene name.
+int state_values(const std::string& method) {
+  if (method == method::Gear6::name) return method::Gear6::values;
+  if (method == method::Verlet::name) return method::Verlet::values;
+  return method::Gear4::values;
+}
+
+// At the final write: the device state and observers, the host's result tables, the file built in memory
+// (at most the tables' size: HDF5's core driver), and a checkpoint's copy of the state.
+double estimated_bytes(const Scene& scene) {
+  const double M = double(scene.members.size());
+  const double K = double(scene.observe.snapshots.size());
+  const double S = double(sample_times(scene).size() + 1);
+  const ObserveSpec& o = scene.observe;
+  double n_max = 0, device = 0;
+  for (const auto& m : scene.members) {
+    n_max = std::max(n_max, double(m.grains));
+    const double real = m.precision == Precision::Float ? 4 : 8;
+    const double state = (m.grains + 1) * real * (state_values(m.method) + 1);
+    device += 2 * state + (m.grains + 1) * (16 * o.leading_peak + 8 * o.pulse) + m.grains * K * 2 * 8;
+  }
+  const double per_grain = 2 * o.leading_peak + 2 * o.pulse + 2 * K;     // tables M x N_max
+  const double per_sample = 3 * o.energy + 3 * o.front;                  // tables M x S
+  const double tables = 8 * M * (n_max * per_grain + S * per_sample + K + 64);
+  return device + 2 * tables + 2 * n_max * 8 * 4 * o.leading_peak;  // + the gathers' copies
+}
+
+}  // namespace chainsim

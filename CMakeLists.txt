@@ -114,6 +114,7 @@ add_library(chainsim_core STATIC
   src/io/hdf5_file.cpp
   src/io/output_files.cpp
   src/analysis/info.cpp
+  src/analysis/fit.cpp
   src/analysis/analysis.cpp
   ${CHAINSIM_REVISION_CPP}
 )

@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include "analysis/fit.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;
@@ -10,15 +11,7 @@ using chainsim::test::scene_from;
 namespace {
 
 // Least-squares slope of log(err) against log(dt).
-double loglog_slope(const std::vector<double>& x, const std::vector<double>& y) {
-  double sx = 0, sy = 0, sxx = 0, sxy = 0;
-  const double n = double(x.size());
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const double lx = std::log(x[i]), ly = std::log(y[i]);
-    sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
-  }
-  return (n * sxy - sx * sy) / (n * sxx - sx * sx);
-}
+double loglog_slope(const std::vector<double>& x, const std::vector<double>& y) { return fit_power_law(x, y).exponent; }
 
 double rms_difference(const RunResults& r, int a, int b, int grains) {
   double num = 0, den = 0;

@@ -96,8 +96,25 @@ bool leading_lobe(const double* v, int grains, int& peak, double& sum) {
   return true;
 }
 
-void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o, MemberAnalysis& a) {
-  const MemberTable& mt = r.members;
+// A member's leading-peak record, per grain (index grain - 1).
+struct PeakRecord {
+  std::vector<double> peak, time, psi;  // psi: NaN without /pulse
+  int deepest = 0;                      // the deepest grain with a leading peak
+};
+
+PeakRecord peak_record(const RunResults& r, std::size_t m, int N) {
+  PeakRecord q;
+  q.peak.resize(N), q.time.resize(N), q.psi.assign(N, kNaN);
+  for (int i = 0; i < N; ++i) {
+    q.peak[i] = r.peak_value(m, i);
+    q.time[i] = r.peak_time(m, i);
+    if (std::isfinite(q.peak[i])) q.deepest = i + 1;
+    if (r.has_pulse) q.psi[i] = r.pulse_displacement(m, i);
+  }
+  return q;
+}
+
+void describe_member(const MemberTable& mt, std::size_t m, MemberAnalysis& a) {
   a.index = int(m);
   a.v_i = mt.v_i[m];
   a.p = mt.p[m];
@@ -106,31 +123,15 @@ void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o
   a.mass = mt.mass[m];
   a.grains = int(mt.grains[m]);
   a.horizontal = !(a.gravity > 0);
-  const int N = a.grains;
-  a.speed_profile.assign(N, kNaN);
-  a.length_profile.assign(N, kNaN);
+  a.speed_profile.assign(a.grains, kNaN);
+  a.length_profile.assign(a.grains, kNaN);
+}
 
-  if (!r.has_peaks) {
-    a.status = "no /peaks in the file (run with observe.leading_peak = true)";
-    a.regime = "unknown";
-    return;
-  }
-  if (!(a.v_i > 0)) {
-    a.status = "not kicked (v_i = 0)";
-    a.regime = "none";
-    return;
-  }
-  std::vector<double> peak(N), time(N), psi(N, kNaN);
-  int deepest = 0;
-  for (int i = 0; i < N; ++i) {
-    peak[i] = r.peak_value(m, i);
-    time[i] = r.peak_time(m, i);
-    if (std::isfinite(peak[i])) deepest = i + 1;
-    if (r.has_pulse) psi[i] = r.pulse_displacement(m, i);
-  }
-  a.usable_depth = std::min(deepest, std::max(1, int(std::floor(0.95 * N))));
+// The fit window (see analysis.hpp) and the member's status: whether it can be fitted, and how
+// its run ended when that was not well.
+void choose_window(const RunResults& r, std::size_t m, const PeakRecord& q, const AnalysisOptions& o, MemberAnalysis& a) {
+  a.usable_depth = std::min(q.deepest, std::max(1, int(std::floor(0.95 * a.grains))));
   const int usable = a.usable_depth;
-
   a.n_max = std::min(o.n_max, usable);
   a.n_min = o.n_min;
   if (!o.window_set && a.n_max < 2 * a.n_min) a.n_min = std::max(2, a.n_max / 4);
@@ -140,101 +141,101 @@ void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o
   if (m < r.status_code.size() && r.status_code[m] != int(Status::Ok))  // fit what the run reached, say so
     a.status = fmt::format("run status {} ({}); {}", status_name(static_cast<Status>(r.status_code[m])),
                            m < r.status_message.size() ? r.status_message[m] : "", a.status);
+}
 
+void fit_leading_peak(const std::vector<double>& peak, MemberAnalysis& a) {
   a.peak = fit_depth(peak, a.n_min, a.n_max);
   const int mid = int(std::lround(std::sqrt(double(a.n_min) * a.n_max)));
   const PowerLawFit lower = fit_depth(peak, a.n_min, mid), upper = fit_depth(peak, mid, a.n_max);
   if (lower.ok() && upper.ok()) a.systematic = 0.5 * std::abs(upper.exponent - lower.exponent);
-  a.local = octaves(peak, a.n_min, usable);
+  a.local = octaves(peak, a.n_min, a.usable_depth);
+}
 
-  // Speed and pulse length, grain by grain.
+// Speed and pulse length grain by grain, then the four signal properties as laws in depth.
+void signal_properties(const PeakRecord& q, MemberAnalysis& a) {
+  const int usable = a.usable_depth;
   for (int n = 1; n <= usable; ++n) {
     const int h = std::max(2, n / 20);
     if (n - h < 1 || n + h > usable) continue;
-    const double dt = time[n + h - 1] - time[n - h - 1];
+    const double dt = q.time[n + h - 1] - q.time[n - h - 1];
     if (std::isfinite(dt) && dt > 0) a.speed_profile[n - 1] = 2.0 * h / dt;
   }
   for (int i = 0; i < usable; ++i) {
     const double c = a.speed_profile[i];
-    if (std::isfinite(c) && std::isfinite(psi[i]) && psi[i] > 0 && peak[i] > 0)
-      a.length_profile[i] = c * psi[i] / peak[i];
+    if (std::isfinite(c) && std::isfinite(q.psi[i]) && q.psi[i] > 0 && q.peak[i] > 0)
+      a.length_profile[i] = c * q.psi[i] / q.peak[i];
   }
   a.speed = depth_law("speed", "grains per unit time", a.speed_profile, a.n_min, a.n_max, usable);
   a.pulse_length = depth_law("pulse_length", "grains", a.length_profile, a.n_min, a.n_max, usable);
-  a.displacement = depth_law("displacement", "length (diameter = 100)", psi, a.n_min, a.n_max, usable);
-  a.peak_velocity = depth_law("peak_velocity", "velocity", peak, a.n_min, a.n_max, usable);
+  a.displacement = depth_law("displacement", "length (diameter = 100)", q.psi, a.n_min, a.n_max, usable);
+  a.peak_velocity = depth_law("peak_velocity", "velocity", q.peak, a.n_min, a.n_max, usable);
+}
 
-  // Snapshots: the leading lobe's width against W(n) where the lobe sits.
+// Snapshots: the leading lobe's width against W(n) where the lobe sits.
+void check_widths(const RunResults& r, std::size_t m, MemberAnalysis& a) {
   const std::size_t K = r.snapshot_request.size(), NM = r.max_grains();
   for (std::size_t k = 0; k < K && NM > 0; ++k) {
     if (!std::isfinite(r.snapshot_time(m, k)) || r.snapshot_velocity.size() < (m * K + k + 1) * NM) continue;
     const double* v = r.snapshot_velocity.data() + (m * K + k) * NM;
     int pk = 0;
     double sum = 0;
-    if (!leading_lobe(v, N, pk, sum) || pk + 1 < a.n_min || pk + 1 > usable) continue;
+    if (!leading_lobe(v, a.grains, pk, sum) || pk + 1 < a.n_min || pk + 1 > a.usable_depth) continue;
     a.width_checks.push_back({r.snapshot_time(m, k), pk + 1, sum / v[pk], a.length_profile[pk]});
   }
+}
 
-  if (a.horizontal) {
-    a.regime = "horizontal (no gravity)";
-    SolitaryWave& s = a.solitary;
-    std::vector<double> tt, nn;
-    double sum = 0, lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    int count = 0;
-    for (int n = a.n_min; n <= a.n_max; ++n) {
-      if (!std::isfinite(time[n - 1]) || !std::isfinite(peak[n - 1])) continue;
-      tt.push_back(time[n - 1]);
-      nn.push_back(n);
-      sum += peak[n - 1];
-      lo = std::min(lo, peak[n - 1]);
-      hi = std::max(hi, peak[n - 1]);
-      ++count;
-    }
-    if (count >= 3) {
-      // n = n0 + c t, least squares.
-      double mt_ = 0, mn = 0;
-      for (int i = 0; i < count; ++i) mt_ += tt[i], mn += nn[i];
-      mt_ /= count, mn /= count;
-      double stt = 0, stn = 0;
-      for (int i = 0; i < count; ++i) stt += (tt[i] - mt_) * (tt[i] - mt_), stn += (tt[i] - mt_) * (nn[i] - mn);
-      s.speed = stn / stt;
-      double ssr = 0;
-      for (int i = 0; i < count; ++i) {
-        const double e = nn[i] - mn - s.speed * (tt[i] - mt_);
-        ssr += e * e;
-      }
-      s.speed_error = std::sqrt(ssr / (count - 2) / stt);
-      s.peak_velocity = sum / count;
-      s.peak_ratio = s.peak_velocity / a.v_i;
-      s.peak_variation = (hi - lo) / s.peak_velocity;
-    }
-    // psi behind the pulse: the latest snapshot whose pulse has left 40 grains behind it.
-    for (std::size_t k = K; k-- > 0 && NM > 0;) {
-      if (!std::isfinite(r.snapshot_time(m, k))) continue;
-      const double* v = r.snapshot_velocity.data() + (m * K + k) * NM;
-      const double* d = r.snapshot_displacement.data() + (m * K + k) * NM;
-      int pk = 0;
-      double lobe = 0;
-      if (!leading_lobe(v, N, pk, lobe) || pk < a.n_min + 40 || pk + 1 > usable) continue;
-      s.displacement = median(std::vector<double>(d + pk - 30, d + pk - 10));
-      break;
-    }
-    if (!std::isfinite(s.displacement)) {
-      std::vector<double> found;
-      for (int n = a.n_min; n <= a.n_max; ++n) found.push_back(psi[n - 1]);
-      s.displacement = median(found);
-    }
-    s.width = s.speed * s.displacement / s.peak_velocity;
-    return;
+// A horizontal member's solitary wave (see analysis.hpp).
+SolitaryWave solitary_wave(const RunResults& r, std::size_t m, const PeakRecord& q, const MemberAnalysis& a) {
+  SolitaryWave s;
+  std::vector<double> tt, nn;
+  double sum = 0, lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  int count = 0;
+  for (int n = a.n_min; n <= a.n_max; ++n) {
+    if (!std::isfinite(q.time[n - 1]) || !std::isfinite(q.peak[n - 1])) continue;
+    tt.push_back(q.time[n - 1]);
+    nn.push_back(n);
+    sum += q.peak[n - 1];
+    lo = std::min(lo, q.peak[n - 1]);
+    hi = std::max(hi, q.peak[n - 1]);
+    ++count;
   }
+  if (count >= 3) {
+    const LineFit line = fit_line(tt, nn);  // n = n0 + c t
+    s.speed = line.slope;
+    s.speed_error = line.slope_error;
+    s.peak_velocity = sum / count;
+    s.peak_ratio = s.peak_velocity / a.v_i;
+    s.peak_variation = (hi - lo) / s.peak_velocity;
+  }
+  // psi behind the pulse: the latest snapshot whose pulse has left 40 grains behind it.
+  const std::size_t K = r.snapshot_request.size(), NM = r.max_grains();
+  for (std::size_t k = K; k-- > 0 && NM > 0;) {
+    if (!std::isfinite(r.snapshot_time(m, k))) continue;
+    const double* v = r.snapshot_velocity.data() + (m * K + k) * NM;
+    const double* d = r.snapshot_displacement.data() + (m * K + k) * NM;
+    int pk = 0;
+    double lobe = 0;
+    if (!leading_lobe(v, a.grains, pk, lobe) || pk < a.n_min + 40 || pk + 1 > a.usable_depth) continue;
+    s.displacement = median(std::vector<double>(d + pk - 30, d + pk - 10));
+    break;
+  }
+  if (!std::isfinite(s.displacement)) {
+    std::vector<double> found;
+    for (int n = a.n_min; n <= a.n_max; ++n) found.push_back(q.psi[n - 1]);
+    s.displacement = median(found);
+  }
+  s.width = s.speed * s.displacement / s.peak_velocity;
+  return s;
+}
 
-  // Regime, paper Eq. 7 / 9: the largest compression ratio of each contact.
+// Regime, paper Eq. 7 / 9, from the largest compression ratio of each contact; the crossover depth.
+void classify_regime(const RunResults& r, std::size_t m, const AnalysisOptions& o, MemberAnalysis& a) {
   if (!r.has_pulse) {
     a.regime = "unknown (run with observe.pulse = true)";
     return;
   }
   auto ratio = [&](int n) { return r.max_compression(m, n - 1); };  // contact n, 1-based
-  const int contacts = std::min(usable, N - 1);
+  const int contacts = std::min(a.usable_depth, a.grains - 1);
   std::vector<double> top;
   for (int n = o.top_first; n <= std::min(o.top_last, contacts); ++n) top.push_back(ratio(n));
   if (top.empty()) {
@@ -248,24 +249,49 @@ void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o
   if (contacts >= 1 && ratio(1) < 1) {
     a.crossover_note = "ratio below 1 from contact 1 (n_c < 1)";
     a.quasisolitary_fraction = 0;
-  } else {
-    for (int n = 2; n <= contacts; ++n) {
-      const double r0 = ratio(n - 1), r1 = ratio(n);
-      if (!(r1 < 1)) continue;
-      if (r1 > 0 && r0 > 0)
-        a.crossover_depth = std::exp(std::log(n - 1.0) + std::log(r0) / (std::log(r0) - std::log(r1)) *
-                                                              (std::log(double(n)) - std::log(n - 1.0)));
-      else
-        a.crossover_depth = n - 1 + (r0 - 1) / (r0 - r1);
-      break;
-    }
-    if (std::isfinite(a.crossover_depth)) {
-      a.quasisolitary_fraction = std::clamp(std::log(a.crossover_depth / a.n_min) / std::log(double(a.n_max) / a.n_min), 0.0, 1.0);
-    } else if (contacts >= 1) {
-      a.crossover_note = fmt::format("ratio above 1 down to contact {}", contacts);
-      a.quasisolitary_fraction = 1;
-    }
+    return;
   }
+  for (int n = 2; n <= contacts; ++n) {
+    const double r0 = ratio(n - 1), r1 = ratio(n);
+    if (!(r1 < 1)) continue;
+    if (r1 > 0 && r0 > 0)
+      a.crossover_depth = std::exp(std::log(n - 1.0) + std::log(r0) / (std::log(r0) - std::log(r1)) *
+                                                            (std::log(double(n)) - std::log(n - 1.0)));
+    else
+      a.crossover_depth = n - 1 + (r0 - 1) / (r0 - r1);
+    break;
+  }
+  if (std::isfinite(a.crossover_depth)) {
+    a.quasisolitary_fraction = std::clamp(std::log(a.crossover_depth / a.n_min) / std::log(double(a.n_max) / a.n_min), 0.0, 1.0);
+  } else if (contacts >= 1) {
+    a.crossover_note = fmt::format("ratio above 1 down to contact {}", contacts);
+    a.quasisolitary_fraction = 1;
+  }
+}
+
+void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o, MemberAnalysis& a) {
+  describe_member(r.members, m, a);
+  if (!r.has_peaks) {
+    a.status = "no /peaks in the file (run with observe.leading_peak = true)";
+    a.regime = "unknown";
+    return;
+  }
+  if (!(a.v_i > 0)) {
+    a.status = "not kicked (v_i = 0)";
+    a.regime = "none";
+    return;
+  }
+  const PeakRecord q = peak_record(r, m, a.grains);
+  choose_window(r, m, q, o, a);
+  fit_leading_peak(q.peak, a);
+  signal_properties(q, a);
+  check_widths(r, m, a);
+  if (a.horizontal) {
+    a.regime = "horizontal (no gravity)";
+    a.solitary = solitary_wave(r, m, q, a);
+    return;
+  }
+  classify_regime(r, m, o, a);
 }
 
 using ChainKey = std::tuple<double, double, double, double>;  // p, eta, mass, gravity
@@ -444,48 +470,6 @@ void write_locals(const Writer& w, hid_t loc, const std::vector<const std::vecto
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
-
-PowerLawFit fit_power_law(const std::vector<double>& x, const std::vector<double>& y) {
-  PowerLawFit f;
-  std::vector<double> lx, ly;
-  for (std::size_t i = 0; i < x.size() && i < y.size(); ++i)
-    if (std::isfinite(x[i]) && std::isfinite(y[i]) && x[i] > 0 && y[i] > 0) {
-      lx.push_back(std::log(x[i]));
-      ly.push_back(std::log(y[i]));
-    }
-  const std::size_t n = lx.size();
-  f.points = int(n);
-  if (n < 2) return f;
-  double mx = 0, my = 0;
-  for (std::size_t i = 0; i < n; ++i) mx += lx[i], my += ly[i];
-  mx /= double(n), my /= double(n);
-  double sxx = 0, sxy = 0, syy = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    sxx += (lx[i] - mx) * (lx[i] - mx);
-    sxy += (lx[i] - mx) * (ly[i] - my);
-    syy += (ly[i] - my) * (ly[i] - my);
-  }
-  if (!(sxx > 0)) return f;
-  f.exponent = sxy / sxx;
-  f.prefactor = std::exp(my - f.exponent * mx);
-  double ssr = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double e = ly[i] - my - f.exponent * (lx[i] - mx);
-    ssr += e * e;
-  }
-  f.r2 = syy > 0 ? 1 - ssr / syy : 1.0;
-  if (n > 2) f.exponent_error = std::sqrt(ssr / double(n - 2) / sxx);
-  return f;
-}
-
-PowerLawFit fit_depth(const std::vector<double>& q, int n_min, int n_max) {
-  std::vector<double> x, y;
-  for (int n = std::max(1, n_min); n <= n_max && n <= int(q.size()); ++n) {
-    x.push_back(n);
-    y.push_back(q[n - 1]);
-  }
-  return fit_power_law(x, y);
-}
 
 AnalysisOptions parse_window(const std::string& text, AnalysisOptions base) {
   const auto colon = text.find(':');

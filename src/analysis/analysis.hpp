@@ -39,20 +39,10 @@
 #include <string>
 #include <vector>
 
+#include "analysis/fit.hpp"
 #include "ensemble/results.hpp"
 
 namespace chainsim {
-
-// log y = log(prefactor) + exponent * log x, least squares over the points with x, y > 0 finite.
-struct PowerLawFit {
-  double exponent = NAN, exponent_error = NAN, prefactor = NAN, r2 = NAN;
-  int points = 0;
-  bool ok() const { return points >= 3 && std::isfinite(exponent); }
-};
-PowerLawFit fit_power_law(const std::vector<double>& x, const std::vector<double>& y);
-
-// A fit of q(n) for grains n in [n_min, n_max] (q indexed by grain - 1).
-PowerLawFit fit_depth(const std::vector<double>& q, int n_min, int n_max);
 
 struct LocalExponent {
   int n_min = 0, n_max = 0;

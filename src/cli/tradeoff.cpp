@@ -127,13 +127,14 @@ int run_tradeoff(const TradeoffArgs& a) {
   for (const Row& head : rows) {
     const std::string key = head.method + " " + head.precision;
     if (order.count(key)) continue;
-    double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0;
+    std::vector<double> dts, worst;
     for (const Row& r : rows) {
       const double e = *std::max_element(r.peak_error.begin(), r.peak_error.end());
       if (r.method + " " + r.precision != key || !(e > 1e-13) || !std::isfinite(e)) continue;
-      sx += std::log(r.dt), sy += std::log(e), sxx += std::log(r.dt) * std::log(r.dt), sxy += std::log(r.dt) * std::log(e), n++;
+      dts.push_back(r.dt), worst.push_back(e);
     }
-    order[key] = n >= 3 ? (n * sxy - sx * sy) / (n * sxx - sx * sx) : NAN;
+    const PowerLawFit fit = fit_power_law(dts, worst);
+    order[key] = fit.ok() ? fit.exponent : NAN;
   }
 
   fmt::print("{:<7} {:<6} {:>9} {:>8} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}\n", "method", "prec", "dt", "wall s",

@@ -92,18 +92,13 @@ class LaunchPacer {
   std::int64_t last_ = 1;
 };
 
-template <class ExecSpace>
-RunResults run_with(const Scene& scene, const RunOptions& options, const std::string& backend) {
-  using clock = std::chrono::steady_clock;
-  const auto start = clock::now();
+// The results of a fresh run before any step: every table the scene's observers fill, NaN.
+RunResults empty_results(const Scene& scene, std::size_t samples) {
   const std::size_t M = scene.members.size();
   int n_max = 0;
   for (const auto& m : scene.members) n_max = std::max(n_max, m.grains);
-  const std::vector<double> times = sample_times(scene);
-  const std::size_t S = times.size() + 1;  // + t = 0
   const auto& obs = scene.observe;
   const std::size_t K = obs.snapshots.size();
-
   RunResults res;
   res.members = member_table(scene);
   res.scene_text = scene.text;
@@ -112,9 +107,9 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   res.has_pulse = obs.pulse;
   if (res.has_pulse) res.max_compression = res.pulse_displacement = Table(M, n_max, NAN);
   res.has_energy = obs.energy;
-  if (obs.energy) res.energy_time = res.energy_total = res.energy_drift = Table(M, S, NAN);
+  if (obs.energy) res.energy_time = res.energy_total = res.energy_drift = Table(M, samples, NAN);
   res.has_front = obs.front;
-  if (obs.front) res.front_time = res.front_grain = res.window_grains = Table(M, S, NAN);
+  if (obs.front) res.front_time = res.front_grain = res.window_grains = Table(M, samples, NAN);
   res.snapshot_request = obs.snapshots;
   res.snapshot_time = Table(M, K, NAN);
   res.snapshot_velocity.assign(M * K * n_max, NAN);
@@ -123,235 +118,303 @@ RunResults run_with(const Scene& scene, const RunOptions& options, const std::st
   res.status_step.assign(M, 0);
   res.status_time.assign(M, 0.0);
   res.status_message.assign(M, "running");
+  return res;
+}
 
-  auto batches = make_batches<ExecSpace>(scene);
-  std::vector<int> stopped(M, 0);
-  std::vector<double> energy0(M, 0.0);
-  std::vector<std::int64_t> steps(M, 0);
-  std::vector<int> windows(M, 0);
-  double grain_steps = 0, wall_before = 0;
-  std::size_t first_sample = 0;
+// A checkpoint is resumed only into the scene it was made with. invalid_argument: alike on every
+// MPI rank, before any work (exit 2, no abort).
+void check_resumable(const RunResults& from, const Scene& scene, std::size_t sample_count) {
+  const Checkpoint& c = from.checkpoint;
+  const std::size_t M = scene.members.size();
+  if (!c.present) throw std::runtime_error("resume: the file holds no checkpoint");
+  // read_results has checked the checksums; what it could not check against is the scene.
+  if (c.unchecked)
+    throw std::invalid_argument("resume: the checkpoint carries no checksums (written by an older chainsim), so nothing "
+                                "vouches for it; rerun with --overwrite");
+  if (from.scene_text != scene.text)
+    throw std::invalid_argument("resume: the scene differs from the one the checkpoint was made with");
+  if (from.member_count() != M || c.energy0.size() != M || c.stopped.size() != M)
+    throw std::runtime_error("resume: the checkpoint does not match the scene's members");
+  const MemberTable expect = member_table(scene);
+  const MemberTable& got = from.members;
+  if (got.v_i != expect.v_i || got.p != expect.p || got.eta != expect.eta || got.dt != expect.dt ||
+      got.gravity != expect.gravity || got.mass != expect.mass || got.diameter != expect.diameter ||
+      got.grains != expect.grains || got.method != expect.method || got.precision != expect.precision ||
+      got.law != expect.law)
+    throw std::invalid_argument("resume: the checkpoint's member table differs from the scene's; rerun with --overwrite");
+  // Checkpoints are taken before the last sample; 0 is a stop inside the first one (a signal
+  // between launches).
+  if (c.samples_done < 0 || c.samples_done >= std::int64_t(sample_count))
+    throw std::invalid_argument(fmt::format("resume: the checkpoint's samples_done = {} is outside [0, {}] for this scene; "
+                                            "rerun with --overwrite", c.samples_done, std::int64_t(sample_count) - 1));
+}
 
-  if (options.resume) {
-    const RunResults& from = *options.resume;
-    const Checkpoint& c = from.checkpoint;
-    if (!c.present) throw std::runtime_error("resume: the file holds no checkpoint");
-    // read_results has checked the checksums; what it could not check against is the scene.
-    // invalid_argument: alike on every MPI rank, before any work (exit 2, no abort).
-    if (c.unchecked)
-      throw std::invalid_argument("resume: the checkpoint carries no checksums (written by an older chainsim), so nothing "
-                                  "vouches for it; rerun with --overwrite");
-    if (from.scene_text != scene.text)
-      throw std::invalid_argument("resume: the scene differs from the one the checkpoint was made with");
-    if (from.member_count() != M || c.energy0.size() != M || c.stopped.size() != M)
-      throw std::runtime_error("resume: the checkpoint does not match the scene's members");
-    const MemberTable expect = member_table(scene);
-    const MemberTable& got = from.members;
-    if (got.v_i != expect.v_i || got.p != expect.p || got.eta != expect.eta || got.dt != expect.dt ||
-        got.gravity != expect.gravity || got.mass != expect.mass || got.diameter != expect.diameter ||
-        got.grains != expect.grains || got.method != expect.method || got.precision != expect.precision ||
-        got.law != expect.law)
-      throw std::invalid_argument("resume: the checkpoint's member table differs from the scene's; rerun with --overwrite");
-    // Checkpoints are taken before the last sample; 0 is a stop inside the first one (a signal
-    // between launches).
-    if (c.samples_done < 0 || c.samples_done >= std::int64_t(times.size()))
-      throw std::invalid_argument(fmt::format("resume: the checkpoint's samples_done = {} is outside [0, {}] for this scene; "
-                                              "rerun with --overwrite", c.samples_done, std::int64_t(times.size()) - 1));
-    res = from;
-    res.checkpoint = Checkpoint{};
-    energy0 = c.energy0;
-    stopped = c.stopped;
-    first_sample = std::size_t(c.samples_done);
-    grain_steps = from.grain_steps;
-    wall_before = from.wall_seconds;
-    for (std::size_t b = 0; b < batches.size(); ++b)
-      batches[b]->load("batch" + std::to_string(b) + "/", c.blob_names, c.blobs);
+// One run of a scene over its batches: sample by sample, each sample in paced launches, with
+// health checks, observers, snapshots and checkpoints between them.
+class EnsembleRun {
+ public:
+  using clock = std::chrono::steady_clock;
+
+  // `start`: when the run began (its set-up counts in wall_seconds).
+  EnsembleRun(const Scene& scene, const RunOptions& options, clock::time_point start,
+              std::vector<std::unique_ptr<Batch>> batches)
+      : scene_(scene), options_(options), start_(start), times_(sample_times(scene)), batches_(std::move(batches)),
+        M_(scene.members.size()), stopped_(M_, 0), energy0_(M_, 0.0), steps_(M_, 0), windows_(M_, 0),
+        res_(empty_results(scene, times_.size() + 1)) {  // + t = 0
+    for (const auto& m : scene.members) n_max_ = std::max(n_max_, m.grains);
+    if (options.resume) resume_from(*options.resume);
   }
-  stamp_provenance(res, backend);
 
-  auto gather_progress = [&]() {
-    std::vector<std::int64_t> s;
-    std::vector<int> w;
-    for (auto& b : batches) {
-      b->progress(s, w);
-      for (std::size_t j = 0; j < b->members.size(); ++j) steps[b->members[j]] = s[j], windows[b->members[j]] = w[j];
+  RunResults run(const std::string& backend);
+
+ private:
+  void resume_from(const RunResults& from);
+  void gather_progress();
+  void observe(std::size_t sample);
+  void take_snapshots(double t_sample);
+  void checkpoint(std::size_t samples_done);
+  bool advance_to_sample(std::size_t s, LaunchPacer& pacer);
+  bool checkpoint_due(std::size_t s) const;
+  void finish(bool interrupted);
+  double wall() const { return wall_before_ + std::chrono::duration<double>(clock::now() - start_).count(); }
+
+  const Scene& scene_;
+  const RunOptions& options_;
+  const clock::time_point start_;
+  const std::vector<double> times_;
+  std::vector<std::unique_ptr<Batch>> batches_;
+  const std::size_t M_;
+  int n_max_ = 0;
+  std::vector<int> stopped_;
+  std::vector<double> energy0_;
+  std::vector<std::int64_t> steps_;
+  std::vector<int> windows_;
+  double grain_steps_ = 0, wall_before_ = 0;
+  std::size_t first_sample_ = 0;
+  double last_checkpoint_time_ = 0, last_checkpoint_wall_ = 0;
+  RunResults res_;
+};
+
+void EnsembleRun::resume_from(const RunResults& from) {
+  check_resumable(from, scene_, times_.size());
+  const Checkpoint& c = from.checkpoint;
+  res_ = from;
+  res_.checkpoint = Checkpoint{};
+  energy0_ = c.energy0;
+  stopped_ = c.stopped;
+  first_sample_ = std::size_t(c.samples_done);
+  grain_steps_ = from.grain_steps;
+  wall_before_ = from.wall_seconds;
+  for (std::size_t b = 0; b < batches_.size(); ++b)
+    batches_[b]->load("batch" + std::to_string(b) + "/", c.blob_names, c.blobs);
+}
+
+void EnsembleRun::gather_progress() {
+  std::vector<std::int64_t> s;
+  std::vector<int> w;
+  for (auto& b : batches_) {
+    b->progress(s, w);
+    for (std::size_t j = 0; j < b->members.size(); ++j) steps_[b->members[j]] = s[j], windows_[b->members[j]] = w[j];
+  }
+}
+
+// Sample: health, energy and front for every member.
+void EnsembleRun::observe(std::size_t sample) {
+  const auto& obs = scene_.observe;
+  std::vector<MemberProbe> probes;
+  for (auto& b : batches_) {
+    b->probe(true, obs.front, probes);  // energy always: it is the health check too
+    for (std::size_t j = 0; j < b->members.size(); ++j) {
+      const int m = b->members[j];
+      if (stopped_[m]) continue;
+      const MemberSpec& spec = scene_.members[m];
+      const double t = double(steps_[m]) * spec.dt;
+      const MemberProbe& pr = probes[j];
+      auto stop = [&](Status code, const std::string& why) {
+        stopped_[m] = 1;
+        res_.status_code[m] = int(code);
+        res_.status_step[m] = steps_[m];
+        res_.status_time[m] = t;
+        res_.status_message[m] = why;
+      };
+      if (pr.non_finite > 0) {
+        stop(Status::NonFinite, fmt::format("{} grains non-finite at step {} (t = {:.6g}); dt too large?",
+                                            pr.non_finite, steps_[m], t));
+        continue;
+      }
+      if (pr.max_overlap > spec.diameter) {
+        stop(Status::Overlap, fmt::format("overlap {:.4g} exceeds the diameter {:.4g} at step {} (t = {:.6g})",
+                                          pr.max_overlap, spec.diameter, steps_[m], t));
+        continue;
+      }
+      if (sample == 0) energy0_[m] = pr.energy;
+      const double drift = energy0_[m] > 0 ? (pr.energy - energy0_[m]) / energy0_[m] : pr.energy - energy0_[m];
+      if (!(std::abs(drift) <= scene_.run.max_energy_drift)) {
+        stop(Status::EnergyDrift, fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})",
+                                              drift, scene_.run.max_energy_drift, steps_[m], t));
+        continue;
+      }
+      if (obs.energy) {
+        res_.energy_time(m, sample) = t;
+        res_.energy_total(m, sample) = pr.energy;
+        res_.energy_drift(m, sample) = drift;
+      }
+      if (obs.front) {
+        res_.front_time(m, sample) = t;
+        res_.front_grain(m, sample) = pr.front;
+        res_.window_grains(m, sample) = windows_[m];
+      }
     }
-  };
+  }
+}
 
-  // Sample: health, energy and front for every member.
-  auto observe = [&](std::size_t sample) {
-    std::vector<MemberProbe> probes;
-    for (auto& b : batches) {
-      b->probe(true, obs.front, probes);  // energy always: it is the health check too
+void EnsembleRun::take_snapshots(double t_sample) {
+  const std::vector<double>& wanted = scene_.observe.snapshots;
+  const std::size_t K = wanted.size();
+  for (std::size_t k = 0; k < K; ++k) {
+    if (std::abs(wanted[k] - t_sample) > 1e-12 * scene_.run.t_end) continue;
+    std::vector<double> v, d;
+    for (auto& b : batches_) {
+      b->snapshot(v, d);
       for (std::size_t j = 0; j < b->members.size(); ++j) {
         const int m = b->members[j];
-        if (stopped[m]) continue;
-        const MemberSpec& spec = scene.members[m];
-        const double t = double(steps[m]) * spec.dt;
-        const MemberProbe& pr = probes[j];
-        auto stop = [&](Status code, const std::string& why) {
-          stopped[m] = 1;
-          res.status_code[m] = int(code);
-          res.status_step[m] = steps[m];
-          res.status_time[m] = t;
-          res.status_message[m] = why;
-        };
-        if (pr.non_finite > 0) {
-          stop(Status::NonFinite, fmt::format("{} grains non-finite at step {} (t = {:.6g}); dt too large?",
-                                              pr.non_finite, steps[m], t));
-          continue;
-        }
-        if (pr.max_overlap > spec.diameter) {
-          stop(Status::Overlap, fmt::format("overlap {:.4g} exceeds the diameter {:.4g} at step {} (t = {:.6g})",
-                                            pr.max_overlap, spec.diameter, steps[m], t));
-          continue;
-        }
-        if (sample == 0) energy0[m] = pr.energy;
-        const double drift = energy0[m] > 0 ? (pr.energy - energy0[m]) / energy0[m] : pr.energy - energy0[m];
-        if (!(std::abs(drift) <= scene.run.max_energy_drift)) {
-          stop(Status::EnergyDrift, fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})",
-                                                drift, scene.run.max_energy_drift, steps[m], t));
-          continue;
-        }
-        if (obs.energy) {
-          res.energy_time(m, sample) = t;
-          res.energy_total(m, sample) = pr.energy;
-          res.energy_drift(m, sample) = drift;
-        }
-        if (obs.front) {
-          res.front_time(m, sample) = t;
-          res.front_grain(m, sample) = pr.front;
-          res.window_grains(m, sample) = windows[m];
+        if (stopped_[m]) continue;
+        res_.snapshot_time(m, k) = double(steps_[m]) * scene_.members[m].dt;
+        for (int i = 0; i < scene_.members[m].grains; ++i) {
+          res_.snapshot_velocity[(m * K + k) * n_max_ + i] = v[j * b->max_grains + i];
+          res_.snapshot_displacement[(m * K + k) * n_max_ + i] = d[j * b->max_grains + i];
         }
       }
     }
-  };
+  }
+}
 
-  auto take_snapshots = [&](double t_sample) {
-    for (std::size_t k = 0; k < K; ++k) {
-      if (std::abs(obs.snapshots[k] - t_sample) > 1e-12 * scene.run.t_end) continue;
-      std::vector<double> v, d;
-      for (auto& b : batches) {
-        b->snapshot(v, d);
-        for (std::size_t j = 0; j < b->members.size(); ++j) {
-          const int m = b->members[j];
-          if (stopped[m]) continue;
-          res.snapshot_time(m, k) = double(steps[m]) * scene.members[m].dt;
-          for (int i = 0; i < scene.members[m].grains; ++i) {
-            res.snapshot_velocity[(m * K + k) * n_max + i] = v[j * b->max_grains + i];
-            res.snapshot_displacement[(m * K + k) * n_max + i] = d[j * b->max_grains + i];
-          }
-        }
-      }
+// The results so far plus the state to continue from; `samples_done` samples are finished.
+void EnsembleRun::checkpoint(std::size_t samples_done) {
+  collect_grain_observers(scene_, batches_, stopped_, res_);
+  res_.complete = false;
+  res_.grain_steps = grain_steps_;
+  res_.wall_seconds = wall();
+  Checkpoint& c = res_.checkpoint;
+  c = Checkpoint{};
+  c.present = true;
+  c.samples_done = std::int64_t(samples_done);
+  c.energy0 = energy0_;
+  c.stopped = stopped_;
+  for (std::size_t b = 0; b < batches_.size(); ++b)
+    batches_[b]->save("batch" + std::to_string(b) + "/", c.blob_names, c.blobs);
+  for (std::size_t m = 0; m < M_; ++m)
+    if (!stopped_[m]) {
+      res_.status_step[m] = steps_[m];
+      res_.status_time[m] = double(steps_[m]) * scene_.members[m].dt;
     }
-  };
+}
 
-  auto wall = [&]() { return wall_before + std::chrono::duration<double>(clock::now() - start).count(); };
-
-  // The results so far plus the state to continue from; `samples_done` samples are finished.
-  auto checkpoint = [&](std::size_t samples_done) {
-    collect_grain_observers(scene, batches, stopped, res);
-    res.complete = false;
-    res.grain_steps = grain_steps;
-    res.wall_seconds = wall();
-    Checkpoint& c = res.checkpoint;
-    c = Checkpoint{};
-    c.present = true;
-    c.samples_done = std::int64_t(samples_done);
-    c.energy0 = energy0;
-    c.stopped = stopped;
-    for (std::size_t b = 0; b < batches.size(); ++b) batches[b]->save("batch" + std::to_string(b) + "/", c.blob_names, c.blobs);
-    for (std::size_t m = 0; m < M; ++m)
-      if (!stopped[m]) {
-        res.status_step[m] = steps[m];
-        res.status_time[m] = double(steps[m]) * scene.members[m].dt;
+// Steps every member to sample s in launches of about options.launch_seconds, so that a stop
+// request waits no longer than that. Where launches end changes nothing: a member's state carries
+// its step and window, so the results are bitwise those of one launch per sample. False: a stop
+// was requested before the sample was reached.
+bool EnsembleRun::advance_to_sample(std::size_t s, LaunchPacer& pacer) {
+  const auto before_steps = steps_;
+  const auto before_windows = windows_;
+  bool stop_now = false, more = true;
+  while (more && !stop_now) {
+    const auto launch_start = clock::now();
+    const std::int64_t chunk = pacer.steps(windows_, stopped_);
+    const auto launch_steps = steps_;
+    const auto launch_windows = windows_;
+    more = false;
+    for (auto& b : batches_) {
+      std::vector<std::int64_t> targets;
+      for (int m : b->members) {
+        const std::int64_t target = stopped_[m] ? steps_[m] : std::llround(times_[s] / scene_.members[m].dt);
+        targets.push_back(std::min(target, steps_[m] + chunk));
+        more = more || targets.back() < target;
       }
-  };
+      b->advance(targets);
+    }
+    gather_progress();
+    double work = 0;
+    for (std::size_t m = 0; m < M_; ++m)
+      work += double(steps_[m] - launch_steps[m]) * 0.5 * (launch_windows[m] + windows_[m]);
+    pacer.measured(work, std::chrono::duration<double>(clock::now() - launch_start).count());
+    stop_now = options_.stop_requested && options_.stop_requested();
+  }
+  for (std::size_t m = 0; m < M_; ++m)  // steps, windows: as gathered after the last launch
+    grain_steps_ += double(steps_[m] - before_steps[m]) * 0.5 * (before_windows[m] + windows_[m]);
+  return !more;
+}
 
+bool EnsembleRun::checkpoint_due(std::size_t s) const {
+  const bool asked = options_.checkpoint_due && options_.checkpoint_due();
+  return asked ||
+         (options_.checkpoint_every > 0 && times_[s] - last_checkpoint_time_ >= options_.checkpoint_every * (1 - 1e-12)) ||
+         (options_.checkpoint_wall_seconds > 0 && wall() - last_checkpoint_wall_ >= options_.checkpoint_wall_seconds);
+}
+
+void EnsembleRun::finish(bool interrupted) {
+  collect_grain_observers(scene_, batches_, stopped_, res_);
+  for (std::size_t m = 0; m < M_; ++m) {
+    if (stopped_[m]) continue;
+    res_.status_step[m] = steps_[m];
+    res_.status_time[m] = double(steps_[m]) * scene_.members[m].dt;
+    res_.status_code[m] = int(interrupted ? Status::Interrupted : Status::Ok);
+    res_.status_message[m] = interrupted ? "interrupted" : "ok";
+  }
+  res_.complete = !interrupted;
+  res_.grain_steps = grain_steps_;
+  res_.wall_seconds = wall();
+}
+
+RunResults EnsembleRun::run(const std::string& backend) {
+  stamp_provenance(res_, backend);
   gather_progress();
-  if (!options.resume) {  // a resumed run has its t = 0 row (and energy0) from the checkpoint
+  if (!options_.resume) {  // a resumed run has its t = 0 row (and energy0) from the checkpoint
     observe(0);
     take_snapshots(0.0);
   }
   RunProgress progress;
-  progress.t_end = scene.run.t_end;
-  progress.members = int(M);
+  progress.t_end = scene_.run.t_end;
+  progress.members = int(M_);
   bool interrupted = false;
-  double last_checkpoint_time = first_sample ? times[first_sample - 1] : 0.0, last_checkpoint_wall = wall();
-  // Steps per launch: launches of about options.launch_seconds, so that a stop request waits no
-  // longer than that. Where launches end changes nothing: a member's state carries its step and
-  // window, so the results are bitwise those of one launch per sample.
-  LaunchPacer pacer(scene, options.launch_seconds);
-  for (std::size_t s = first_sample; s < times.size(); ++s) {
-    const auto before_steps = steps;
-    const auto before_windows = windows;
-    bool stop_now = false, more = true;
-    while (more && !stop_now) {
-      const auto launch_start = clock::now();
-      const std::int64_t chunk = pacer.steps(windows, stopped);
-      const auto launch_steps = steps;
-      const auto launch_windows = windows;
-      more = false;
-      for (auto& b : batches) {
-        std::vector<std::int64_t> targets;
-        for (int m : b->members) {
-          const std::int64_t target = stopped[m] ? steps[m] : std::llround(times[s] / scene.members[m].dt);
-          targets.push_back(std::min(target, steps[m] + chunk));
-          more = more || targets.back() < target;
-        }
-        b->advance(targets);
-      }
-      gather_progress();
-      double work = 0;
-      for (std::size_t m = 0; m < M; ++m)
-        work += double(steps[m] - launch_steps[m]) * 0.5 * (launch_windows[m] + windows[m]);
-      pacer.measured(work, std::chrono::duration<double>(clock::now() - launch_start).count());
-      stop_now = options.stop_requested && options.stop_requested();
-    }
-    for (std::size_t m = 0; m < M; ++m)  // steps, windows: as gathered after the last launch
-      grain_steps += double(steps[m] - before_steps[m]) * 0.5 * (before_windows[m] + windows[m]);
-    if (more) {  // stopped mid-sample: sample s is not done
+  last_checkpoint_time_ = first_sample_ ? times_[first_sample_ - 1] : 0.0;
+  last_checkpoint_wall_ = wall();
+  LaunchPacer pacer(scene_, options_.launch_seconds);
+  for (std::size_t s = first_sample_; s < times_.size(); ++s) {
+    if (!advance_to_sample(s, pacer)) {  // stopped mid-sample: sample s is not done
       interrupted = true;
       checkpoint(s);
       break;
     }
     observe(s + 1);
-    take_snapshots(times[s]);
+    take_snapshots(times_[s]);
 
-    progress.time = times[s];
-    progress.grain_steps = grain_steps;
+    progress.time = times_[s];
+    progress.grain_steps = grain_steps_;
     progress.wall_seconds = wall();
-    progress.failed = int(std::count(stopped.begin(), stopped.end(), 1));
-    progress.finished = s + 1 == times.size() ? int(M) - progress.failed : 0;
-    if (options.on_sample && !options.on_sample(progress)) {
-      interrupted = s + 1 < times.size();
+    progress.failed = int(std::count(stopped_.begin(), stopped_.end(), 1));
+    progress.finished = s + 1 == times_.size() ? int(M_) - progress.failed : 0;
+    if (options_.on_sample && !options_.on_sample(progress)) {
+      interrupted = s + 1 < times_.size();
       if (interrupted) checkpoint(s + 1);
       break;
     }
-    const bool asked = options.checkpoint_due && options.checkpoint_due();
-    const bool due = asked || (options.checkpoint_every > 0 && times[s] - last_checkpoint_time >= options.checkpoint_every * (1 - 1e-12)) ||
-                     (options.checkpoint_wall_seconds > 0 && wall() - last_checkpoint_wall >= options.checkpoint_wall_seconds);
-    if (due && options.on_checkpoint && s + 1 < times.size()) {
+    if (checkpoint_due(s) && options_.on_checkpoint && s + 1 < times_.size()) {
       checkpoint(s + 1);
-      options.on_checkpoint(res);
-      res.checkpoint = Checkpoint{};
-      last_checkpoint_time = times[s];
-      last_checkpoint_wall = wall();
+      options_.on_checkpoint(res_);
+      res_.checkpoint = Checkpoint{};
+      last_checkpoint_time_ = times_[s];
+      last_checkpoint_wall_ = wall();
     }
   }
+  finish(interrupted);
+  return std::move(res_);
+}
 
-  collect_grain_observers(scene, batches, stopped, res);
-  for (std::size_t m = 0; m < M; ++m) {
-    if (stopped[m]) continue;
-    res.status_step[m] = steps[m];
-    res.status_time[m] = double(steps[m]) * scene.members[m].dt;
-    res.status_code[m] = int(interrupted ? Status::Interrupted : Status::Ok);
-    res.status_message[m] = interrupted ? "interrupted" : "ok";
-  }
-  res.complete = !interrupted;
-  res.grain_steps = grain_steps;
-  res.wall_seconds = wall();
-  return res;
+template <class ExecSpace>
+RunResults run_with(const Scene& scene, const RunOptions& options, const std::string& backend) {
+  const auto start = EnsembleRun::clock::now();
+  return EnsembleRun(scene, options, start, make_batches<ExecSpace>(scene)).run(backend);
 }
 
 }  // namespace

@@ -649,6 +649,169 @@ void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std
                      member, bottom, m.diameter, m.mass, m.gravity, m.grains, m.eta, m.p));
 }
 
+// Material (paper Eq. 2-3, equal spheres): b = (2 / 5D) sqrt(R / 2), D = (3/2)(1 - s^2)/E.
+double material_hertz_b(const Reader& read) {
+  const double radius = read.number("chain.material", "radius", NAN);
+  const double young = read.number("chain.material", "young", NAN);
+  const double poisson = read.number("chain.material", "poisson", NAN);
+  if (!(radius > 0) || !std::isfinite(radius))
+    fail("chain.material.radius", read.text("chain.material", "radius", radius), "must be a finite number > 0");
+  if (!(young > 0) || !std::isfinite(young))
+    fail("chain.material.young", read.text("chain.material", "young", young), "must be a finite number > 0");
+  if (!(poisson > -1 && poisson < 0.5))
+    fail("chain.material.poisson", read.text("chain.material", "poisson", poisson), "must lie in (-1, 0.5)");
+  const double D = 1.5 * (1 - poisson * poisson) / young;
+  const double b = 2.0 / (5.0 * D) * std::sqrt(radius / 2.0);
+  if (!std::isfinite(b) || !(b > 0))
+    fail("chain.material", "", fmt::format("radius {}, young {} and poisson {} give b = {}: not a finite number > 0",
+                                           radius, young, poisson, b));
+  return b;
+}
+
+// How a member's stiffness was given: exactly one of chain.b, chain.eta, [chain.material].
+struct Stiffness {
+  bool has_b = false, has_eta = false, has_material = false;
+  double material_b = 0;
+  const char* key() const { return has_material ? "chain.material" : has_b ? "chain.b" : "chain.eta"; }
+};
+
+// The members: the Cartesian product of the sweep axes (last axis fastest), each with its eta,
+// its physics checked and its dt chosen where it is "auto".
+void expand_members(const Reader& read, const std::vector<std::pair<const Axis*, std::vector<Value>>>& sweeps,
+                    long count, const Stiffness& stiffness, Scene& scene) {
+  std::vector<std::size_t> index(sweeps.size(), 0);
+  for (long n = 0; n < count; ++n) {
+    MemberSpec m;
+    bool eta_given = false;
+    for (std::size_t a = 0; a < sweeps.size(); ++a) {
+      const Axis& axis = *sweeps[a].first;
+      axis.apply(m, axis.section + "." + axis.key, sweeps[a].second[index[a]]);
+      if (axis.key == "eta") eta_given = true;
+    }
+    if (stiffness.has_material) {
+      if (m.p != 1.5) fail("chain.material", "", "the Hertz material law needs chain.p = 1.5");
+      m.eta = 2.5 * stiffness.material_b;
+    } else if (!eta_given) {
+      // V = b delta^(p+1), so f = (p + 1) b delta^p: eta = 5b/2 for Hertz (paper, after Eq. 3).
+      const double b = stiffness.has_b ? m.eta : paper::b;
+      m.eta = (m.p + 1.0) * b;
+    }
+    // A key's text as written where it is one value, else this member's value.
+    check_physics(m, scene.members.size(), count > 1, stiffness.key(), [&](const std::string& key, double value) {
+      const std::size_t dot = key.find('.');
+      const toml::node* v = read.find(key.substr(0, dot), key.substr(dot + 1));
+      return v && !v->is_array() && !v->is_table() ? repr(*v) : fmt::format("{}", value);
+    });
+    if (m.auto_dt) m.dt = auto_time_step(m);
+    const TimeScales ts = time_scales(m);
+    const double omega_dt = std::max(ts.linear, ts.kick) * m.dt;
+    if (omega_dt > 1 && scene.warnings.size() < 5)  // Gear4 goes unstable near omega dt = 0.85
+      scene.warnings.push_back(fmt::format("integrator.dt = {}: omega dt = {:.2g} for member {} (v_i = {}, p = {}); "
+                                           "expect it to be stopped as unstable (dt = \"auto\" picks a stable one)",
+                                           m.dt, omega_dt, scene.members.size(), m.v_i, m.p));
+    scene.members.push_back(m);
+    for (std::size_t a = sweeps.size(); a-- > 0;) {
+      if (++index[a] < sweeps[a].second.size()) break;
+      index[a] = 0;
+    }
+  }
+}
+
+// [run]: duration, sampling, the active window, health limits and checkpoints.
+void read_run(const Reader& read, Scene& scene) {
+  RunSpec& run = scene.run;
+  if (!read.find("run", "t_end")) fail("run.t_end", "", "missing: how long to simulate");
+  run.t_end = read.number("run", "t_end", 0);
+  const std::string t_end_text = read.text("run", "t_end", 0);
+  if (!(run.t_end > 0) || !std::isfinite(run.t_end)) fail("run.t_end", t_end_text, "must be a finite number > 0");
+  run.sample_every = read.number("run", "sample_every", run.t_end / 100);
+  const std::string sample_text = read.text("run", "sample_every", run.sample_every);
+  if (!(run.sample_every > 0) || run.sample_every > run.t_end)
+    fail("run.sample_every", sample_text, fmt::format("must be > 0 and at most run.t_end = {}", t_end_text));
+  if (run.t_end / run.sample_every > 1e6)
+    fail("run.sample_every", sample_text, fmt::format("more than 1e6 samples in run.t_end = {}", t_end_text));
+  run.active_window = read.boolean("run", "active_window", run.active_window);
+  run.fused_host_kernel = read.boolean("run", "fused_host_kernel", run.fused_host_kernel);
+  run.team_scratch = read.string("run", "team_scratch", run.team_scratch);
+  if (run.team_scratch != "auto" && run.team_scratch != "on" && run.team_scratch != "off")
+    fail("run.team_scratch", "\"" + run.team_scratch + "\"", "must be \"auto\", \"on\" or \"off\"");
+  run.window_margin = int(read.integer("run", "window_margin", run.window_margin, 1, 1e6,
+                                       "must be a whole number of grains from 1 to 1e6"));
+  run.window_tolerance = read.number("run", "window_tolerance", run.window_tolerance);
+  if (!(run.window_tolerance > 0 && run.window_tolerance < 1))
+    fail("run.window_tolerance", read.text("run", "window_tolerance", run.window_tolerance), "must lie in (0, 1)");
+  run.max_energy_drift = read.number("run", "max_energy_drift", run.max_energy_drift);
+  if (!(run.max_energy_drift > 0) || !std::isfinite(run.max_energy_drift))
+    fail("run.max_energy_drift", read.text("run", "max_energy_drift", run.max_energy_drift), "must be a finite number > 0");
+  run.checkpoint_every = read.number("run", "checkpoint_every", run.checkpoint_every);
+  if (!(run.checkpoint_every >= 0))
+    fail("run.checkpoint_every", read.text("run", "checkpoint_every", run.checkpoint_every), "must be >= 0 (0: off)");
+  run.checkpoint_wall_seconds = read.number("run", "checkpoint_wall_seconds", run.checkpoint_wall_seconds);
+  if (!(run.checkpoint_wall_seconds >= 0))
+    fail("run.checkpoint_wall_seconds", read.text("run", "checkpoint_wall_seconds", run.checkpoint_wall_seconds),
+         "must be >= 0 (0: off)");
+  for (auto& m : scene.members)
+    if (m.auto_dt) m.dt = std::min(m.dt, energy_time_step(m, run.t_end, run.max_energy_drift));
+}
+
+// The step and sample counts must fit: a run of 1e300 steps would do nothing and report ok.
+void check_step_counts(const Reader& read, Scene& scene) {
+  RunSpec& run = scene.run;
+  const std::string t_end_text = read.text("run", "t_end", 0);
+  const bool sample_given = read.find("run", "sample_every");
+  const std::string sample_text = read.text("run", "sample_every", run.sample_every);
+  const toml::node* dt_node = read.find("integrator", "dt");
+  const bool dt_swept = dt_node && (dt_node->is_array() || dt_node->is_table());
+  for (std::size_t k = 0; k < scene.members.size(); ++k) {
+    const MemberSpec& m = scene.members[k];
+    const std::string member = scene.members.size() > 1 ? fmt::format(" for member {}", k) : "";
+    const std::string dt_text =
+        m.auto_dt ? fmt::format("\"auto\" (= {:.3g}{} from integrator.accuracy = {})", m.dt, member,
+                                read.text("integrator", "accuracy", m.accuracy))
+                  : (dt_swept || !dt_node ? fmt::format("{}", m.dt) : repr(*dt_node)) + (dt_swept ? member : "");
+    if (m.dt >= run.t_end)
+      fail("integrator.dt", dt_text, fmt::format("must be smaller than run.t_end = {}", t_end_text));
+    const double steps = run.t_end / m.dt;
+    if (!(steps <= kMaxSteps))
+      fail("integrator.dt", dt_text,
+           fmt::format("run.t_end = {} takes {:.3g} steps; at most 1e15 are supported (int64 step counts, with margin)",
+                       t_end_text, steps));
+    if (sample_given && run.sample_every < m.dt)
+      fail("run.sample_every", sample_text,
+           fmt::format("shorter than integrator.dt = {}: samples would repeat a step; make it at least the step", dt_text));
+  }
+  // Left out, sample_every is t_end / 100, but never below a step (no sample twice at one step).
+  if (!sample_given)
+    for (const auto& m : scene.members) run.sample_every = std::max(run.sample_every, m.dt);
+  for (auto& m : scene.members) m.steps = std::llround(run.t_end / m.dt);
+}
+
+// [observe]: which observers run, and the snapshot times.
+void read_observe(const Reader& read, Scene& scene) {
+  const RunSpec& run = scene.run;
+  ObserveSpec& obs = scene.observe;
+  obs.leading_peak = read.boolean("observe", "leading_peak", obs.leading_peak);
+  obs.energy = read.boolean("observe", "energy", obs.energy);
+  obs.front = read.boolean("observe", "front", obs.front);
+  obs.pulse = read.boolean("observe", "pulse", obs.pulse);
+  obs.peak_threshold = read.number("observe", "peak_threshold", obs.peak_threshold);
+  if (!(obs.peak_threshold > 0 && obs.peak_threshold < 1))
+    fail("observe.peak_threshold", read.text("observe", "peak_threshold", obs.peak_threshold), "must lie in (0, 1)");
+  if (const toml::node* snaps = read.find("observe", "snapshots")) {
+    if (!snaps->is_array()) fail("observe.snapshots", repr(*snaps), "must be a list of times");
+    if (snaps->as_array()->size() > 1000000) fail("observe.snapshots", repr(*snaps), "more than 1e6 snapshots");
+    for (const auto& t : *snaps->as_array()) {
+      const double x = Reader::as_number("observe.snapshots", t);
+      if (!(x >= 0) || !std::isfinite(x))
+        fail("observe.snapshots", repr(*snaps), fmt::format("time {} must be finite and >= 0", repr(t)));
+      if (x > run.t_end)  // e.g. --set run.t_end shortened a scene: not an error, but say so
+        scene.warnings.push_back(fmt::format("observe.snapshots: t = {} lies beyond run.t_end = {}, skipped", x, run.t_end));
+      else
+        obs.snapshots.push_back(x);
+    }
+  }
+}
+
 Scene parse_here(const std::string& text, const std::string& origin, const std::vector<std::string>& overrides) {
   std::size_t size = text.size();
   for (const auto& o : overrides) size += o.size();
@@ -681,10 +844,10 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
   scene.text = text;
   for (const auto& o : overrides) scene.text += "\n# --set " + o;
 
-  // Stiffness: exactly one of b, eta, [chain.material].
-  const bool has_b = read.find("chain", "b"), has_eta = read.find("chain", "eta"),
-             has_material = read.find("chain", "material");
-  if (int(has_b) + int(has_eta) + int(has_material) > 1)
+  Stiffness stiffness;
+  stiffness.has_b = read.find("chain", "b"), stiffness.has_eta = read.find("chain", "eta");
+  stiffness.has_material = read.find("chain", "material");
+  if (int(stiffness.has_b) + int(stiffness.has_eta) + int(stiffness.has_material) > 1)
     fail("chain", "", "give only one of b, eta and [chain.material]");
 
   // The sweep axes, in the fixed expansion order.
@@ -706,147 +869,11 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
     fail("run.max_members", read.text("run", "max_members", double(scene.run.max_members)),
          fmt::format("the sweeps make {} members; raise run.max_members to run them", count));
 
-  // Material (paper Eq. 2-3, equal spheres): b = (2 / 5D) sqrt(R / 2), D = (3/2)(1 - s^2)/E.
-  double material_b = 0;
-  if (has_material) {
-    const double radius = read.number("chain.material", "radius", NAN);
-    const double young = read.number("chain.material", "young", NAN);
-    const double poisson = read.number("chain.material", "poisson", NAN);
-    if (!(radius > 0) || !std::isfinite(radius))
-      fail("chain.material.radius", read.text("chain.material", "radius", radius), "must be a finite number > 0");
-    if (!(young > 0) || !std::isfinite(young))
-      fail("chain.material.young", read.text("chain.material", "young", young), "must be a finite number > 0");
-    if (!(poisson > -1 && poisson < 0.5))
-      fail("chain.material.poisson", read.text("chain.material", "poisson", poisson), "must lie in (-1, 0.5)");
-    const double D = 1.5 * (1 - poisson * poisson) / young;
-    material_b = 2.0 / (5.0 * D) * std::sqrt(radius / 2.0);
-    if (!std::isfinite(material_b) || !(material_b > 0))
-      fail("chain.material", "", fmt::format("radius {}, young {} and poisson {} give b = {}: not a finite number > 0",
-                                             radius, young, poisson, material_b));
-  }
-
-  // Cartesian product, last axis fastest.
-  std::vector<std::size_t> index(sweeps.size(), 0);
-  for (long n = 0; n < long(count); ++n) {
-    MemberSpec m;
-    bool eta_given = false;
-    for (std::size_t a = 0; a < sweeps.size(); ++a) {
-      const Axis& axis = *sweeps[a].first;
-      axis.apply(m, axis.section + "." + axis.key, sweeps[a].second[index[a]]);
-      if (axis.key == "eta") eta_given = true;
-    }
-    if (has_material) {
-      if (m.p != 1.5) fail("chain.material", "", "the Hertz material law needs chain.p = 1.5");
-      m.eta = 2.5 * material_b;
-    } else if (!eta_given) {
-      // V = b delta^(p+1), so f = (p + 1) b delta^p: eta = 5b/2 for Hertz (paper, after Eq. 3).
-      const double b = has_b ? m.eta : paper::b;
-      m.eta = (m.p + 1.0) * b;
-    }
-    // A key's text as written where it is one value, else this member's value.
-    check_physics(m, scene.members.size(), count > 1,
-                  has_material ? "chain.material" : has_b ? "chain.b" : "chain.eta", [&](const std::string& key, double value) {
-      const std::size_t dot = key.find('.');
-      const toml::node* v = read.find(key.substr(0, dot), key.substr(dot + 1));
-      return v && !v->is_array() && !v->is_table() ? repr(*v) : fmt::format("{}", value);
-    });
-    if (m.auto_dt) m.dt = auto_time_step(m);
-    const TimeScales ts = time_scales(m);
-    const double omega_dt = std::max(ts.linear, ts.kick) * m.dt;
-    if (omega_dt > 1 && scene.warnings.size() < 5)  // Gear4 goes unstable near omega dt = 0.85
-      scene.warnings.push_back(fmt::format("integrator.dt = {}: omega dt = {:.2g} for member {} (v_i = {}, p = {}); "
-                                           "expect it to be stopped as unstable (dt = \"auto\" picks a stable one)",
-                                           m.dt, omega_dt, scene.members.size(), m.v_i, m.p));
-    scene.members.push_back(m);
-    for (std::size_t a = sweeps.size(); a-- > 0;) {
-      if (++index[a] < sweeps[a].second.size()) break;
-      index[a] = 0;
-    }
-  }
-
-  RunSpec& run = scene.run;
-  if (!read.find("run", "t_end")) fail("run.t_end", "", "missing: how long to simulate");
-  run.t_end = read.number("run", "t_end", 0);
-  const std::string t_end_text = read.text("run", "t_end", 0);
-  if (!(run.t_end > 0) || !std::isfinite(run.t_end)) fail("run.t_end", t_end_text, "must be a finite number > 0");
-  const bool sample_given = read.find("run", "sample_every");
-  run.sample_every = read.number("run", "sample_every", run.t_end / 100);
-  const std::string sample_text = read.text("run", "sample_every", run.sample_every);
-  if (!(run.sample_every > 0) || run.sample_every > run.t_end)
-    fail("run.sample_every", sample_text, fmt::format("must be > 0 and at most run.t_end = {}", t_end_text));
-  if (run.t_end / run.sample_every > 1e6)
-    fail("run.sample_every", sample_text, fmt::format("more than 1e6 samples in run.t_end = {}", t_end_text));
-  run.active_window = read.boolean("run", "active_window", run.active_window);
-  run.fused_host_kernel = read.boolean("run", "fused_host_kernel", run.fused_host_kernel);
-  run.team_scratch = read.string("run", "team_scratch", run.team_scratch);
-  if (run.team_scratch != "auto" && run.team_scratch != "on" && run.team_scratch != "off")
-    fail("run.team_scratch", "\"" + run.team_scratch + "\"", "must be \"auto\", \"on\" or \"off\"");
-  run.window_margin = int(read.integer("run", "window_margin", run.window_margin, 1, 1e6,
-                                       "must be a whole number of grains from 1 to 1e6"));
-  run.window_tolerance = read.number("run", "window_tolerance", run.window_tolerance);
-  if (!(run.window_tolerance > 0 && run.window_tolerance < 1))
-    fail("run.window_tolerance", read.text("run", "window_tolerance", run.window_tolerance), "must lie in (0, 1)");
-  run.max_energy_drift = read.number("run", "max_energy_drift", run.max_energy_drift);
-  if (!(run.max_energy_drift > 0) || !std::isfinite(run.max_energy_drift))
-    fail("run.max_energy_drift", read.text("run", "max_energy_drift", run.max_energy_drift), "must be a finite number > 0");
-  run.checkpoint_every = read.number("run", "checkpoint_every", run.checkpoint_every);
-  if (!(run.checkpoint_every >= 0))
-    fail("run.checkpoint_every", read.text("run", "checkpoint_every", run.checkpoint_every), "must be >= 0 (0: off)");
-  run.checkpoint_wall_seconds = read.number("run", "checkpoint_wall_seconds", run.checkpoint_wall_seconds);
-  if (!(run.checkpoint_wall_seconds >= 0))
-    fail("run.checkpoint_wall_seconds", read.text("run", "checkpoint_wall_seconds", run.checkpoint_wall_seconds),
-         "must be >= 0 (0: off)");
-  for (auto& m : scene.members)
-    if (m.auto_dt) m.dt = std::min(m.dt, energy_time_step(m, run.t_end, run.max_energy_drift));
-
-  // The step and sample counts must fit: a run of 1e300 steps would do nothing and report ok.
-  const toml::node* dt_node = read.find("integrator", "dt");
-  const bool dt_swept = dt_node && (dt_node->is_array() || dt_node->is_table());
-  for (std::size_t k = 0; k < scene.members.size(); ++k) {
-    const MemberSpec& m = scene.members[k];
-    const std::string member = scene.members.size() > 1 ? fmt::format(" for member {}", k) : "";
-    const std::string dt_text =
-        m.auto_dt ? fmt::format("\"auto\" (= {:.3g}{} from integrator.accuracy = {})", m.dt, member,
-                                read.text("integrator", "accuracy", m.accuracy))
-                  : (dt_swept || !dt_node ? fmt::format("{}", m.dt) : repr(*dt_node)) + (dt_swept ? member : "");
-    if (m.dt >= run.t_end)
-      fail("integrator.dt", dt_text, fmt::format("must be smaller than run.t_end = {}", t_end_text));
-    const double steps = run.t_end / m.dt;
-    if (!(steps <= kMaxSteps))
-      fail("integrator.dt", dt_text,
-           fmt::format("run.t_end = {} takes {:.3g} steps; at most 1e15 are supported (int64 step counts, with margin)",
-                       t_end_text, steps));
-    if (sample_given && run.sample_every < m.dt)
-      fail("run.sample_every", sample_text,
-           fmt::format("shorter than integrator.dt = {}: samples would repeat a step; make it at least the step", dt_text));
-  }
-  // Left out, sample_every is t_end / 100, but never below a step (no sample twice at one step).
-  if (!sample_given)
-    for (const auto& m : scene.members) run.sample_every = std::max(run.sample_every, m.dt);
-  for (auto& m : scene.members) m.steps = std::llround(run.t_end / m.dt);
-
-  ObserveSpec& obs = scene.observe;
-  obs.leading_peak = read.boolean("observe", "leading_peak", obs.leading_peak);
-  obs.energy = read.boolean("observe", "energy", obs.energy);
-  obs.front = read.boolean("observe", "front", obs.front);
-  obs.pulse = read.boolean("observe", "pulse", obs.pulse);
-  obs.peak_threshold = read.number("observe", "peak_threshold", obs.peak_threshold);
-  if (!(obs.peak_threshold > 0 && obs.peak_threshold < 1))
-    fail("observe.peak_threshold", read.text("observe", "peak_threshold", obs.peak_threshold), "must lie in (0, 1)");
-  if (const toml::node* snaps = read.find("observe", "snapshots")) {
-    if (!snaps->is_array()) fail("observe.snapshots", repr(*snaps), "must be a list of times");
-    if (snaps->as_array()->size() > 1000000) fail("observe.snapshots", repr(*snaps), "more than 1e6 snapshots");
-    for (const auto& t : *snaps->as_array()) {
-      const double x = Reader::as_number("observe.snapshots", t);
-      if (!(x >= 0) || !std::isfinite(x))
-        fail("observe.snapshots", repr(*snaps), fmt::format("time {} must be finite and >= 0", repr(t)));
-      if (x > run.t_end)  // e.g. --set run.t_end shortened a scene: not an error, but say so
-        scene.warnings.push_back(fmt::format("observe.snapshots: t = {} lies beyond run.t_end = {}, skipped", x, run.t_end));
-      else
-        obs.snapshots.push_back(x);
-    }
-  }
-
+  if (stiffness.has_material) stiffness.material_b = material_hertz_b(read);
+  expand_members(read, sweeps, long(count), stiffness, scene);
+  read_run(read, scene);
+  check_step_counts(read, scene);
+  read_observe(read, scene);
   scene.output_path = read.string("output", "path", "");
   return scene;
 }

@@ -137,6 +137,134 @@ std::unique_ptr<RunFiles> claim_files(const std::string& path, const std::string
 }
 #endif
 
+// Refuses a scene that cannot be run as asked: a member of more steps than kMaxStepsWithoutForce
+// without --force, or more memory than 80% of what is available. Returns the memory estimate.
+double check_feasible(const Scene& scene, bool force) {
+  for (const auto& m : scene.members)
+    if (!force && scene.run.t_end / m.dt > kMaxStepsWithoutForce)
+      throw UsageError(fmt::format("integrator.dt = {}: {:.3g} steps to run.t_end = {} for one member, more than {:.0e} "
+                                   "(pass --force to run it anyway)", m.dt, scene.run.t_end / m.dt, scene.run.t_end,
+                                   kMaxStepsWithoutForce));
+  const double need = estimated_bytes(scene);
+  const long have = available_memory_bytes();
+  if (have >= 0 && need > 0.8 * double(have))
+    throw UsageError(fmt::format("the scene needs about {:.3g} GB, more than 80% of the {:.3g} GB available "
+                                 "(fewer members, samples or snapshots, or observe less)", need / 1e9, double(have) / 1e9));
+  return need;
+}
+
+// The progress line after a sample (a terminal: rewritten in place 5 times a second; a log: a
+// line every 5 s); false once a signal asks the run to stop.
+struct ProgressLine {
+  bool quiet = false, tty = false;
+  double last_print = -1e9;
+
+  bool operator()(const RunProgress& p) {
+    const bool last = p.time >= p.t_end;
+    if (!quiet && (last || p.wall_seconds - last_print >= (tty ? 0.2 : 5.0))) {
+      last_print = p.wall_seconds;
+      const double rate = p.wall_seconds > 0 ? p.grain_steps / p.wall_seconds : 0;
+      const double eta = p.time > 0 ? p.wall_seconds * (p.t_end - p.time) / p.time : 0;
+      const std::string line = fmt::format("t = {:.4g}/{:.4g} ({:3.0f}%)  {:.3g} grain-steps/s  ETA {:.1f} s  failed {}",
+                                           p.time, p.t_end, 100 * p.time / p.t_end, rate, eta, p.failed);
+      if (tty) fmt::print(stderr, "\r{}\033[K{}", line, last ? "\n" : "");
+      else fmt::print(stderr, "{}\n", line);
+    }
+    return g_signal == 0;
+  }
+};
+
+// Periodic checkpoints: PATH.tmp renamed over PATH.partial, so a kill at any moment leaves the
+// previous one whole. One that cannot be written (a full disk) is reported and the run goes on:
+// the previous checkpoint stays, and the next one tries again.
+struct CheckpointBook {
+  const RunFiles& files;
+  bool talks = false;           // this process prints (rank 0)
+  bool newline_first = false;   // a progress line is open on the terminal
+  double last = -1;             // simulated time of the last checkpoint written (-1: none)
+
+  void written(double t) { last = t; }
+  void failed(const FileError& e, double t) const {
+    if (talks)
+      fmt::print(stderr, "{}chainsim: warning: checkpoint at t = {:.6g} not written: {}; the run goes on{}\n",
+                 newline_first ? "\n" : "", t, e.what(),
+                 last >= 0 ? fmt::format(" (the last one, t = {:.6g}, is kept)", last) : "");
+  }
+  // The final write failing keeps PATH.partial: say so, and how to go on.
+  FileError final_failed(const FileError& e, bool resumed) const {
+    std::string kept;
+    if (fs::exists(files.partial()))
+      kept = fmt::format("; the last checkpoint is kept in {}: free space, then --resume", files.partial());
+    else if (resumed && fs::exists(files.path()))
+      kept = fmt::format("; {} still holds the checkpoint this run resumed from", files.path());
+    return FileError(std::string(e.what()) + kept);
+  }
+};
+
+// What the summary line reports (under MPI, of every rank).
+struct RunSummary {
+  std::size_t members = 0;
+  int failed = 0;
+  bool complete = false;
+  double wall_seconds = 0, grain_steps = 0;
+
+  void take(const RunResults& r) {
+    members = r.member_count();
+    for (int c : r.status_code) failed += c != int(Status::Ok) && c != int(Status::Interrupted);
+    complete = r.complete, wall_seconds = r.wall_seconds, grain_steps = r.grain_steps;
+  }
+  void print(const std::string& path) const {
+    fmt::print(stderr, "{} {} members in {:.2f} s, {:.3g} grain-steps/s{}; wrote {}\n",
+               complete ? "ran" : "interrupted:", members, wall_seconds,
+               wall_seconds > 0 ? grain_steps / wall_seconds : 0.0,
+               failed ? fmt::format(", {} members unstable (see info)", failed) : "", path);
+  }
+};
+
+#if CHAINSIM_ENABLE_MPI
+// Under mpirun -np K (K > 1): every rank runs its share and writes its members' rows of the
+// checkpoints and of the file (parallel HDF5). Returns the exit status for ranks other than 0
+// and for failures, or -1 when rank 0 goes on to print the summary.
+int run_on_ranks(const Scene& scene, RunOptions& options, CheckpointBook& book, RunResults& resume_from,
+                 bool resumed, bool report, int rank, RunSummary& summary) {
+  const RunFiles& files = book.files;
+  auto write_checkpoint = [&](const RunResults& local, const FileShare& share) {
+    try {
+      write_results_collective(local, share, files.partial(), files.staging());
+      book.written(checkpoint_time(local));
+    } catch (const FileError& e) {  // agreed: every rank has it
+      book.failed(e, checkpoint_time(local));
+    }
+  };
+  try {
+    mpi::RankResults out = mpi::run_scene_ranks(scene, options, write_checkpoint, report);
+    resume_from = RunResults{};
+    try {
+      write_results_collective(out.local, out.share, files.path(), files.staging());
+    } catch (const FileError& e) {
+      throw book.final_failed(e, resumed);
+    }
+    if (rank == 0) files.final_written();
+    summary.take(out.local);
+    summary.members = out.share.members, summary.failed = out.failed;
+  } catch (const std::invalid_argument& e) {
+    // Bad input (a checkpoint of another rank count...), found alike on every rank before any work.
+    if (rank == 0) std::cerr << "chainsim: error: " << e.what() << "\n";
+    return 2;
+  } catch (const FileError& e) {
+    // The collective writer's failures are agreed: every rank throws it, the file is removed.
+    if (rank == 0) std::cerr << "chainsim: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    // One rank failing would leave the others waiting in a collective: stop them all.
+    std::cerr << "chainsim: error (rank " << rank << "): " << e.what() << "\n";
+    mpi::abort(1);
+  }
+  if (rank != 0) return g_signal ? 128 + g_signal : 0;
+  return -1;
+}
+#endif
+
 int run_command(const std::string& scene_path, const std::string& output, const std::vector<std::string>& sets,
                 bool overwrite, bool quiet, bool resume, bool force) {
 #if CHAINSIM_ENABLE_MPI
@@ -152,16 +280,7 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     for (const auto& w : scene.warnings) fmt::print(stderr, "chainsim: warning: {}\n", w);
   const std::string path = !output.empty() ? output : !scene.output_path.empty() ? scene.output_path
                                                                                  : default_output(scene_path);
-  for (const auto& m : scene.members)
-    if (!force && scene.run.t_end / m.dt > kMaxStepsWithoutForce)
-      throw UsageError(fmt::format("integrator.dt = {}: {:.3g} steps to run.t_end = {} for one member, more than {:.0e} "
-                                   "(pass --force to run it anyway)", m.dt, scene.run.t_end / m.dt, scene.run.t_end,
-                                   kMaxStepsWithoutForce));
-  const double need = estimated_bytes(scene);
-  const long have = available_memory_bytes();
-  if (have >= 0 && need > 0.8 * double(have))
-    throw UsageError(fmt::format("the scene needs about {:.3g} GB, more than 80% of the {:.3g} GB available "
-                                 "(fewer members, samples or snapshots, or observe less)", need / 1e9, double(have) / 1e9));
+  const double need = check_feasible(scene, force);
 #if CHAINSIM_ENABLE_MPI
   const std::unique_ptr<RunFiles> claimed = claim_files(path, scene_path, overwrite, resume, rank, ranks);
   const RunFiles& files = *claimed;
@@ -185,101 +304,29 @@ int run_command(const std::string& scene_path, const std::string& output, const 
                scene.members.size(), scene.swept.empty() ? "no sweep" : fmt::format("sweeping {}", fmt::join(scene.swept, ", ")),
                scene.run.t_end, CHAINSIM_BACKEND_NAME, need / 1e6, path);
 
-  double last_print = -1e9;
   RunOptions options;
-  options.on_sample = [&](const RunProgress& p) {
-    const bool last = p.time >= p.t_end;
-    if (!quiet && (last || p.wall_seconds - last_print >= (tty ? 0.2 : 5.0))) {
-      last_print = p.wall_seconds;
-      const double rate = p.wall_seconds > 0 ? p.grain_steps / p.wall_seconds : 0;
-      const double eta = p.time > 0 ? p.wall_seconds * (p.t_end - p.time) / p.time : 0;
-      const std::string line = fmt::format("t = {:.4g}/{:.4g} ({:3.0f}%)  {:.3g} grain-steps/s  ETA {:.1f} s  failed {}",
-                                           p.time, p.t_end, 100 * p.time / p.t_end, rate, eta, p.failed);
-      if (tty) fmt::print(stderr, "\r{}\033[K{}", line, last ? "\n" : "");
-      else fmt::print(stderr, "{}\n", line);
-    }
-    return g_signal == 0;
-  };
+  options.on_sample = ProgressLine{quiet, tty};
   if (ranks == 1) options.stop_requested = [] { return g_signal != 0; };
   if (resume) {
     options.resume = &resume_from;
     if (!quiet) fmt::print(stderr, "{}\n", resumed_from);
   }
-  // Periodic checkpoints: PATH.tmp renamed over PATH.partial, so a kill at any moment leaves
-  // the previous one whole. One that cannot be written (a full disk) is reported and the run
-  // goes on: the previous checkpoint stays, and the next one tries again.
-  double last_checkpoint = -1;  // simulated time of the last checkpoint written (-1: none)
-  auto checkpoint_failed = [&](const FileError& e, double t) {
-    if (rank == 0)
-      fmt::print(stderr, "{}chainsim: warning: checkpoint at t = {:.6g} not written: {}; the run goes on{}\n",
-                 tty && !quiet ? "\n" : "", t, e.what(),
-                 last_checkpoint >= 0 ? fmt::format(" (the last one, t = {:.6g}, is kept)", last_checkpoint) : "");
-  };
+  CheckpointBook book{files, rank == 0, tty && !quiet};
   options.checkpoint_every = scene.run.checkpoint_every;
   options.checkpoint_wall_seconds = scene.run.checkpoint_wall_seconds;
   options.on_checkpoint = [&](const RunResults& r) {
     try {
       files.write_checkpoint(r);
-      last_checkpoint = checkpoint_time(r);
+      book.written(checkpoint_time(r));
     } catch (const FileError& e) {
-      checkpoint_failed(e, checkpoint_time(r));
+      book.failed(e, checkpoint_time(r));
     }
   };
-  // The final write failing keeps PATH.partial: say so, and how to go on.
-  auto final_failed = [&](const FileError& e) {
-    std::string kept;
-    if (fs::exists(files.partial()))
-      kept = fmt::format("; the last checkpoint is kept in {}: free space, then --resume", files.partial());
-    else if (resume && fs::exists(path))
-      kept = fmt::format("; {} still holds the checkpoint this run resumed from", path);
-    return FileError(std::string(e.what()) + kept);
-  };
-  // What the summary line reports (under MPI, of every rank).
-  std::size_t members = 0;
-  int failed = 0;
-  bool complete = false;
-  double wall_seconds = 0, grain_steps = 0;
-  auto summarize = [&](const RunResults& r) {
-    members = r.member_count();
-    for (int c : r.status_code) failed += c != int(Status::Ok) && c != int(Status::Interrupted);
-    complete = r.complete, wall_seconds = r.wall_seconds, grain_steps = r.grain_steps;
-  };
+  RunSummary summary;
 #if CHAINSIM_ENABLE_MPI
   if (ranks > 1) {
-    // Every rank writes its members' rows of the checkpoint and of the file (parallel HDF5).
-    auto write_checkpoint = [&](const RunResults& local, const FileShare& share) {
-      try {
-        write_results_collective(local, share, files.partial(), files.staging());
-        last_checkpoint = checkpoint_time(local);
-      } catch (const FileError& e) {  // agreed: every rank has it
-        checkpoint_failed(e, checkpoint_time(local));
-      }
-    };
-    try {
-      mpi::RankResults out = mpi::run_scene_ranks(scene, options, write_checkpoint, report);
-      resume_from = RunResults{};
-      try {
-        write_results_collective(out.local, out.share, path, files.staging());
-      } catch (const FileError& e) {
-        throw final_failed(e);
-      }
-      if (rank == 0) files.final_written();
-      summarize(out.local);
-      members = out.share.members, failed = out.failed;
-    } catch (const std::invalid_argument& e) {
-      // Bad input (a checkpoint of another rank count...), found alike on every rank before any work.
-      if (rank == 0) std::cerr << "chainsim: error: " << e.what() << "\n";
-      return 2;
-    } catch (const FileError& e) {
-      // The collective writer's failures are agreed: every rank throws it, the file is removed.
-      if (rank == 0) std::cerr << "chainsim: error: " << e.what() << "\n";
-      return 1;
-    } catch (const std::exception& e) {
-      // One rank failing would leave the others waiting in a collective: stop them all.
-      std::cerr << "chainsim: error (rank " << rank << "): " << e.what() << "\n";
-      mpi::abort(1);
-    }
-    if (rank != 0) return g_signal ? 128 + g_signal : 0;
+    const int status = run_on_ranks(scene, options, book, resume_from, resume, report, rank, summary);
+    if (status >= 0) return status;
   } else
 #endif
   {
@@ -289,16 +336,11 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     try {
       files.write_final(results);
     } catch (const FileError& e) {
-      throw final_failed(e);
+      throw book.final_failed(e, resume);
     }
-    summarize(results);
+    summary.take(results);
   }
-
-  if (!quiet)
-    fmt::print(stderr, "{} {} members in {:.2f} s, {:.3g} grain-steps/s{}; wrote {}\n",
-               complete ? "ran" : "interrupted:", members, wall_seconds,
-               wall_seconds > 0 ? grain_steps / wall_seconds : 0.0,
-               failed ? fmt::format(", {} members unstable (see info)", failed) : "", path);
+  if (!quiet) summary.print(path);
   if (g_signal) return 128 + g_signal;
   return 0;
 }

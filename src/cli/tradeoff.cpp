@@ -16,6 +16,7 @@
 #include "chainsim_config.hpp"
 #include "cli/commands.hpp"
 #include "ensemble/run.hpp"
+#include "io/json.hpp"
 #include "model/scene.hpp"
 
 namespace chainsim {
@@ -46,17 +47,22 @@ double max_drift(const RunResults& r) {
   return d;
 }
 
-int run_tradeoff(const TradeoffArgs& a) {
-  Scene base = load_scene(a.scene, a.sets);
-  base.observe.energy = true;
-  base.observe.leading_peak = true;
-  base.observe.snapshots.clear();
-  // The scene's kicks on its first member's chain, integrated by whatever each row asks.
+// The scene's kicks on its first member's chain, integrated by whatever each row asks.
+struct Trials {
+  Scene base;
   std::vector<double> kicks;
-  for (const MemberSpec& m : base.members)
-    if (std::find(kicks.begin(), kicks.end(), m.v_i) == kicks.end()) kicks.push_back(m.v_i);
-  const MemberSpec chain = base.members.front();
-  auto scene_with = [&](const std::string& method, Precision precision, double dt) {
+  MemberSpec chain;
+
+  explicit Trials(const TradeoffArgs& a) : base(load_scene(a.scene, a.sets)) {
+    base.observe.energy = true;
+    base.observe.leading_peak = true;
+    base.observe.snapshots.clear();
+    for (const MemberSpec& m : base.members)
+      if (std::find(kicks.begin(), kicks.end(), m.v_i) == kicks.end()) kicks.push_back(m.v_i);
+    chain = base.members.front();
+  }
+
+  Scene with(const std::string& method, Precision precision, double dt) const {
     Scene s = base;
     s.members.clear();
     for (double v : kicks) {
@@ -66,40 +72,38 @@ int run_tradeoff(const TradeoffArgs& a) {
     }
     s.text += fmt::format("\n# tradeoff {} {} dt={}", method, precision == Precision::Float ? "float" : "double", dt);
     return s;
-  };
-  const double dt0 = chain.dt;
-  const double dt_min = dt0 * *std::min_element(a.factors.begin(), a.factors.end());
-  fmt::print(stderr, "tradeoff: {} kicks on N = {}, p = {}; base dt = {:.3g}; reference gear6 dt = {:.3g}\n",
-             kicks.size(), chain.grains, chain.p, dt0, dt_min / 16);
+  }
+};
 
-  const RunResults reference = run_scene(scene_with("gear6", Precision::Double, dt_min / 16));
-  const RunResults check = run_scene(scene_with("gear6", Precision::Double, dt_min / 8));
-  AnalysisOptions fit_window;
-  const Analysis ref_fit = analyze(reference, fit_window), check_fit = analyze(check, fit_window);
+// The reference every row is scored against, and its fits.
+struct Reference {
+  RunResults run;
+  Analysis fit;
+};
 
-  auto errors = [&](const RunResults& r, const Analysis& fit, Row& row) {
-    row.peak_error.assign(kDepths.size(), 0.0);
-    row.exponent_error = 0;
-    for (std::size_t k = 0; k < kicks.size(); ++k) {
-      if (r.status_code[k] != int(Status::Ok)) {
-        row.unstable++;
-        continue;
-      }
-      for (std::size_t d = 0; d < kDepths.size(); ++d) {
-        const int i = kDepths[d] - 1;
-        if (i >= int(r.peak_value.cols)) continue;
-        const double x = r.peak_value(k, i), y = reference.peak_value(k, i);
-        if (std::isfinite(y)) row.peak_error[d] = std::max(row.peak_error[d], std::abs(x / y - 1));
-      }
-      row.exponent_error = std::max(row.exponent_error, std::abs(fit.members[k].peak.exponent - ref_fit.members[k].peak.exponent));
+// A row's errors against the reference: the worst over kicks of the peak at each depth and of the
+// exponent; NaN where a kick went unstable.
+void score(const RunResults& r, const Analysis& fit, const Reference& ref, std::size_t kicks, Row& row) {
+  row.peak_error.assign(kDepths.size(), 0.0);
+  row.exponent_error = 0;
+  for (std::size_t k = 0; k < kicks; ++k) {
+    if (r.status_code[k] != int(Status::Ok)) {
+      row.unstable++;
+      continue;
     }
-    if (row.unstable) row.exponent_error = NAN, row.peak_error.assign(kDepths.size(), NAN);
-  };
-  Row ref_row;
-  errors(check, check_fit, ref_row);
-  fmt::print(stderr, "reference converged: gear6 at dt/8 differs from dt/16 by {:.2e} (peaks), {:.2e} (exponent)\n",
-             *std::max_element(ref_row.peak_error.begin(), ref_row.peak_error.end()), ref_row.exponent_error);
+    for (std::size_t d = 0; d < kDepths.size(); ++d) {
+      const int i = kDepths[d] - 1;
+      if (i >= int(r.peak_value.cols)) continue;
+      const double x = r.peak_value(k, i), y = ref.run.peak_value(k, i);
+      if (std::isfinite(y)) row.peak_error[d] = std::max(row.peak_error[d], std::abs(x / y - 1));
+    }
+    row.exponent_error = std::max(row.exponent_error, std::abs(fit.members[k].peak.exponent - ref.fit.members[k].peak.exponent));
+  }
+  if (row.unstable) row.exponent_error = NAN, row.peak_error.assign(kDepths.size(), NAN);
+}
 
+// Every method x precision x dt factor: timed (median of a.repeat runs) and scored.
+std::vector<Row> measure_rows(const TradeoffArgs& a, const Trials& trials, const Reference& ref) {
   std::vector<Row> rows;
   for (Precision precision : {Precision::Double, Precision::Float})
     for (const char* method : {"gear4", "gear6", "verlet"})
@@ -107,8 +111,8 @@ int run_tradeoff(const TradeoffArgs& a) {
         Row row;
         row.method = method;
         row.precision = precision == Precision::Float ? "float" : "double";
-        row.dt = dt0 * f;
-        const Scene scene = scene_with(method, precision, row.dt);
+        row.dt = trials.chain.dt * f;
+        const Scene scene = trials.with(method, precision, row.dt);
         const RunResults r = run_scene(scene);
         std::vector<double> walls{r.wall_seconds};
         for (int k = 1; k < a.repeat; ++k) walls.push_back(run_scene(scene).wall_seconds);
@@ -117,12 +121,15 @@ int run_tradeoff(const TradeoffArgs& a) {
         row.grain_steps = r.grain_steps;
         row.rate = r.grain_steps / r.wall_seconds;
         row.drift = max_drift(r);
-        errors(r, analyze(r, fit_window), row);
+        score(r, analyze(r, AnalysisOptions{}), ref, trials.kicks.size(), row);
         rows.push_back(row);
         fmt::print(stderr, "  {} {} dt={:.3g}: {:.2f} s\n", row.method, row.precision, row.dt, row.wall);
       }
+  return rows;
+}
 
-  // Convergence order per method and precision: slope of the worst peak error against dt.
+// Convergence order per method and precision: slope of the worst peak error against dt.
+std::map<std::string, double> convergence_orders(const std::vector<Row>& rows) {
   std::map<std::string, double> order;
   for (const Row& head : rows) {
     const std::string key = head.method + " " + head.precision;
@@ -136,7 +143,10 @@ int run_tradeoff(const TradeoffArgs& a) {
     const PowerLawFit fit = fit_power_law(dts, worst);
     order[key] = fit.ok() ? fit.exponent : NAN;
   }
+  return order;
+}
 
+void print_table(const std::vector<Row>& rows, const std::map<std::string, double>& order) {
   fmt::print("{:<7} {:<6} {:>9} {:>8} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}\n", "method", "prec", "dt", "wall s",
              "gs/s", "|drift|", "err@100", "err@500", "err@1000", "exp. err");
   for (const Row& r : rows)
@@ -146,8 +156,10 @@ int run_tradeoff(const TradeoffArgs& a) {
   fmt::print("convergence order (peak error vs dt):");
   for (const auto& [k, v] : order) fmt::print("  {} {:.2f}", k, v);
   fmt::print("\n");
+}
 
-  // The answer: the cheapest row meeting both targets.
+// The answer: the cheapest row meeting both targets (null if none).
+const Row* recommend(const std::vector<Row>& rows, const TradeoffArgs& a) {
   const Row* best = nullptr;
   for (const Row& r : rows) {
     const double peak = *std::max_element(r.peak_error.begin(), r.peak_error.end());
@@ -160,34 +172,63 @@ int run_tradeoff(const TradeoffArgs& a) {
   else
     fmt::print("no setting in the table meets exponent error <= {:g} and peak error <= {:g}: try smaller dt\n",
                a.exponent_target, a.peak_target);
+  return best;
+}
 
-  if (!a.json.empty()) {
-    std::ofstream out(a.json);
-    if (!out) throw std::invalid_argument("--json = \"" + a.json + "\": cannot write there");
-    auto num = [](double x) { return std::isfinite(x) ? fmt::format("{:.6g}", x) : std::string("null"); };
-    out << "{\"depths\": [100, 500, 1000], \"kicks\": [" << fmt::format("{}", fmt::join(kicks, ", ")) << "], \"rows\": [";
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      const Row& r = rows[i];
-      out << (i ? ", " : "") << fmt::format("{{\"method\": \"{}\", \"precision\": \"{}\", \"dt\": {}, \"wall_seconds\": {}, "
-                                            "\"grain_steps_per_second\": {}, \"energy_drift\": {}, \"peak_error\": [{}, {}, {}], "
-                                            "\"exponent_error\": {}, \"unstable\": {}}}",
-                                            r.method, r.precision, num(r.dt), num(r.wall), num(r.rate), num(r.drift),
-                                            num(r.peak_error[0]), num(r.peak_error[1]), num(r.peak_error[2]),
-                                            num(r.exponent_error), r.unstable);
-    }
-    out << "], \"order\": {";
-    bool first = true;
-    for (const auto& [k, v] : order) out << (first ? "" : ", ") << "\"" << k << "\": " << num(v), first = false;
-    out << "}, \"recommendation\": "
-        << (best ? fmt::format("{{\"method\": \"{}\", \"precision\": \"{}\", \"dt\": {}}}", best->method, best->precision, num(best->dt))
-                 : std::string("null"))
-        << "}\n";
+void write_json(const std::string& path, const std::vector<double>& kicks, const std::vector<Row>& rows,
+                const std::map<std::string, double>& order, const Row* best) {
+  std::ofstream out(path);
+  if (!out) throw std::invalid_argument("--json = \"" + path + "\": cannot write there");
+  auto num = [](double x) { return json::number(x, 6); };
+  out << "{\"depths\": [100, 500, 1000], \"kicks\": [" << fmt::format("{}", fmt::join(kicks, ", ")) << "], \"rows\": [";
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const Row& r = rows[i];
+    out << (i ? ", " : "") << fmt::format("{{\"method\": {}, \"precision\": {}, \"dt\": {}, \"wall_seconds\": {}, "
+                                          "\"grain_steps_per_second\": {}, \"energy_drift\": {}, \"peak_error\": [{}, {}, {}], "
+                                          "\"exponent_error\": {}, \"unstable\": {}}}",
+                                          json::string(r.method), json::string(r.precision), num(r.dt), num(r.wall),
+                                          num(r.rate), num(r.drift), num(r.peak_error[0]), num(r.peak_error[1]),
+                                          num(r.peak_error[2]), num(r.exponent_error), r.unstable);
   }
-  if (!a.plot.empty()) {
-    if (a.json.empty()) throw std::invalid_argument("--plot needs --json (the plot reads it)");
-    const std::string cmd = fmt::format("{} {}/runs/plot_tradeoff.py {} {}", CHAINSIM_PYTHON, CHAINSIM_SOURCE_ROOT, a.json, a.plot);
-    if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "tradeoff: the plot failed ({})\n", cmd);
-  }
+  out << "], \"order\": {";
+  bool first = true;
+  for (const auto& [k, v] : order) out << (first ? "" : ", ") << json::string(k) << ": " << num(v), first = false;
+  out << "}, \"recommendation\": "
+      << (best ? fmt::format("{{\"method\": {}, \"precision\": {}, \"dt\": {}}}", json::string(best->method),
+                             json::string(best->precision), num(best->dt))
+               : std::string("null"))
+      << "}\n";
+}
+
+void plot(const TradeoffArgs& a) {
+  if (a.json.empty()) throw std::invalid_argument("--plot needs --json (the plot reads it)");
+  const std::string cmd = fmt::format("{} {}/runs/plot_tradeoff.py {} {}", CHAINSIM_PYTHON, CHAINSIM_SOURCE_ROOT, a.json, a.plot);
+  if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "tradeoff: the plot failed ({})\n", cmd);
+}
+
+int run_tradeoff(const TradeoffArgs& a) {
+  const Trials trials(a);
+  const double dt0 = trials.chain.dt;
+  const double dt_min = dt0 * *std::min_element(a.factors.begin(), a.factors.end());
+  fmt::print(stderr, "tradeoff: {} kicks on N = {}, p = {}; base dt = {:.3g}; reference gear6 dt = {:.3g}\n",
+             trials.kicks.size(), trials.chain.grains, trials.chain.p, dt0, dt_min / 16);
+
+  // gear6 at a sixteenth of the smallest dt, itself checked against gear6 at an eighth.
+  Reference ref;
+  ref.run = run_scene(trials.with("gear6", Precision::Double, dt_min / 16));
+  ref.fit = analyze(ref.run, AnalysisOptions{});
+  const RunResults check = run_scene(trials.with("gear6", Precision::Double, dt_min / 8));
+  Row ref_row;
+  score(check, analyze(check, AnalysisOptions{}), ref, trials.kicks.size(), ref_row);
+  fmt::print(stderr, "reference converged: gear6 at dt/8 differs from dt/16 by {:.2e} (peaks), {:.2e} (exponent)\n",
+             *std::max_element(ref_row.peak_error.begin(), ref_row.peak_error.end()), ref_row.exponent_error);
+
+  const std::vector<Row> rows = measure_rows(a, trials, ref);
+  const std::map<std::string, double> order = convergence_orders(rows);
+  print_table(rows, order);
+  const Row* best = recommend(rows, a);
+  if (!a.json.empty()) write_json(a.json, trials.kicks, rows, order, best);
+  if (!a.plot.empty()) plot(a);
   return 0;
 }
 

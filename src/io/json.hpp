@@ -9,8 +9,10 @@
 
 namespace chainsim::json {
 
-// A number; NaN and infinities (no value) are null.
-inline std::string number(double x) { return std::isfinite(x) ? fmt::format("{:.10g}", x) : "null"; }
+// A number with `digits` significant digits; NaN and infinities (no value) are null.
+inline std::string number(double x, int digits = 10) {
+  return std::isfinite(x) ? fmt::format("{:.{}g}", x, digits) : "null";
+}
 
 // A quoted string with quotes, backslashes and control characters escaped.
 inline std::string string(const std::string& s) {

@@ -144,6 +144,10 @@ struct Advance {
     });
   }
 
+  // All steps of one member's launch. Longer than 80 lines for a reason: the step's three
+  // lambdas (contact force, observers, corrector) are defined inside the loop body, where they
+  // see this member's rows and the step; GCC keeps them inline (and the host loops vectorised)
+  // only where they are defined once and called from few places.
   template <class Law, bool Precompressed>
   KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c,
                                    Real* const* rows, Real* force, std::int64_t first, std::int64_t last,
@@ -159,7 +163,6 @@ struct Advance {
     float* max_compression = TrackPulse ? &s.max_compression(m, 0) : nullptr;
     float* pulse_displacement = TrackPulse ? &s.pulse_displacement(m, 0) : nullptr;
     const Real p = c.p, accel_scale = c.accel_scale, peak_threshold = c.peak_threshold;
-    const Real window_threshold = c.window_threshold;
     const double dt = c.dt;
 
     // Grains [0, settled) are done observing: their leading peak (and, watching the pulse, its
@@ -223,72 +226,94 @@ struct Advance {
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
       };
 
-      if (on_host && fused) {
-        // Host (a team is one thread): forces and corrector fused over tiles of grains that stay
-        // in L1, with no per-grain force array in memory. A tile's forces read the old state of
-        // grains [t0, t1], and grain t1 is corrected only in the next tile, after its forces.
-        // The detectors' branches would keep the corrector loop from vectorising, so it runs
-        // with a branch-free "anything turned?" test, and the detectors (scalar, as written)
-        // visit only the tiles where something did; tiles wholly behind `settled` skip the test
-        // and the saving of old values altogether. Bitwise the same as the two passes below
-        // (tested: run.fused_host_kernel = false runs those on the host).
-        constexpr int tile = 256;
-        Real f_top = 0;  // force on the tile's first grain from above (the top grain: none)
-        for (int t0 = 0; t0 < window; t0 += tile) {
-          const int t1 = t0 + tile < window ? t0 + tile : window;
-          Real f[tile + 1];  // f[j]: contact above grain t0 + j
-          f[0] = f_top;
-#pragma GCC ivdep
-          for (int i = t0; i < t1; ++i) f[i - t0 + 1] = contact(i);
-          f_top = f[t1 - t0];
-          if (!TrackPeaks || t1 <= settled) {  // nothing left to observe here: corrector only
-#pragma GCC ivdep
-            for (int i = t0; i < t1; ++i) {
-              Real psi_old, v_old, a_old;
-              corrector(i, f[i - t0], f[i - t0 + 1], psi_old, v_old, a_old);
-            }
-            continue;
-          }
-          Real psi_old[tile], v_old[tile], a_old[tile];
-          int turned = 0;
-#pragma GCC ivdep
-          for (int i = t0; i < t1; ++i) {
-            const int j = i - t0;
-            corrector(i, f[j], f[j + 1], psi_old[j], v_old[j], a_old[j]);
-            if constexpr (TrackPeaks) {
-              int t = int(a_old[j] > Real(0)) & int(w_row[2][i] <= Real(0));
-              if constexpr (TrackPulse) t |= int(v_old[j] > Real(0)) & int(w_row[1][i] <= Real(0));
-              turned |= t & int(i >= settled);
-            }
-          }
-          if (turned) {
-            for (int i = t0 > settled ? t0 : settled; i < t1; ++i)
-              observe(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
-            while (settled < window && done_observing(settled)) ++settled;
-          }
-        }
+      // Compiled for host spaces only: the fused step's tile arrays would sit in a GPU thread's
+      // local memory (and its branches in every device kernel's code).
+      if constexpr (on_host) {
+        if (fused)
+          fused_tiles(contact, corrector, observe, done_observing, w_row, window, settled);
+        else
+          two_passes(team, contact, corrector, observe, force, window);
       } else {
-        // Device: two team-wide passes through the per-grain force array (column 0 stays 0);
-        // on the host the straightforward reference of the fused step.
-        for_each_grain<ExecSpace>(team, 0, window, [&](int i) { force[i + 1] = contact(i); });
-        team.team_barrier();
-        for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
-          Real psi_old, v_old, a_old;
-          corrector(i, force[i], force[i + 1], psi_old, v_old, a_old);
-          observe(i, psi_old, v_old, a_old);
-        });
+        two_passes(team, contact, corrector, observe, force, window);
       }
       team.team_barrier();
+      window = grown_window(c, r_row, window);
+    }
+    return window;
+  }
 
-      // Every thread reads the same values, so the window stays uniform across the team.
-      while (window < c.grains) {
-        const int probe = window > margin ? window - margin : 0;
-        const Real d = math::fabs(r_row[0][probe]), v = math::fabs(r_row[1][probe]);
-        if (d > window_threshold || v > window_threshold)
-          ++window;
-        else
-          break;
+  // Host (a team is one thread): forces and corrector fused over tiles of grains that stay in L1,
+  // with no per-grain force array in memory. A tile's forces read the old state of grains
+  // [t0, t1], and grain t1 is corrected only in the next tile, after its forces. The detectors'
+  // branches would keep the corrector loop from vectorising, so it runs with a branch-free
+  // "anything turned?" test, and the detectors (scalar, as written) visit only the tiles where
+  // something did; tiles wholly behind `settled` skip the test and the saving of old values
+  // altogether. Bitwise the same as two_passes (tested: run.fused_host_kernel = false runs those
+  // on the host).
+  template <class Contact, class Corrector, class Observe, class DoneObserving>
+  KOKKOS_FORCEINLINE_FUNCTION void fused_tiles(const Contact& contact, const Corrector& corrector, const Observe& observe,
+                                               const DoneObserving& done_observing, Real* const* w_row, int window,
+                                               int& settled) const {
+    constexpr int tile = 256;
+    Real f_top = 0;  // force on the tile's first grain from above (the top grain: none)
+    for (int t0 = 0; t0 < window; t0 += tile) {
+      const int t1 = t0 + tile < window ? t0 + tile : window;
+      Real f[tile + 1];  // f[j]: contact above grain t0 + j
+      f[0] = f_top;
+#pragma GCC ivdep
+      for (int i = t0; i < t1; ++i) f[i - t0 + 1] = contact(i);
+      f_top = f[t1 - t0];
+      if (!TrackPeaks || t1 <= settled) {  // nothing left to observe here: corrector only
+#pragma GCC ivdep
+        for (int i = t0; i < t1; ++i) {
+          Real psi_old, v_old, a_old;
+          corrector(i, f[i - t0], f[i - t0 + 1], psi_old, v_old, a_old);
+        }
+        continue;
       }
+      Real psi_old[tile], v_old[tile], a_old[tile];
+      int turned = 0;
+#pragma GCC ivdep
+      for (int i = t0; i < t1; ++i) {
+        const int j = i - t0;
+        corrector(i, f[j], f[j + 1], psi_old[j], v_old[j], a_old[j]);
+        if constexpr (TrackPeaks) {
+          int t = int(a_old[j] > Real(0)) & int(w_row[2][i] <= Real(0));
+          if constexpr (TrackPulse) t |= int(v_old[j] > Real(0)) & int(w_row[1][i] <= Real(0));
+          turned |= t & int(i >= settled);
+        }
+      }
+      if (turned) {
+        for (int i = t0 > settled ? t0 : settled; i < t1; ++i) observe(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
+        while (settled < window && done_observing(settled)) ++settled;
+      }
+    }
+  }
+
+  // Device: two team-wide passes through the per-grain force array (column 0 stays 0); on the
+  // host the straightforward reference of the fused step.
+  template <class Contact, class Corrector, class Observe>
+  KOKKOS_FORCEINLINE_FUNCTION void two_passes(const TeamMember& team, const Contact& contact, const Corrector& corrector,
+                                              const Observe& observe, Real* force, int window) const {
+    for_each_grain<ExecSpace>(team, 0, window, [&](int i) { force[i + 1] = contact(i); });
+    team.team_barrier();
+    for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
+      Real psi_old, v_old, a_old;
+      corrector(i, force[i], force[i + 1], psi_old, v_old, a_old);
+      observe(i, psi_old, v_old, a_old);
+    });
+  }
+
+  // The window grows while the grain `margin` above its end has stirred beyond the threshold.
+  // Every thread reads the same values, so the window stays uniform across the team.
+  KOKKOS_INLINE_FUNCTION int grown_window(const MemberConstants<Real>& c, const Real* const* r_row, int window) const {
+    while (window < c.grains) {
+      const int probe = window > margin ? window - margin : 0;
+      const Real d = math::fabs(r_row[0][probe]), v = math::fabs(r_row[1][probe]);
+      if (d > c.window_threshold || v > c.window_threshold)
+        ++window;
+      else
+        break;
     }
     return window;
   }
@@ -301,18 +326,21 @@ void advance(const ExecSpace& space, const ChainState<Real, typename ExecSpace::
   static_assert(Kokkos::SpaceAccessibility<ExecSpace, typename ExecSpace::memory_space>::accessible);
   if (members == 0) return;
   ProfilingRegion region("chainsim::advance");
-  const bool on_host =
+  constexpr bool on_host =
       Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
   auto launch = [&](auto functor) {
     using F = decltype(functor);
-    typename F::Policy policy(space, members, on_host ? 1 : 128);
+    // A team per member: one thread on the host, the size Kokkos recommends for this functor
+    // (its registers and scratch) on a device.
+    using Policy = typename F::Policy;
+    Policy policy = on_host ? Policy(space, members, 1) : Policy(space, members, Kokkos::AUTO);
     // Team scratch where the widest member fits the level-0 limit (Kokkos 3.4 on CUDA: 40 KB,
     // e.g. gear4 double up to ~1000 grains, float ~2000); otherwise global memory, where the
     // (member, grain) layout keeps a team's loads coalesced and a GPU's L2 holds the rows.
     const int cols = int(state.r[0].extent(1));
     const bool wanted = options.scratch == AdvanceOptions::Scratch::On ||
                         (options.scratch == AdvanceOptions::Scratch::Auto && !on_host);
-    if (wanted && functor.scratch_bytes(cols) <= std::size_t(F::Policy::scratch_size_max(0))) {
+    if (wanted && functor.scratch_bytes(cols) <= std::size_t(Policy::scratch_size_max(0))) {
       functor.scratch_cols = cols;
       policy.set_scratch_size(0, Kokkos::PerTeam(functor.scratch_bytes(cols)));
     }

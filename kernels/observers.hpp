@@ -1,6 +1,8 @@
 // Observers evaluated at sample times, each launched only when the scene asks for it.
 #pragma once
 
+#include <cfloat>
+
 #include "chain_state.hpp"
 
 namespace chainsim {
@@ -30,75 +32,79 @@ struct MemberProbe {
   int front = 0;           // grains whose leading peak has passed (deepest index + 1)
 };
 
+// The four quantities of a probe in one team reduction (one pass over the window, one set of
+// team barriers instead of four): sums for the count and the energy, maxima for the overlap and
+// the front. Kokkos' reducer interface; Kokkos 3.x also joins through volatile references.
+struct ProbeReducer {
+  using reducer = ProbeReducer;
+  using value_type = MemberProbe;
+  using result_view_type = Kokkos::View<value_type, Kokkos::HostSpace, Kokkos::MemoryUnmanaged>;
+
+  value_type* result;
+  KOKKOS_INLINE_FUNCTION explicit ProbeReducer(value_type& v) : result(&v) {}
+
+  KOKKOS_INLINE_FUNCTION void join(value_type& dest, const value_type& src) const {
+    dest.non_finite += src.non_finite;
+    dest.energy += src.energy;
+    if (src.max_overlap > dest.max_overlap) dest.max_overlap = src.max_overlap;
+    if (src.front > dest.front) dest.front = src.front;
+  }
+#if KOKKOS_VERSION < 40000
+  KOKKOS_INLINE_FUNCTION void join(volatile value_type& dest, const volatile value_type& src) const {
+    dest.non_finite += src.non_finite;
+    dest.energy += src.energy;
+    if (src.max_overlap > dest.max_overlap) dest.max_overlap = src.max_overlap;
+    if (src.front > dest.front) dest.front = src.front;
+  }
+#endif
+  // The overlap starts at the lowest double (a window of separated contacts has a negative
+  // largest overlap); the front at 0 grains.
+  KOKKOS_INLINE_FUNCTION void init(value_type& v) const {
+    v.non_finite = 0;
+    v.energy = 0;
+    v.max_overlap = -DBL_MAX;
+    v.front = 0;
+  }
+  KOKKOS_INLINE_FUNCTION value_type& reference() const { return *result; }
+  KOKKOS_INLINE_FUNCTION result_view_type view() const { return result_view_type(result); }
+  KOKKOS_INLINE_FUNCTION bool references_scalar() const { return true; }
+};
+
 template <class ExecSpace, class Real>
 void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& s,
                    int members, bool with_energy, bool with_front,
                    const Kokkos::View<MemberProbe*, typename ExecSpace::memory_space>& out) {
   ProfilingRegion region("chainsim::probe");
   using Policy = Kokkos::TeamPolicy<ExecSpace>;
-  const bool on_host =
-      Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
+  constexpr bool on_host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
+  const Policy policy = on_host ? Policy(space, members, 1) : Policy(space, members, Kokkos::AUTO);
   Kokkos::parallel_for(
-      "chainsim::probe", Policy(space, members, on_host ? 1 : 128),
-      KOKKOS_LAMBDA(const typename Policy::member_type& team) {
+      "chainsim::probe", policy, KOKKOS_LAMBDA(const typename Policy::member_type& team) {
         const int m = team.league_rank();
         const MemberConstants<Real> c = s.constants(m);
         const int window = s.window(m);
+        const double p = c.p, dt = c.dt, mass = c.mass;
         MemberProbe result;
-
-        int bad = 0;
         Kokkos::parallel_reduce(
             Kokkos::TeamVectorRange(team, window),
-            [&](int i, int& n) {
-              n += !(math::isfinite(s.r[0](m, i)) && math::isfinite(s.r[1](m, i)));
-            },
-            bad);
-        result.non_finite = bad;
-
-        // Overlap of contact i: delta + Delta (precompressed) or Delta (free).
-        double overlap = 0;
-        Kokkos::parallel_reduce(
-            Kokkos::TeamVectorRange(team, window),
-            [&](int i, double& hi) {
-              double o = double(s.r[0](m, i)) - double(s.r[0](m, i + 1));
-              if (c.precompressed) o += 1.0 / double(s.inverse_scale(c.profile, i));
-              if (o > hi) hi = o;
-            },
-            Kokkos::Max<double>(overlap));
-        result.max_overlap = overlap;
-
-        if (with_energy) {
-          const double p = c.p, dt = c.dt, mass = c.mass;
-          double energy = 0;
-          Kokkos::parallel_reduce(
-              Kokkos::TeamVectorRange(team, window),
-              [&](int i, double& e) {
+            [&](int i, MemberProbe& q) {
+              q.non_finite += !(math::isfinite(s.r[0](m, i)) && math::isfinite(s.r[1](m, i)));
+              // Overlap of contact i: delta + Delta (precompressed) or Delta (free).
+              const double d = double(s.r[0](m, i)) - double(s.r[0](m, i + 1));
+              const double delta = c.precompressed ? 1.0 / double(s.inverse_scale(c.profile, i)) : 0.0;
+              const double o = c.precompressed ? d + delta : d;
+              if (o > q.max_overlap) q.max_overlap = o;
+              if (with_energy) {
                 const double v = double(s.r[1](m, i)) / dt;
-                const double d = double(s.r[0](m, i)) - double(s.r[0](m, i + 1));
                 const double coef = s.coefficient(c.profile, i);
-                double u;
-                if (c.precompressed) {
-                  const double delta = 1.0 / double(s.inverse_scale(c.profile, i));
-                  u = coef * delta * excess_energy(d / delta, p);
-                } else {
-                  u = d > 0 ? coef * math::pow(d, p + 1.0) / (p + 1.0) : 0.0;
-                }
-                e += 0.5 * mass * v * v + u;
-              },
-              energy);
-          result.energy = energy;
-        }
-
-        if (with_front) {
-          int front = 0;
-          Kokkos::parallel_reduce(
-              Kokkos::TeamVectorRange(team, window),
-              [&](int i, int& f) {
-                if (s.peak_time(m, i) >= 0 && i + 1 > f) f = i + 1;
-              },
-              Kokkos::Max<int>(front));
-          result.front = front;
-        }
+                const double u = c.precompressed ? coef * delta * excess_energy(d / delta, p)
+                                 : d > 0         ? coef * math::pow(d, p + 1.0) / (p + 1.0)
+                                                 : 0.0;
+                q.energy += 0.5 * mass * v * v + u;
+              }
+              if (with_front && s.peak_time(m, i) >= 0 && i + 1 > q.front) q.front = i + 1;
+            },
+            ProbeReducer(result));
         Kokkos::single(Kokkos::PerTeam(team), [&]() { out(m) = result; });
       });
 }
@@ -111,7 +117,10 @@ void snapshot_members(const ExecSpace& space, const ChainState<Real, typename Ex
                       const Kokkos::View<double**, Kokkos::LayoutRight, typename ExecSpace::memory_space>& displacement) {
   Kokkos::parallel_for(
       "chainsim::snapshot",
-      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<2>>(space, {0, 0}, {members, max_grains}),
+      // Grains fastest (Iterate::Right): adjacent threads of a warp copy adjacent grains of the
+      // LayoutRight rows (the default order on CUDA is Left: a warp would read one per row).
+      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<2, Kokkos::Iterate::Right, Kokkos::Iterate::Right>>(
+          space, {0, 0}, {members, max_grains}),
       KOKKOS_LAMBDA(int m, int i) {
         velocity(m, i) = double(s.r[1](m, i)) / s.constants(m).dt;
         displacement(m, i) = double(s.r[0](m, i));

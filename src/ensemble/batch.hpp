@@ -63,90 +63,117 @@ class BatchOf final : public Batch {
     members = chosen;
     method = Method::name;
     precision = std::is_same<Real, float>::value ? "float" : "double";
-    const int count = int(chosen.size());
     for (int m : chosen) max_grains = std::max(max_grains, all[m].grains);
+    allocate(int(chosen.size()));
+    const Contacts contacts = contact_tables(all);
+    initial_state(all, contacts);
+    probe_ = decltype(probe_)("chainsim::probe", chosen.size());
+    snap_v_ = decltype(snap_v_)("chainsim::snapshot::velocity", chosen.size(), max_grains);
+    snap_d_ = decltype(snap_d_)("chainsim::snapshot::displacement", chosen.size(), max_grains);
+  }
+
+ private:
+  // The host copies of the contact tables and which table each member uses.
+  struct Contacts {
+    std::vector<int> profile_of;  // per batch member
+    decltype(Kokkos::create_mirror_view(std::declval<typename State::Table>())) coef, inv;
+  };
+
+  // The device state, rows padded; observer arrays only for what the batch watches.
+  void allocate(int count) {
     // + the floor column, and rows padded to 64 bytes so every member's row starts aligned
     // (measured +25% for the vector loops against N + 1 columns).
     constexpr int per_line = int(64 / sizeof(Real));
     const int cols = (max_grains + 1 + per_line - 1) / per_line * per_line;
-
     for (int k = 0; k < Method::values; ++k)
       state_.r[k] = typename State::Grid("chainsim::state::r" + std::to_string(k), count, cols);
     // Only the two-pass (device) step keeps a per-grain force array; the fused host step has none.
     state_.contact_force =
-        typename State::Grid("chainsim::state::contact_force", count, options.advance.fused_on(on_host) ? 0 : cols);
+        typename State::Grid("chainsim::state::contact_force", count, options_.advance.fused_on(on_host) ? 0 : cols);
     state_.constants = decltype(state_.constants)("chainsim::state::constants", count);
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
     state_.window = decltype(state_.window)("chainsim::state::window", count);
-    const bool peaks = options.advance.watch != Watch::Nothing, pulse = options.advance.watch == Watch::Pulse;
+    const bool peaks = options_.advance.watch != Watch::Nothing, pulse = options_.advance.watch == Watch::Pulse;
     state_.peak_value = decltype(state_.peak_value)("chainsim::peaks::value", count, peaks ? max_grains : 0);
     state_.peak_time = decltype(state_.peak_time)("chainsim::peaks::time", count, peaks ? max_grains : 0);
     state_.max_compression = decltype(state_.max_compression)("chainsim::pulse::max_compression", count, pulse ? max_grains : 0);
     state_.pulse_displacement = decltype(state_.pulse_displacement)(
         Kokkos::view_alloc(std::string("chainsim::pulse::displacement"), Kokkos::WithoutInitializing), count, pulse ? max_grains : 0);
     Kokkos::deep_copy(state_.pulse_displacement, std::numeric_limits<float>::quiet_NaN());
+  }
 
-    // One contact table per distinct chain (mass, eta, p, gravity): sweeps over v_i share one.
+  // One contact table per distinct chain (mass, eta, p, gravity): sweeps over v_i share one.
+  Contacts contact_tables(const std::vector<MemberSpec>& all) {
     std::vector<std::array<double, 4>> chains;
-    std::vector<int> profile_of(count);
-    for (int b = 0; b < count; ++b) {
-      const MemberSpec& s = all[chosen[b]];
+    Contacts t;
+    for (int m : members) {
+      const MemberSpec& s = all[m];
       const std::array<double, 4> key{s.mass, s.eta, s.p, s.gravity};
       auto it = std::find(chains.begin(), chains.end(), key);
-      profile_of[b] = int(it - chains.begin());
+      t.profile_of.push_back(int(it - chains.begin()));
       if (it == chains.end()) chains.push_back(key);
     }
     state_.coefficient = typename State::Table("chainsim::contacts::coefficient", chains.size(), max_grains);
     state_.inverse_scale = typename State::Table("chainsim::contacts::inverse_scale", chains.size(), max_grains);
-    auto coef = Kokkos::create_mirror_view(state_.coefficient);
-    auto inv = Kokkos::create_mirror_view(state_.inverse_scale);
+    t.coef = Kokkos::create_mirror_view(state_.coefficient);
+    t.inv = Kokkos::create_mirror_view(state_.inverse_scale);
     for (std::size_t c = 0; c < chains.size(); ++c) {
       const auto [mass, eta, p, gravity] = chains[c];
       for (int i = 0; i < max_grains; ++i) {
         if (gravity > 0) {
-          coef(c, i) = Real(mass * gravity * (i + 1));  // Eq. 4: the static force, exactly
-          inv(c, i) = Real(1.0 / equilibrium_overlap(mass, gravity, eta, p, i + 1));
+          t.coef(c, i) = Real(mass * gravity * (i + 1));  // Eq. 4: the static force, exactly
+          t.inv(c, i) = Real(1.0 / equilibrium_overlap(mass, gravity, eta, p, i + 1));
         } else {
-          coef(c, i) = Real(eta);
-          inv(c, i) = Real(1);
+          t.coef(c, i) = Real(eta);
+          t.inv(c, i) = Real(1);
         }
       }
     }
-    Kokkos::deep_copy(state_.coefficient, coef);
-    Kokkos::deep_copy(state_.inverse_scale, inv);
+    Kokkos::deep_copy(state_.coefficient, t.coef);
+    Kokkos::deep_copy(state_.inverse_scale, t.inv);
+    return t;
+  }
 
+  MemberConstants<Real> constants_of(const MemberSpec& s, int profile) const {
+    MemberConstants<Real> c;
+    c.grains = s.grains;
+    c.profile = profile;
+    c.law = law_for_exponent(s.p);
+    c.precompressed = s.gravity > 0;
+    c.p = Real(s.p);
+    c.accel_scale = Real(s.dt * s.dt / (2 * s.mass));
+    c.window_threshold = Real(options_.window_tolerance * s.v_i * s.dt);
+    c.peak_threshold = Real(options_.peak_threshold * s.v_i * s.dt);
+    c.dt = s.dt;
+    c.mass = s.mass;
+    return c;
+  }
+
+  // Every member at rest in its static equilibrium, the top grain kicked.
+  void initial_state(const std::vector<MemberSpec>& all, const Contacts& t) {
     auto constants = Kokkos::create_mirror_view(state_.constants);
     auto window = Kokkos::create_mirror_view(state_.window);
     auto peak_value = Kokkos::create_mirror_view(state_.peak_value);
     auto peak_time = Kokkos::create_mirror_view(state_.peak_time);
     Kokkos::deep_copy(peak_time, -1.0);
     Kokkos::deep_copy(peak_value, 0.0);
-    std::vector<typename Kokkos::View<Real**, Kokkos::LayoutRight, memory_space>::HostMirror> r(Method::values);
+    std::vector<decltype(Kokkos::create_mirror_view(state_.r[0]))> r(Method::values);
     for (int k = 0; k < Method::values; ++k) {
       r[k] = Kokkos::create_mirror_view(state_.r[k]);
       Kokkos::deep_copy(r[k], Real(0));
     }
-    for (int b = 0; b < count; ++b) {
-      const MemberSpec& s = all[chosen[b]];
-      MemberConstants<Real> c;
-      c.grains = s.grains;
-      c.profile = profile_of[b];
-      c.law = law_for_exponent(s.p);
-      c.precompressed = s.gravity > 0;
-      c.p = Real(s.p);
-      c.accel_scale = Real(s.dt * s.dt / (2 * s.mass));
-      c.window_threshold = Real(options.window_tolerance * s.v_i * s.dt);
-      c.peak_threshold = Real(options.peak_threshold * s.v_i * s.dt);
-      c.dt = s.dt;
-      c.mass = s.mass;
-      constants(b) = c;
-      window(b) = options.advance.active_window ? std::min(s.grains, 1 + options.advance.window_margin) : s.grains;
+    const bool peaks = options_.advance.watch != Watch::Nothing;
+    for (int b = 0; b < int(members.size()); ++b) {
+      const MemberSpec& s = all[members[b]];
+      const int profile = t.profile_of[b];
+      constants(b) = constants_of(s, profile);
+      window(b) = options_.advance.active_window ? std::min(s.grains, 1 + options_.advance.window_margin) : s.grains;
       // The kick, with the exact initial derivatives (a zero-jerk start leaves an energy
       // offset ~ dt^2): only the kicked grain and its two neighbours below have any.
-      const auto d = initial_derivatives(s, coef(profile_of[b], 0), inv(profile_of[b], 0),
-                                         s.grains > 1 ? double(coef(profile_of[b], 1)) : 0.0,
-                                         s.grains > 1 ? double(inv(profile_of[b], 1)) : 1.0);
+      const auto d = initial_derivatives(s, t.coef(profile, 0), t.inv(profile, 0),
+                                         s.grains > 1 ? double(t.coef(profile, 1)) : 0.0,
+                                         s.grains > 1 ? double(t.inv(profile, 1)) : 1.0);
       r[1](b, 0) = Real(s.v_i * s.dt);
       double scale = s.dt;
       const double factorial[6] = {1, 1, 2, 6, 24, 120};
@@ -164,11 +191,9 @@ class BatchOf final : public Batch {
     Kokkos::deep_copy(state_.window, window);
     Kokkos::deep_copy(state_.peak_value, peak_value);
     Kokkos::deep_copy(state_.peak_time, peak_time);
-    probe_ = decltype(probe_)("chainsim::probe", count);
-    snap_v_ = decltype(snap_v_)("chainsim::snapshot::velocity", count, max_grains);
-    snap_d_ = decltype(snap_d_)("chainsim::snapshot::displacement", count, max_grains);
   }
 
+ public:
   // Jerk, snap and crackle (d^3..d^5 psi / dt^3..5) of grains 1..3 at t = 0, from the kick.
   // f1, f2, f3 are d^k f / d Delta^k of contact 1 (and f1b of contact 2) at Delta = 0.
   static std::array<std::array<double, 3>, 3> initial_derivatives(const MemberSpec& s, double coef0,

@@ -115,6 +115,7 @@ add_library(chainsim_core STATIC
   src/io/output_files.cpp
   src/analysis/info.cpp
   src/analysis/fit.cpp
+  src/analysis/asymptote.cpp
   src/analysis/analysis.cpp
   ${CHAINSIM_REVISION_CPP}
 )

@@ -28,7 +28,7 @@ template <class Real, class MemorySpace>
 struct ChainState {
   using memory_space = MemorySpace;
   using Grid = Kokkos::View<Real**, Kokkos::LayoutRight, MemorySpace>;
-  using Table = Kokkos::View<Real**, Kokkos::LayoutRight, MemorySpace>;
+  using ContactTable = Kokkos::View<Real**, Kokkos::LayoutRight, MemorySpace>;  // (profile, contact)
   static constexpr int max_values = 6;
 
   Grid r[max_values];            // r[k](member, grain), grain N_max = floor
@@ -39,7 +39,7 @@ struct ChainState {
   //   precompressed: excess = coefficient * law.excess(Delta * inverse_scale)
   //                  coefficient = eta delta^p (static force), inverse_scale = 1 / delta
   //   free:          force  = coefficient * law.power(Delta), coefficient = eta
-  Table coefficient, inverse_scale;
+  ContactTable coefficient, inverse_scale;
 
   Kokkos::View<MemberConstants<Real>*, MemorySpace> constants;
   Kokkos::View<std::int64_t*, MemorySpace> step;         // steps done

@@ -76,7 +76,7 @@ class BatchOf final : public Batch {
   // The host copies of the contact tables and which table each member uses.
   struct Contacts {
     std::vector<int> profile_of;  // per batch member
-    decltype(Kokkos::create_mirror_view(std::declval<typename State::Table>())) coef, inv;
+    decltype(Kokkos::create_mirror_view(std::declval<typename State::ContactTable>())) coef, inv;
   };
 
   // The device state, rows padded; observer arrays only for what the batch watches.
@@ -114,8 +114,8 @@ class BatchOf final : public Batch {
       t.profile_of.push_back(int(it - chains.begin()));
       if (it == chains.end()) chains.push_back(key);
     }
-    state_.coefficient = typename State::Table("chainsim::contacts::coefficient", chains.size(), max_grains);
-    state_.inverse_scale = typename State::Table("chainsim::contacts::inverse_scale", chains.size(), max_grains);
+    state_.coefficient = typename State::ContactTable("chainsim::contacts::coefficient", chains.size(), max_grains);
+    state_.inverse_scale = typename State::ContactTable("chainsim::contacts::inverse_scale", chains.size(), max_grains);
     t.coef = Kokkos::create_mirror_view(state_.coefficient);
     t.inv = Kokkos::create_mirror_view(state_.inverse_scale);
     for (std::size_t c = 0; c < chains.size(); ++c) {

@@ -111,7 +111,15 @@ add_library(chainsim_core STATIC
   src/ensemble/footprint.cpp
   src/ensemble/batches_double.cpp
   src/ensemble/batches_float.cpp
-  src/io/hdf5_file.cpp
+  src/io/hdf5_handles.cpp
+  src/io/results_schema.cpp
+  src/io/results_writer.cpp
+  src/io/results_reader.cpp
+  src/io/checkpoint_digest.cpp
+  src/io/collective_writer.cpp
+  src/io/posix_files.cpp
+  src/io/isolated_reader.cpp
+  src/io/analysis_file.cpp
   src/io/output_files.cpp
   src/analysis/info.cpp
   src/analysis/analysis.cpp

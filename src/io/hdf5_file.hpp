@@ -1,38 +1,5 @@
-// HDF5 persistence of a run's RunResults (results.hpp), and a human-readable summary of one.
-//
-// File layout (one file per run; M members, N = N_max grains, S samples, K snapshot times):
-//
-//   /                       root attributes, all scalar:
-//     chainsim_version, git_revision, kokkos_version, backend, scene (the scene file's text)
-//                           variable-length UTF-8 strings
-//     complete              int32, 1 for a finished run, 0 for a checkpoint of an unfinished one
-//     wall_seconds          double
-//     grain_steps           double
-//   /members/{v_i,p,eta,dt,gravity,mass,diameter}   double [M]
-//   /members/grains                                 int64  [M]
-//   /members/{method,precision,law}                 variable-length UTF-8 strings [M]
-//   /peaks/{value,time}                             double [M][N]     only if has_peaks
-//   /pulse/{max_compression,displacement}           double [M][N]     only if has_pulse
-//       (max_compression, pulse_displacement)
-//   /energy/{time,total,drift}                      double [M][S]     only if has_energy
-//   /front/{time,grain,window}                      double [M][S]     only if has_front
-//       (front_time, front_grain, window_grains)
-//   /snapshots/requested                            double [K]        only if K > 0
-//   /snapshots/time                                 double [M][K]
-//   /snapshots/{velocity,displacement}              double [M][K][N]
-//   /status/code                                    int32  [M]        (Status)
-//   /status/step                                    int64  [M]
-//   /status/time                                    double [M]
-//   /status/message                                 variable-length UTF-8 strings [M]
-//   /checkpoint                                     only in files of unfinished runs:
-//     samples_done (attribute), energy0 [M], stopped [M], blob_names [B], blobs/0..B-1 (uint8)
-//     checksums of what a resume takes, as attributes: blob_crc32 (uint32 [B], zlib's crc32 of
-//     each blob), checksummed (fixed-length strings: the items) and checksums (uint64, one each)
-//
-// NaN marks "no value". 2-D and 3-D datasets are chunked by member (one row, or one member's K x N
-// block; small rows are grouped to about 64 KiB, large ones capped at 1 MiB) and compressed with
-// shuffle + deflate 4. A dataset with a zero-size dimension is stored contiguous and empty. On
-// read, the has_* flags are set from which groups exist; nothing else is optional.
+// The results file: HDF5 persistence of a run's RunResults (results.hpp), and a human-readable
+// summary of one. The layout, dataset by dataset, is the schema in results_schema.hpp.
 #pragma once
 
 #include <functional>

@@ -1,0 +1,247 @@
+// The results schema: the table of datasets and attributes, their extents and their validation.
+#include "io/results_schema.hpp"
+
+#include <algorithm>
+
+#include "io/hdf5_handles.hpp"
+
+namespace chainsim::schema {
+namespace {
+
+constexpr Presence kAlways{"every run", nullptr, nullptr, false};
+constexpr Presence kPeaks{"observe.leading_peak", [](const RunResults& r) { return r.has_peaks; },
+                          [](RunResults& r) { r.has_peaks = true; }, true};
+constexpr Presence kPulse{"observe.pulse", [](const RunResults& r) { return r.has_pulse; },
+                          [](RunResults& r) { r.has_pulse = true; }, true};
+constexpr Presence kEnergy{"observe.energy", [](const RunResults& r) { return r.has_energy; },
+                           [](RunResults& r) { r.has_energy = true; }, true};
+constexpr Presence kFront{"observe.front", [](const RunResults& r) { return r.has_front; },
+                          [](RunResults& r) { r.has_front = true; }, true};
+// Present with a snapshot time; reading /snapshots/requested is what marks it.
+constexpr Presence kSnapshots{"observe.snapshots", [](const RunResults& r) { return !r.snapshot_request.empty(); },
+                              [](RunResults&) {}, true};
+constexpr Presence kCheckpoint{"an unfinished run (periodic checkpoint, interrupt)",
+                               [](const RunResults& r) { return r.checkpoint.present; },
+                               [](RunResults& r) { r.checkpoint.present = true; }, false};
+
+// The field's name for messages and its accessor, from one expression: they cannot disagree.
+#define CHAINSIM_FIELD(f) #f, [](RunResults& r) -> Field { return &r.f; }
+#define CHAINSIM_ATTRIBUTE(f) #f, [](RunResults& r) -> AttributeField { return &r.f; }
+
+using S = Shape;
+using E = Element;
+using P = Split;
+
+// clang-format off
+const std::vector<Dataset> kDatasets = {
+  // path                            shape      element    made by       MPI split     RunResults field
+  {"/members/v_i",                   S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(members.v_i)},
+  {"/members/p",                     S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(members.p)},
+  {"/members/eta",                   S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(members.eta)},
+  {"/members/dt",                    S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(members.dt)},
+  {"/members/gravity",               S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(members.gravity)},
+  {"/members/mass",                  S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(members.mass)},
+  {"/members/diameter",              S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(members.diameter)},
+  {"/members/grains",                S::M,      E::I64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(members.grains)},
+  {"/members/method",                S::M,      E::String, &kAlways,     P::Rows,      CHAINSIM_FIELD(members.method)},
+  {"/members/precision",             S::M,      E::String, &kAlways,     P::Rows,      CHAINSIM_FIELD(members.precision)},
+  {"/members/law",                   S::M,      E::String, &kAlways,     P::Rows,      CHAINSIM_FIELD(members.law)},
+  {"/peaks/value",                   S::MxN,    E::F64,    &kPeaks,      P::Rows,      CHAINSIM_FIELD(peak_value)},
+  {"/peaks/time",                    S::MxN,    E::F64,    &kPeaks,      P::Rows,      CHAINSIM_FIELD(peak_time)},
+  {"/pulse/max_compression",         S::MxN,    E::F64,    &kPulse,      P::Rows,      CHAINSIM_FIELD(max_compression)},
+  {"/pulse/displacement",            S::MxN,    E::F64,    &kPulse,      P::Rows,      CHAINSIM_FIELD(pulse_displacement)},
+  {"/energy/time",                   S::MxS,    E::F64,    &kEnergy,     P::Rows,      CHAINSIM_FIELD(energy_time)},
+  {"/energy/total",                  S::MxS,    E::F64,    &kEnergy,     P::Rows,      CHAINSIM_FIELD(energy_total)},
+  {"/energy/drift",                  S::MxS,    E::F64,    &kEnergy,     P::Rows,      CHAINSIM_FIELD(energy_drift)},
+  {"/front/time",                    S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(front_time)},
+  {"/front/grain",                   S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(front_grain)},
+  {"/front/window",                  S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(window_grains)},
+  {"/snapshots/requested",           S::K,      E::F64,    &kSnapshots,  P::Lead,      CHAINSIM_FIELD(snapshot_request)},
+  {"/snapshots/time",                S::MxK,    E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_time)},
+  {"/snapshots/velocity",            S::MxKxN,  E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_velocity)},
+  {"/snapshots/displacement",        S::MxKxN,  E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_displacement)},
+  {"/status/code",                   S::M,      E::I32,    &kAlways,     P::Rows,      CHAINSIM_FIELD(status_code)},
+  {"/status/step",                   S::M,      E::I64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(status_step)},
+  {"/status/time",                   S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(status_time)},
+  {"/status/message",                S::M,      E::String, &kAlways,     P::Rows,      CHAINSIM_FIELD(status_message)},
+  {"/checkpoint/energy0",            S::M,      E::F64,    &kCheckpoint, P::Rows,      CHAINSIM_FIELD(checkpoint.energy0)},
+  {"/checkpoint/stopped",            S::M,      E::I32,    &kCheckpoint, P::Rows,      CHAINSIM_FIELD(checkpoint.stopped)},
+  {"/checkpoint/blob_names",         S::B,      E::String, &kCheckpoint, P::RankBlobs, CHAINSIM_FIELD(checkpoint.blob_names)},
+  {"/checkpoint/blobs",              S::Blobs,  E::Bytes,  &kCheckpoint, P::RankBlobs, CHAINSIM_FIELD(checkpoint.blobs)},
+};
+
+const std::vector<Attribute> kAttributes = {
+  {"/",           "chainsim_version", E::String, CHAINSIM_ATTRIBUTE(chainsim_version)},
+  {"/",           "git_revision",     E::String, CHAINSIM_ATTRIBUTE(git_revision)},
+  {"/",           "kokkos_version",   E::String, CHAINSIM_ATTRIBUTE(kokkos_version)},
+  {"/",           "backend",          E::String, CHAINSIM_ATTRIBUTE(backend)},
+  {"/",           "scene",            E::String, CHAINSIM_ATTRIBUTE(scene_text)},
+  {"/",           "complete",         E::I32,    CHAINSIM_ATTRIBUTE(complete)},
+  {"/",           "wall_seconds",     E::F64,    CHAINSIM_ATTRIBUTE(wall_seconds)},
+  {"/",           "grain_steps",      E::F64,    CHAINSIM_ATTRIBUTE(grain_steps)},
+  {"/checkpoint", "samples_done",     E::I64,    CHAINSIM_ATTRIBUTE(checkpoint.samples_done)},
+};
+// clang-format on
+
+#undef CHAINSIM_FIELD
+#undef CHAINSIM_ATTRIBUTE
+
+[[noreturn]] void inconsistent(const std::string& what) { throw h5::Failure("inconsistent results: " + what); }
+
+std::size_t field_size(const Field& f) {
+  return std::visit(
+      [](auto* p) -> std::size_t {
+        if constexpr (std::is_same_v<decltype(p), Table*>)
+          return p->data.size();
+        else
+          return p->size();
+      },
+      f);
+}
+
+}  // namespace
+
+std::string Dataset::group() const {
+  const std::string p = path;
+  return p.substr(0, p.find_last_of('/'));
+}
+std::string Dataset::name() const {
+  const std::string p = path;
+  return p.substr(p.find_last_of('/') + 1);
+}
+
+int Dataset::rank() const {
+  switch (shape) {
+    case Shape::M: case Shape::K: case Shape::B: case Shape::Blobs: return 1;
+    case Shape::MxN: case Shape::MxS: case Shape::MxK: return 2;
+    case Shape::MxKxN: return 3;
+  }
+  return 0;
+}
+
+const std::vector<Dataset>& datasets() { return kDatasets; }
+const std::vector<Attribute>& attributes() { return kAttributes; }
+
+std::vector<const Presence*> presences() {
+  std::vector<const Presence*> out;
+  for (const Dataset& d : kDatasets)
+    if (std::find(out.begin(), out.end(), d.presence) == out.end()) out.push_back(d.presence);
+  return out;
+}
+
+std::vector<std::string> groups() {
+  std::vector<std::string> out;
+  for (const Dataset& d : kDatasets)
+    if (std::find(out.begin(), out.end(), d.group()) == out.end()) out.push_back(d.group());
+  return out;
+}
+
+bool has_extent(Shape shape, char letter) {
+  switch (letter) {
+    case 'M': return shape == Shape::M || shape == Shape::MxN || shape == Shape::MxS || shape == Shape::MxK || shape == Shape::MxKxN;
+    case 'N': return shape == Shape::MxN || shape == Shape::MxKxN;
+    case 'S': return shape == Shape::MxS;
+    case 'K': return shape == Shape::K || shape == Shape::MxK || shape == Shape::MxKxN;
+  }
+  return false;
+}
+
+std::size_t Extents::inner(const std::string& group, char letter) const {
+  for (const auto& [g, x] : letter == 'N' ? n : s)
+    if (g == group) return x;
+  return 0;
+}
+
+Extents extents_of(const RunResults& r) {
+  Extents e;
+  e.m = r.member_count(), e.k = r.snapshot_request.size(), e.b = r.checkpoint.blobs.size();
+  for (const Dataset& d : kDatasets) {
+    if (!d.present(r)) continue;
+    for (char letter : {'N', 'S'}) {
+      auto& bound = letter == 'N' ? e.n : e.s;
+      const std::string g = d.group();
+      if (!has_extent(d.shape, letter) || std::any_of(bound.begin(), bound.end(), [&](const auto& b) { return b.first == g; }))
+        continue;
+      const Field f = d.of(r);
+      std::size_t x = 0;
+      if (d.shape == Shape::MxKxN)
+        x = e.m * e.k > 0 ? field_size(f) / (e.m * e.k) : r.max_grains();
+      else
+        x = std::get<Table*>(f)->cols;
+      bound.emplace_back(g, x);
+    }
+  }
+  return e;
+}
+
+std::vector<std::size_t> dims(const Dataset& d, const RunResults& r, const Extents& e) {
+  const std::string g = d.group();
+  switch (d.shape) {
+    case Shape::M: return {e.m};
+    case Shape::MxN: return {e.m, e.inner(g, 'N')};
+    case Shape::MxS: return {e.m, e.inner(g, 'S')};
+    case Shape::MxK: return {e.m, e.k};
+    case Shape::MxKxN: return {e.m, e.k, e.inner(g, 'N')};
+    case Shape::K: return {e.k};
+    case Shape::B: case Shape::Blobs: return {e.b};
+  }
+  (void)r;
+  return {};
+}
+
+std::size_t row_elements(const Dataset& d, const RunResults& r, const Extents& e) {
+  const std::vector<std::size_t> x = dims(d, r, e);
+  std::size_t n = 1;
+  for (std::size_t i = 1; i < x.size(); ++i) n *= x[i];
+  return n;
+}
+
+std::size_t element_size(Element e) {
+  switch (e) {
+    case Element::F64: return sizeof(double);
+    case Element::I64: return sizeof(std::int64_t);
+    case Element::I32: return sizeof(int);
+    case Element::Bytes: return 1;
+    case Element::String: return sizeof(std::string);
+  }
+  return 0;
+}
+
+void validate(const RunResults& r) {
+  const Extents e = extents_of(r);
+  const std::string m = std::to_string(e.m);
+  std::size_t n_max = 0;  // every N of the file is N_max
+  bool n_bound = false;
+  for (const Dataset& d : kDatasets) {
+    if (!d.present(r)) continue;
+    const Field f = d.of(r);
+    const std::vector<std::size_t> want = dims(d, r, e);
+    // An [M][K][N] dataset of no members takes its N from max_grains(): nothing to compare.
+    if (has_extent(d.shape, 'N') && !(d.shape == Shape::MxKxN && e.m * e.k == 0)) {
+      const std::size_t n = e.inner(d.group(), 'N');
+      if (n_bound && n != n_max)
+        inconsistent(std::string(d.field) + " has N = " + std::to_string(n) + " grains, an earlier table " + std::to_string(n_max));
+      n_max = n, n_bound = true;
+    }
+    if (const Table* const* t = std::get_if<Table*>(&f)) {
+      const Table& tab = **t;
+      if (tab.rows != want[0] || tab.cols != want[1] || tab.data.size() != tab.rows * tab.cols)
+        inconsistent(std::string(d.field) + " is " + std::to_string(tab.rows) + "x" + std::to_string(tab.cols) + " with " +
+                     std::to_string(tab.data.size()) + " values, expected " + std::to_string(want[0]) + "x" +
+                     std::to_string(want[1]));
+      continue;
+    }
+    std::size_t expect = 1;
+    for (std::size_t x : want) expect *= x;
+    const std::size_t got = field_size(f);
+    if (got == expect) continue;
+    if (d.shape == Shape::M)
+      inconsistent(std::string(d.field) + " has " + std::to_string(got) + " entries for " + m + " members");
+    if (d.shape == Shape::B)
+      inconsistent(std::string(d.field) + " has " + std::to_string(got) + " entries for " + std::to_string(e.b) + " blobs");
+    inconsistent(std::string(d.field) + " has " + std::to_string(got) + " values, not " + h5::shape_text({want.begin(), want.end()}) +
+                 " (M = " + m + ", K = " + std::to_string(e.k) + ")");
+  }
+}
+
+}  // namespace chainsim::schema

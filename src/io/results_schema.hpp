@@ -1,0 +1,140 @@
+// The results file's layout as one table: every dataset with its shape, type, maker and MPI split.
+//
+// File layout (one file per run; M members, N = N_max grains, S samples, K snapshot times, B blobs):
+//
+//   /                       root attributes, all scalar:
+//     chainsim_version, git_revision, kokkos_version, backend, scene (the scene file's text)
+//                           variable-length UTF-8 strings
+//     complete              int32, 1 for a finished run, 0 for a checkpoint of an unfinished one
+//     wall_seconds          double
+//     grain_steps           double
+//   /members/{v_i,p,eta,dt,gravity,mass,diameter}   double [M]
+//   /members/grains                                 int64  [M]
+//   /members/{method,precision,law}                 variable-length UTF-8 strings [M]
+//   /peaks/{value,time}                             double [M][N]     only if has_peaks
+//   /pulse/{max_compression,displacement}           double [M][N]     only if has_pulse
+//       (max_compression, pulse_displacement)
+//   /energy/{time,total,drift}                      double [M][S]     only if has_energy
+//   /front/{time,grain,window}                      double [M][S]     only if has_front
+//       (front_time, front_grain, window_grains)
+//   /snapshots/requested                            double [K]        only if K > 0
+//   /snapshots/time                                 double [M][K]
+//   /snapshots/{velocity,displacement}              double [M][K][N]
+//   /status/code                                    int32  [M]        (Status)
+//   /status/step                                    int64  [M]
+//   /status/time                                    double [M]
+//   /status/message                                 variable-length UTF-8 strings [M]
+//   /checkpoint                                     only in files of unfinished runs:
+//     samples_done (attribute), energy0 [M], stopped [M], blob_names [B], blobs/0..B-1 (uint8)
+//     checksums of what a resume takes, as attributes: blob_crc32 (uint32 [B], zlib's crc32 of
+//     each blob), checksummed (fixed-length strings: the items) and checksums (uint64, one each)
+//
+// NaN marks "no value". 2-D and 3-D datasets are chunked by member (one row, or one member's K x N
+// block; small rows are grouped to about 64 KiB, large ones capped at 1 MiB) and compressed with
+// shuffle + deflate 4. A dataset with a zero-size dimension is stored contiguous and empty. On
+// read, the has_* flags are set from which groups exist; nothing else is optional.
+//
+// The table below is that layout; the writer, the reader, the validation, the checkpoint digest,
+// the collective (MPI) writer, the MPI split of a resumed run and `chainsim info` all walk it.
+// Datasets are created in table order. Adding a dataset: one entry here, its RunResults field,
+// the kernel that fills it (and, for a new observer, its Presence below).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "ensemble/results.hpp"
+
+namespace chainsim::schema {
+
+// The extents of a dataset. N and S are each bound by the first dataset of a group that has
+// them (every table of a group has the same columns); M, K and B are the file's.
+enum class Shape { M, MxN, MxS, MxK, MxKxN, K, B, Blobs };  // Blobs: B datasets of bytes, any length
+enum class Element { F64, I64, I32, String, Bytes };
+// How MPI ranks share a dataset: each writes its members' rows; rank 0 writes it; each writes its
+// own checkpoint blobs (in rank order).
+enum class Split { Rows, Lead, RankBlobs };
+
+// The RunResults field a dataset lives in. Tables are M x (N, S or K); [M][K][N] is a flat vector.
+using Field = std::variant<std::vector<double>*, std::vector<std::int64_t>*, std::vector<int>*,
+                           std::vector<std::string>*, Table*, std::vector<std::vector<unsigned char>>*>;
+
+// Which observer or option makes a group: present() says whether r has it (null: always, and a
+// file without it is not a chainsim file); mark() sets that on read, when the group exists.
+struct Presence {
+  const char* made_by;
+  bool (*present)(const RunResults& r);
+  void (*mark)(RunResults& r);
+  bool observer;  // listed among the observers by `chainsim info`
+};
+
+struct Dataset {
+  const char* path;  // "/peaks/value"
+  Shape shape;
+  Element element;
+  const Presence* presence;
+  Split split;
+  const char* field;  // the RunResults member, as in messages: "peak_value"
+  Field (*get)(RunResults& r);
+
+  std::string group() const;  // "/peaks"
+  std::string name() const;   // "value"
+  bool present(const RunResults& r) const { return !presence->present || presence->present(r); }
+  bool per_member() const { return split == Split::Rows; }
+  int rank() const;  // number of dimensions (Blobs: 1, each)
+  // The field; the const overload hands out the same pointers for reading only.
+  Field of(RunResults& r) const { return get(r); }
+  Field of(const RunResults& r) const { return get(const_cast<RunResults&>(r)); }  // NOLINT: read only
+};
+
+// Every dataset of the file, in creation order.
+const std::vector<Dataset>& datasets();
+// The presences of the datasets, each once, in table order.
+std::vector<const Presence*> presences();
+
+// Scalar attributes: the root's, and /checkpoint's samples_done. Written before the datasets of
+// their group. (The checkpoint's checksum attributes are computed: checkpoint_digest.hpp.)
+using AttributeField = std::variant<std::string*, double*, bool*, std::int64_t*>;
+struct Attribute {
+  const char* group;  // "/" or "/checkpoint"
+  const char* name;
+  Element element;    // bool fields are stored as I32 (0 or 1)
+  const char* field;
+  AttributeField (*get)(RunResults& r);
+  AttributeField of(RunResults& r) const { return get(r); }
+  AttributeField of(const RunResults& r) const { return get(const_cast<RunResults&>(r)); }  // NOLINT: read only
+};
+const std::vector<Attribute>& attributes();
+
+// The groups of the file in creation order (top-level, "/members", ..., and "/checkpoint/blobs"
+// is not one: Blobs datasets make their own).
+std::vector<std::string> groups();
+
+// The extents of r's datasets: M, K, B, and N and S per group; found from the fields (N of an
+// [M][K][N] dataset from its size; with no members, max_grains()).
+struct Extents {
+  std::size_t m = 0, k = 0, b = 0;
+  // The extent of `letter` ('N' or 'S') in `group`, bound by its first dataset that has it.
+  std::size_t inner(const std::string& group, char letter) const;
+  std::vector<std::pair<std::string, std::size_t>> n, s;  // group, extent
+};
+Extents extents_of(const RunResults& r);
+
+// The dimensions of d from the extents (a writer's are the file's).
+std::vector<std::size_t> dims(const Dataset& d, const RunResults& r, const Extents& e);
+
+// The element count and byte size of one member's row of a per-member dataset.
+std::size_t row_elements(const Dataset& d, const RunResults& r, const Extents& e);
+std::size_t element_size(Element e);  // in memory (native)
+
+// Whether `shape` has the extent `letter` ('M', 'N', 'S', 'K').
+bool has_extent(Shape shape, char letter);
+
+// Throws h5::Failure("inconsistent results: ...") unless every present dataset's field has the
+// size its shape says (what HDF5 will read from the vectors: a mismatch would read past them).
+void validate(const RunResults& r);
+
+}  // namespace chainsim::schema

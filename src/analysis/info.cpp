@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "io/hdf5_file.hpp"
+#include "io/results_schema.hpp"
 
 namespace chainsim {
 
@@ -35,8 +36,8 @@ std::string status_text(int code) {
 
 std::string or_unknown(const std::string& s) { return s.empty() ? "?" : s; }
 
-// One line: a table cell or a summary must not be broken by a newline in a message.
-std::string one_line(std::string s) {
+// Newlines become spaces: a table cell or a summary must not be broken by a newline in a message.
+std::string newlines_as_spaces(std::string s) {
   std::replace(s.begin(), s.end(), '\n', ' ');
   std::replace(s.begin(), s.end(), '\r', ' ');
   return s;
@@ -91,112 +92,134 @@ std::string list_times(const std::vector<double>& t) {
   return s;
 }
 
-}  // namespace
-
-void print_info(const RunResults& r, std::ostream& os) {
-  const std::size_t m = r.member_count();
-
-  os << fmt::format("chainsim {} (git {}), Kokkos {}, backend {}: {}\n",
-                    or_unknown(r.chainsim_version), or_unknown(r.git_revision),
-                    or_unknown(r.kokkos_version), or_unknown(r.backend),
+// The first line: provenance and whether the run finished; the second: timing and the scene.
+void print_provenance(const RunResults& r, std::ostream& os) {
+  os << fmt::format("chainsim {} (git {}), Kokkos {}, backend {}: {}\n", or_unknown(r.chainsim_version),
+                    or_unknown(r.git_revision), or_unknown(r.kokkos_version), or_unknown(r.backend),
                     r.complete ? "complete" : "INCOMPLETE (checkpoint of an unfinished run)");
   const auto scene_lines = std::count(r.scene_text.begin(), r.scene_text.end(), '\n') +
                            (!r.scene_text.empty() && r.scene_text.back() != '\n' ? 1 : 0);
-  std::string timing =
-      fmt::format("wall time {:.3g} s, {:.3g} grain steps", r.wall_seconds, r.grain_steps);
-  if (r.wall_seconds > 0)
-    timing += fmt::format(" ({:.3g} grain steps/s)", r.grain_steps / r.wall_seconds);
+  std::string timing = fmt::format("wall time {:.3g} s, {:.3g} grain steps", r.wall_seconds, r.grain_steps);
+  if (r.wall_seconds > 0) timing += fmt::format(" ({:.3g} grain steps/s)", r.grain_steps / r.wall_seconds);
   os << fmt::format("{}; scene text {} line{}\n", timing, scene_lines, scene_lines == 1 ? "" : "s");
+}
 
-  // Members by status, in code order.
+// Members by status, in code order.
+void print_status_counts(const RunResults& r, std::ostream& os) {
+  const std::size_t m = r.member_count();
   std::map<int, std::size_t> by_status;
   for (std::size_t i = 0; i < std::min(m, r.status_code.size()); ++i) ++by_status[r.status_code[i]];
   std::string counts;
-  for (const auto& [code, n] : by_status)
-    counts += fmt::format("{}{} {}", counts.empty() ? "" : ", ", n, status_text(code));
+  for (const auto& [code, n] : by_status) counts += fmt::format("{}{} {}", counts.empty() ? "" : ", ", n, status_text(code));
   os << fmt::format("{} member{}{}{}\n", m, m == 1 ? "" : "s", counts.empty() ? "" : ": ", counts);
+}
 
+// The observers present, from the schema: each observer's group with its extent (the first
+// dataset's columns: grains or samples; the snapshot times).
+void print_observers(const RunResults& r, std::ostream& os) {
   std::vector<std::string> observers;
-  if (r.has_peaks) observers.push_back(fmt::format("peaks ({} grains)", r.peak_value.cols));
-  if (r.has_pulse) observers.push_back(fmt::format("pulse ({} grains)", r.max_compression.cols));
-  if (r.has_energy) observers.push_back(fmt::format("energy ({} samples)", r.energy_time.cols));
-  if (r.has_front) observers.push_back(fmt::format("front ({} samples)", r.front_time.cols));
-  if (!r.snapshot_request.empty())
-    observers.push_back(fmt::format("snapshots at t = {}", list_times(r.snapshot_request)));
+  const schema::Presence* listed = nullptr;
+  for (const schema::Dataset& d : schema::datasets()) {
+    if (!d.presence->observer || d.presence == listed || !d.present(r)) continue;
+    listed = d.presence;
+    const std::string group = d.group().substr(1);
+    const schema::Field f = d.of(r);
+    if (d.shape == schema::Shape::K)
+      observers.push_back(fmt::format("{} at t = {}", group, list_times(*std::get<std::vector<double>*>(f))));
+    else if (const Table* const* t = std::get_if<Table*>(&f))
+      observers.push_back(fmt::format("{} ({} {})", group, (*t)->cols, d.shape == schema::Shape::MxS ? "samples" : "grains"));
+    else
+      observers.push_back(group);
+  }
   std::string obs;
   for (const auto& o : observers) obs += (obs.empty() ? "" : "; ") + o;
   os << "observers: " << (obs.empty() ? "none" : obs) << '\n';
-  if (r.checkpoint.present) {
-    // read_results has verified the checksums of a checkpoint that has them (or refused the file).
-    const Checkpoint& c = r.checkpoint;
-    os << fmt::format("checkpoint: after sample {}, {} state blob{}; {}\n", c.samples_done, c.blobs.size(),
-                      c.blobs.size() == 1 ? "" : "s",
-                      c.unchecked ? "no checksums (written by an older chainsim): --resume refuses it"
-                                  : "checksums hold");
-  }
-  if (m == 0) return;
+}
 
-  // The member table; the observer columns only for the observers present.
+void print_checkpoint(const RunResults& r, std::ostream& os) {
+  if (!r.checkpoint.present) return;
+  // read_results has verified the checksums of a checkpoint that has them (or refused the file).
+  const Checkpoint& c = r.checkpoint;
+  os << fmt::format("checkpoint: after sample {}, {} state blob{}; {}\n", c.samples_done, c.blobs.size(),
+                    c.blobs.size() == 1 ? "" : "s",
+                    c.unchecked ? "no checksums (written by an older chainsim): --resume refuses it" : "checksums hold");
+}
+
+// The member table's observer columns: a one-cell summary of a per-grain or per-sample dataset
+// each, shown where the file has the dataset.
+struct Summary {
+  const char* dataset;
+  const char* header;
+  std::string (*cell)(const RunResults& r, const Table& t, std::size_t member);
+};
+const Summary kSummaries[] = {
+    {"/peaks/value", "peaks",
+     [](const RunResults& r, const Table& t, std::size_t i) {
+       const auto found = std::count_if(t.row(i), t.row(i) + t.cols, [](double x) { return !std::isnan(x); });
+       return fmt::format("{}/{}", found, i < r.members.grains.size() ? r.members.grains[i] : 0);
+     }},
+    {"/pulse/max_compression", "max compr.",
+     [](const RunResults&, const Table& t, std::size_t i) {
+       double largest = NAN;  // fmax skips NaN grains
+       for (std::size_t g = 0; g < t.cols; ++g) largest = std::fmax(largest, t(i, g));
+       return number(largest);
+     }},
+    {"/energy/drift", "max|drift|",
+     [](const RunResults&, const Table& t, std::size_t i) {
+       double worst = NAN;  // fmax skips NaN samples
+       for (std::size_t s = 0; s < t.cols; ++s) worst = std::fmax(worst, std::fabs(t(i, s)));
+       return std::isnan(worst) ? std::string("-") : fmt::format("{:.2e}", worst);
+     }},
+    {"/front/grain", "front",
+     [](const RunResults&, const Table& t, std::size_t i) {
+       for (std::size_t s = t.cols; s-- > 0;)  // the last sample with a value
+         if (!std::isnan(t(i, s))) return fmt::format("{:.0f}", t(i, s));
+       return std::string("-");
+     }},
+};
+
+void print_members(const RunResults& r, std::ostream& os) {
+  const std::size_t m = r.member_count();
   auto column = [m](std::string header, bool right, auto cell) {
     Column c{std::move(header), right, {}};
     c.cells.reserve(m);
     for (std::size_t i = 0; i < m; ++i) c.cells.push_back(cell(i));
     return c;
   };
-  auto at = [](const auto& v, std::size_t i) {
-    return i < v.size() ? v[i] : std::decay_t<decltype(v[0])>{};
-  };
+  auto at = [](const auto& v, std::size_t i) { return i < v.size() ? v[i] : std::decay_t<decltype(v[0])>{}; };
   const MemberTable& mt = r.members;
   std::vector<Column> cols;
   cols.push_back(column("#", true, [](std::size_t i) { return std::to_string(i); }));
   cols.push_back(column("v_i", true, [&](std::size_t i) { return number(at(mt.v_i, i)); }));
   cols.push_back(column("p", true, [&](std::size_t i) { return number(at(mt.p, i)); }));
   cols.push_back(column("eta", true, [&](std::size_t i) { return number(at(mt.eta, i)); }));
-  cols.push_back(
-      column("N", true, [&](std::size_t i) { return std::to_string(at(mt.grains, i)); }));
+  cols.push_back(column("N", true, [&](std::size_t i) { return std::to_string(at(mt.grains, i)); }));
   cols.push_back(column("dt", true, [&](std::size_t i) { return number(at(mt.dt, i)); }));
   cols.push_back(column("method", false, [&](std::size_t i) { return at(mt.method, i); }));
   cols.push_back(column("precision", false, [&](std::size_t i) { return at(mt.precision, i); }));
   cols.push_back(column("law", false, [&](std::size_t i) { return at(mt.law, i); }));
-  if (r.has_peaks && r.peak_value.rows == m) {
-    cols.push_back(column("peaks", true, [&](std::size_t i) {
-      const double* row = r.peak_value.row(i);
-      const auto found =
-          std::count_if(row, row + r.peak_value.cols, [](double x) { return !std::isnan(x); });
-      return fmt::format("{}/{}", found, at(mt.grains, i));
-    }));
-  }
-  if (r.has_pulse && r.max_compression.rows == m) {
-    cols.push_back(column("max compr.", true, [&](std::size_t i) {
-      const double* row = r.max_compression.row(i);
-      double largest = NAN;  // fmax skips NaN grains
-      for (std::size_t g = 0; g < r.max_compression.cols; ++g) largest = std::fmax(largest, row[g]);
-      return number(largest);
-    }));
-  }
-  if (r.has_energy && r.energy_drift.rows == m) {
-    cols.push_back(column("max|drift|", true, [&](std::size_t i) {
-      const double* row = r.energy_drift.row(i);
-      double worst = NAN;  // fmax skips NaN samples
-      for (std::size_t s = 0; s < r.energy_drift.cols; ++s)
-        worst = std::fmax(worst, std::fabs(row[s]));
-      return std::isnan(worst) ? std::string("-") : fmt::format("{:.2e}", worst);
-    }));
-  }
-  if (r.has_front && r.front_grain.rows == m) {
-    cols.push_back(column("front", true, [&](std::size_t i) {
-      const double* row = r.front_grain.row(i);
-      for (std::size_t s = r.front_grain.cols; s-- > 0;)  // the last sample with a value
-        if (!std::isnan(row[s])) return fmt::format("{:.0f}", row[s]);
-      return std::string("-");
-    }));
-  }
+  for (const Summary& s : kSummaries)
+    for (const schema::Dataset& d : schema::datasets()) {
+      if (d.path != std::string(s.dataset) || !d.present(r)) continue;
+      const Table& t = *std::get<Table*>(d.of(r));
+      if (t.rows == m) cols.push_back(column(s.header, true, [&](std::size_t i) { return s.cell(r, t, i); }));
+    }
   cols.push_back(column("status", false, [&](std::size_t i) {
     std::string s = i < r.status_code.size() ? status_text(r.status_code[i]) : "?";
-    const std::string msg = one_line(at(r.status_message, i));
+    const std::string msg = newlines_as_spaces(at(r.status_message, i));
     return msg.empty() ? s : s + ": " + msg;
   }));
   print_table(cols, os);
+}
+
+}  // namespace
+
+void print_info(const RunResults& r, std::ostream& os) {
+  print_provenance(r, os);
+  print_status_counts(r, os);
+  print_observers(r, os);
+  print_checkpoint(r, os);
+  if (r.member_count() > 0) print_members(r, os);
 }
 
 }  // namespace chainsim

@@ -205,8 +205,10 @@ double fingerprint(const RunResults& r) {
   auto mix = [&h](const void* p, std::size_t n) {
     for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<const unsigned char*>(p)[i]) * 1099511628211ull;
   };
-  for (const schema::Attribute& a : schema::attributes())
-    if (const auto* s = std::get_if<std::string*>(&a.of(r))) mix((*s)->c_str(), (*s)->size() + 1);
+  for (const schema::Attribute& a : schema::attributes()) {
+    const schema::AttributeField f = a.of(r);
+    if (const auto* s = std::get_if<std::string*>(&f)) mix((*s)->c_str(), (*s)->size() + 1);
+  }
   for (const schema::Dataset& d : schema::datasets())
     if (d.split == schema::Split::Lead) {
       const auto* v = std::get<std::vector<double>*>(d.of(r));

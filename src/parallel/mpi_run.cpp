@@ -1,3 +1,4 @@
+// MPI ranks share an ensemble: the partition, each rank's part of the file, the coupled run loop.
 #include "parallel/mpi_run.hpp"
 
 #include <fmt/format.h>
@@ -13,15 +14,13 @@
 #include <thread>
 #include <utility>
 #include <stdexcept>
+#include <type_traits>
+#include <variant>
+
+#include "io/results_schema.hpp"
 
 namespace chainsim::mpi {
 namespace {
-
-int max_grains(const MemberTable& m) {
-  std::int64_t n = 0;
-  for (auto g : m.grains) n = std::max(n, g);
-  return int(n);
-}
 
 std::vector<unsigned char> bytes_of(double x) {
   std::vector<unsigned char> b(sizeof x);
@@ -38,20 +37,24 @@ void widen(Table& t, std::size_t cols) {
   t = std::move(w);
 }
 
+// A per-grain dataset of r (one with an N extent) `n_max` wide.
+void widen(const schema::Dataset& d, RunResults& r, std::size_t n_max) {
+  const schema::Field f = d.of(r);
+  if (Table* const* t = std::get_if<Table*>(&f)) return widen(**t, n_max);
+  std::vector<double>& v = *std::get<std::vector<double>*>(f);  // [M][K][N]: M*K rows of N
+  const std::size_t rows = r.member_count() * r.snapshot_request.size(), n = rows ? v.size() / rows : n_max;
+  if (n == n_max) return;
+  std::vector<double> w(rows * n_max, NAN);
+  for (std::size_t jk = 0; jk < rows; ++jk) std::copy_n(v.data() + jk * n, n, w.data() + jk * n_max);
+  v = std::move(w);
+}
+
 // This rank's results as its rows of the whole file: N_max wide, the root attributes agreed by
 // every rank (collective), checkpoint blobs under rank<r>/ (rank 0 adds mpi/ranks first).
 RankResults file_part(const std::vector<int>& mine, RunResults local, std::size_t members, int n_max) {
   const int me = rank();
-  const std::size_t N = std::size_t(n_max), local_n = std::size_t(max_grains(local.members));
-  const std::size_t M = local.member_count(), K = local.snapshot_request.size();
-  if (local.has_peaks) widen(local.peak_value, N), widen(local.peak_time, N);
-  if (local.has_pulse) widen(local.max_compression, N), widen(local.pulse_displacement, N);
-  if (local_n != N)
-    for (auto* v : {&local.snapshot_velocity, &local.snapshot_displacement}) {
-      std::vector<double> w(M * K * N, NAN);
-      for (std::size_t jk = 0; jk < M * K; ++jk) std::copy_n(v->data() + jk * local_n, local_n, w.data() + jk * N);
-      *v = std::move(w);
-    }
+  for (const schema::Dataset& d : schema::datasets())
+    if (d.present(local) && schema::has_extent(d.shape, 'N')) widen(d, local, std::size_t(n_max));
   const double own_grain_steps = local.grain_steps;
   int complete = local.complete ? 1 : 0, failed = 0;
   for (int c : local.status_code) failed += c != int(Status::Ok) && c != int(Status::Interrupted);
@@ -74,10 +77,41 @@ RankResults file_part(const std::vector<int>& mine, RunResults local, std::size_
   RankResults out;
   out.local = std::move(local);
   out.share.members = members;
-  out.share.grains = N;
+  out.share.grains = std::size_t(n_max);
   out.share.rows.assign(mine.begin(), mine.end());
   out.failed = failed;
   return out;
+}
+
+// The rows `mine` of a per-member dataset of `from` into `to`: per-grain ones `local_n` wide.
+void pick_rows(const schema::Dataset& d, const RunResults& from, RunResults& to, const std::vector<int>& mine,
+               std::size_t local_n, const schema::Extents& e) {
+  const std::size_t M = mine.size();
+  std::visit(
+      [&](auto* src, auto* dst) {
+        using T = std::remove_pointer_t<decltype(src)>;
+        if constexpr (!std::is_same_v<T, std::remove_pointer_t<decltype(dst)>>) {
+          return;
+        } else if constexpr (std::is_same_v<T, Table>) {
+          const std::size_t cols = schema::has_extent(d.shape, 'N') ? local_n : src->cols;
+          *dst = Table(M, cols, NAN);
+          for (std::size_t j = 0; j < M; ++j)
+            for (std::size_t i = 0; i < cols && i < src->cols; ++i) (*dst)(j, i) = (*src)(std::size_t(mine[j]), i);
+        } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+          if (d.shape == schema::Shape::M) {
+            for (int m : mine) dst->push_back((*src)[std::size_t(m)]);
+            return;
+          }
+          const std::size_t K = e.k, N = e.inner(d.group(), 'N');  // [M][K][N]
+          dst->assign(M * K * local_n, NAN);
+          for (std::size_t j = 0; j < M; ++j)
+            for (std::size_t k = 0; k < K; ++k)
+              std::copy_n(src->data() + (mine[j] * K + k) * N, local_n, dst->data() + (j * K + k) * local_n);
+        } else if constexpr (!std::is_same_v<T, std::vector<std::vector<unsigned char>>>) {
+          for (int m : mine) dst->push_back((*src)[std::size_t(m)]);
+        }
+      },
+      d.of(from), d.of(to));
 }
 
 // This rank's part of a checkpoint file written by a run with the same number of ranks.
@@ -95,49 +129,28 @@ RunResults share_of(const RunResults& from, const std::vector<int>& mine, int me
   if (from.member_count() < std::size_t(mine.empty() ? 0 : mine.back() + 1))
     throw std::runtime_error("resume: the checkpoint does not match the scene's members");
   RunResults s;
-  s.chainsim_version = from.chainsim_version, s.git_revision = from.git_revision, s.kokkos_version = from.kokkos_version;
-  s.backend = from.backend, s.scene_text = from.scene_text, s.complete = false, s.wall_seconds = from.wall_seconds;
-  s.has_peaks = from.has_peaks, s.has_pulse = from.has_pulse, s.has_energy = from.has_energy, s.has_front = from.has_front;
-  s.snapshot_request = from.snapshot_request;
-  const std::size_t M = mine.size(), K = from.snapshot_request.size(), N = from.max_grains();
-  const MemberTable& fm = from.members;
-  MemberTable& sm = s.members;
-  for (int m : mine) {
-    sm.v_i.push_back(fm.v_i[m]), sm.p.push_back(fm.p[m]), sm.eta.push_back(fm.eta[m]), sm.dt.push_back(fm.dt[m]);
-    sm.gravity.push_back(fm.gravity[m]), sm.mass.push_back(fm.mass[m]), sm.diameter.push_back(fm.diameter[m]);
-    sm.grains.push_back(fm.grains[m]), sm.method.push_back(fm.method[m]), sm.precision.push_back(fm.precision[m]);
-    sm.law.push_back(fm.law[m]);
-    s.status_code.push_back(from.status_code[m]), s.status_step.push_back(from.status_step[m]);
-    s.status_time.push_back(from.status_time[m]), s.status_message.push_back(from.status_message[m]);
+  for (const schema::Attribute& a : schema::attributes())
+    std::visit(
+        [](auto* src, auto* dst) {
+          if constexpr (std::is_same_v<decltype(src), decltype(dst)>) *dst = *src;
+        },
+        a.of(from), a.of(s));
+  s.complete = false, s.grain_steps = 0;  // this rank's grain steps: its blob below
+  for (const schema::Presence* p : schema::presences())
+    if (p->present && p->present(from)) p->mark(s);
+  std::size_t local_n = 0;
+  for (int m : mine) local_n = std::max(local_n, std::size_t(from.members.grains[std::size_t(m)]));
+  const schema::Extents e = schema::extents_of(from);
+  for (const schema::Dataset& d : schema::datasets()) {
+    if (!d.present(from)) continue;
+    if (d.split == schema::Split::Lead)
+      std::visit([](auto* src, auto* dst) { if constexpr (std::is_same_v<decltype(src), decltype(dst)>) *dst = *src; },
+                 d.of(from), d.of(s));
+    else if (d.split == schema::Split::Rows)
+      pick_rows(d, from, s, mine, local_n, e);
   }
-  const std::size_t local_n = std::size_t(max_grains(sm));
-  auto rows = [&](Table& to, const Table& t, std::size_t cols) {
-    to = Table(M, cols, NAN);
-    for (std::size_t j = 0; j < M; ++j)
-      for (std::size_t i = 0; i < cols && i < t.cols; ++i) to(j, i) = t(std::size_t(mine[j]), i);
-  };
-  if (s.has_peaks) rows(s.peak_value, from.peak_value, local_n), rows(s.peak_time, from.peak_time, local_n);
-  if (s.has_pulse) rows(s.max_compression, from.max_compression, local_n), rows(s.pulse_displacement, from.pulse_displacement, local_n);
-  if (s.has_energy)
-    for (auto [to, t] : {std::pair{&s.energy_time, &from.energy_time}, {&s.energy_total, &from.energy_total}, {&s.energy_drift, &from.energy_drift}})
-      rows(*to, *t, t->cols);
-  if (s.has_front)
-    for (auto [to, t] : {std::pair{&s.front_time, &from.front_time}, {&s.front_grain, &from.front_grain}, {&s.window_grains, &from.window_grains}})
-      rows(*to, *t, t->cols);
-  rows(s.snapshot_time, from.snapshot_time, K);
-  s.snapshot_velocity.assign(M * K * local_n, NAN);
-  s.snapshot_displacement.assign(M * K * local_n, NAN);
-  for (std::size_t j = 0; j < M; ++j)
-    for (std::size_t k = 0; k < K; ++k)
-      for (std::size_t i = 0; i < local_n; ++i) {
-        s.snapshot_velocity[(j * K + k) * local_n + i] = from.snapshot_velocity[(mine[j] * K + k) * N + i];
-        s.snapshot_displacement[(j * K + k) * local_n + i] = from.snapshot_displacement[(mine[j] * K + k) * N + i];
-      }
-  Checkpoint& c = s.checkpoint;
-  c.present = true;
-  c.unchecked = fc.unchecked;  // a checkpoint without checksums is refused under MPI too
-  c.samples_done = fc.samples_done;
-  for (int m : mine) c.energy0.push_back(fc.energy0[m]), c.stopped.push_back(fc.stopped[m]);
+  Checkpoint& c = s.checkpoint;  // the blobs: this rank's, under rank<me>/
+  c.unchecked = fc.unchecked;    // a checkpoint without checksums is refused under MPI too
   const std::string prefix = fmt::format("rank{}/", me);
   for (std::size_t b = 0; b < fc.blob_names.size(); ++b) {
     if (fc.blob_names[b].rfind(prefix, 0) != 0) continue;
@@ -155,17 +168,6 @@ Session::Session(int& argc, char**& argv) {
   MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
 }
 Session::~Session() { MPI_Finalize(); }
-
-int rank() {
-  int r = 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &r);
-  return r;
-}
-int size() {
-  int s = 1;
-  MPI_Comm_size(MPI_COMM_WORLD, &s);
-  return s;
-}
 
 void abort(int code) {
   MPI_Abort(MPI_COMM_WORLD, code);
@@ -231,121 +233,148 @@ Scene subset(const Scene& scene, const std::vector<int>& members) {
   return s;
 }
 
-RankResults run_scene_ranks(const Scene& scene, const RunOptions& options, const CheckpointWriter& write_checkpoint,
-                            bool report) {
-  using clock = std::chrono::steady_clock;
-  const int ranks = size(), me = rank();
-  const auto parts = partition(scene, ranks);
-  const std::vector<int>& mine = parts[me];
-  const Scene local_scene = subset(scene, mine);
-  int n_max = 0;
-  for (const auto& m : scene.members) n_max = std::max(n_max, m.grains);
+namespace {
 
-  RunOptions o;
-  // Progress (summed over the ranks), the stop decision and the wall-clock checkpoint decision
-  // travel in a non-blocking MPI_Iallreduce posted at every sample and read `lag` samples later:
-  // the ranks are coupled with that much slack instead of meeting at every sample (on shared or
-  // noisy cores that runs them in lockstep with each other's stalls). A stop asked on any rank at
-  // sample s stops every rank at sample s + lag; the progress shown is `lag` samples old (rank
-  // 0's own for the first ones), exact at the last sample, where every rank meets anyway.
+// Progress (summed over the ranks), the stop decision and the wall-clock checkpoint decision
+// travel in a non-blocking MPI_Iallreduce posted at every sample and read `kLag` samples later:
+// the ranks are coupled with that much slack instead of meeting at every sample (on shared or
+// noisy cores that runs them in lockstep with each other's stalls). A stop asked on any rank at
+// sample s stops every rank at sample s + kLag; the progress shown is `kLag` samples old (rank
+// 0's own for the first ones), exact at the last sample, where every rank meets anyway.
+// Wall-clock checkpoints: rank 0's clock asks, the reduction carries the request, and every
+// rank checkpoints at the sample where it arrives (one request in flight at a time).
+class RankCoupling {
+ public:
+  RankCoupling(const RunOptions& options, int members)
+      : on_sample_(options.on_sample), wall_every_(options.checkpoint_wall_seconds), members_(members) {}
+  // An exception leaving run_scene (a checkpoint write failing alike on every rank) still
+  // completes the requests every rank posted.
+  ~RankCoupling() { finish(); }
+  RankCoupling(const RankCoupling&) = delete;
+  RankCoupling& operator=(const RankCoupling&) = delete;
+
+  // RunOptions::on_sample of this rank's run: false when the ranks agreed to stop.
+  bool on_sample(const RunProgress& p) {
+    const bool last = p.time >= p.t_end;
+    RunProgress shown = p;
+    shown.members = members_;
+    bool stop = false;
+    if (last) {
+      post(p, false, false);
+      for (auto& q : pending_) shown = global(q);
+      pending_.clear();
+    } else if (pending_.size() >= kLag) {
+      shown = global(pending_.front());
+      stop = pending_.front().out[3] > 0;
+      wall_due_ = pending_.front().out[4] > 0;
+      if (wall_due_) wall_asked_ = false;
+      pending_.pop_front();
+    }
+    const bool ok = on_sample_ ? on_sample_(shown) : true;
+    if (!last) {
+      const bool ask = rank() == 0 && wall_every_ > 0 && !wall_asked_ &&
+                       std::chrono::duration<double>(clock::now() - last_checkpoint_).count() >= wall_every_;
+      wall_asked_ = wall_asked_ || ask;
+      post(p, !ok, ask);
+    }
+    return !stop;
+  }
+  bool checkpoint_due() { return std::exchange(wall_due_, false); }
+  void checkpoint_written() { last_checkpoint_ = clock::now(); }
+  // Completes the requests still in flight (posted after a stop).
+  void finish() {
+    for (auto& q : pending_) MPI_Wait(&q.req, MPI_STATUS_IGNORE);
+    pending_.clear();
+  }
+
+ private:
+  using clock = std::chrono::steady_clock;
   struct Pending {
     MPI_Request req = MPI_REQUEST_NULL;
     double in[5] = {0, 0, 0, 0, 0}, out[5] = {0, 0, 0, 0, 0};
     RunProgress p;
   };
-  constexpr std::size_t lag = 8;
-  std::deque<Pending> pending;  // a deque: elements keep their addresses while MPI writes `out`
-  // An exception leaving run_scene (a checkpoint write failing alike on every rank) still
-  // completes the requests every rank posted.
-  struct Drain {
-    std::deque<Pending>& pending;
-    ~Drain() {
-      for (auto& q : pending) MPI_Wait(&q.req, MPI_STATUS_IGNORE);
-    }
-  } drain{pending};
-  const int M = int(scene.members.size());
-  // Wall-clock checkpoints: rank 0's clock asks, the reduction carries the request, and every
-  // rank checkpoints at the sample where it arrives (one request in flight at a time).
-  const double wall_every = options.checkpoint_wall_seconds;
-  auto last_checkpoint = clock::now();
-  bool wall_asked = false, wall_due = false;
-  auto post = [&](const RunProgress& p, bool stop, bool ask) {
-    Pending& q = pending.emplace_back();
+  static constexpr std::size_t kLag = 8;
+
+  void post(const RunProgress& p, bool stop, bool ask) {
+    Pending& q = pending_.emplace_back();
     q.p = p;
     q.in[0] = p.grain_steps, q.in[1] = p.failed, q.in[2] = p.finished, q.in[3] = stop, q.in[4] = ask;
     MPI_Iallreduce(q.in, q.out, 5, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD, &q.req);
-  };
-  auto global = [&](Pending& q) {
+  }
+  RunProgress global(Pending& q) const {
     MPI_Wait(&q.req, MPI_STATUS_IGNORE);
     RunProgress g = q.p;
-    g.grain_steps = q.out[0], g.failed = int(q.out[1]), g.finished = int(q.out[2]), g.members = M;
+    g.grain_steps = q.out[0], g.failed = int(q.out[1]), g.finished = int(q.out[2]), g.members = members_;
     return g;
-  };
-  o.on_sample = [&](const RunProgress& p) {
-    const bool last = p.time >= p.t_end;
-    RunProgress shown = p;
-    shown.members = M;
-    bool stop = false;
-    if (last) {
-      post(p, false, false);
-      for (auto& q : pending) shown = global(q);
-      pending.clear();
-    } else if (pending.size() >= lag) {
-      shown = global(pending.front());
-      stop = pending.front().out[3] > 0;
-      wall_due = pending.front().out[4] > 0;
-      if (wall_due) wall_asked = false;
-      pending.pop_front();
-    }
-    const bool ok = options.on_sample ? options.on_sample(shown) : true;
-    if (!last) {
-      const bool ask = me == 0 && wall_every > 0 && !wall_asked &&
-                       std::chrono::duration<double>(clock::now() - last_checkpoint).count() >= wall_every;
-      wall_asked = wall_asked || ask;
-      post(p, !ok, ask);
-    }
-    return !stop;
-  };
+  }
+
+  std::function<bool(const RunProgress&)> on_sample_;
+  double wall_every_;
+  int members_;
+  std::deque<Pending> pending_;  // a deque: elements keep their addresses while MPI writes `out`
+  clock::time_point last_checkpoint_ = clock::now();
+  bool wall_asked_ = false, wall_due_ = false;
+};
+
+// Rank 0: the load-balance table on stderr from every rank's row (members, estimated cost,
+// grain steps, wall, idle; collective).
+void report_balance(const double (&row)[5], bool report) {
+  const int ranks = size(), me = rank();
+  std::vector<double> rows(me == 0 ? 5 * std::size_t(ranks) : 0);
+  MPI_Gather(row, 5, MPI_DOUBLE, rows.data(), 5, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  if (me != 0 || !report) return;
+  double total_cost = 0, max_wall = 0, sum_wall = 0;
+  for (int r = 0; r < ranks; ++r) total_cost += rows[5 * r + 1], max_wall = std::max(max_wall, rows[5 * r + 3]), sum_wall += rows[5 * r + 3];
+  fmt::print(stderr, "load balance, {} ranks (cost: estimated grain-steps; idle: waiting for the slowest rank):\n", ranks);
+  fmt::print(stderr, "  rank  members   est. cost  share   grain-steps    wall s    idle s\n");
+  for (int r = 0; r < ranks; ++r) {
+    const double* x = &rows[5 * r];
+    fmt::print(stderr, "  {:4d}  {:7.0f}  {:10.3g}  {:4.1f}%  {:12.4g}  {:8.3f}  {:8.3f}\n", r, x[0], x[1],
+               total_cost > 0 ? 100 * x[1] / total_cost : 0.0, x[2], x[3], x[4]);
+  }
+  fmt::print(stderr, "  imbalance (max / mean wall): {:.3f}\n", sum_wall > 0 ? max_wall * ranks / sum_wall : 1.0);
+}
+
+}  // namespace
+
+RankResults run_scene_ranks(const Scene& scene, const RunOptions& options, const CheckpointWriter& write_checkpoint,
+                            bool report) {
+  using clock = std::chrono::steady_clock;
+  const auto parts = partition(scene, size());
+  const std::vector<int>& mine = parts[std::size_t(rank())];
+  const Scene local_scene = subset(scene, mine);
+  int n_max = 0;
+  for (const auto& m : scene.members) n_max = std::max(n_max, m.grains);
+
+  RankCoupling coupling(options, int(scene.members.size()));
+  RunOptions o;
+  o.on_sample = [&](const RunProgress& p) { return coupling.on_sample(p); };
   o.checkpoint_every = options.checkpoint_every;
-  o.checkpoint_wall_seconds = 0;  // rank clocks differ: the agreed request below instead
-  o.checkpoint_due = [&] { return std::exchange(wall_due, false); };
+  o.checkpoint_wall_seconds = 0;  // rank clocks differ: the agreed request instead
+  o.checkpoint_due = [&] { return coupling.checkpoint_due(); };
   if (write_checkpoint)
     o.on_checkpoint = [&](const RunResults& r) {
       RankResults part = file_part(mine, r, scene.members.size(), n_max);
       write_checkpoint(part.local, part.share);
-      last_checkpoint = clock::now();
+      coupling.checkpoint_written();
     };
   RunResults from;
   if (options.resume) {
-    from = share_of(*options.resume, mine, me);
+    from = share_of(*options.resume, mine, rank());
     o.resume = &from;
   }
 
   const auto t0 = clock::now();
   RunResults local = run_scene(local_scene, o);
-  for (auto& q : pending) MPI_Wait(&q.req, MPI_STATUS_IGNORE);  // posted after the stop
-  pending.clear();
+  coupling.finish();
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
   MPI_Barrier(MPI_COMM_WORLD);  // the wait here is this rank's idle time
   const double idle = std::chrono::duration<double>(clock::now() - t0).count() - wall;
 
   double cost = 0;
   for (const auto& m : local_scene.members) cost += estimated_cost(scene, m);
-  double row[6] = {double(mine.size()), cost, local.grain_steps, wall, idle, local.wall_seconds};
-  std::vector<double> rows(me == 0 ? 6 * ranks : 0);
-  MPI_Gather(row, 6, MPI_DOUBLE, rows.data(), 6, MPI_DOUBLE, 0, MPI_COMM_WORLD);
-  if (me == 0 && report) {
-    double total_cost = 0, max_wall = 0, sum_wall = 0;
-    for (int r = 0; r < ranks; ++r) total_cost += rows[6 * r + 1], max_wall = std::max(max_wall, rows[6 * r + 3]), sum_wall += rows[6 * r + 3];
-    fmt::print(stderr, "load balance, {} ranks (cost: estimated grain-steps; idle: waiting for the slowest rank):\n", ranks);
-    fmt::print(stderr, "  rank  members   est. cost  share   grain-steps    wall s    idle s\n");
-    for (int r = 0; r < ranks; ++r) {
-      const double* x = &rows[6 * r];
-      fmt::print(stderr, "  {:4d}  {:7.0f}  {:10.3g}  {:4.1f}%  {:12.4g}  {:8.3f}  {:8.3f}\n", r, x[0], x[1],
-                 total_cost > 0 ? 100 * x[1] / total_cost : 0.0, x[2], x[3], x[4]);
-    }
-    fmt::print(stderr, "  imbalance (max / mean wall): {:.3f}\n", sum_wall > 0 ? max_wall * ranks / sum_wall : 1.0);
-  }
+  report_balance({double(mine.size()), cost, local.grain_steps, wall, idle}, report);
   return file_part(mine, std::move(local), scene.members.size(), n_max);
 }
 

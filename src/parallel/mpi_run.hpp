@@ -17,6 +17,7 @@
 #include "ensemble/results.hpp"
 #include "ensemble/run.hpp"
 #include "model/scene.hpp"
+#include "parallel/world.hpp"  // rank(), size()
 
 namespace chainsim::mpi {
 
@@ -27,9 +28,6 @@ struct Session {
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 };
-
-int rank();
-int size();
 
 // Estimated cost of a member in grain-steps: steps = t_end / dt times the mean number of grains
 // integrated. Without the active window that is N. With it, the window grows from the top at

@@ -62,7 +62,7 @@ Digest resume_digest(const RunResults& r, const std::vector<std::size_t>* rows, 
       continue;
     }
     if (d.split == Split::Lead) {
-      const std::size_t bytes = schema::dims(d, r, e)[0] * schema::element_size(d.element);
+      const std::size_t bytes = schema::dims(d, e)[0] * schema::element_size(d.element);
       digest.emplace_back(d.path, lead ? row_hash(0, data_of(f), bytes) : 0);
       continue;
     }
@@ -75,7 +75,7 @@ Digest resume_digest(const RunResults& r, const std::vector<std::size_t>* rows, 
     if (const auto* strings = std::get_if<std::vector<std::string>*>(&f)) {
       for (std::size_t j = 0; j < e.m; ++j) sum += row_hash(row_of(j), (**strings)[j].data(), (**strings)[j].size());
     } else {
-      const std::size_t row_bytes = schema::row_elements(d, r, e) * schema::element_size(d.element);
+      const std::size_t row_bytes = schema::row_elements(d, e) * schema::element_size(d.element);
       const auto* base = static_cast<const unsigned char*>(data_of(f));
       for (std::size_t j = 0; j < e.m; ++j) sum += row_hash(row_of(j), base + j * row_bytes, row_bytes);
     }

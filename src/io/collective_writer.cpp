@@ -58,9 +58,7 @@ struct Blocks {
 
 // Collective. `rows`: this rank's file rows, ascending.
 Blocks make_blocks(const std::vector<std::size_t>& rows, hsize_t members) {
-  int ranks = 1, me = 0;
-  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
-  MPI_Comm_rank(MPI_COMM_WORLD, &me);
+  const int ranks = size(), me = rank();
   auto lo_of = [&](int q) { return members * hsize_t(q) / hsize_t(ranks); };
   Blocks b;
   b.lo = lo_of(me), b.hi = lo_of(me + 1);

@@ -174,7 +174,7 @@ Extents extents_of(const RunResults& r) {
   return e;
 }
 
-std::vector<std::size_t> dims(const Dataset& d, const RunResults& r, const Extents& e) {
+std::vector<std::size_t> dims(const Dataset& d, const Extents& e) {
   const std::string g = d.group();
   switch (d.shape) {
     case Shape::M: return {e.m};
@@ -185,12 +185,11 @@ std::vector<std::size_t> dims(const Dataset& d, const RunResults& r, const Exten
     case Shape::K: return {e.k};
     case Shape::B: case Shape::Blobs: return {e.b};
   }
-  (void)r;
   return {};
 }
 
-std::size_t row_elements(const Dataset& d, const RunResults& r, const Extents& e) {
-  const std::vector<std::size_t> x = dims(d, r, e);
+std::size_t row_elements(const Dataset& d, const Extents& e) {
+  const std::vector<std::size_t> x = dims(d, e);
   std::size_t n = 1;
   for (std::size_t i = 1; i < x.size(); ++i) n *= x[i];
   return n;
@@ -202,7 +201,7 @@ std::size_t element_size(Element e) {
     case Element::I64: return sizeof(std::int64_t);
     case Element::I32: return sizeof(int);
     case Element::Bytes: return 1;
-    case Element::String: return sizeof(std::string);
+    case Element::String: break;  // not fixed-size: hashed and written value by value
   }
   return 0;
 }
@@ -215,7 +214,7 @@ void validate(const RunResults& r) {
   for (const Dataset& d : kDatasets) {
     if (!d.present(r)) continue;
     const Field f = d.of(r);
-    const std::vector<std::size_t> want = dims(d, r, e);
+    const std::vector<std::size_t> want = dims(d, e);
     // An [M][K][N] dataset of no members takes its N from max_grains(): nothing to compare.
     if (has_extent(d.shape, 'N') && !(d.shape == Shape::MxKxN && e.m * e.k == 0)) {
       const std::size_t n = e.inner(d.group(), 'N');

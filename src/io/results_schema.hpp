@@ -37,7 +37,7 @@
 // The table below is that layout; the writer, the reader, the validation, the checkpoint digest,
 // the collective (MPI) writer, the MPI split of a resumed run and `chainsim info` all walk it.
 // Datasets are created in table order. Adding a dataset: one entry here, its RunResults field,
-// the kernel that fills it (and, for a new observer, its Presence below).
+// the kernel that fills it (and, for a new observer group, its Presence in results_schema.cpp).
 #pragma once
 
 #include <cstddef>
@@ -51,7 +51,8 @@
 namespace chainsim::schema {
 
 // The extents of a dataset. N and S are each bound by the first dataset of a group that has
-// them (every table of a group has the same columns); M, K and B are the file's.
+// them (every table of a group has the same columns; writing also requires every N of the file
+// to be the same, N_max); M, K and B are the file's.
 enum class Shape { M, MxN, MxS, MxK, MxKxN, K, B, Blobs };  // Blobs: B datasets of bytes, any length
 enum class Element { F64, I64, I32, String, Bytes };
 // How MPI ranks share a dataset: each writes its members' rows; rank 0 writes it; each writes its
@@ -109,8 +110,8 @@ struct Attribute {
 };
 const std::vector<Attribute>& attributes();
 
-// The groups of the file in creation order (top-level, "/members", ..., and "/checkpoint/blobs"
-// is not one: Blobs datasets make their own).
+// The groups that hold the datasets, in creation order ("/members", ..., "/checkpoint"; the
+// Blobs dataset is a group of its own inside its group).
 std::vector<std::string> groups();
 
 // The extents of r's datasets: M, K, B, and N and S per group; found from the fields (N of an
@@ -124,11 +125,12 @@ struct Extents {
 Extents extents_of(const RunResults& r);
 
 // The dimensions of d from the extents (a writer's are the file's).
-std::vector<std::size_t> dims(const Dataset& d, const RunResults& r, const Extents& e);
+std::vector<std::size_t> dims(const Dataset& d, const Extents& e);
 
-// The element count and byte size of one member's row of a per-member dataset.
-std::size_t row_elements(const Dataset& d, const RunResults& r, const Extents& e);
-std::size_t element_size(Element e);  // in memory (native)
+// The number of elements of one member's row of a per-member dataset.
+std::size_t row_elements(const Dataset& d, const Extents& e);
+// The bytes of one element in memory (native); 0 for strings.
+std::size_t element_size(Element e);
 
 // Whether `shape` has the extent `letter` ('M', 'N', 'S', 'K').
 bool has_extent(Shape shape, char letter);

@@ -161,7 +161,7 @@ void write_blobs(hid_t checkpoint, const Dataset& d, const Part& part) {
 }
 
 void write_one(hid_t g, const Dataset& d, const RunResults& r, const Part& part) {
-  const std::vector<std::size_t> x = schema::dims(d, r, part.extents);
+  const std::vector<std::size_t> x = schema::dims(d, part.extents);
   const std::vector<hsize_t> dims(x.begin(), x.end());
   const schema::Field f = d.of(r);
   if (d.shape == schema::Shape::Blobs) return write_blobs(g, d, part);

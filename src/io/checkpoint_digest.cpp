@@ -11,6 +11,7 @@
 #include <zlib.h>
 
 #include <cstring>
+#include <type_traits>
 #include <variant>
 
 #include "io/results_schema.hpp"

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <type_traits>
+#include <variant>
 
 #include "io/checkpoint_digest.hpp"
 #include "io/hdf5_handles.hpp"

@@ -2,6 +2,8 @@
 #include "io/results_schema.hpp"
 
 #include <algorithm>
+#include <type_traits>
+#include <variant>
 
 #include "io/hdf5_handles.hpp"
 

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cstring>
 #include <new>
+#include <type_traits>
+#include <variant>
 
 #include "io/hdf5_file.hpp"
 #include "io/hdf5_handles.hpp"

@@ -1,3 +1,4 @@
+// The files beside a run's output (lock, checkpoint, staging) and the rules for touching them (see output_files.hpp).
 #include "io/output_files.hpp"
 
 #include <fcntl.h>

@@ -146,8 +146,16 @@ if(CHAINSIM_BUILD_TESTS)
   find_package(Catch2 2.13 REQUIRED)
   include(CTest)
   include(Catch)
-  file(GLOB CHAINSIM_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
+  # tests/ is grouped like src/: unit, kernels, physics, io, cli (each a ctest label), plus mpi and
+  # fuzz (their own scripts). One binary; each file's cases are found by their filename tag.
+  set(CHAINSIM_TEST_FOLDERS unit kernels physics io cli)
+  set(CHAINSIM_TEST_SOURCES)
+  foreach(_folder ${CHAINSIM_TEST_FOLDERS})
+    file(GLOB _sources CONFIGURE_DEPENDS tests/${_folder}/test_*.cpp)
+    list(APPEND CHAINSIM_TEST_SOURCES ${_sources})
+  endforeach()
   add_executable(chainsim_tests tests/main.cpp ${CHAINSIM_TEST_SOURCES})
+  target_include_directories(chainsim_tests PRIVATE tests)
   target_link_libraries(chainsim_tests PRIVATE chainsim_core Catch2::Catch2)
   target_compile_definitions(chainsim_tests PRIVATE
     CHAINSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CHAINSIM_BINARY="$<TARGET_FILE:chainsim>")
@@ -155,8 +163,60 @@ if(CHAINSIM_BUILD_TESTS)
   if(NOT CHAINSIM_KOKKOS_SOURCE)
     add_dependencies(chainsim_tests chainsim)
   endif()
-  # --warn NoTests: a name ctest mangles (it splits at ";") fails instead of passing empty.
-  catch_discover_tests(chainsim_tests EXTRA_ARGS --warn NoTests PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false")
+  # Every case gets its folder's label and a timeout: a hang fails, it never stalls CI. The
+  # longest case takes ~15 s on 2 quiet cores; the limits leave room for a loaded machine and
+  # the ASan build (several times slower).
+  set(_timeout_unit 120)
+  set(_timeout_kernels 300)
+  set(_timeout_physics 300)
+  set(_timeout_io 400)
+  set(_timeout_cli 600)
+  set(_seen_names)
+  foreach(_source ${CHAINSIM_TEST_SOURCES})
+    get_filename_component(_name ${_source} NAME_WE)
+    get_filename_component(_folder ${_source} DIRECTORY)
+    get_filename_component(_folder ${_folder} NAME)
+    if(_name IN_LIST _seen_names)
+      message(FATAL_ERROR "tests/*/${_name}.cpp twice: test file names must be unique (-# tags them by name)")
+    endif()
+    list(APPEND _seen_names ${_name})
+    # -# tags each case with its file name ([#test_scene]); the spec picks this file's cases.
+    # --warn NoTests: a name ctest mangles (it splits at ";") fails instead of passing empty.
+    catch_discover_tests(chainsim_tests TEST_SPEC -# [#${_name}] EXTRA_ARGS --warn NoTests
+                         PROPERTIES LABELS ${_folder} TIMEOUT ${_timeout_${_folder}} ENVIRONMENT "OMP_PROC_BIND=false")
+  endforeach()
+  # The kernel cases once more at 3 threads (2 is the suite's default): a reduction or a window
+  # update that depends on how the work is split shows as a difference from Serial.
+  foreach(_name test_kernels test_observers)
+    if(_name IN_LIST _seen_names)
+      catch_discover_tests(chainsim_tests TEST_SPEC -# [#${_name}] EXTRA_ARGS --warn NoTests TEST_SUFFIX " (3 threads)"
+                           PROPERTIES LABELS kernels TIMEOUT ${_timeout_kernels} ENVIRONMENT "OMP_NUM_THREADS=3")
+    endif()
+  endforeach()
+
+  # Every public header compiles on its own (each included first, twice, in a file of its own).
+  # Not part of `all` (about 20 compiles of Kokkos headers): CI builds it, or
+  # cmake --build build/openmp --target headers_self_contained.
+  file(GLOB_RECURSE _headers RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS src/*.hpp kernels/*.hpp)
+  set(_header_sources)
+  foreach(_header ${_headers})
+    string(MAKE_C_IDENTIFIER ${_header} _id)
+    set(_file ${PROJECT_BINARY_DIR}/headers_self_contained/${_id}.cpp)
+    set(_text "#include \"${_header}\"\n#include \"${_header}\"\n")
+    if(EXISTS ${_file})
+      file(READ ${_file} _old)
+    endif()
+    if(NOT EXISTS ${_file} OR NOT _old STREQUAL _text)
+      file(WRITE ${_file} "${_text}")
+    endif()
+    list(APPEND _header_sources ${_file})
+  endforeach()
+  add_library(headers_self_contained OBJECT EXCLUDE_FROM_ALL ${_header_sources})
+  target_link_libraries(headers_self_contained PRIVATE chainsim_core)
+  target_include_directories(headers_self_contained PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
+  if(CHAINSIM_ENABLE_MPI)
+    target_link_libraries(headers_self_contained PRIVATE MPI::MPI_CXX)
+  endif()
 endif()
 
 if(CHAINSIM_ENABLE_MPI)
@@ -172,20 +232,20 @@ if(CHAINSIM_ENABLE_MPI)
     add_test(NAME mpi_${_name}
              COMMAND ${_mpi_check} ${MPIEXEC_EXECUTABLE} ${_np} $<TARGET_FILE:chainsim> ${CHAINSIM_H5DIFF}
                      ${PROJECT_SOURCE_DIR}/tests/mpi/${_scene}.toml ${PROJECT_BINARY_DIR}/mpi-test/${_name})
-    set_tests_properties(mpi_${_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 120)
+    set_tests_properties(mpi_${_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 120 LABELS mpi)
   endforeach()
   add_test(NAME mpi_checkpoint_resume
            COMMAND ${PROJECT_SOURCE_DIR}/tests/mpi/resume.sh ${MPIEXEC_EXECUTABLE} 2 $<TARGET_FILE:chainsim> ${CHAINSIM_H5DIFF}
                    ${PROJECT_SOURCE_DIR}/tests/mpi/resume.toml ${PROJECT_BINARY_DIR}/mpi-test/resume)
-  set_tests_properties(mpi_checkpoint_resume PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 180)
+  set_tests_properties(mpi_checkpoint_resume PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 180 LABELS mpi)
   add_test(NAME mpi_wall_checkpoint_resume
            COMMAND ${PROJECT_SOURCE_DIR}/tests/mpi/resume.sh ${MPIEXEC_EXECUTABLE} 2 $<TARGET_FILE:chainsim> ${CHAINSIM_H5DIFF}
                    ${PROJECT_SOURCE_DIR}/tests/mpi/resume_wall.toml ${PROJECT_BINARY_DIR}/mpi-test/resume_wall)
-  set_tests_properties(mpi_wall_checkpoint_resume PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 180)
+  set_tests_properties(mpi_wall_checkpoint_resume PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false" TIMEOUT 180 LABELS mpi)
   add_test(NAME mpi_write_error
            COMMAND ${PROJECT_SOURCE_DIR}/tests/mpi/write_error.sh ${MPIEXEC_EXECUTABLE} 3 $<TARGET_FILE:chainsim>
                    ${CHAINSIM_H5DIFF} ${PROJECT_BINARY_DIR}/mpi-test/write_error ${PROJECT_SOURCE_DIR}/tests/mpi)
-  set_tests_properties(mpi_write_error PROPERTIES TIMEOUT 400)
+  set_tests_properties(mpi_write_error PROPERTIES TIMEOUT 400 LABELS mpi)
 endif()
 
 message(STATUS "chainsim ${PROJECT_VERSION} (${CHAINSIM_GIT_REVISION}): backend ${CHAINSIM_BACKEND} "

@@ -301,7 +301,7 @@ TEST_CASE("a damaged checkpoint refuses to resume, with one line, and the file i
   fs::remove_all(scratch("").parent_path());
 }
 
-// 0 is valid: a stop between launches inside the first sample (tests/test_output_files.cpp).
+// 0 is valid: a stop between launches inside the first sample (tests/cli/test_output_files.cpp).
 TEST_CASE("resume refuses a samples_done outside [0, samples - 1] even where the checksums hold", "[resume][damage]") {
   const Scene scene = scene_from(damage_scene);
   const std::int64_t samples = std::int64_t(sample_times(scene).size());

@@ -1,12 +1,24 @@
-// Shared test helpers: scenes from inline TOML, runs on each enabled host backend.
+// Shared test helpers: scenes from inline TOML, runs on each enabled backend compared output by
+// output, and the chainsim binary run as a user would (start, signal, finish).
 #pragma once
 
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <Kokkos_Core.hpp>
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "ensemble/run.hpp"
@@ -14,22 +26,36 @@
 
 namespace chainsim::test {
 
+// Built with -fsanitize=address (the asan preset): some limits (ulimit -v) cannot hold then.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool address_sanitizer = true;
+#else
+constexpr bool address_sanitizer = false;
+#endif
+
 // Runs a shell command and returns its exit status (-1 if it did not exit normally).
 inline int exit_status(const std::string& command) {
   const int raw = std::system(command.c_str());
   return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
 }
 
+// The chainsim binary the CLI cases run: this build's, or CHAINSIM_TEST_BINARY (to run the same
+// cases against another build, e.g. an older commit).
+inline std::string cli_binary() {
+  const char* other = std::getenv("CHAINSIM_TEST_BINARY");
+  return other && *other ? other : CHAINSIM_BINARY;
+}
+
 // Runs `chainsim ARGS` (the binary of this build) with its output redirected as `redirect` says.
 inline int chainsim_exit(const std::string& args, const std::string& redirect = "> /dev/null 2>&1") {
-  return exit_status(std::string(CHAINSIM_BINARY) + " " + args + " " + redirect);
+  return exit_status(cli_binary() + " " + args + " " + redirect);
 }
 
 inline Scene scene_from(const std::string& toml, const std::vector<std::string>& sets = {}) {
   return parse_scene(toml, "test-scene", sets);
 }
 
-// Host backends compiled into this Kokkos; each kernel test runs on all of them.
+// Host backends compiled into this Kokkos, by run_scene_on's names.
 inline std::vector<std::string> host_backends() {
   std::vector<std::string> b;
 #ifdef KOKKOS_ENABLE_SERIAL
@@ -57,6 +83,135 @@ inline int count_differences(const std::vector<double>& a, const std::vector<dou
 
 inline double relative_difference(double a, double b) {
   return std::abs(a - b) / std::max(std::abs(a), std::abs(b));
+}
+
+// Every result of two runs, bitwise (NaN equals NaN): "name: k of n differ" for each output that
+// differs, empty when none does. Wall time and provenance are no results.
+inline std::string differing_outputs(const RunResults& a, const RunResults& b) {
+  std::string out;
+  auto compare = [&](const char* name, const std::vector<double>& x, const std::vector<double>& y) {
+    const int n = count_differences(x, y);
+    if (n != 0)
+      out += std::string(name) + ": " + (n < 0 ? "sizes differ" : std::to_string(n) + " of " + std::to_string(x.size())) +
+             " differ; ";
+  };
+  auto numbers = [](const auto& v) { return std::vector<double>(v.begin(), v.end()); };
+  compare("peaks/value", a.peak_value.data, b.peak_value.data);
+  compare("peaks/time", a.peak_time.data, b.peak_time.data);
+  compare("pulse/max_compression", a.max_compression.data, b.max_compression.data);
+  compare("pulse/displacement", a.pulse_displacement.data, b.pulse_displacement.data);
+  compare("energy/time", a.energy_time.data, b.energy_time.data);
+  compare("energy/total", a.energy_total.data, b.energy_total.data);
+  compare("energy/drift", a.energy_drift.data, b.energy_drift.data);
+  compare("front/time", a.front_time.data, b.front_time.data);
+  compare("front/grain", a.front_grain.data, b.front_grain.data);
+  compare("front/window_grains", a.window_grains.data, b.window_grains.data);
+  compare("snapshots/time", a.snapshot_time.data, b.snapshot_time.data);
+  compare("snapshots/velocity", a.snapshot_velocity, b.snapshot_velocity);
+  compare("snapshots/displacement", a.snapshot_displacement, b.snapshot_displacement);
+  compare("status/code", numbers(a.status_code), numbers(b.status_code));
+  compare("status/step", numbers(a.status_step), numbers(b.status_step));
+  compare("status/time", a.status_time, b.status_time);
+  compare("grain_steps", {a.grain_steps}, {b.grain_steps});
+  if (a.status_message != b.status_message) out += "status/message differs; ";
+  if (a.complete != b.complete) out += "complete differs; ";
+  return out;
+}
+
+// Two runs that must agree bitwise (a resume and the whole run, two backends, two thread counts).
+inline void require_same(const RunResults& a, const RunResults& b) {
+  const std::string differences = differing_outputs(a, b);
+  INFO(differences);
+  CHECK(differences.empty());
+}
+
+// The scene on Kokkos::Serial-or-whatever `backend` names, once per process and scene text: the
+// kernel tests compare every backend with it, and a templated test's Serial instance reuses it.
+inline const RunResults& cached_run(const std::string& backend, const Scene& scene) {
+  static std::map<std::pair<std::string, std::string>, RunResults> runs;
+  const auto key = std::make_pair(backend, scene.text + "\n# members " + std::to_string(scene.members.size()));
+  auto it = runs.find(key);
+  if (it == runs.end()) it = runs.emplace(key, run_scene_on(backend, scene)).first;
+  return it->second;
+}
+
+// ---- The chainsim binary as a user runs it ----
+
+inline std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline int lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
+
+struct Outcome {
+  int status = -1;         // exit status, 128 + n when signal n ended it
+  int signal = 0;          // that signal (0: it exited)
+  bool timed_out = false;  // killed by the caller's limit
+  std::string err;         // stderr, where it was captured
+  double seconds = 0;
+  // The non-empty lines of stderr.
+  std::vector<std::string> err_lines() const {
+    std::vector<std::string> out;
+    std::istringstream in(err);
+    for (std::string line; std::getline(in, line);)
+      if (line.find_first_not_of(" \t\r") != std::string::npos) out.push_back(line);
+    return out;
+  }
+};
+
+// Starts `sh -c "PREFIX chainsim ARGS REDIRECT"` in a process group of its own (PREFIX default
+// "exec", so the pid is chainsim's and a signal sent to it reaches chainsim).
+inline pid_t start_cli(const std::string& args, const std::string& redirect = "2>/dev/null",
+                       const std::string& prefix = "") {
+  const std::string cmd = (prefix.empty() ? "exec" : prefix) + " " + cli_binary() + " " + args + " " + redirect;
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::setpgid(0, 0);
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// Waits for a start_cli; after `limit` its process group is killed (a hang fails the case instead
+// of stalling the suite). `err_file`, when given, is read into Outcome::err and removed.
+inline Outcome finish_cli(pid_t pid, std::chrono::milliseconds limit = std::chrono::hours(1),
+                          const std::string& err_file = "") {
+  const auto t0 = std::chrono::steady_clock::now();
+  Outcome o;
+  int status = 0;
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() - t0 > limit) {
+      ::kill(-pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      o.timed_out = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  o.signal = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
+  o.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + o.signal;
+  if (!err_file.empty()) {
+    o.err = slurp(err_file);
+    std::remove(err_file.c_str());
+  }
+  return o;
+}
+
+// Runs `chainsim ARGS` to the end with stderr captured (in `err_file`, a fresh name by default).
+inline Outcome run_cli(const std::string& args, const std::string& prefix = "",
+                       std::chrono::milliseconds limit = std::chrono::seconds(120)) {
+  static int calls = 0;
+  const std::string err_file = (std::filesystem::temp_directory_path() /
+                                ("chainsim-stderr-" + std::to_string(::getpid()) + "-" + std::to_string(++calls)))
+                                   .string();
+  const Outcome o = finish_cli(start_cli(args, "2> " + err_file + " > /dev/null", prefix), limit, err_file);
+  if (o.timed_out) FAIL_CHECK("chainsim " << args << ": still running after " << limit.count() / 1000 << " s (a hang)");
+  return o;
 }
 
 }  // namespace chainsim::test

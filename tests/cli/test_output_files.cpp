@@ -34,56 +34,18 @@ fs::path scratch(const std::string& name = "") {
   return name.empty() ? d : d / name;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string slurp(const fs::path& p) { return chainsim::test::slurp(p.string()); }
 
-struct Outcome {
-  int status = -1;
-  std::string err;
-  double seconds = 0;
-};
+using chainsim::test::lines;
+using chainsim::test::Outcome;
+using chainsim::test::require_same;
+using chainsim::test::start_cli;
 
-// Starts `sh -c "PREFIX chainsim ARGS REDIRECT"` in a process group of its own (PREFIX default
-// "exec", so the pid is chainsim's).
-pid_t start(const std::string& args, const std::string& redirect = "2>/dev/null", const std::string& prefix = "") {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::setpgid(0, 0);
-    const std::string cmd = (prefix.empty() ? "exec" : prefix) + " " + CHAINSIM_BINARY + " " + args + " " + redirect;
-    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  return pid;
-}
-
-// Runs it to the end, stderr captured; a hard timeout (SIGKILL) so that a hang fails the test
-// instead of stalling the suite.
 Outcome run(const std::string& args, const std::string& prefix = "", std::chrono::seconds limit = 120s) {
-  const fs::path err = scratch("stderr-" + std::to_string(std::random_device{}()) + ".txt");
-  const auto t0 = std::chrono::steady_clock::now();
-  const pid_t pid = start(args, "2> " + err.string() + " > /dev/null", prefix);
-  int status = 0;
-  while (::waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() - t0 > limit) {
-      ::kill(-pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      FAIL("chainsim " << args << ": still running after " << limit.count() << " s (a hang)");
-    }
-    std::this_thread::sleep_for(2ms);
-  }
-  Outcome o;
-  o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  o.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  o.err = slurp(err);
-  fs::remove(err);
-  return o;
+  return chainsim::test::run_cli(args, prefix, limit);
 }
 
-int lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
+int finish(pid_t pid) { return chainsim::test::finish_cli(pid).status; }
 
 // Each test case starts and ends with an empty scratch folder, also when a REQUIRE stops it.
 struct FreshScratch {
@@ -113,16 +75,6 @@ fs::path write_scene(const std::string& name, const std::string& text) {
   return p;
 }
 
-void require_same(const RunResults& a, const RunResults& b) {
-  CHECK(count_differences(a.peak_value.data, b.peak_value.data) == 0);
-  CHECK(count_differences(a.peak_time.data, b.peak_time.data) == 0);
-  CHECK(count_differences(a.energy_total.data, b.energy_total.data) == 0);
-  CHECK(count_differences(a.energy_drift.data, b.energy_drift.data) == 0);
-  CHECK(count_differences(a.snapshot_velocity, b.snapshot_velocity) == 0);
-  CHECK(a.status_code == b.status_code);
-  CHECK(a.status_step == b.status_step);
-}
-
 // Waits (at most `limit`) until `f` holds.
 template <class F>
 bool wait_for(F f, std::chrono::milliseconds limit = 60000ms) {
@@ -133,12 +85,6 @@ bool wait_for(F f, std::chrono::milliseconds limit = 60000ms) {
   return f();
 }
 
-
-int finish(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
 
 // A small file system the test can fill: a tmpfs where it may mount one (root), else none.
 struct SmallDisk {
@@ -212,7 +158,7 @@ TEST_CASE("a checkpoint left by kill -9 is neither replaced by a new run nor los
   const fs::path scene = write_scene("long.toml", long_scene), out = scratch("k.h5"), ref = scratch("ref.h5");
   const std::string partial = out.string() + ".partial";
   REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
-  const pid_t pid = start("run " + scene.string() + " -q -o " + out.string());
+  const pid_t pid = start_cli("run " + scene.string() + " -q -o " + out.string());
   REQUIRE(wait_for([&] { return fs::exists(partial); }));
   std::this_thread::sleep_for(300ms);
   ::kill(pid, SIGKILL);
@@ -269,7 +215,7 @@ snapshots = [1.9, 1.91, 1.92, 1.93, 1.94, 1.95, 1.96, 1.97, 1.98, 1.99, 2.0]
   for (int attempt = 0; attempt < 8 && inside < 2; ++attempt) {
     const fs::path out = scratch("f" + std::to_string(attempt) + ".h5");
     const std::string partial = out.string() + ".partial", tmp = out.string() + ".tmp";
-    const pid_t pid = start("run " + scene.string() + " -q -o " + out.string());
+    const pid_t pid = start_cli("run " + scene.string() + " -q -o " + out.string());
     REQUIRE(wait_for([&] { return fs::exists(partial); }));  // the checkpoint at t = 1
     struct stat st {};
     while (::stat(tmp.c_str(), &st) != 0 && ::stat(out.c_str(), &st) != 0) {
@@ -295,7 +241,7 @@ TEST_CASE("a second run on the same output refuses at start and the first finish
   const FreshScratch fresh;
   const fs::path scene = write_scene("long.toml", long_scene), out = scratch("c.h5"), ref = scratch("ref.h5");
   REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
-  const pid_t first = start("run " + scene.string() + " -q -o " + out.string());
+  const pid_t first = start_cli("run " + scene.string() + " -q -o " + out.string());
   REQUIRE(wait_for([&] { return !slurp(out.string() + ".lock").empty(); }));
   for (const char* flags : {"", " --overwrite", " --resume"}) {
     const Outcome second = run("run " + scene.string() + " -q -o " + out.string() + std::string(flags));
@@ -315,12 +261,12 @@ TEST_CASE("resume takes the newest checkpoint of PATH and PATH.partial", "[outpu
   const std::string partial = out.string() + ".partial";
   REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
   // An early SIGINT leaves PATH (interrupted), a resumed run killed later leaves a newer PATH.partial.
-  pid_t pid = start("run " + scene.string() + " -q -o " + out.string());
+  pid_t pid = start_cli("run " + scene.string() + " -q -o " + out.string());
   REQUIRE(wait_for([&] { return fs::exists(partial); }));
   ::kill(pid, SIGINT);
   CHECK(finish(pid) == 130);
   const double t_path = read_results(out.string()).status_time[0];
-  pid = start("run " + scene.string() + " -q --resume -o " + out.string());
+  pid = start_cli("run " + scene.string() + " -q --resume -o " + out.string());
   REQUIRE(wait_for([&] { return fs::exists(partial) && read_results(partial).status_time[0] > t_path + 2; }));
   ::kill(pid, SIGKILL);
   finish(pid);
@@ -446,7 +392,7 @@ energy = true
 )");
   const fs::path out = scratch("tiny.h5"), ref = scratch("ref.h5");
   REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
-  const pid_t pid = start("run " + scene.string() + " -q -o " + out.string());
+  const pid_t pid = start_cli("run " + scene.string() + " -q -o " + out.string());
   REQUIRE(wait_for([&] { return !slurp(out.string() + ".lock").empty(); }));
   std::this_thread::sleep_for(700ms);
   const auto t0 = std::chrono::steady_clock::now();
@@ -481,13 +427,17 @@ TEST_CASE("step counts beyond the bound need --force and memory beyond the machi
   CHECK(memory.seconds < 10);
   // The same where the address space is limited (ulimit -v, batch systems): 64 members of 10^6
   // grains need ~20 GB; with 3 GB of address space it is refused before work, not a bad_alloc.
-  const Outcome limited = run("run " + scene.string() + " -o " + out.string() +
-                              " --set chain.grains=1000000 --set 'kick.v_i={ linear = [0.1, 1.0], count = 64 }'",
-                              "ulimit -v 3000000; exec");
-  INFO(limited.err);
-  CHECK(limited.status == 2);
-  CHECK(lines(limited.err) == 1);
-  CHECK_THAT(limited.err, Contains("the scene needs about"));
+  if (chainsim::test::address_sanitizer) {
+    WARN("ASan maps terabytes of shadow memory: a binary built with it cannot start under ulimit -v");
+  } else {
+    const Outcome limited = run("run " + scene.string() + " -o " + out.string() +
+                                " --set chain.grains=1000000 --set 'kick.v_i={ linear = [0.1, 1.0], count = 64 }'",
+                                "ulimit -v 3000000; exec");
+    INFO(limited.err);
+    CHECK(limited.status == 2);
+    CHECK(lines(limited.err) == 1);
+    CHECK_THAT(limited.err, Contains("the scene needs about"));
+  }
   CHECK_FALSE(fs::exists(out));
 }
 

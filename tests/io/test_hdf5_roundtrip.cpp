@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include "helpers.hpp"
 #include "io/hdf5_file.hpp"
 
 namespace fs = std::filesystem;
@@ -498,73 +499,22 @@ TEST_CASE("print_info summarises members, observers and status", "[hdf5][info]")
   CHECK_THAT(old.str(), Contains("no checksums (written by an older chainsim): --resume refuses it"));
 }
 
-TEST_CASE("status names", "[info]") {
-  using chainsim::Status;
-  CHECK(std::string(chainsim::status_name(Status::Ok)) == "ok");
-  CHECK(std::string(chainsim::status_name(Status::Running)) == "running");
-  CHECK(std::string(chainsim::status_name(Status::NonFinite)) == "non-finite");
-  CHECK(std::string(chainsim::status_name(Status::Overlap)) == "overlap");
-  CHECK(std::string(chainsim::status_name(Status::EnergyDrift)) == "energy-drift");
-  CHECK(std::string(chainsim::status_name(Status::Interrupted)) == "interrupted");
-}
+// Status names: tests/kernels/test_observers.cpp reaches each stop on purpose and checks its name.
 
 namespace {
 
-// The chainsim binary the CLI cases run: this build's, or CHAINSIM_TEST_BINARY (to run the same
-// cases against another build, e.g. an older commit).
-std::string cli_binary() {
-  const char* other = std::getenv("CHAINSIM_TEST_BINARY");
-  return other && *other ? other : CHAINSIM_BINARY;
+using chainsim::test::Outcome;
+
+// `chainsim ARGS`, one OpenMP thread (150 cases in a row), stdout discarded, stderr to `err_file`.
+pid_t start_cli(const std::string& args, const std::string& err_file) {
+  return chainsim::test::start_cli(args, "2> " + err_file + " > /dev/null", "OMP_NUM_THREADS=1 exec");
 }
 
-struct Outcome {
-  int exit = -1;       // exit status, -1 if killed
-  int signal = 0;      // the signal that ended it
-  bool timed_out = false;
-  std::vector<std::string> lines;  // non-empty stderr lines
-};
-
-// Starts `chainsim ARGS...` with stdout discarded and stderr to `err_file`.
-pid_t start_cli(const std::vector<std::string>& args, const std::string& err_file) {
-  const std::string binary = cli_binary();
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int err = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), null = ::open("/dev/null", O_WRONLY);
-    ::dup2(err, 2), ::dup2(null, 1);
-    ::setenv("OMP_NUM_THREADS", "1", 1), ::setenv("OMP_PROC_BIND", "false", 1);
-    std::vector<char*> argv{const_cast<char*>(binary.c_str())};
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(binary.c_str(), argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-// Waits for a start_cli, killing it after `timeout` from now (a hang is a failure too, not a
-// stuck test run).
 Outcome finish_cli(pid_t pid, const std::string& err_file, std::chrono::milliseconds timeout) {
-  Outcome o;
-  int status = 0;
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (::waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      o.timed_out = true;
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  if (WIFEXITED(status)) o.exit = WEXITSTATUS(status);
-  if (WIFSIGNALED(status) && !o.timed_out) o.signal = WTERMSIG(status);
-  std::ifstream in(err_file);
-  for (std::string line; std::getline(in, line);)
-    if (line.find_first_not_of(" \t\r") != std::string::npos) o.lines.push_back(line);
-  return o;
+  return chainsim::test::finish_cli(pid, timeout, err_file);
 }
 
-Outcome run_cli(const std::vector<std::string>& args, const std::string& err_file, std::chrono::milliseconds timeout) {
+Outcome run_cli(const std::string& args, const std::string& err_file, std::chrono::milliseconds timeout) {
   return finish_cli(start_cli(args, err_file), err_file, timeout);
 }
 
@@ -572,9 +522,9 @@ Outcome run_cli(const std::vector<std::string>& args, const std::string& err_fil
 std::string judge(const Outcome& o) {
   if (o.timed_out) return "hang";
   if (o.signal) return "signal " + std::to_string(o.signal);
-  if (o.exit == 0) return {};
-  if (o.exit == 1 && o.lines.size() == 1) return {};
-  return "exit " + std::to_string(o.exit) + " with " + std::to_string(o.lines.size()) + " lines";
+  if (o.status == 0) return {};
+  if (o.status == 1 && o.err_lines().size() == 1) return {};
+  return "exit " + std::to_string(o.status) + " with " + std::to_string(o.err_lines().size()) + " lines";
 }
 
 }  // namespace
@@ -602,10 +552,10 @@ pulse = true
 snapshots = [1.0]
 )");
   {
-    const Outcome made = run_cli({"run", scene, "-q", "-o", original}, dir.file("run.err"), std::chrono::seconds(120));
+    const Outcome made = run_cli("run " + scene + " -q -o " + original, dir.file("run.err"), std::chrono::seconds(120));
     REQUIRE(judge(made).empty());
-    REQUIRE(made.exit == 0);
-    CHECK(run_cli({"analyze", original}, dir.file("a.err"), std::chrono::seconds(60)).exit == 0);  // an old /analysis too
+    REQUIRE(made.status == 0);
+    CHECK(run_cli("analyze " + original, dir.file("a.err"), std::chrono::seconds(60)).status == 0);  // an old /analysis too
   }
   const std::string bytes = read_bytes(original);
   const std::size_t span = std::min<std::size_t>(bytes.size(), 40 * 1024);
@@ -624,7 +574,7 @@ snapshots = [1.0]
     pid_t pids[2];
     for (int k = 0; k < 2; ++k) {
       write_text(dir.file(commands[k]) + ".h5", copy);
-      pids[k] = start_cli({commands[k], dir.file(commands[k]) + ".h5"}, dir.file(commands[k]) + ".err");
+      pids[k] = start_cli(std::string(commands[k]) + " " + dir.file(commands[k]) + ".h5", dir.file(commands[k]) + ".err");
     }
     write_text(path, copy);
     const auto start = std::chrono::steady_clock::now();
@@ -643,7 +593,7 @@ snapshots = [1.0]
       const Outcome o = finish_cli(pids[k], dir.file(commands[k]) + ".err", limit);
       const std::string wrong = judge(o);
       if (!wrong.empty()) bad.push_back(name + commands[k] + ": " + wrong);
-      ok[k] += o.exit == 0;
+      ok[k] += o.status == 0;
     }
   }
   INFO("read fine (the flips hit unread bytes): info " << ok[0] << ", analyze " << ok[1] << ", read_results " << ok[2]

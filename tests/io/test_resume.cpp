@@ -18,7 +18,7 @@
 #include "helpers.hpp"
 
 using namespace chainsim;
-using chainsim::test::count_differences;
+using chainsim::test::require_same;
 using chainsim::test::scene_from;
 namespace fs = std::filesystem;
 
@@ -41,18 +41,6 @@ front = true
 pulse = true
 snapshots = [1.0, 3.3]
 )";
-
-void require_same(const RunResults& a, const RunResults& b) {
-  CHECK(count_differences(a.peak_value.data, b.peak_value.data) == 0);
-  CHECK(count_differences(a.peak_time.data, b.peak_time.data) == 0);
-  CHECK(count_differences(a.max_compression.data, b.max_compression.data) == 0);
-  CHECK(count_differences(a.pulse_displacement.data, b.pulse_displacement.data) == 0);
-  CHECK(count_differences(a.energy_total.data, b.energy_total.data) == 0);
-  CHECK(count_differences(a.front_grain.data, b.front_grain.data) == 0);
-  CHECK(count_differences(a.snapshot_velocity, b.snapshot_velocity) == 0);
-  CHECK(a.status_code == b.status_code);
-  CHECK(a.status_step == b.status_step);
-}
 
 fs::path scratch(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("chainsim-resume-" + std::to_string(::getpid()));
@@ -111,9 +99,7 @@ TEST_CASE("a resumed run equals the uninterrupted one, bitwise, wherever it stop
   fs::remove_all(scratch("").parent_path());
 }
 
-TEST_CASE("SIGINT leaves a readable incomplete file that --resume completes, kill -9 keeps the checkpoint", "[resume][signals]") {
-  const fs::path scene = scratch("long.toml"), out = scratch("long.h5"), ref = scratch("ref.h5");
-  std::ofstream(scene) << R"(
+const char* signal_scene = R"(
 [chain]
 grains = 2000
 [kick]
@@ -127,10 +113,31 @@ checkpoint_every = 0.5
 [observe]
 energy = true
 )";
-  REQUIRE(chainsim::test::chainsim_exit("run " + scene.string() + " -q -o " + ref.string()) == 0);
-  const RunResults reference = read_results(ref.string());
+
+// The uninterrupted run of the signal cases, made once per process: Catch runs the test case once
+// per SECTION, and this run was most of its time (three times 4 s of a 13 s case).
+const RunResults& signal_reference() {
+  static const RunResults made = [] {
+    const fs::path dir = fs::temp_directory_path() / ("chainsim-signal-reference-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    std::ofstream(dir / "scene.toml") << signal_scene;
+    const fs::path ref = dir / "ref.h5";
+    const bool ran = chainsim::test::chainsim_exit("run " + (dir / "scene.toml").string() + " -q -o " + ref.string()) == 0;
+    RunResults r = ran ? read_results(ref.string()) : RunResults{};
+    fs::remove_all(dir);
+    return r;
+  }();
+  return made;
+}
+
+TEST_CASE("SIGINT leaves a readable incomplete file that --resume completes, kill -9 keeps the checkpoint", "[resume][signals]") {
+  const fs::path scene = scratch("long.toml"), out = scratch("long.h5");
+  std::ofstream(scene) << signal_scene;
+  const RunResults& reference = signal_reference();
+  REQUIRE(reference.complete);
   const auto wall = std::chrono::milliseconds(int(1000 * reference.wall_seconds));
   const fs::path partial = out.string() + ".partial";
+  fs::remove(out);
   fs::remove(partial);
   INFO("uninterrupted run took " << reference.wall_seconds << " s");
 

@@ -97,7 +97,8 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
                 if (s.peak_time(m, i) >= 0 && i + 1 > f) f = i + 1;
               },
               Kokkos::Max<int>(front));
-          result.front = front;
+          // Max's identity is INT_MIN: a member with no peak yet (v_i = 0) has front 0.
+          result.front = front > 0 ? front : 0;
         }
         Kokkos::single(Kokkos::PerTeam(team), [&]() { out(m) = result; });
       });

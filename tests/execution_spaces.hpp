@@ -45,9 +45,6 @@ struct ListHolds<Space, std::tuple<Spaces...>> : std::disjunction<std::is_same<S
 // The list must hold the space the build runs on, or its kernels would go untested.
 static_assert(ListHolds<CHAINSIM_EXECUTION_SPACE, ExecutionSpaces>::value,
               "tests/execution_spaces.hpp: the build's execution space is missing from ExecutionSpaces");
-static_assert(ListHolds<ReferenceSpace, ExecutionSpaces>::value || !std::is_same<ReferenceSpace, Kokkos::Serial>::value,
-              "tests/execution_spaces.hpp: Serial is enabled but not in ExecutionSpaces");
-
 // The name run_scene_on takes for a space: "serial", "openmp", "threads", "cuda".
 template <class Space>
 std::string backend_name() {

@@ -86,7 +86,9 @@ inline double relative_difference(double a, double b) {
 }
 
 // Every result of two runs, bitwise (NaN equals NaN): "name: k of n differ" for each output that
-// differs, empty when none does. Wall time and provenance are no results.
+// differs, empty when none does. Wall time and provenance are no results, and neither is
+// grain_steps: a work estimate (trapezoids over each stretch of steps), so a stop mid-sample
+// and its resume add it up in other pieces.
 inline std::string differing_outputs(const RunResults& a, const RunResults& b) {
   std::string out;
   auto compare = [&](const char* name, const std::vector<double>& x, const std::vector<double>& y) {
@@ -112,7 +114,6 @@ inline std::string differing_outputs(const RunResults& a, const RunResults& b) {
   compare("status/code", numbers(a.status_code), numbers(b.status_code));
   compare("status/step", numbers(a.status_step), numbers(b.status_step));
   compare("status/time", a.status_time, b.status_time);
-  compare("grain_steps", {a.grain_steps}, {b.grain_steps});
   if (a.status_message != b.status_message) out += "status/message differs; ";
   if (a.complete != b.complete) out += "complete differs; ";
   return out;

@@ -12,6 +12,7 @@
 #include "kernels/force_law.hpp"
 #include "io/hdf5_file.hpp"
 #include "ensemble/batch.hpp"
+#include "execution_spaces.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;
@@ -20,8 +21,9 @@ using chainsim::test::relative_difference;
 using chainsim::test::same_value;
 using chainsim::test::scene_from;
 
-TEST_CASE("an unkicked chain under gravity stays bitwise at rest for 1e5 steps", "[engine][rest]") {
-  const std::string backend = GENERATE(from_range(chainsim::test::host_backends()));
+TEMPLATE_LIST_TEST_CASE("an unkicked chain under gravity stays bitwise at rest for 1e5 steps", "[engine][rest]",
+                        chainsim::test::ExecutionSpaces) {
+  const std::string backend = chainsim::test::backend_name<TestType>();
   const Scene scene = scene_from(R"(
     [chain]
     grains = 300
@@ -125,7 +127,7 @@ TEST_CASE("gear4 conserves energy: p = 1.5, v_i = 1, N = 2000, dt = 1e-4", "[eng
   for (std::size_t s = 0; s < r.energy_drift.cols; ++s) worst = std::max(worst, std::abs(r.energy_drift(0, s)));
   // Measured 2.3e-9 (E(0) = m v_i^2 / 2 exactly, so drift is |H(t) - H(0)| / (m v_i^2 / 2)).
   INFO("max relative energy drift " << worst);
-  CHECK(worst < 1e-8);
+  CHECK(worst < 6e-9);
   CHECK(r.energy_total(0, 0) == 0.5);
 }
 
@@ -151,7 +153,9 @@ TEST_CASE("weak kicks are linear: peak(n) / v_i agrees across v_i = 1e-6, 1e-9, 
   CHECK(nonlinear > 1e-5);
 }
 
-TEST_CASE("a member's peaks do not depend on the ensemble around it", "[engine][independence]") {
+TEMPLATE_LIST_TEST_CASE("a member's peaks do not depend on the ensemble around it", "[engine][independence]",
+                        chainsim::test::ExecutionSpaces) {
+  const std::string backend = chainsim::test::backend_name<TestType>();
   const std::string base = R"(
     [chain]
     grains = 600
@@ -164,8 +168,8 @@ TEST_CASE("a member's peaks do not depend on the ensemble around it", "[engine][
     t_end = 6.0
     [observe]
     energy = true)";
-  const RunResults alone = run_scene(scene_from(base));
-  const RunResults crowd = run_scene(scene_from(base, {"kick.v_i=[0.01, 0.7]", "chain.p=[1.5, 2.0]",
+  const RunResults alone = run_scene_on(backend, scene_from(base));
+  const RunResults crowd = run_scene_on(backend, scene_from(base, {"kick.v_i=[0.01, 0.7]", "chain.p=[1.5, 2.0]",
                                                        "chain.grains=[600, 900]", "integrator.dt=[4e-4, 2e-4]"}));
   REQUIRE(crowd.member_count() == 16);
   // Expansion order: grains slowest, then p, v_i, dt fastest; member (600, 1.5, 0.7, 4e-4) is #2.
@@ -180,31 +184,12 @@ TEST_CASE("a member's peaks do not depend on the ensemble around it", "[engine][
               !same_value(alone.peak_time(0, i), crowd.peak_time(m, i));
   CHECK(differ == 0);
   CHECK(alone.energy_total(0, alone.energy_total.cols - 1) == crowd.energy_total(m, crowd.energy_total.cols - 1));
+  if constexpr (!std::is_same<TestType, chainsim::test::ReferenceSpace>::value)
+    chainsim::test::require_same(
+        chainsim::test::cached_run(chainsim::test::backend_name<chainsim::test::ReferenceSpace>(), scene_from(base)), alone);
 }
 
-TEST_CASE("Serial and OpenMP give the same results", "[engine][backends]") {
-  const Scene scene = scene_from(R"(
-    [chain]
-    grains = 500
-    [kick]
-    v_i = [0.01, 3.0]
-    [integrator]
-    method = ["gear4", "verlet"]
-    dt = 5e-4
-    [run]
-    t_end = 4.0
-    [observe]
-    energy = true)");
-  const auto backends = chainsim::test::host_backends();
-  const RunResults ref = run_scene_on(backends.front(), scene);
-  for (const auto& b : backends) {
-    const RunResults other = run_scene_on(b, scene);
-    INFO(backends.front() << " vs " << b);
-    // Same operations in the same order per member: bitwise.
-    CHECK(count_differences(ref.peak_value.data, other.peak_value.data) == 0);
-    CHECK(count_differences(ref.energy_total.data, other.energy_total.data) == 0);
-  }
-}
+// Serial against every other backend: each templated case of tests/kernels/ compares its run with Serial's.
 
 TEST_CASE("OpenMP with 1 and 2 threads writes the same results", "[engine][backends][threads]") {
   namespace fs = std::filesystem;
@@ -232,9 +217,11 @@ pulse = true
     REQUIRE(std::system(cmd.c_str()) == 0);
     runs.push_back(read_results(out.string()));
   }
-  CHECK(count_differences(runs[0].peak_value.data, runs[1].peak_value.data) == 0);
-  CHECK(count_differences(runs[0].peak_time.data, runs[1].peak_time.data) == 0);
-  CHECK(count_differences(runs[0].energy_total.data, runs[1].energy_total.data) == 0);
-  CHECK(count_differences(runs[0].max_compression.data, runs[1].max_compression.data) == 0);
   fs::remove_all(dir);
+  // A Serial build takes no threads: two runs of one thread would prove nothing here.
+  if (runs[0].backend == "serial") {
+    WARN("the chainsim binary runs on Serial: no threads to compare");
+    return;
+  }
+  chainsim::test::require_same(runs[0], runs[1]);
 }

@@ -1,12 +1,15 @@
 // The optimised kernel against the straightforward path: the active window, the force-law fast
-// paths and the fused passes must not change the physics beyond round-off.
+// paths and the fused passes must not change the physics beyond round-off. Each case runs on
+// every execution space of the build and equals Serial's run bitwise.
 #include <catch2/catch.hpp>
 #include <cmath>
 
 #include "ensemble/batch.hpp"
+#include "execution_spaces.hpp"
 #include "helpers.hpp"
 
 using namespace chainsim;
+using chainsim::test::ExecutionSpaces;
 using chainsim::test::scene_from;
 
 namespace {
@@ -79,11 +82,24 @@ std::vector<double> plain_gear4_peaks(const MemberSpec& s, double t_end) {
   return peak;
 }
 
+// Space's run of the scene, checked bitwise against Serial's (itself, on Serial).
+template <class Space>
+RunResults run_against_serial(const Scene& scene) {
+  using chainsim::test::ReferenceSpace;
+  const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
+  if (std::is_same<Space, ReferenceSpace>::value) return chainsim::test::cached_run(reference, scene);
+  RunResults r = run_scene_on(chainsim::test::backend_name<Space>(), scene);
+  INFO(chainsim::test::backend_name<Space>() << " against " << reference);
+  chainsim::test::require_same(chainsim::test::cached_run(reference, scene), r);
+  return r;
+}
+
 }  // namespace
 
-TEST_CASE("active window on and off give the same peaks, energies and pulses", "[kernels][window]") {
-  const RunResults on = run_scene(scene_from(chain_scene));
-  const RunResults off = run_scene(scene_from(chain_scene, {"run.active_window=false"}));
+TEMPLATE_LIST_TEST_CASE("active window on and off give the same peaks, energies and pulses", "[kernels][window]",
+                        ExecutionSpaces) {
+  const RunResults on = run_against_serial<TestType>(scene_from(chain_scene));
+  const RunResults off = run_against_serial<TestType>(scene_from(chain_scene, {"run.active_window=false"}));
   int nan_peaks = 0, nan_pulse = 0, nan_energy = 0;
   const double peaks = worst_relative(on.peak_value, off.peak_value, nan_peaks);
   const double times = worst_relative(on.peak_time, off.peak_time, nan_peaks);
@@ -104,15 +120,17 @@ TEST_CASE("active window on and off give the same peaks, energies and pulses", "
   CHECK(nan_peaks == 0);
   CHECK(nan_pulse == 0);
   // Neglected: a field below 1e-20 v_i beyond the window; the strong kicks' opening contacts
-  // amplify that to round-off. Measured: peaks 2.7e-14, times 5.7e-15, energy 1.8e-13.
-  CHECK(peaks < 1e-12);
-  CHECK(times < 1e-12);
+  // amplify that to round-off. Measured: peaks 2.7e-14, times 5.7e-15, energy 1.8e-13 (the
+  // margins 3x that).
+  CHECK(peaks < 8e-14);
+  CHECK(times < 2e-14);
   CHECK(pulse < 1e-6);  // stored in float
-  CHECK(energy < 1e-11);
+  CHECK(energy < 5e-13);
   CHECK(on.grain_steps < 0.8 * off.grain_steps);  // the window saved work
 }
 
-TEST_CASE("the fused host step, the two-pass step and team scratch agree bitwise", "[kernels][fused]") {
+TEMPLATE_LIST_TEST_CASE("the fused host step, the two-pass step and team scratch agree bitwise", "[kernels][fused]",
+                        ExecutionSpaces) {
   // Same arithmetic per grain in another order of loops, or on copies of the rows in team
   // scratch (the GPU's path, run here on the host): every observer must be bitwise equal,
   // across the laws' fast and general paths, both precisions, gravity on and off.
@@ -140,12 +158,13 @@ TEST_CASE("the fused host step, the two-pass step and team scratch agree bitwise
   two_pass_options.fused_host = false;
   CHECK(Widest(Widest::State(), two_pass_options).scratch_bytes(504) <= std::size_t(Widest::Policy::scratch_size_max(0)));
 
-  const RunResults fused = run_scene(scene_from(scene_text));
+  const std::string backend = chainsim::test::backend_name<TestType>();
+  const RunResults fused = run_against_serial<TestType>(scene_from(scene_text));
   auto differences = [](const Table& a, const Table& b) { return test::count_differences(a.data, b.data); };
   for (const auto& sets : std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
                                                                 {"run.team_scratch=\"on\""},
                                                                 {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
-    const RunResults other = run_scene(scene_from(scene_text, sets));
+    const RunResults other = run_scene_on(backend, scene_from(scene_text, sets));
     INFO("fused, global rows vs " << sets.front() << (sets.size() > 1 ? ", " + sets.back() : std::string()));
     CHECK(differences(fused.peak_value, other.peak_value) == 0);
     CHECK(differences(fused.peak_time, other.peak_time) == 0);
@@ -161,7 +180,8 @@ TEST_CASE("the fused host step, the two-pass step and team scratch agree bitwise
   CHECK(peaks > 10000);  // the observers had something to see
 }
 
-TEST_CASE("the kernel's peaks equal a plain three-loop gear4 with the pow law, to round-off", "[kernels][reference]") {
+TEMPLATE_LIST_TEST_CASE("the kernel's peaks equal a plain three-loop gear4 with the pow law, to round-off",
+                        "[kernels][reference]", ExecutionSpaces) {
   const Scene scene = scene_from(R"(
     [chain]
     grains = 400
@@ -171,7 +191,7 @@ TEST_CASE("the kernel's peaks equal a plain three-loop gear4 with the pow law, t
     dt = 5e-4
     [run]
     t_end = 4.0)");
-  const RunResults r = run_scene(scene);
+  const RunResults r = run_against_serial<TestType>(scene);
   for (std::size_t m = 0; m < scene.members.size(); ++m) {
     const std::vector<double> plain = plain_gear4_peaks(scene.members[m], 4.0);
     double worst = 0;
@@ -190,6 +210,6 @@ TEST_CASE("the kernel's peaks equal a plain three-loop gear4 with the pow law, t
     CHECK(mismatched == 0);
     // The order of operations differs (Hertz fast path vs expm1/log1p): round-off, not bitwise.
     // Measured 1.5e-14.
-    CHECK(worst < 1e-12);
+    CHECK(worst < 4.5e-14);
   }
 }

@@ -59,7 +59,8 @@ TEST_CASE("weak kicks, Hertz: the leading peak decays as n^(-1/4), the same for 
                   << m.n_min << ", " << m.n_max << "], r2 " << m.peak.r2);
     CHECK(m.n_min == 20);
     CHECK(m.n_max == 1500);
-    CHECK(std::abs(m.peak.exponent - (-0.25)) <= 0.02);
+    // README: -0.2469, -0.2475, -0.2513, at most 0.0031 from -1/4; the margin is 2.6x that.
+    CHECK(std::abs(m.peak.exponent - (-0.25)) <= 0.008);
     CHECK(m.peak.r2 > 0.999);
     // No pulse observer in this run: the regime cannot be measured, and says so.
     CHECK(m.regime == "unknown (run with observe.pulse = true)");
@@ -75,7 +76,7 @@ TEST_CASE("strong kicks: |exponent| falls strictly as v_i grows (2, 4, 6, 10), e
   const Analysis a = analyze_paper({"kick.v_i=[1e-3, 2.0, 4.0, 6.0, 10.0]"});
   REQUIRE(a.members.size() == 5);
   const double weak = std::abs(a.members[0].peak.exponent);
-  REQUIRE(std::abs(weak - 0.25) < 0.02);
+  REQUIRE(std::abs(weak - 0.25) < 0.008);  // as in the weak-kick case above
   for (std::size_t i = 1; i < a.members.size(); ++i) {
     const double k = std::abs(a.members[i].peak.exponent);
     INFO("v_i = " << a.members[i].v_i << ": |exponent| " << k << ", weak " << weak << ", previous "
@@ -164,16 +165,18 @@ TEST_CASE("horizontal Hertz chain, dt = 5e-4: speed ratio of v_i = 10 and 0.1 is
     for (int n = 100; n <= 1100; ++n) worst = std::max(worst, std::abs(r.peak_value(m, n - 1) / ref - 1));
     INFO("v_i = " << r.members.v_i[m] << ": peak " << ref << ", largest relative change over 1000 grains " << worst
                   << ", speed " << s.speed << ", width " << s.width);
-    CHECK(worst < 0.01);
-    CHECK(s.peak_variation < 0.01);
+    // Measured 2.5e-7 (v_i = 0.1) and 2.5e-5 (v_i = 10), the analysis' variation 2.4e-6 and
+    // 2.9e-5; README: "less than 3e-5". The margin is 2.6x the largest.
+    CHECK(worst < 7.5e-5);
+    CHECK(s.peak_variation < 7.5e-5);
   }
   const double ratio = a.members[1].solitary.speed / a.members[0].solitary.speed;
   INFO("speed ratio " << ratio << " against 100^(1/5) = " << std::pow(100.0, 0.2));
-  CHECK(std::abs(ratio / std::pow(100.0, 0.2) - 1) < 0.005);
+  CHECK(std::abs(ratio / std::pow(100.0, 0.2) - 1) < 5e-6);  // measured 1.8e-6 (README: 2.5119)
   // The shape does not depend on the amplitude (the exact scaling of the free Hertz chain).
-  CHECK(relative_difference(a.members[0].solitary.width, a.members[1].solitary.width) < 0.01);
+  CHECK(relative_difference(a.members[0].solitary.width, a.members[1].solitary.width) < 1e-5);  // measured 4.2e-6
   REQUIRE(a.solitary.size() == 1);
-  CHECK(std::abs(a.solitary.front().fit.exponent - 0.2) < 0.001);
+  CHECK(std::abs(a.solitary.front().fit.exponent - 0.2) < 7.5e-8);  // measured 2.5e-8 (README: B = 0.20000)
 }
 
 TEST_CASE("the fitter recovers k of a n^k with log-normal noise within its stated error", "[analysis][fit]") {

@@ -60,7 +60,7 @@ TEST_CASE("each integrator converges at its order on a smooth (weak-kick) case",
     for (std::size_t j = 0; j < dts.size(); ++j) errors.push_back(rms_difference(r, int(k * 5 + j), reference, 500));
     const double slope = loglog_slope(dts, errors);
     INFO(expected[k].first << " slope " << slope << " errors " << errors[0] << " .. " << errors.back());
-    CHECK(std::abs(slope - expected[k].second) < 0.3);
+    CHECK(std::abs(slope - expected[k].second) < 0.15);  // 3x the largest measured departure (0.05)
   }
 }
 
@@ -85,12 +85,14 @@ TEST_CASE("velocity Verlet's energy error stays bounded over 1e6 steps", "[integ
   const std::size_t n = r.energy_drift.cols;
   for (std::size_t s = 1; s < n; ++s) (s < n / 2 ? first : second) = std::max(s < n / 2 ? first : second, std::abs(r.energy_drift(0, s)));
   INFO("max |drift| first half " << first << ", second half " << second);
-  CHECK(second < 2e-3);  // measured 3.1e-4, then 2.7e-4: symplectic, oscillating, not growing
+  CHECK(second < 8e-4);  // measured 3.1e-4, then 2.7e-4: symplectic, oscillating, not growing
   CHECK(second < 1.5 * first + 1e-6);   // no secular growth
 }
 
 TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, neighbours unharmed", "[integrators][extremes]") {
-  Scene scene = scene_from(R"(
+  // Each member is the scene with its --set values, parsed as a user's run parses it: dt =
+  // "auto" is resolved by the parser (the accuracy step and the energy bound), not here.
+  const std::string base = R"(
     [chain]
     grains = 3000
     [kick]
@@ -100,37 +102,38 @@ TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, 
     [run]
     t_end = 10.0
     [observe]
-    energy = true)");
-  const MemberSpec base = scene.members[0];
+    energy = true)";
+  Scene scene = scene_from(base);
   std::vector<std::pair<std::string, MemberSpec>> cases;
   std::vector<double> drift_bound;  // dt = auto at peak accuracy 1e-4: measured worst 2.3e-4 (v_i = 1e3)
-  auto add = [&](const std::string& name, auto change, double bound = 1e-3) {
+  auto add = [&](const std::string& name, const std::vector<std::string>& sets, double bound = 1e-3) {
     drift_bound.push_back(bound);
-    MemberSpec m = base;
-    change(m);
-    if (m.auto_dt) m.dt = std::min(auto_time_step(m), energy_time_step(m, 10.0, scene.run.max_energy_drift));
-    cases.emplace_back(name, m);
+    const Scene one = scene_from(base, sets);
+    REQUIRE(one.members.size() == 1);
+    cases.emplace_back(name, one.members.front());
   };
-  add("v_i = 1e-9", [](MemberSpec& m) { m.v_i = 1e-9; });
-  add("v_i = 1e3", [](MemberSpec& m) { m.v_i = 1e3; });
-  add("p = 1", [](MemberSpec& m) { m.p = 1.0, m.eta = 2 * paper::b; });
-  add("p = 1.01", [](MemberSpec& m) { m.p = 1.01, m.eta = 2.01 * paper::b; });
-  add("p = 3", [](MemberSpec& m) { m.p = 3.0, m.eta = 4 * paper::b; });
-  add("N = 2", [](MemberSpec& m) { m.grains = 2; });
+  add("v_i = 1e-9", {"kick.v_i=1e-9"});
+  add("v_i = 1e3", {"kick.v_i=1e3"});
+  add("p = 1", {"chain.p=1.0"});  // eta = (p + 1) b from the default b, as the scene has it
+  add("p = 1.01", {"chain.p=1.01"});
+  add("p = 3", {"chain.p=3.0"});
+  add("N = 2", {"chain.grains=2"});
   // Both modes of a 2-grain chain fully excited, p near 1: the peak-accuracy step alone let
   // Gear4 drift past the 1% stop by t = 0.7; the energy bound keeps the drift near its design
   // value, a quarter of run.max_energy_drift (measured 2.4e-3, 1.5e-3, 2.2e-3).
   const double energy_bound = 0.3 * scene.run.max_energy_drift;
-  add("N = 2, v_i = 1e-9, p = 1.01", [](MemberSpec& m) { m.grains = 2, m.v_i = 1e-9, m.p = 1.01, m.eta = 2.01 * paper::b; },
-      energy_bound);
-  add("N = 2, v_i = 1e-9, p = 1.01, gear6", [](MemberSpec& m) {
-    m.grains = 2, m.v_i = 1e-9, m.p = 1.01, m.eta = 2.01 * paper::b, m.method = "gear6";
-  }, energy_bound);
-  add("N = 3, v_i = 1e-6, p = 0.5", [](MemberSpec& m) { m.grains = 3, m.v_i = 1e-6, m.p = 0.5, m.eta = 1.5 * paper::b; },
-      energy_bound);
-  add("N = 1e5", [](MemberSpec& m) { m.grains = 100000; });
-  add("1e6 steps", [](MemberSpec& m) { m.grains = 30, m.auto_dt = false, m.dt = 1e-5; });
-  add("dt far too large", [](MemberSpec& m) { m.auto_dt = false, m.dt = 0.05; });
+  add("N = 2, v_i = 1e-9, p = 1.01", {"chain.grains=2", "kick.v_i=1e-9", "chain.p=1.01"}, energy_bound);
+  add("N = 2, v_i = 1e-9, p = 1.01, gear6",
+      {"chain.grains=2", "kick.v_i=1e-9", "chain.p=1.01", "integrator.method=\"gear6\""}, energy_bound);
+  add("N = 3, v_i = 1e-6, p = 0.5", {"chain.grains=3", "kick.v_i=1e-6", "chain.p=0.5"}, energy_bound);
+  add("N = 1e5", {"chain.grains=100000"});
+  add("1e6 steps", {"chain.grains=30", "integrator.dt=1e-5"});
+  add("dt far too large", {"integrator.dt=0.05"});
+  // The stated stiffness of each p (paper Eq. 3: eta = (p + 1) b), so that the cases are the chains they name.
+  for (const auto& [name, m] : cases) {
+    INFO(name);
+    CHECK(m.eta == (m.p + 1) * paper::b);
+  }
   scene.members.clear();
   for (const auto& c : cases) scene.members.push_back(c.second);
   const RunResults r = run_scene(scene);

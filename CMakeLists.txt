@@ -100,6 +100,15 @@ configure_file(cmake/chainsim_config.hpp.in ${PROJECT_BINARY_DIR}/generated/chai
 # Project code is warning-clean; the flags live on an interface target, not globally.
 add_library(chainsim_flags INTERFACE)
 target_compile_options(chainsim_flags INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>)
+# CI keeps it so (.ci/run sets CHAINSIM_WERROR=ON in the environment: the default of a fresh build).
+set(_werror_default OFF)
+if(DEFINED ENV{CHAINSIM_WERROR})
+  set(_werror_default $ENV{CHAINSIM_WERROR})
+endif()
+option(CHAINSIM_WERROR "Warnings are errors (CI turns it on for its g++ builds)" ${_werror_default})
+if(CHAINSIM_WERROR AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")  # nvcc's -Werror means another thing
+  target_compile_options(chainsim_flags INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-Werror>)
+endif()
 if(CHAINSIM_NATIVE AND NOT CHAINSIM_BACKEND STREQUAL "cuda")
   target_compile_options(chainsim_flags INTERFACE -march=native -fno-math-errno)
 endif()
@@ -182,14 +191,17 @@ if(CHAINSIM_BUILD_TESTS)
     list(APPEND _seen_names ${_name})
     # -# tags each case with its file name ([#test_scene]); the spec picks this file's cases.
     # --warn NoTests: a name ctest mangles (it splits at ";") fails instead of passing empty.
-    catch_discover_tests(chainsim_tests TEST_SPEC -# [#${_name}] EXTRA_ARGS --warn NoTests
+    catch_discover_tests(chainsim_tests TEST_SPEC "-#" "[#${_name}]" EXTRA_ARGS --warn NoTests
                          PROPERTIES LABELS ${_folder} TIMEOUT ${_timeout_${_folder}} ENVIRONMENT "OMP_PROC_BIND=false")
   endforeach()
   # The kernel cases once more at 3 threads (2 is the suite's default): a reduction or a window
-  # update that depends on how the work is split shows as a difference from Serial.
+  # update that depends on how the work is split shows as a difference from Serial. Not the
+  # instances on Serial itself (index 0 of tests/execution_spaces.hpp's list): no threads there.
   foreach(_name test_kernels test_observers)
     if(_name IN_LIST _seen_names)
-      catch_discover_tests(chainsim_tests TEST_SPEC -# [#${_name}] EXTRA_ARGS --warn NoTests TEST_SUFFIX " (3 threads)"
+      # (--order decl, the default, only makes its argument hash differ from the call above.)
+      catch_discover_tests(chainsim_tests TEST_SPEC "-#" "[#${_name}]~*ExecutionSpaces - 0"
+                           EXTRA_ARGS --warn NoTests --order decl TEST_SUFFIX " (3 threads)"
                            PROPERTIES LABELS kernels TIMEOUT ${_timeout_kernels} ENVIRONMENT "OMP_NUM_THREADS=3")
     endif()
   endforeach()

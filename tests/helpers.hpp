@@ -94,8 +94,8 @@ inline std::string differing_outputs(const RunResults& a, const RunResults& b) {
   auto compare = [&](const char* name, const std::vector<double>& x, const std::vector<double>& y) {
     const int n = count_differences(x, y);
     if (n != 0)
-      out += std::string(name) + ": " + (n < 0 ? "sizes differ" : std::to_string(n) + " of " + std::to_string(x.size())) +
-             " differ; ";
+      out += std::string(name) + ": " +
+             (n < 0 ? "sizes differ" : std::to_string(n) + " of " + std::to_string(x.size())) + " differ; ";
   };
   auto numbers = [](const auto& v) { return std::vector<double>(v.begin(), v.end()); };
   compare("peaks/value", a.peak_value.data, b.peak_value.data);

@@ -85,7 +85,6 @@ bool wait_for(F f, std::chrono::milliseconds limit = 60000ms) {
   return f();
 }
 
-
 // A small file system the test can fill: a tmpfs where it may mount one (root), else none.
 struct SmallDisk {
   fs::path dir;
@@ -431,7 +430,7 @@ TEST_CASE("step counts beyond the bound need --force and memory beyond the machi
     WARN("ASan maps terabytes of shadow memory: a binary built with it cannot start under ulimit -v");
   } else {
     const Outcome limited = run("run " + scene.string() + " -o " + out.string() +
-                                " --set chain.grains=1000000 --set 'kick.v_i={ linear = [0.1, 1.0], count = 64 }'",
+                                    " --set chain.grains=1000000 --set 'kick.v_i={ linear = [0.1, 1.0], count = 64 }'",
                                 "ulimit -v 3000000; exec");
     INFO(limited.err);
     CHECK(limited.status == 2);

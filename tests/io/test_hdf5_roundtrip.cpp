@@ -555,7 +555,8 @@ snapshots = [1.0]
     const Outcome made = run_cli("run " + scene + " -q -o " + original, dir.file("run.err"), std::chrono::seconds(120));
     REQUIRE(judge(made).empty());
     REQUIRE(made.status == 0);
-    CHECK(run_cli("analyze " + original, dir.file("a.err"), std::chrono::seconds(60)).status == 0);  // an old /analysis too
+    CHECK(run_cli("analyze " + original, dir.file("a.err"), std::chrono::seconds(60)).status ==
+          0);  // an old /analysis too
   }
   const std::string bytes = read_bytes(original);
   const std::size_t span = std::min<std::size_t>(bytes.size(), 40 * 1024);
@@ -574,7 +575,8 @@ snapshots = [1.0]
     pid_t pids[2];
     for (int k = 0; k < 2; ++k) {
       write_text(dir.file(commands[k]) + ".h5", copy);
-      pids[k] = start_cli(std::string(commands[k]) + " " + dir.file(commands[k]) + ".h5", dir.file(commands[k]) + ".err");
+      pids[k] =
+          start_cli(std::string(commands[k]) + " " + dir.file(commands[k]) + ".h5", dir.file(commands[k]) + ".err");
     }
     write_text(path, copy);
     const auto start = std::chrono::steady_clock::now();

@@ -122,7 +122,8 @@ const RunResults& signal_reference() {
     fs::create_directories(dir);
     std::ofstream(dir / "scene.toml") << signal_scene;
     const fs::path ref = dir / "ref.h5";
-    const bool ran = chainsim::test::chainsim_exit("run " + (dir / "scene.toml").string() + " -q -o " + ref.string()) == 0;
+    const bool ran =
+        chainsim::test::chainsim_exit("run " + (dir / "scene.toml").string() + " -q -o " + ref.string()) == 0;
     RunResults r = ran ? read_results(ref.string()) : RunResults{};
     fs::remove_all(dir);
     return r;
@@ -130,7 +131,8 @@ const RunResults& signal_reference() {
   return made;
 }
 
-TEST_CASE("SIGINT leaves a readable incomplete file that --resume completes, kill -9 keeps the checkpoint", "[resume][signals]") {
+TEST_CASE("SIGINT leaves a readable incomplete file that --resume completes, kill -9 keeps the checkpoint",
+          "[resume][signals]") {
   const fs::path scene = scratch("long.toml"), out = scratch("long.h5");
   std::ofstream(scene) << signal_scene;
   const RunResults& reference = signal_reference();

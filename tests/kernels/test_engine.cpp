@@ -169,8 +169,9 @@ TEMPLATE_LIST_TEST_CASE("a member's peaks do not depend on the ensemble around i
     [observe]
     energy = true)";
   const RunResults alone = run_scene_on(backend, scene_from(base));
-  const RunResults crowd = run_scene_on(backend, scene_from(base, {"kick.v_i=[0.01, 0.7]", "chain.p=[1.5, 2.0]",
-                                                       "chain.grains=[600, 900]", "integrator.dt=[4e-4, 2e-4]"}));
+  const RunResults crowd =
+      run_scene_on(backend, scene_from(base, {"kick.v_i=[0.01, 0.7]", "chain.p=[1.5, 2.0]", "chain.grains=[600, 900]",
+                                              "integrator.dt=[4e-4, 2e-4]"}));
   REQUIRE(crowd.member_count() == 16);
   // Expansion order: grains slowest, then p, v_i, dt fastest; member (600, 1.5, 0.7, 4e-4) is #2.
   const int m = 2;
@@ -186,7 +187,8 @@ TEMPLATE_LIST_TEST_CASE("a member's peaks do not depend on the ensemble around i
   CHECK(alone.energy_total(0, alone.energy_total.cols - 1) == crowd.energy_total(m, crowd.energy_total.cols - 1));
   if constexpr (!std::is_same<TestType, chainsim::test::ReferenceSpace>::value)
     chainsim::test::require_same(
-        chainsim::test::cached_run(chainsim::test::backend_name<chainsim::test::ReferenceSpace>(), scene_from(base)), alone);
+        chainsim::test::cached_run(chainsim::test::backend_name<chainsim::test::ReferenceSpace>(), scene_from(base)),
+        alone);
 }
 
 // Serial against every other backend: each templated case of tests/kernels/ compares its run with Serial's.

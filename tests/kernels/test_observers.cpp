@@ -123,7 +123,8 @@ void check_probe_against_host_sums() {
 
   int non_finite_members = 0, front_members = 0;
   for (int m = 0; m < members; ++m) {
-    const MemberProbe want = host_probe(m, h_constants[m], window(m), h_r0, h_r1, h_coef, h_delta, h_peak, cols, grains);
+    const MemberProbe want =
+        host_probe(m, h_constants[m], window(m), h_r0, h_r1, h_coef, h_delta, h_peak, cols, grains);
     INFO(test::backend_name<Space>() << ", " << sizeof(Real) * 8 << "-bit state, member " << m << " (window "
                                      << window(m) << "): energy " << got(m).energy << " vs " << want.energy
                                      << ", overlap " << got(m).max_overlap << " vs " << want.max_overlap);
@@ -174,23 +175,25 @@ Scene stopping_members(const std::string& max_drift, const std::vector<std::stri
 
 }  // namespace
 
-TEMPLATE_LIST_TEST_CASE("members stop for their own reason: overlap, non-finite, energy drift, and the rest run on",
-                        "[kernels][observers][status]", ExecutionSpaces) {
+TEMPLATE_LIST_TEST_CASE(
+    "members stop for their own reason (overlap or non-finite or energy drift) while the rest run on",
+    "[kernels][observers][status]", ExecutionSpaces) {
   // A horizontal chain whose kick overlaps two grains by more than the 0.05 diameter ((p+1) m
   // v^2 / (2 eta) to the 1/(p+1) is 0.22 at v_i = 10): overlap. Gear4 at 20x the paper's dt and
   // v_i = 6 against a 1e-5 drift limit: energy drift. Then, where no drift and no overlap can stop
   // it first (limit 1e300, diameter 1e300), a horizontal chain at omega dt = 5.7: non-finite.
   const Scene drift_and_overlap = stopping_members(
       "1e-5", {"[chain]\ngrains = 300\ngravity = 0.0\ndiameter = 0.05\n[kick]\nv_i = 10.0\n[integrator]\ndt = 1e-4",
-             "[chain]\ngrains = 300\n[kick]\nv_i = 6.0\n[integrator]\ndt = 1e-2"});
+               "[chain]\ngrains = 300\n[kick]\nv_i = 6.0\n[integrator]\ndt = 1e-2"});
   const Scene blow_up = stopping_members(
       "1e300", {"[chain]\ngrains = 300\ngravity = 0.0\ndiameter = 1e300\n[kick]\nv_i = 1.0\n[integrator]\ndt = 0.05"});
   const std::string backend = test::backend_name<TestType>();
   for (const auto& [scene, expected] :
-       {std::make_pair(drift_and_overlap, std::vector<std::pair<Status, std::string>>{
-                                              {Status::Ok, "ok"},
-                                              {Status::Overlap, "exceeds the diameter"},
-                                              {Status::EnergyDrift, "beyond run.max_energy_drift"}}),
+       {std::make_pair(
+            drift_and_overlap,
+            std::vector<std::pair<Status, std::string>>{{Status::Ok, "ok"},
+                                                        {Status::Overlap, "exceeds the diameter"},
+                                                        {Status::EnergyDrift, "beyond run.max_energy_drift"}}),
         std::make_pair(blow_up, std::vector<std::pair<Status, std::string>>{{Status::Ok, "ok"},
                                                                             {Status::NonFinite, "non-finite"}})}) {
     const RunResults r = run_scene_on(backend, scene);
@@ -200,12 +203,11 @@ TEMPLATE_LIST_TEST_CASE("members stop for their own reason: overlap, non-finite,
                    << status_name(Status(r.status_code[m])) << "): " << r.status_message[m]);
       CHECK(r.status_code[m] == int(expected[m].first));
       // The name info prints is the one for the reason the run gave.
-      CHECK(std::string(status_name(Status(r.status_code[m]))) ==
-            std::string(status_name(expected[m].first)));
+      CHECK(std::string(status_name(Status(r.status_code[m]))) == std::string(status_name(expected[m].first)));
       CHECK_THAT(r.status_message[m], Catch::Matchers::Contains(expected[m].second));
       if (m > 0) {
         CHECK(r.status_step[m] < std::llround(2.0 / r.members.dt[m]));  // stopped before t_end
-        int numbers = 0;  // a stopped member's peaks are no results
+        int numbers = 0;                                                // a stopped member's peaks are no results
         for (std::size_t i = 0; i < r.peak_value.cols; ++i) numbers += std::isfinite(r.peak_value(m, i));
         CHECK(numbers == 0);
       }
@@ -216,8 +218,8 @@ TEMPLATE_LIST_TEST_CASE("members stop for their own reason: overlap, non-finite,
   }
   // One name per status, none "unknown", and a code this build does not know is "unknown".
   std::set<std::string> names;
-  for (Status s : {Status::Ok, Status::Running, Status::NonFinite, Status::Overlap, Status::EnergyDrift,
-                   Status::Interrupted})
+  for (Status s :
+       {Status::Ok, Status::Running, Status::NonFinite, Status::Overlap, Status::EnergyDrift, Status::Interrupted})
     names.insert(status_name(s));
   CHECK(names.size() == 6);
   CHECK(names.count("unknown") == 0);

@@ -85,7 +85,7 @@ TEST_CASE("velocity Verlet's energy error stays bounded over 1e6 steps", "[integ
   const std::size_t n = r.energy_drift.cols;
   for (std::size_t s = 1; s < n; ++s) (s < n / 2 ? first : second) = std::max(s < n / 2 ? first : second, std::abs(r.energy_drift(0, s)));
   INFO("max |drift| first half " << first << ", second half " << second);
-  CHECK(second < 8e-4);  // measured 3.1e-4, then 2.7e-4: symplectic, oscillating, not growing
+  CHECK(second < 8e-4);                 // measured 3.1e-4, then 2.7e-4: symplectic, oscillating, not growing
   CHECK(second < 1.5 * first + 1e-6);   // no secular growth
 }
 

@@ -3,7 +3,7 @@
 # compile_commands.json of build/openmp (configure it first: cmake/workflow.sh build).
 #   .ci/tidy-check.sh            the .cpp files changed since the merge base with main (or the
 #                                previous commit on main), and all of them when a header changed
-#   .ci/tidy-check.sh all        every translation unit (about 4 min on 2 cores)
+#   .ci/tidy-check.sh all        every translation unit (25; 9 min measured on 2 loaded cores)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 command -v run-clang-tidy >/dev/null || {
@@ -35,7 +35,8 @@ if [ "${#units[@]}" -eq 0 ]; then
   exit 0
 fi
 echo "tidy-check: ${#units[@]} translation unit(s)"
-run-clang-tidy -quiet -p "$db" -j "$(nproc)" "${units[@]}" > build/tidy-check.log 2>&1 || true
+# GCC's vectorisation pragmas (#pragma GCC ivdep) are unknown to clang: not a finding.
+run-clang-tidy -quiet -p "$db" -j "$(nproc)" -extra-arg=-Wno-unknown-pragmas "${units[@]}" > build/tidy-check.log 2>&1 || true
 if grep -E 'error:|warning:' build/tidy-check.log; then
   echo "tidy-check: FAILED (log: build/tidy-check.log)" >&2
   exit 1

@@ -57,8 +57,8 @@ void check_probe_against_host_sums() {
   State s;
   s.r[0] = typename State::Grid("test::r0", members, cols);
   s.r[1] = typename State::Grid("test::r1", members, cols);
-  s.coefficient = typename State::Table("test::coefficient", profiles, grains);
-  s.inverse_scale = typename State::Table("test::inverse_scale", profiles, grains);
+  s.coefficient = typename State::ContactTable("test::coefficient", profiles, grains);
+  s.inverse_scale = typename State::ContactTable("test::inverse_scale", profiles, grains);
   s.constants = decltype(s.constants)("test::constants", members);
   s.window = decltype(s.window)("test::window", members);
   s.peak_time = decltype(s.peak_time)("test::peak_time", members, grains);

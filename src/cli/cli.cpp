@@ -65,6 +65,11 @@ extern "C" void on_signal(int sig) {
   g_signal = sig;
 }
 
+void listen_for_stop() {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+}
+
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
@@ -296,8 +301,7 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     throw UsageError(fmt::format("--resume: {} holds the checkpoint of an MPI run; resume it with mpirun and the same -np", path));
 #endif
 
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  if (!g_signal) listen_for_stop();  // again: MPI or Kokkos may have set their own since
   const bool tty = isatty(STDERR_FILENO);
   if (!quiet)
     fmt::print(stderr, "chainsim {}: {} members ({}), t_end = {}, backend {}, ~{:.3g} MB -> {}\n", CHAINSIM_VERSION,
@@ -395,6 +399,9 @@ int cli_main(int argc, char** argv) {
       print_info(read_results(file), std::cout);
       return 0;
     }
+    // From the start: a signal during start-up (timeout expiring early) still stops the run
+    // at its first launch with a file to resume, instead of killing it with nothing written.
+    if (*run) listen_for_stop();
     if (!getenv("OMP_PROC_BIND")) setenv("OMP_PROC_BIND", "false", 0);  // quiets Kokkos' warning
 #if CHAINSIM_ENABLE_MPI
     if (*run) mpi_session.emplace(argc, argv), g_rank = mpi::rank(), g_ranks = mpi::size();

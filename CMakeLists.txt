@@ -5,33 +5,21 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
 set(CHAINSIM_BACKEND "openmp" CACHE STRING "Kokkos execution space chainsim runs on: openmp, serial, threads, cuda")
 set_property(CACHE CHAINSIM_BACKEND PROPERTY STRINGS openmp serial threads cuda)
-option(CHAINSIM_NATIVE "Tune for this CPU (-march=native) and let sqrt vectorise (-fno-math-errno)" ON)
+# Off by default so that an installed chainsim runs on any CPU of its kind; the presets turn it on.
+option(CHAINSIM_NATIVE "Tune for this CPU (-march=native) and let sqrt vectorise (-fno-math-errno)" OFF)
 option(CHAINSIM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(CHAINSIM_ENABLE_MPI "MPI ranks share an ensemble (Open MPI + Debian's parallel HDF5; cmake/setup-deps.sh openmp mpi)" OFF)
 
-# CHAINSIM_KOKKOS_SOURCE (the cuda-compile preset): Kokkos is configured from that source tree
-# as a subproject instead of found installed. Its configured headers are all the chainsim
-# objects need, so `cmake/cuda-compile-check.sh` compiles them without ever building the Kokkos
-# library (it links nothing); the executables would build the library first.
-set(CHAINSIM_KOKKOS_SOURCE "" CACHE PATH "Kokkos source tree to configure as a subproject (empty: find_package)")
-if(CHAINSIM_KOKKOS_SOURCE)
-  # SYSTEM (CMake 3.25): its headers come in as -isystem, as from an installed Kokkos.
-  if(CMAKE_VERSION VERSION_LESS 3.25)
-    message(FATAL_ERROR "CHAINSIM_KOKKOS_SOURCE needs CMake 3.25 (add_subdirectory SYSTEM)")
-  endif()
-  add_subdirectory(${CHAINSIM_KOKKOS_SOURCE} ${PROJECT_BINARY_DIR}/kokkos EXCLUDE_FROM_ALL SYSTEM)
-  get_directory_property(Kokkos_VERSION DIRECTORY ${CHAINSIM_KOKKOS_SOURCE} DEFINITION Kokkos_VERSION)
-  get_directory_property(Kokkos_DEVICES DIRECTORY ${CHAINSIM_KOKKOS_SOURCE} DEFINITION KOKKOS_ENABLED_DEVICES)
-  set(Kokkos_DIR ${CHAINSIM_KOKKOS_SOURCE})
-else()
-  find_package(Kokkos 3.4 REQUIRED)
-endif()
+# Kokkos: found (a given one, or cmake/setup-deps.sh's newest), or configured from a source tree
+# (CHAINSIM_KOKKOS_SOURCE, the compile-only CUDA check); version and backend checked.
+include(cmake/kokkos.cmake)
 if(CHAINSIM_ENABLE_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
   # Debian's libhdf5-openmpi-dev: FindHDF5 takes h5pcc (the parallel wrapper) over h5cc.
@@ -41,32 +29,12 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(ZLIB REQUIRED)  # crc32 of the checkpoint checksums (HDF5's deflate needs it anyway)
 if(CHAINSIM_ENABLE_MPI AND NOT HDF5_IS_PARALLEL)
   message(FATAL_ERROR "CHAINSIM_ENABLE_MPI=ON needs the parallel HDF5 (found a serial one). "
-                      "Install it with: cmake/setup-deps.sh openmp mpi")
+                      "Install it with: cmake/setup-deps.sh --install openmp mpi")
 endif()
 find_package(fmt REQUIRED)
 # toml++ (Debian libtomlplusplus-dev), used header-only by src/model/scene.cpp: only its headers are needed.
 find_path(TOMLPLUSPLUS_INCLUDE_DIR toml++/toml.h REQUIRED)
 find_package(CLI11 REQUIRED)
-
-# The backend must exist in the Kokkos we found; say plainly what is missing.
-string(TOUPPER "${CHAINSIM_BACKEND}" _backend)
-set(_space_openmp Kokkos::OpenMP)
-set(_space_serial Kokkos::Serial)
-set(_space_threads Kokkos::Threads)
-set(_space_cuda Kokkos::Cuda)
-if(NOT DEFINED _space_${CHAINSIM_BACKEND})
-  message(FATAL_ERROR "CHAINSIM_BACKEND=${CHAINSIM_BACKEND}: choose openmp, serial, threads or cuda")
-endif()
-if(_backend STREQUAL "THREADS" AND (Kokkos_ENABLE_PTHREAD OR Kokkos_ENABLE_THREADS))
-  set(_backend_ok ON)
-elseif(Kokkos_ENABLE_${_backend})
-  set(_backend_ok ON)
-endif()
-if(NOT _backend_ok)
-  message(FATAL_ERROR "CHAINSIM_BACKEND=${CHAINSIM_BACKEND}, but the Kokkos in ${Kokkos_DIR} enables only "
-                      "${Kokkos_DEVICES}. Build one with: cmake/setup-deps.sh ${CHAINSIM_BACKEND}")
-endif()
-set(CHAINSIM_EXECUTION_SPACE ${_space_${CHAINSIM_BACKEND}})
 
 # The git revision goes into one generated file, remade before every build (cmake/revision.cmake).
 find_package(Git QUIET)
@@ -97,12 +65,9 @@ endif()
 
 configure_file(cmake/chainsim_config.hpp.in ${PROJECT_BINARY_DIR}/generated/chainsim_config.hpp @ONLY)
 
-# Project code is warning-clean; the flags live on an interface target, not globally.
-add_library(chainsim_flags INTERFACE)
-target_compile_options(chainsim_flags INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>)
-if(CHAINSIM_NATIVE AND NOT CHAINSIM_BACKEND STREQUAL "cuda")
-  target_compile_options(chainsim_flags INTERFACE -march=native -fno-math-errno)
-endif()
+# Project code is warning-clean; the flags go on each of chainsim's own targets, PRIVATE, so that
+# nothing reaches a project that links chainsim::core (cmake/flags.cmake).
+include(cmake/flags.cmake)
 
 # The library: scene -> ensemble -> kernels -> results -> HDF5 -> analysis (see README "Layout").
 add_library(chainsim_core STATIC
@@ -117,9 +82,15 @@ add_library(chainsim_core STATIC
   src/analysis/analysis.cpp
   ${CHAINSIM_REVISION_CPP}
 )
+add_library(chainsim::core ALIAS chainsim_core)
+set_target_properties(chainsim_core PROPERTIES EXPORT_NAME core)
 add_dependencies(chainsim_core chainsim_revision)
-target_include_directories(chainsim_core PUBLIC src ${PROJECT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
-target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 ZLIB::ZLIB chainsim_flags)
+# Headers by their folder ("model/scene.hpp", "kernels/advance.hpp"); installed under include/chainsim.
+target_include_directories(chainsim_core PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
+target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 ZLIB::ZLIB)
+chainsim_target_flags(chainsim_core)
 if(CHAINSIM_ENABLE_MPI)
   target_link_libraries(chainsim_core PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
 endif()
@@ -130,10 +101,11 @@ if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
   set_source_files_properties(src/model/scene.cpp PROPERTIES COMPILE_OPTIONS --host-only)
 endif()
 
-# The user binary: the subcommands.
+# The user binary: the subcommands (`chainsim bench` runs chainsim-bench, beside it).
 add_executable(chainsim src/cli/main.cpp src/cli/cli.cpp src/cli/analysis_cli.cpp src/cli/tradeoff.cpp
-                        src/bench/bench_cli.cpp src/bench/bench.cpp)
+                        src/cli/bench_forward.cpp src/cli/plots.cpp)
 target_link_libraries(chainsim PRIVATE chainsim_core)
+chainsim_target_flags(chainsim)
 if(CHAINSIM_ENABLE_MPI)
   target_sources(chainsim PRIVATE src/parallel/mpi_run.cpp)
   target_link_libraries(chainsim PRIVATE MPI::MPI_CXX)
@@ -142,6 +114,17 @@ if(TARGET CLI11::CLI11)
   target_link_libraries(chainsim PRIVATE CLI11::CLI11)
 endif()
 
+# The bench: its own binary (plain-loop baselines, measurement), src/bench/.
+add_subdirectory(src/bench)
+
+# Plot scripts and scenes, found by the binaries relative to themselves (src/common/share_files.hpp):
+# copied to share/chainsim of the build tree here, installed to PREFIX/share/chainsim.
+file(GLOB CHAINSIM_SHARE_FILES CONFIGURE_DEPENDS runs/*.py runs/*.toml)
+foreach(_f IN LISTS CHAINSIM_SHARE_FILES)
+  get_filename_component(_name "${_f}" NAME)
+  configure_file("${_f}" "${PROJECT_BINARY_DIR}/share/chainsim/${_name}" COPYONLY)
+endforeach()
+
 if(CHAINSIM_BUILD_TESTS)
   find_package(Catch2 2.13 REQUIRED)
   include(CTest)
@@ -149,6 +132,7 @@ if(CHAINSIM_BUILD_TESTS)
   file(GLOB CHAINSIM_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
   add_executable(chainsim_tests tests/main.cpp ${CHAINSIM_TEST_SOURCES})
   target_link_libraries(chainsim_tests PRIVATE chainsim_core Catch2::Catch2)
+  chainsim_target_flags(chainsim_tests)
   target_compile_definitions(chainsim_tests PRIVATE
     CHAINSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CHAINSIM_BINARY="$<TARGET_FILE:chainsim>")
   # The tests run the CLI. Not in the compile-only build: its objects would wait for the link.
@@ -188,6 +172,7 @@ if(CHAINSIM_ENABLE_MPI)
   set_tests_properties(mpi_write_error PROPERTIES TIMEOUT 400)
 endif()
 
-message(STATUS "chainsim ${PROJECT_VERSION} (${CHAINSIM_GIT_REVISION}): backend ${CHAINSIM_BACKEND} "
-               "(${CHAINSIM_EXECUTION_SPACE}), Kokkos ${Kokkos_VERSION} [${Kokkos_DEVICES}], "
-               "python for plots: ${CHAINSIM_PYTHON}")
+if(NOT CHAINSIM_KOKKOS_SOURCE)  # the compile-only build has Kokkos as a subproject: nothing to install
+  include(cmake/install.cmake)
+endif()
+include(cmake/summary.cmake)

@@ -6,16 +6,16 @@
 #   cmake/cuda-compile-check.sh full     the whole cuda preset: Kokkos library, link (build/cuda)
 #
 # Default (build/cuda-compile, the cuda-compile preset):
-#   1. cmake/setup-deps.sh cuda-source: Kokkos 3.4.01's sources (the download the openmp set-up
-#      already made) with the patches for CUDA 13 and Hopper (cmake/patches/), in
-#      $CHAINSIM_DEPS/src/kokkos-3.4.01-cuda (CHAINSIM_DEPS defaults to ~/.cache/chainsim);
+#   1. cmake/setup-deps.sh cuda-source: Kokkos 4.6.01's sources (the tarball the openmp set-up
+#      already found) with the patches for CUDA 13 (cmake/patches/), in
+#      $CHAINSIM_DEPS/src/kokkos-4.6.01-cuda (CHAINSIM_DEPS defaults to ~/.cache/chainsim);
 #   2. cmake --preset cuda-compile: the cuda preset, but Kokkos is configured from those sources
 #      as a subproject (CHAINSIM_KOKKOS_SOURCE), which gives its configured headers in seconds;
-#   3. every object file of chainsim_core, chainsim (CLI and bench) and chainsim_tests, compiled
+#   3. every object file of chainsim_core, chainsim, chainsim-bench and chainsim_tests, compiled
 #      by nvcc_wrapper for sm_90 with the cuda preset's flags. The Kokkos library is not built:
 #      the objects need only its headers (Ninja orders them after no library), and nothing links.
 # `full` does what this script did before: cmake/setup-deps.sh cuda (the Kokkos CUDA library,
-# ~5 min once, cached in $CHAINSIM_DEPS/kokkos-cuda), then cmake --preset cuda and
+# ~5 min once, cached in $CHAINSIM_DEPS/kokkos-4.6.01-cuda), then cmake --preset cuda and
 # cmake --build --preset cuda: the executables that cmake/gpu-check.sh packs.
 #
 # Fails on any compile error and on any nvcc diagnostic about a host function called from
@@ -51,7 +51,7 @@ export CMAKE_BUILD_PARALLEL_LEVEL=${CMAKE_BUILD_PARALLEL_LEVEL:-$(nproc)}
 deps=${CHAINSIM_DEPS:-${XDG_CACHE_HOME:-$HOME/.cache}/chainsim}
 
 t0=$SECONDS
-if [ "$mode" = full ]; then cmake/setup-deps.sh cuda; else cmake/setup-deps.sh cuda-source; fi
+if [ "$mode" = full ]; then cmake/setup-deps.sh --install cuda; else cmake/setup-deps.sh --install cuda-source; fi
 t_deps=$((SECONDS - t0))
 
 mkdir -p build
@@ -61,20 +61,21 @@ t1=$SECONDS
 status=0
 if [ "$mode" = full ]; then
   {
-    cmake --preset cuda -DKokkos_ROOT="$deps/kokkos-cuda" -DCMAKE_CXX_COMPILER="$deps/kokkos-cuda/bin/nvcc_wrapper" &&
+    cmake --preset cuda -DCMAKE_CXX_COMPILER="$deps/kokkos-4.6.01-cuda/bin/nvcc_wrapper" &&
       cmake --build --preset cuda
   } 2>&1 | tee "$log" || status=$?
   what="Kokkos library + chainsim (linked, build/cuda)"
 else
   b=build/cuda-compile
-  src="$deps/src/kokkos-3.4.01-cuda"
+  src="$deps/src/kokkos-4.6.01-cuda"
   cmake --preset cuda-compile -DCHAINSIM_KOKKOS_SOURCE="$src" -DCMAKE_CXX_COMPILER="$src/bin/nvcc_wrapper" \
     > "$log" 2>&1 || { cat "$log"; echo "cuda-compile-check: FAILED: configure (log: $log)" >&2; exit 1; }
   t_conf=$((SECONDS - t1))
   # chainsim's objects, by Ninja's name for them (the Kokkos subproject's lie under kokkos/).
-  mapfile -t objects < <(ninja -C "$b" -t targets all | sed -n 's/^\(CMakeFiles\/chainsim[a-z_]*\.dir\/[^:]*\.o\): .*/\1/p')
-  for t in chainsim_core chainsim chainsim_tests; do
-    printf '%s\n' "${objects[@]}" | grep -q "^CMakeFiles/$t\.dir/" ||
+  mapfile -t objects < <(ninja -C "$b" -t targets all |
+                         sed -n 's/^\(\(src\/bench\/\)\{0,1\}CMakeFiles\/chainsim[a-z_-]*\.dir\/[^:]*\.o\): .*/\1/p')
+  for t in chainsim_core chainsim chainsim-bench chainsim_tests; do
+    printf '%s\n' "${objects[@]}" | grep -q "CMakeFiles/$t\.dir/" ||
       { echo "cuda-compile-check: FAILED: no objects of $t in $b/build.ninja" >&2; exit 1; }
   done
   t2=$SECONDS

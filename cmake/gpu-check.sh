@@ -6,7 +6,7 @@
 # toml++ and Catch2 development files, and no registry to fetch them). The CUDA build is made
 # here and carried as one bundle: build/cuda's executables and CTest files (tests discovered
 # at build time), plus the shared libraries they load (HDF5 and its dependencies, libfmt,
-# libcudart). Kokkos is linked statically, so its prefix (~/.cache/chainsim/kokkos-cuda) is not
+# libcudart). Kokkos is linked statically, so its prefix (~/.cache/chainsim/kokkos-4.6.01-cuda) is not
 # needed there. The bundle is ~13 MB, well inside the tool's 64 MiB.
 #
 # Usage, in a session whose `device` status says can_start_another = true:

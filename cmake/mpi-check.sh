@@ -8,7 +8,7 @@
 # the build (more when the cores are shared), 40 s of tests.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-cmake/setup-deps.sh openmp mpi
+cmake/setup-deps.sh --install openmp mpi
 cmake --preset openmp-mpi -DCHAINSIM_BUILD_TESTS=OFF > /dev/null
 cmake --build build/openmp-mpi --parallel "${CHAINSIM_JOBS:-$(nproc)}" --target chainsim
 ctest --test-dir build/openmp-mpi --output-on-failure

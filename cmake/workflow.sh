@@ -15,19 +15,16 @@ preset=${2:-openmp}
 
 build() {
   case "$preset" in
-    openmp|serial) cmake/setup-deps.sh openmp ;;
-    *) cmake/setup-deps.sh "$preset" ;;
+    openmp|serial) cmake/setup-deps.sh --install openmp ;;
+    openmp-kokkos3) cmake/setup-deps.sh --install --kokkos 3.4.01 openmp ;;
+    openmp-mpi) cmake/setup-deps.sh --install openmp mpi ;;
+    *) cmake/setup-deps.sh --install "$preset" ;;
   esac
   cmake --preset "$preset" > build.configure.log 2>&1 || { cat build.configure.log; exit 1; }
+  # The configure summary's Kokkos line: which version, and where it came from.
+  sed -n 's/^--   \(Kokkos .*\)/workflow: \1/p' build.configure.log
   rm -f build.configure.log
   cmake --build --preset "$preset"
-}
-
-python_with_plots() {
-  local py
-  py=$(sed -n 's/^CHAINSIM_PYTHON:FILEPATH=//p' "build/$preset/CMakeCache.txt" 2>/dev/null || true)
-  [ -n "$py" ] || py=/usr/bin/python3
-  echo "$py"
 }
 
 case "$job" in
@@ -40,8 +37,7 @@ case "$job" in
     build
     mkdir -p out
     "build/$preset/chainsim" run runs/paper-fig2.toml -o out/fig2.h5 --overwrite
-    "build/$preset/chainsim" analyze out/fig2.h5
-    "$(python_with_plots)" runs/plot_paper.py out/fig2.h5 out
+    "build/$preset/chainsim" analyze out/fig2.h5 --plot out
     echo "figures and data in out/"
     ;;
   *) echo "usage: cmake/workflow.sh main|test|build [preset]" >&2; exit 2 ;;

@@ -1,9 +1,9 @@
-// `chainsim bench`: how many grain-steps per second the ensemble kernel does, and how that
+// chainsim-bench (also `chainsim bench`): how many grain-steps per second the ensemble kernel does, and how that
 // compares with a plain serial C++ loop of the same Gear4 step, measured in the same run.
 //
 // How it measures
 //   * One (backend, thread count) group per child process: the parent re-launches this
-//     executable as `chainsim bench ... --child-backend=B --child-threads=T --kokkos-threads=T`
+//     executable as `chainsim-bench ... --child-backend=B --child-threads=T --kokkos-num-threads=T`
 //     (OpenMP fixes its thread count when Kokkos starts), waits for it, reads its rows, and
 //     prints, writes JSON and plots once all groups are in. Groups run one after another.
 //   * Kernel cases: a BatchOf<ExecSpace, Real, Method> of M members (one chain: N grains,
@@ -50,6 +50,7 @@
 #include "chainsim_config.hpp"
 #include "ensemble/batch.hpp"
 #include "common/revision.hpp"
+#include "common/share_files.hpp"
 #include "io/json.hpp"
 #include "ensemble/run.hpp"
 #include "model/scene.hpp"
@@ -571,17 +572,26 @@ Row measure_kernel_case(const std::string& method, const std::string& real, int 
 
 // ---------------------------------------------------------------------------------------------
 // The core clock, from a chain of dependent adds (one cycle each): turns rates into cycles.
+// 0 (the cyc/gs column stays empty) on an architecture without the one-line loop below.
 
 double core_clock_hz() {
+#if defined(__x86_64__) || defined(__aarch64__)
   std::uint64_t x = 1;
   const std::int64_t n = 200000000;
   double best = 1e30;
   for (int rep = 0; rep < 3; ++rep) {
     const auto t0 = Clock::now();
+#if defined(__x86_64__)
     for (std::int64_t i = 0; i < n; ++i) asm volatile("add $1, %0" : "+r"(x));
+#else
+    for (std::int64_t i = 0; i < n; ++i) asm volatile("add %0, %0, #1" : "+r"(x));
+#endif
     best = std::min(best, seconds_since(t0));
   }
   return double(n) / best;
+#else
+  return 0;
+#endif
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -589,46 +599,73 @@ double core_clock_hz() {
 
 void say(const std::string& text) { fmt::print(stderr, "{}\n", text); }
 
-int run_child(const BenchSettings& s) {
-  const Axes a = axes_for(s);
-  const std::string backend = s.child_backend;
-  const int threads = s.child_threads;
+// Writes each row to the parent's file as soon as it is measured, and a line to stderr.
+class Emitter {
+ public:
+  explicit Emitter(const std::string& path) : out_(path) {
+    if (!out_) throw std::runtime_error("bench: cannot write " + path);
+  }
+  void operator()(const Row& r) {
+    out_ << encode(r);
+    out_.flush();
+    if (r.kind == "kernel" || r.kind == "plain")
+      say(fmt::format("  {:<7} {:<13} {:<6} {:<8} p={:<5g} M={:<4} N={:<6} {:<8} {:9.3e} grain-steps/s{}", r.backend,
+                      r.variant, r.real, r.law, r.p, r.members, r.grains, r.watch, r.median(), r.ok ? "" : "  NON-FINITE"));
+  }
+
+ private:
+  std::ofstream out_;
+};
+
+// Kokkos started with the thread count the parent asked for (--kokkos-num-threads).
+void check_thread_count(const std::string& backend, int threads) {
 #ifdef KOKKOS_ENABLE_OPENMP
-  const int concurrency = backend != "openmp" ? 1 : Kokkos::OpenMP::impl_thread_pool_size();
+  // An instance call: concurrency() is static in Kokkos 3, a member function in Kokkos 4.
+  const int concurrency = backend != "openmp" ? 1 : Kokkos::OpenMP().concurrency();
 #else
   const int concurrency = 1;  // no OpenMP in this Kokkos (a CUDA or Threads build): serial only
 #endif
   if (concurrency != threads)
     throw std::runtime_error(fmt::format("bench: child asked for {} threads, Kokkos runs {}", threads, concurrency));
-  std::ofstream out(s.child_out);
-  if (!out) throw std::runtime_error("bench: cannot write " + s.child_out);
-  auto emit = [&](const Row& r) {
-    out << encode(r);
-    out.flush();
-    if (r.kind == "kernel" || r.kind == "plain")
-      say(fmt::format("  {:<7} {:<13} {:<6} {:<8} p={:<5g} M={:<4} N={:<6} {:<8} {:9.3e} grain-steps/s{}", r.backend,
-                      r.variant, r.real, r.law, r.p, r.members, r.grains, r.watch, r.median(), r.ok ? "" : "  NON-FINITE"));
-  };
-  say(fmt::format("bench: {} on {} thread{}", backend, threads, threads > 1 ? "s" : ""));
+}
 
-  if (s.baseline && backend != "device") {  // the plain loops are host code
-    // The baseline of issue 5 first, then the variants that locate the kernel's limits.
-    const int members = std::max(8, threads);
-    const std::vector<PlainCase> plain = {
-        {"three", "hertz", "double"},      {"three", "hertz", "float"},      {"two", "hertz", "double"},
-        {"two", "hertz", "float"},         {"two", "linear", "double"},         {"two+pk", "hertz", "double"},
-        {"two+pkbf", "hertz", "double"},   {"two+pkbf", "hertz", "float"},   {"tiled+pkbf", "hertz", "double"},
-        {"tiled+pkbf", "hertz", "float"},  {"tiled+pksplit", "hertz", "double"}, {"tiled+pksplit", "hertz", "float"},
-        {"three", "pow-libm", "double"},  {"three", "pow-vec", "double"},
-        {"three", "pow-vec", "float"},     {"tiled+pkbf", "pow-vec", "double"}, {"tiled+pkbf", "pow-vec", "float"}};
-    for (int grains : a.grains)
-      for (const PlainCase& pc : plain) {
-        if (s.baselines == "required" && !(pc.variant == "three" && pc.law == "hertz")) continue;
-        const double p = pc.law == "hertz" ? 1.5 : pc.law == "linear" ? 1.0 : 1.37;
-        emit(measure_plain_case(pc, members, grains, p, threads, s));
-      }
+// The baseline of issue 5 first, then the variants that locate the kernel's limits.
+void run_plain_cases(const BenchSettings& s, const Axes& a, int threads, Emitter& emit) {
+  const int members = std::max(8, threads);
+  const std::vector<PlainCase> plain = {
+      {"three", "hertz", "double"},      {"three", "hertz", "float"},      {"two", "hertz", "double"},
+      {"two", "hertz", "float"},         {"two", "linear", "double"},         {"two+pk", "hertz", "double"},
+      {"two+pkbf", "hertz", "double"},   {"two+pkbf", "hertz", "float"},   {"tiled+pkbf", "hertz", "double"},
+      {"tiled+pkbf", "hertz", "float"},  {"tiled+pksplit", "hertz", "double"}, {"tiled+pksplit", "hertz", "float"},
+      {"three", "pow-libm", "double"},  {"three", "pow-vec", "double"},
+      {"three", "pow-vec", "float"},     {"tiled+pkbf", "pow-vec", "double"}, {"tiled+pkbf", "pow-vec", "float"}};
+  for (int grains : a.grains)
+    for (const PlainCase& pc : plain) {
+      if (s.baselines == "required" && !(pc.variant == "three" && pc.law == "hertz")) continue;
+      const double p = pc.law == "hertz" ? 1.5 : pc.law == "linear" ? 1.0 : 1.37;
+      emit(measure_plain_case(pc, members, grains, p, threads, s));
+    }
+}
+
+Row measure_kernel_on(const std::string& backend, const std::string& method, const std::string& real, int members,
+                      int grains, double p, const std::string& watch, int threads, const BenchSettings& s) {
+  if (backend == "device")
+    return measure_kernel_case<Kokkos::DefaultExecutionSpace>(method, real, members, grains, p, watch, threads, s);
+  if (backend == "serial") {
+#ifdef KOKKOS_ENABLE_SERIAL
+    return measure_kernel_case<Kokkos::Serial>(method, real, members, grains, p, watch, threads, s);
+#else
+    throw std::runtime_error("bench: this Kokkos has no Serial backend");
+#endif
   }
+#ifdef KOKKOS_ENABLE_OPENMP
+  return measure_kernel_case<Kokkos::OpenMP>(method, real, members, grains, p, watch, threads, s);
+#else
+  throw std::runtime_error("bench: this Kokkos has no OpenMP backend");
+#endif
+}
 
+void run_kernel_cases(const BenchSettings& s, const Axes& a, const std::string& backend, int threads, Emitter& emit) {
   // Quick mode adds the observer-free kernel for gear4 p=1.5 at the largest M: what the
   // leading-peak detector costs.
   auto watches_for = [&](const std::string& method, double p, int members) {
@@ -642,63 +679,50 @@ int run_child(const BenchSettings& s) {
       for (const std::string& real : a.precisions)
         for (double p : a.exponents)
           for (int members : a.members)
-            for (const std::string& watch : watches_for(method, p, members)) {
-              Row r;
-              if (backend == "device") {
-                r = measure_kernel_case<Kokkos::DefaultExecutionSpace>(method, real, members, grains, p, watch, threads, s);
-              } else if (backend == "serial") {
-#ifdef KOKKOS_ENABLE_SERIAL
-                r = measure_kernel_case<Kokkos::Serial>(method, real, members, grains, p, watch, threads, s);
-#else
-                throw std::runtime_error("bench: this Kokkos has no Serial backend");
-#endif
-              } else {
-#ifdef KOKKOS_ENABLE_OPENMP
-                r = measure_kernel_case<Kokkos::OpenMP>(method, real, members, grains, p, watch, threads, s);
-#else
-                throw std::runtime_error("bench: this Kokkos has no OpenMP backend");
-#endif
-              }
-              emit(r);
-            }
+            for (const std::string& watch : watches_for(method, p, members))
+              emit(measure_kernel_on(backend, method, real, members, grains, p, watch, threads, s));
+}
 
-  if (s.fig2) {
-    const std::string path = !s.fig2_scene.empty() ? s.fig2_scene : std::string(CHAINSIM_SOURCE_ROOT) + "/runs/paper-fig2.toml";
-    for (const bool window : {true, false}) {
-      const Scene scene = load_scene(path, {fmt::format("run.active_window={}", window ? "true" : "false")});
-      Row r;
-      r.kind = "fig2", r.backend = CHAINSIM_BACKEND_NAME, r.threads = threads;
-      r.variant = window ? "window-on" : "window-off";
-      r.members = int(scene.members.size());
-      r.grains = scene.members.empty() ? 0 : scene.members[0].grains;
-      for (int k = 0; k < s.fig2_reps; ++k) {
-        const RunResults res = run_scene(scene);  // simulation only: no output file, no analysis
-        r.values.push_back(res.wall_seconds);
-        r.extra = res.grain_steps;
-        for (int c : res.status_code) r.ok = r.ok && c == int(Status::Ok);
-      }
-      emit(r);
-      say(fmt::format("  fig2 {:<10} {:.3f} s (median of {}), {:.3g} grain-steps", r.variant, r.median(),
-                      r.values.size(), r.extra));
+// The paper's fig-2 scene through run_scene, active window on and off.
+void run_fig2(const BenchSettings& s, int threads, Emitter& emit) {
+  const std::string path = !s.fig2_scene.empty() ? s.fig2_scene : share_file("paper-fig2.toml");
+  for (const bool window : {true, false}) {
+    const Scene scene = load_scene(path, {fmt::format("run.active_window={}", window ? "true" : "false")});
+    Row r;
+    r.kind = "fig2", r.backend = CHAINSIM_BACKEND_NAME, r.threads = threads;
+    r.variant = window ? "window-on" : "window-off";
+    r.members = int(scene.members.size());
+    r.grains = scene.members.empty() ? 0 : scene.members[0].grains;
+    for (int k = 0; k < s.fig2_reps; ++k) {
+      const RunResults res = run_scene(scene);  // simulation only: no output file, no analysis
+      r.values.push_back(res.wall_seconds);
+      r.extra = res.grain_steps;
+      for (int c : res.status_code) r.ok = r.ok && c == int(Status::Ok);
     }
+    emit(r);
+    say(fmt::format("  fig2 {:<10} {:.3f} s (median of {}), {:.3g} grain-steps", r.variant, r.median(),
+                    r.values.size(), r.extra));
   }
+}
+
+int run_child(const BenchSettings& s) {
+  const Axes a = axes_for(s);
+  const std::string backend = s.child_backend;
+  const int threads = s.child_threads;
+  check_thread_count(backend, threads);
+  Emitter emit(s.child_out);
+  say(fmt::format("bench: {} on {} thread{}", backend, threads, threads > 1 ? "s" : ""));
+  if (s.baseline && backend != "device") run_plain_cases(s, a, threads, emit);  // the plain loops are host code
+  run_kernel_cases(s, a, backend, threads, emit);
+  if (s.fig2) run_fig2(s, threads, emit);
   Row clock;
   clock.kind = "clock", clock.backend = backend, clock.threads = threads;
   clock.values = {core_clock_hz()};
   emit(clock);
   return 0;
 }
-
 // ---------------------------------------------------------------------------------------------
 // The parent: runs the groups, then the report.
-
-std::string self_exe() {
-  char buf[4096];
-  const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n <= 0) throw std::runtime_error("bench: cannot find my own executable (/proc/self/exe)");
-  buf[n] = 0;
-  return buf;
-}
 
 std::string join_ints(const std::vector<int>& v) {
   std::string s;
@@ -708,7 +732,7 @@ std::string join_ints(const std::vector<int>& v) {
 
 std::vector<Row> run_group(const BenchSettings& s, const std::string& backend, int threads, bool fig2,
                            const std::string& scratch) {
-  std::vector<std::string> args = {self_exe(), "bench"};
+  std::vector<std::string> args = {own_executable().string()};
   if (s.full) args.push_back("--full");
   args.push_back(fmt::format("--reps={}", s.reps));
   args.push_back(fmt::format("--seconds={:.17g}", s.seconds));
@@ -772,15 +796,16 @@ std::string today() {
   return buf;
 }
 
+// The flags this build compiled the bench and the kernels with (CMake's, cmake/flags.cmake), and
+// which vector instruction set they let the compiler use.
 std::string build_flags() {
-  std::string f = "-O3";
+  std::string f = CHAINSIM_BENCH_FLAGS;
 #if defined(__AVX512F__)
-  f += " -march=native (AVX-512)";
+  f += " (AVX-512)";
 #elif defined(__AVX2__)
-  f += " -march=native (AVX2)";
-#endif
-#if defined(__NO_MATH_ERRNO__)
-  f += " -fno-math-errno";
+  f += " (AVX2)";
+#elif defined(__ARM_FEATURE_SVE)
+  f += " (SVE)";
 #endif
   return f;
 }
@@ -800,44 +825,65 @@ const Row* plain_for(const std::vector<Row>& rows, const Row& k) {
   return nullptr;
 }
 
-int run_parent(const BenchSettings& s) {
-  const Axes a = axes_for(s);
-  const auto groups = groups_for(a);
-  if (groups.empty()) throw std::invalid_argument("bench: nothing to run");
-  // fig2 (run_scene: the default execution space) in the device group, else the OpenMP group
-  // with the most threads, else the first.
+// The group fig2 runs in (run_scene: the default execution space): the device group, else the
+// OpenMP group with the most threads, else the first.
+std::size_t fig2_group_of(const std::vector<std::pair<std::string, int>>& groups) {
   std::size_t fig2_group = 0;
   for (std::size_t g = 0; g < groups.size(); ++g)
     if (groups[g].first == "device" ||
         (groups[g].first == "openmp" && groups[fig2_group].first != "device" &&
          (groups[fig2_group].first != "openmp" || groups[g].second > groups[fig2_group].second)))
       fig2_group = g;
+  return fig2_group;
+}
+
+// Every group in its own child process, one after another; the rows tagged with their group.
+std::vector<Row> run_groups(const BenchSettings& s, const std::vector<std::pair<std::string, int>>& groups) {
+  const std::size_t fig2_group = fig2_group_of(groups);
   char scratch_tmpl[] = "/tmp/chainsim-bench-XXXXXX";
   const char* scratch = mkdtemp(scratch_tmpl);
   if (!scratch) throw std::runtime_error("bench: cannot make a scratch folder in /tmp");
-  fmt::print(stderr, "chainsim bench ({}): {} group{}, {} reps of ~{} s per case\n", s.full ? "full" : "quick",
-             groups.size(), groups.size() > 1 ? "s" : "", s.reps, s.seconds);
   std::vector<Row> rows;
-  const auto t0 = Clock::now();
   for (std::size_t g = 0; g < groups.size(); ++g) {
     auto got = run_group(s, groups[g].first, groups[g].second, s.fig2 && g == fig2_group, scratch);
     for (Row& r : got) r.group = int(g);
     rows.insert(rows.end(), got.begin(), got.end());
   }
   rmdir(scratch);
-  const double total = seconds_since(t0);
+  return rows;
+}
 
-  double clock_hz = 0;
-  for (const Row& r : rows)
-    if (r.kind == "clock") clock_hz = std::max(clock_hz, r.values.at(0));
+// What the parent learnt: the rows and the few figures the table, the checks and JSON share.
+struct Report {
+  const BenchSettings& s;
+  const Axes& a;
+  const std::vector<std::pair<std::string, int>>& groups;
+  std::vector<Row> rows;
+  double total_seconds = 0, clock_hz = 0;
+  double err_d = 0, err_f = 0;  // law::General's worst error, in epsilons
+  const Row *on = nullptr, *off = nullptr;  // the fig2 rows
 
-  // The table.
-  std::ostream& o = std::cout;
+  const Row* find_kernel(const std::string& backend, int threads, const std::string& real, double p, int members,
+                         int grains) const {
+    for (const Row& r : rows)
+      if (r.kind == "kernel" && r.backend == backend && r.threads == threads && r.variant == "gear4" && r.real == real &&
+          r.p == p && r.members == members && r.grains == grains && r.watch == s.watch)
+        return &r;
+    return nullptr;
+  }
+};
+
+std::string kokkos_version() {
+  return fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
+}
+
+void print_table(std::ostream& o, const Report& rep) {
+  const BenchSettings& s = rep.s;
   o << fmt::format("chainsim bench ({}), {} | {} ({} logical CPUs, core clock ~{:.2f} GHz from dependent adds) | "
-                   "g++ {} {} | Kokkos {}.{}.{} | {} | {:.0f} s\n",
-                   s.full ? "full" : "quick", today(), cpu_model(), std::thread::hardware_concurrency(), clock_hz / 1e9,
-                   __VERSION__, build_flags(), KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100,
-                   git_revision(), total);
+                   "g++ {} | Kokkos {} | {} | {:.0f} s\n",
+                   s.full ? "full" : "quick", today(), cpu_model(), std::thread::hardware_concurrency(),
+                   rep.clock_hz / 1e9, __VERSION__, kokkos_version(), git_revision(), rep.total_seconds);
+  o << fmt::format("flags: {}\n", build_flags());
   o << fmt::format("grain-steps/s: median of {} repetitions of ~{} s [min .. max]; kernel: active window off, watch = {}; "
                    "per core = / threads; cyc/gs = core cycles per grain-step per core; cpu = CPU s / wall s (below the thread "
                    "count: the machine was shared, the row is not a clean measurement)\n",
@@ -849,18 +895,18 @@ int run_parent(const BenchSettings& s) {
     const double per_core = r.median() / r.threads;
     o << fmt::format("{:<7} {:>3} {:<13} {:<6} {:<8} {:>4g} {:>4} {:>6} {:>10.3e} [{:.3e} .. {:.3e}] {:>10.3e} {:>6.2f} {:>4.2f} {:>7g} {:>8}{}{}\n",
                      r.backend, r.threads, r.variant, r.real, r.law, r.p, r.members, r.grains, r.median(), r.min(),
-                     r.max(), per_core, clock_hz > 0 ? clock_hz / per_core : 0.0, r.cpu, r.bytes_per_grain, vs,
+                     r.max(), per_core, rep.clock_hz > 0 ? rep.clock_hz / per_core : 0.0, r.cpu, r.bytes_per_grain, vs,
                      r.watch.empty() ? "" : "  " + r.watch, r.ok ? "" : "  NON-FINITE");
   };
-  for (std::size_t g = 0; g < groups.size(); ++g) {
-    const auto& [backend, threads] = groups[g];
+  for (std::size_t g = 0; g < rep.groups.size(); ++g) {
+    const auto& [backend, threads] = rep.groups[g];
     o << fmt::format("-- {} on {} thread{} --\n", backend, threads, threads > 1 ? "s" : "");
-    for (const Row& r : rows)
+    for (const Row& r : rep.rows)
       if (r.kind == "kernel" && r.group == int(g)) {
-        const Row* base = plain_for(rows, r);
+        const Row* base = plain_for(rep.rows, r);
         print_row(r, base ? fmt::format("{:.2f}x", r.median() / base->median()) : "-");
       }
-    for (const Row& r : rows)
+    for (const Row& r : rep.rows)
       if (r.kind == "plain" && r.group == int(g)) print_row(r, "");
   }
   o << "plain = C++ loops without Kokkos, M chains on std::threads, same process: three = predict, forces, correct "
@@ -869,42 +915,37 @@ int run_parent(const BenchSettings& s) {
        "run scalar on tiles with a hit; B/grain = arrays touched.\n"
        "vs plain = kernel / plain three-loop (hertz; pow-libm for general p) of the same group, N and precision. "
        "watch: kernel observer (peaks = leading-peak detector, as runs use it)\n";
-  // The vectorised general law's accuracy (what it costs in ulps against libm).
-  const double err_d = vec_excess_error<double>(1.37), err_f = vec_excess_error<float>(1.37);
+}
+
+// The vectorised general law's accuracy, and the plain loops' peak detectors against the kernel's.
+void print_checks(std::ostream& o, const Report& rep) {
   o << fmt::format("law::General (vectorised) accuracy, (1+x)^1.37 - 1 over |x| in [1e-16, 30]: worst {:.2f} eps (double), "
-                   "{:.2f} eps (float); separated contacts give exactly -1\n", err_d, err_f);
+                   "{:.2f} eps (float); separated contacts give exactly -1\n", rep.err_d, rep.err_f);
   const auto [same_d, found_d] = branch_free_peaks_agree<double>();
   const auto [same_f, found_f] = branch_free_peaks_agree<float>();
   o << fmt::format("branch-free (+pkbf) and split (+pksplit) peak detectors vs the kernel's (+pk), 2000 grains, 40000 steps: {} "
                    "({} peaks, double), {} ({} peaks, float)\n", same_d ? "bitwise equal" : "DIFFERENT", found_d,
                    same_f ? "bitwise equal" : "DIFFERENT", found_f);
-
-  // fig2 and the targets.
-  const Row *on = nullptr, *off = nullptr;
-  for (const Row& r : rows)
-    if (r.kind == "fig2") (r.variant == "window-on" ? on : off) = &r;
-  if (on && off)
+  if (rep.on && rep.off) {
+    const Row &on = *rep.on, &off = *rep.off;
     o << fmt::format("paper-fig2 job (simulation only, {} members x {} grains, {} thread{}): window on {:.3f} s "
                      "[{:.3f} .. {:.3f}], off {:.3f} s [{:.3f} .. {:.3f}], on/off = {:.0f}% (target <= 60%){}\n",
-                     on->members, on->grains, on->threads, on->threads > 1 ? "s" : "", on->median(), on->min(), on->max(),
-                     off->median(), off->min(), off->max(), 100 * on->median() / off->median(),
-                     on->ok && off->ok ? "" : "  (some members failed)");
+                     on.members, on.grains, on.threads, on.threads > 1 ? "s" : "", on.median(), on.min(), on.max(),
+                     off.median(), off.min(), off.max(), 100 * on.median() / off.median(),
+                     on.ok && off.ok ? "" : "  (some members failed)");
+  }
+}
 
-  auto find_kernel = [&](const std::string& backend, int threads, const std::string& real, double p, int members, int grains) -> const Row* {
-    for (const Row& r : rows)
-      if (r.kind == "kernel" && r.backend == backend && r.threads == threads && r.variant == "gear4" && r.real == real &&
-          r.p == p && r.members == members && r.grains == grains && r.watch == s.watch)
-        return &r;
-    return nullptr;
-  };
+// The throughput targets of issue 5 (OpenMP, N = 2000), the GPU against the CPU, the memory.
+void print_targets(std::ostream& o, const Report& rep) {
   o << "targets (issue 5), gear4 N=2000, openmp:\n";
-  for (int members : a.members) {
+  for (int members : rep.a.members) {
     if (members < 2) continue;
-    const Row* d1 = find_kernel("openmp", 1, "double", 1.5, members, 2000);
-    const Row* d2 = find_kernel("openmp", 2, "double", 1.5, members, 2000);
-    const Row* g1 = find_kernel("openmp", 1, "double", 1.37, members, 2000);
-    const Row* f2 = find_kernel("openmp", 2, "float", 1.5, members, 2000);
-    const Row* f1 = find_kernel("openmp", 1, "float", 1.5, members, 2000);
+    const Row* d1 = rep.find_kernel("openmp", 1, "double", 1.5, members, 2000);
+    const Row* d2 = rep.find_kernel("openmp", 2, "double", 1.5, members, 2000);
+    const Row* g1 = rep.find_kernel("openmp", 1, "double", 1.37, members, 2000);
+    const Row* f2 = rep.find_kernel("openmp", 2, "float", 1.5, members, 2000);
+    const Row* f1 = rep.find_kernel("openmp", 1, "float", 1.5, members, 2000);
     std::string line = fmt::format("  M={:<4}", members);
     bool shared = false;
     for (const Row* r : {d1, d2, g1, f1, f2}) shared = shared || (r && r->cpu < 0.9 * r->threads);
@@ -918,88 +959,112 @@ int run_parent(const BenchSettings& s) {
     o << line << "\n";
   }
   // The GPU against the best CPU figure of the same case in this run (issue 7).
-  for (int members : a.members)
+  for (int members : rep.a.members)
     for (const std::string real : {"double", "float"}) {
-      const Row* dev = find_kernel("device", 1, real, 1.5, members, 2000);
+      const Row* dev = rep.find_kernel("device", 1, real, 1.5, members, 2000);
       if (!dev) continue;
       const Row* cpu = nullptr;
-      for (int t : a.threads)
-        if (const Row* r = find_kernel("openmp", t, real, 1.5, members, 2000); r && (!cpu || r->median() > cpu->median())) cpu = r;
-      if (!cpu) cpu = find_kernel("serial", 1, real, 1.5, members, 2000);
+      for (int t : rep.a.threads)
+        if (const Row* r = rep.find_kernel("openmp", t, real, 1.5, members, 2000); r && (!cpu || r->median() > cpu->median())) cpu = r;
+      if (!cpu) cpu = rep.find_kernel("serial", 1, real, 1.5, members, 2000);
       o << fmt::format("  device M={:<4} {} p=1.5: {:.3g} grain-steps/s", members, real, dev->median());
       if (cpu) o << fmt::format(" = {:.1f}x {} on {} thread{} ({:.3g})", dev->median() / cpu->median(), cpu->backend, cpu->threads,
                                 cpu->threads > 1 ? "s" : "", cpu->median());
       o << "\n";
     }
   double worst_bytes = 0;
-  for (const Row& r : rows)
+  for (const Row& r : rep.rows)
     if (r.kind == "kernel") worst_bytes = std::max(worst_bytes, r.bytes_per_grain);
   o << fmt::format("  memory, state plus observers: at most {:g} bytes per grain per member (target <= 64)\n", worst_bytes);
+}
 
+std::string json_list(const std::vector<double>& v) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) out += fmt::format("{}{:.6g}", i ? ", " : "", v[i]);
+  return out + "]";
+}
+
+void write_json(const std::string& json_path, const Report& rep) {
+  const BenchSettings& s = rep.s;
+  std::ofstream j(json_path);
+  if (!j) throw std::runtime_error("bench: cannot write " + json_path);
+  j << "{\n";
+  j << fmt::format("  \"tool\": \"chainsim bench\", \"mode\": \"{}\", \"date\": \"{}\",\n", s.full ? "full" : "quick", today());
+  j << fmt::format("  \"chainsim_version\": \"{}\", \"git_revision\": \"{}\", \"kokkos_version\": \"{}\",\n",
+                   CHAINSIM_VERSION, git_revision(), kokkos_version());
+  j << fmt::format("  \"machine\": {{\"cpu\": {}, \"logical_cpus\": {}, \"core_clock_hz\": {:.4g}, \"compiler\": {}, "
+                   "\"flags\": {}}},\n",
+                   json::string(cpu_model()), std::thread::hardware_concurrency(), rep.clock_hz,
+                   json::string(std::string("g++ ") + __VERSION__), json::string(build_flags()));
+  j << fmt::format("  \"settings\": {{\"reps\": {}, \"seconds_per_rep\": {}, \"watch\": \"{}\", \"active_window\": false, "
+                   "\"grain_steps\": \"members * grains * steps\"}},\n",
+                   s.reps, s.seconds, s.watch);
+  j << "  \"rows\": [\n";
+  bool first = true;
+  for (const Row& r : rep.rows) {
+    if (r.kind != "kernel" && r.kind != "plain") continue;
+    const Row* base = r.kind == "kernel" ? plain_for(rep.rows, r) : nullptr;
+    j << fmt::format("{}    {{\"kind\": \"{}\", \"group\": \"{}-{}\", \"backend\": \"{}\", \"threads\": {}, \"variant\": \"{}\", \"precision\": \"{}\", "
+                     "\"law\": \"{}\", \"p\": {}, \"members\": {}, \"grains\": {}, \"watch\": \"{}\", \"steps_per_rep\": {}, "
+                     "\"median\": {:.6g}, \"min\": {:.6g}, \"max\": {:.6g}, \"per_core\": {:.6g}, \"bytes_per_grain\": {}, "
+                     "\"speedup_vs_plain\": {}, \"finite\": {}, \"cpu_per_wall\": {:.3g}, \"grain_steps_per_s\": {}}}",
+                     first ? "" : ",\n", r.kind, rep.groups[r.group].first, rep.groups[r.group].second, r.backend, r.threads,
+                     r.variant, r.real, r.law, r.p, r.members, r.grains, r.watch, r.steps, r.median(), r.min(), r.max(),
+                     r.median() / r.threads, r.bytes_per_grain, base ? fmt::format("{:.4g}", r.median() / base->median()) : "null",
+                     r.ok ? "true" : "false", r.cpu, json_list(r.values));
+    first = false;
+  }
+  j << "\n  ],\n";
+  if (rep.on && rep.off) {
+    const Row &on = *rep.on, &off = *rep.off;
+    j << fmt::format("  \"fig2\": {{\"threads\": {}, \"members\": {}, \"grains\": {}, \"window_on_s\": {}, \"window_off_s\": {}, "
+                     "\"median_on_s\": {:.6g}, \"median_off_s\": {:.6g}, \"on_over_off\": {:.4g}, \"grain_steps_on\": {:.6g}, "
+                     "\"grain_steps_off\": {:.6g}}},\n",
+                     on.threads, on.members, on.grains, json_list(on.values), json_list(off.values), on.median(), off.median(),
+                     on.median() / off.median(), on.extra, off.extra);
+  }
+  j << fmt::format("  \"pow_vec_error_eps\": {{\"double\": {:.4g}, \"float\": {:.4g}}}\n", rep.err_d, rep.err_f);
+  j << "}\n";
+  fmt::print(stderr, "wrote {}\n", json_path);
+}
+
+void plot(const std::string& json_path, const std::string& plot_path) {
+  const std::string python = std::string(CHAINSIM_PYTHON).empty() ? "/usr/bin/python3" : CHAINSIM_PYTHON;
+  const std::string script = share_file("plot_bench.py");
+  std::vector<std::string> args = {python, script, json_path, plot_path};
+  std::vector<char*> argv;
+  for (auto& x : args) argv.push_back(x.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  int status = 0;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0 || waitpid(pid, &status, 0) < 0 ||
+      !WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw std::runtime_error(fmt::format("bench: the plot failed ({} {})", python, script));
+  fmt::print(stderr, "wrote {}\n", plot_path);
+}
+
+int run_parent(const BenchSettings& s) {
+  const Axes a = axes_for(s);
+  const auto groups = groups_for(a);
+  if (groups.empty()) throw std::invalid_argument("bench: nothing to run");
+  fmt::print(stderr, "chainsim bench ({}): {} group{}, {} reps of ~{} s per case; flags: {}\n", s.full ? "full" : "quick",
+             groups.size(), groups.size() > 1 ? "s" : "", s.reps, s.seconds, build_flags());
+  const auto t0 = Clock::now();
+  Report rep{s, a, groups, run_groups(s, groups)};
+  rep.total_seconds = seconds_since(t0);
+  for (const Row& r : rep.rows) {
+    if (r.kind == "clock") rep.clock_hz = std::max(rep.clock_hz, r.values.at(0));
+    if (r.kind == "fig2") (r.variant == "window-on" ? rep.on : rep.off) = &r;
+  }
+  rep.err_d = vec_excess_error<double>(1.37), rep.err_f = vec_excess_error<float>(1.37);
+
+  print_table(std::cout, rep);
+  print_checks(std::cout, rep);
+  print_targets(std::cout, rep);
   // JSON (the plot reads it: with --plot alone it goes beside the PNG).
   const std::string json_path = !s.json_path.empty() ? s.json_path : !s.plot_path.empty() ? s.plot_path + ".json" : "";
-  if (!json_path.empty()) {
-    std::ofstream j(json_path);
-    if (!j) throw std::runtime_error("bench: cannot write " + json_path);
-    auto list = [](const std::vector<double>& v) {
-      std::string out = "[";
-      for (std::size_t i = 0; i < v.size(); ++i) out += fmt::format("{}{:.6g}", i ? ", " : "", v[i]);
-      return out + "]";
-    };
-    j << "{\n";
-    j << fmt::format("  \"tool\": \"chainsim bench\", \"mode\": \"{}\", \"date\": \"{}\",\n", s.full ? "full" : "quick", today());
-    j << fmt::format("  \"chainsim_version\": \"{}\", \"git_revision\": \"{}\", \"kokkos_version\": \"{}.{}.{}\",\n",
-                     CHAINSIM_VERSION, git_revision(), KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100,
-                     KOKKOS_VERSION % 100);
-    j << fmt::format("  \"machine\": {{\"cpu\": {}, \"logical_cpus\": {}, \"core_clock_hz\": {:.4g}, \"compiler\": {}, "
-                     "\"flags\": \"{}\"}},\n",
-                     json::string(cpu_model()), std::thread::hardware_concurrency(), clock_hz, json::string(std::string("g++ ") + __VERSION__),
-                     build_flags());
-    j << fmt::format("  \"settings\": {{\"reps\": {}, \"seconds_per_rep\": {}, \"watch\": \"{}\", \"active_window\": false, "
-                     "\"grain_steps\": \"members * grains * steps\"}},\n",
-                     s.reps, s.seconds, s.watch);
-    j << "  \"rows\": [\n";
-    bool first = true;
-    for (const Row& r : rows) {
-      if (r.kind != "kernel" && r.kind != "plain") continue;
-      const Row* base = r.kind == "kernel" ? plain_for(rows, r) : nullptr;
-      j << fmt::format("{}    {{\"kind\": \"{}\", \"group\": \"{}-{}\", \"backend\": \"{}\", \"threads\": {}, \"variant\": \"{}\", \"precision\": \"{}\", "
-                       "\"law\": \"{}\", \"p\": {}, \"members\": {}, \"grains\": {}, \"watch\": \"{}\", \"steps_per_rep\": {}, "
-                       "\"median\": {:.6g}, \"min\": {:.6g}, \"max\": {:.6g}, \"per_core\": {:.6g}, \"bytes_per_grain\": {}, "
-                       "\"speedup_vs_plain\": {}, \"finite\": {}, \"cpu_per_wall\": {:.3g}, \"grain_steps_per_s\": {}}}",
-                       first ? "" : ",\n", r.kind, groups[r.group].first, groups[r.group].second, r.backend, r.threads, r.variant, r.real, r.law, r.p, r.members, r.grains,
-                       r.watch, r.steps, r.median(), r.min(), r.max(), r.median() / r.threads, r.bytes_per_grain,
-                       base ? fmt::format("{:.4g}", r.median() / base->median()) : "null", r.ok ? "true" : "false",
-                       r.cpu, list(r.values));
-      first = false;
-    }
-    j << "\n  ],\n";
-    if (on && off)
-      j << fmt::format("  \"fig2\": {{\"threads\": {}, \"members\": {}, \"grains\": {}, \"window_on_s\": {}, \"window_off_s\": {}, "
-                       "\"median_on_s\": {:.6g}, \"median_off_s\": {:.6g}, \"on_over_off\": {:.4g}, \"grain_steps_on\": {:.6g}, "
-                       "\"grain_steps_off\": {:.6g}}},\n",
-                       on->threads, on->members, on->grains, list(on->values), list(off->values), on->median(), off->median(),
-                       on->median() / off->median(), on->extra, off->extra);
-    j << fmt::format("  \"pow_vec_error_eps\": {{\"double\": {:.4g}, \"float\": {:.4g}}}\n", err_d, err_f);
-    j << "}\n";
-    fmt::print(stderr, "wrote {}\n", json_path);
-  }
-
-  if (!s.plot_path.empty()) {
-    const std::string json = json_path;
-    const std::string python = std::string(CHAINSIM_PYTHON).empty() ? "/usr/bin/python3" : CHAINSIM_PYTHON;
-    const std::string script = std::string(CHAINSIM_SOURCE_ROOT) + "/runs/plot_bench.py";
-    std::vector<std::string> args = {python, script, json, s.plot_path};
-    std::vector<char*> argv;
-    for (auto& x : args) argv.push_back(x.data());
-    argv.push_back(nullptr);
-    pid_t pid = 0;
-    int status = 0;
-    if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0 || waitpid(pid, &status, 0) < 0 ||
-        !WIFEXITED(status) || WEXITSTATUS(status) != 0)
-      throw std::runtime_error(fmt::format("bench: the plot failed ({} {})", python, script));
-    fmt::print(stderr, "wrote {}\n", s.plot_path);
-  }
+  if (!json_path.empty()) write_json(json_path, rep);
+  if (!s.plot_path.empty()) plot(json_path, s.plot_path);
   return 0;
 }
 

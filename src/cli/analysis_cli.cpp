@@ -5,13 +5,14 @@
 
 #include "analysis/analysis.hpp"
 #include "cli/commands.hpp"
+#include "cli/plots.hpp"
 #include "io/hdf5_file.hpp"
 
 namespace chainsim {
 
 void register_analyze_command(CLI::App& app, std::function<int()>& action) {
   struct Args {
-    std::string file, window;
+    std::string file, window, plot;
     bool json = false, no_write = false;
   };
   auto args = std::make_shared<Args>();
@@ -23,6 +24,8 @@ void register_analyze_command(CLI::App& app, std::function<int()>& action) {
                   "depth window N_MIN:N_MAX of the fits (default 20:1500, clipped to the depth the leading "
                   "peak reached; local exponents over octaves from N_MIN)");
   cmd->add_flag("--no-write", args->no_write, "do not store the results in the file under /analysis");
+  cmd->add_option("--plot", args->plot, "then draw the paper's figures into this folder (share/chainsim/plot_paper.py)")
+      ->excludes("--no-write");
   cmd->callback([&action, args]() {
     action = [args]() {
       AnalysisOptions options;
@@ -33,6 +36,7 @@ void register_analyze_command(CLI::App& app, std::function<int()>& action) {
       else
         print_analysis(a, std::cout);
       if (!args->no_write) write_analysis(a, args->file);
+      if (!args->plot.empty()) plot_run(args->file, args->plot);
       return 0;
     };
   });

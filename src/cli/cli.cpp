@@ -18,6 +18,7 @@
 
 #include "chainsim_config.hpp"
 #include "cli/commands.hpp"
+#include "cli/plots.hpp"
 #include "ensemble/footprint.hpp"
 #include "io/hdf5_file.hpp"
 #include "io/output_files.hpp"
@@ -138,7 +139,7 @@ std::unique_ptr<RunFiles> claim_files(const std::string& path, const std::string
 #endif
 
 int run_command(const std::string& scene_path, const std::string& output, const std::vector<std::string>& sets,
-                bool overwrite, bool quiet, bool resume, bool force) {
+                bool overwrite, bool quiet, bool resume, bool force, const std::string& plot_dir) {
 #if CHAINSIM_ENABLE_MPI
   // Under mpirun -np K (K > 1) the ranks share the members and write the file together; rank 0 talks.
   const int ranks = mpi::size(), rank = mpi::rank();
@@ -300,6 +301,7 @@ int run_command(const std::string& scene_path, const std::string& output, const 
                wall_seconds > 0 ? grain_steps / wall_seconds : 0.0,
                failed ? fmt::format(", {} members unstable (see info)", failed) : "", path);
   if (g_signal) return 128 + g_signal;
+  if (!plot_dir.empty() && complete) analyze_and_plot(path, plot_dir);
   return 0;
 }
 
@@ -315,7 +317,7 @@ int cli_main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string(CHAINSIM_VERSION) + " (" + git_revision() + ")");
 
-  std::string scene_path, output, file;
+  std::string scene_path, output, file, plot_dir;
   std::vector<std::string> sets;
   bool overwrite = false, quiet = false, resume = false, force = false;
   CLI::App* run = app.add_subcommand("run", "run a scene and write its HDF5 file");
@@ -326,6 +328,7 @@ int cli_main(int argc, char** argv) {
   run->add_flag("-q,--quiet", quiet, "no progress on stderr");
   run->add_flag("--resume", resume, "continue an interrupted run from its checkpoint (same scene and --set)");
   run->add_flag("--force", force, "run members of more than 1e10 steps");
+  run->add_option("--plot", plot_dir, "then analyse (writes /analysis) and draw the paper's figures into this folder");
 
   CLI::App* info = app.add_subcommand("info", "summarise a chainsim HDF5 file");
   info->add_option("file", file, "HDF5 file")->required();
@@ -358,7 +361,7 @@ int cli_main(int argc, char** argv) {
     if (*run) mpi_session.emplace(argc, argv), g_rank = mpi::rank(), g_ranks = mpi::size();
 #endif
     Kokkos::ScopeGuard kokkos(argc, argv);
-    if (*run) return run_command(scene_path, output, sets, overwrite, quiet, resume, force);
+    if (*run) return run_command(scene_path, output, sets, overwrite, quiet, resume, force, plot_dir);
     if (action) return action();
   } catch (const SceneError& e) {
     return say_agreed(e.what(), 2);

@@ -1,4 +1,11 @@
-// chainsim: ensemble simulator of vertical granular chains. The CLI lives in cli.cpp.
-#include "cli/cli.hpp"
+// chainsim: ensemble simulator of vertical granular chains. The CLI lives in cli.cpp;
+// `chainsim bench` is the chainsim-bench binary beside this one (src/bench/).
+#include <cstring>
 
-int main(int argc, char** argv) { return chainsim::cli_main(argc, argv); }
+#include "cli/cli.hpp"
+#include "cli/commands.hpp"
+
+int main(int argc, char** argv) {
+  if (argc > 1 && std::strcmp(argv[1], "bench") == 0) return chainsim::forward_to_bench(argc, argv);
+  return chainsim::cli_main(argc, argv);
+}

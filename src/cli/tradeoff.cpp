@@ -15,6 +15,7 @@
 #include "analysis/analysis.hpp"
 #include "chainsim_config.hpp"
 #include "cli/commands.hpp"
+#include "cli/plots.hpp"
 #include "ensemble/run.hpp"
 #include "model/scene.hpp"
 
@@ -184,8 +185,11 @@ int run_tradeoff(const TradeoffArgs& a) {
   }
   if (!a.plot.empty()) {
     if (a.json.empty()) throw std::invalid_argument("--plot needs --json (the plot reads it)");
-    const std::string cmd = fmt::format("{} {}/runs/plot_tradeoff.py {} {}", CHAINSIM_PYTHON, CHAINSIM_SOURCE_ROOT, a.json, a.plot);
-    if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "tradeoff: the plot failed ({})\n", cmd);
+    try {
+      run_plot_script("plot_tradeoff.py", {a.json, a.plot});
+    } catch (const std::runtime_error& e) {
+      fmt::print(stderr, "tradeoff: {}\n", e.what());
+    }
   }
   return 0;
 }

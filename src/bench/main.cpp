@@ -1,18 +1,19 @@
-// `chainsim bench`: the command line; the measuring lives in bench.cpp.
+// chainsim-bench (`chainsim bench` runs it too): the command line; the measuring lives in bench.cpp.
+#include <CLI/CLI.hpp>
+#include <Kokkos_Core.hpp>
+#include <cstdlib>
+#include <iostream>
 #include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "bench/bench.hpp"
-#include "cli/commands.hpp"
 
 namespace chainsim {
+namespace {
 
-void register_bench_command(CLI::App& app, std::function<int()>& action) {
-  auto s = std::make_shared<BenchSettings>();
-  CLI::App* bench = app.add_subcommand(
-      "bench",
-      "kernel throughput (grain-steps/s) against a plain C++ loop; --quick (default) or --full.\n"
-      "Each (backend, thread count) runs in a child process (chainsim bench re-launched with\n"
-      "--kokkos-threads=N), since OpenMP fixes its thread count when Kokkos starts.");
+void add_bench_options(CLI::App* bench, BenchSettings* s) {
   auto* quick = bench->add_flag("--quick", "the quick subset (default): M 2 and 8, N 2000, gear4, p 1.5 and 1.37");
   bench->add_flag("--full", s->full, "the whole matrix: M 1..128, N 2000 and 20000, all integrators, Serial too")
       ->excludes(quick);
@@ -39,7 +40,40 @@ void register_bench_command(CLI::App& app, std::function<int()>& action) {
   bench->add_option("--child-backend", s->child_backend)->group("");
   bench->add_option("--child-threads", s->child_threads)->group("");
   bench->add_option("--child-out", s->child_out)->group("");
-  bench->callback([s, &action]() { action = [s]() { return run_bench(*s); }; });
 }
 
+int bench_main(int argc, char** argv) {
+  // Kokkos' own flags (--kokkos-num-threads=...) go to Kokkos, the rest to CLI11.
+  std::vector<char*> ours{argv[0]};
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]).rfind("--kokkos-", 0) != 0) ours.push_back(argv[i]);
+  CLI::App app{
+      "chainsim-bench: kernel throughput (grain-steps/s) against a plain C++ loop; --quick (default) or --full.\n"
+      "Each (backend, thread count) runs in a child process (chainsim-bench re-launched with\n"
+      "--kokkos-num-threads=N), since OpenMP fixes its thread count when Kokkos starts."};
+  BenchSettings s;
+  add_bench_options(&app, &s);
+  try {
+    app.parse(int(ours.size()), ours.data());
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "chainsim-bench: error: " << e.what() << " (see chainsim-bench --help)\n";
+    return 2;
+  }
+  try {
+    if (!getenv("OMP_PROC_BIND")) setenv("OMP_PROC_BIND", "false", 0);  // quiets Kokkos' warning
+    Kokkos::ScopeGuard kokkos(argc, argv);
+    return run_bench(s);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "chainsim-bench: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "chainsim-bench: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace
 }  // namespace chainsim
+
+int main(int argc, char** argv) { return chainsim::bench_main(argc, argv); }

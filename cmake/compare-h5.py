@@ -1,0 +1,30 @@
+#!/usr/bin/python3
+"""compare-h5.py A.h5 B.h5 DATASET...: exit 0 when every DATASET holds the same type, shape and
+bytes in both files (CI: fig-2 of the Kokkos 4.6.01 and 3.4.01 builds, /peaks/value and
+/energy/drift). Needs h5py (Debian's python3-h5py, for /usr/bin/python3)."""
+import sys
+
+import h5py
+import numpy as np
+
+
+def main():
+    if len(sys.argv) < 4:
+        sys.exit(__doc__)
+    a_path, b_path, names = sys.argv[1], sys.argv[2], sys.argv[3:]
+    bad = 0
+    with h5py.File(a_path, "r") as a, h5py.File(b_path, "r") as b:
+        for name in names:
+            if name not in a or name not in b:
+                print(f"{name}: missing in {a_path if name not in a else b_path}")
+                bad += 1
+                continue
+            x, y = np.asarray(a[name][()]), np.asarray(b[name][()])
+            same = x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+            print(f"{name}: {'bitwise equal' if same else 'DIFFERENT'} ({x.dtype}, shape {x.shape})")
+            bad += not same
+    sys.exit(1 if bad else 0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# The installed package (CI): `cmake --install build/openmp` into a scratch prefix, which is then
+# moved (nothing may point back into the build or source tree); tests/consumer configured against
+# it with find_package(chainsim), built and run; and the installed chainsim, run from another
+# folder, plots the paper's figures through the installed scripts (share/chainsim).
+#   cmake/consumer-check.sh [BUILD]       (default build/openmp)
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+build=${1:-build/openmp}
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive} OMP_PROC_BIND=false OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
+scratch=$(mktemp -d /tmp/chainsim-consumer-XXXXXX)
+trap 'rm -rf "$scratch"' EXIT
+
+cmake --install "$build" --prefix "$scratch/staged" > /dev/null
+mv "$scratch/staged" "$scratch/prefix"
+prefix=$scratch/prefix
+for f in bin/chainsim bin/chainsim-bench lib/libchainsim_core.a include/chainsim/chainsim_config.hpp \
+         include/chainsim/ensemble/run.hpp include/chainsim/kernels/advance.hpp share/chainsim/plot_paper.py \
+         share/chainsim/paper-fig2.toml lib/cmake/chainsim/chainsimConfig.cmake lib/cmake/chainsim/chainsimConfigVersion.cmake; do
+  [ -e "$prefix/$f" ] || { echo "consumer-check: FAILED: $f not installed" >&2; exit 1; }
+done
+if grep -rl "$root" "$prefix/lib/cmake/chainsim" "$prefix/include/chainsim/chainsim_config.hpp"; then
+  echo "consumer-check: FAILED: the files above name the source or build tree" >&2
+  exit 1
+fi
+
+t0=$SECONDS
+cmake -S tests/consumer -B "$scratch/consumer" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix" \
+  > "$scratch/consumer.log" 2>&1 || { cat "$scratch/consumer.log"; echo "consumer-check: FAILED: configure" >&2; exit 1; }
+grep -E '^-- chainsim ' "$scratch/consumer.log"
+cmake --build "$scratch/consumer" > "$scratch/consumer-build.log" 2>&1 ||
+  { cat "$scratch/consumer-build.log"; echo "consumer-check: FAILED: build" >&2; exit 1; }
+"$scratch/consumer/consumer" "$prefix/share/chainsim/paper-fig2.toml"
+echo "consumer-check: consumer configured, built and run in $((SECONDS - t0)) s"
+
+# The installed binary, from a folder of its own, plots through the installed scripts.
+mkdir -p "$scratch/elsewhere"
+(cd "$scratch/elsewhere" && "$prefix/bin/chainsim" run "$prefix/share/chainsim/paper-fig2.toml" -q -o fig2.h5 --plot figures > /dev/null)
+for f in fig1_snapshots.png fig2a_peak_vs_depth.png fig2b_exponent.png; do
+  [ -s "$scratch/elsewhere/figures/$f" ] || { echo "consumer-check: FAILED: installed chainsim run --plot made no $f" >&2; exit 1; }
+done
+echo "consumer-check: OK: installed, moved, found by find_package(chainsim), consumer ran; installed chainsim run --plot drew $(ls "$scratch/elsewhere/figures" | wc -l) figures"

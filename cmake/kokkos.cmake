@@ -1,0 +1,158 @@
+# Kokkos for chainsim, included by CMakeLists.txt before anything uses it. In this order:
+#   1. CHAINSIM_KOKKOS_SOURCE (the cuda-compile preset): that source tree configured as a
+#      subproject, for its headers (cmake/cuda-compile-check.sh links nothing);
+#   2. a Kokkos you point at (-DKokkos_ROOT, -DKokkos_DIR, CMAKE_PREFIX_PATH), used as it is;
+#   3. the newest one cmake/setup-deps.sh built for this backend in CHAINSIM_DEPS
+#      (kokkos-<version>-<backend>; CHAINSIM_KOKKOS_VERSION picks a version instead);
+#   4. whatever find_package finds on the system.
+# Any of them must be 3.4 <= version < 5 and enable the backend; otherwise configuring stops with
+# one line saying why. Sets Kokkos_VERSION, CHAINSIM_KOKKOS_ORIGIN (where it came from, for the
+# summary) and CHAINSIM_EXECUTION_SPACE.
+
+set(CHAINSIM_KOKKOS_SOURCE "" CACHE PATH "Kokkos source tree to configure as a subproject (empty: an installed Kokkos)")
+set(CHAINSIM_KOKKOS_VERSION "" CACHE STRING "Kokkos version to take from CHAINSIM_DEPS (empty: the newest below 5)")
+if(DEFINED ENV{CHAINSIM_DEPS})
+  set(_deps_default "$ENV{CHAINSIM_DEPS}")
+elseif(DEFINED ENV{XDG_CACHE_HOME})
+  set(_deps_default "$ENV{XDG_CACHE_HOME}/chainsim")
+else()
+  set(_deps_default "$ENV{HOME}/.cache/chainsim")
+endif()
+set(CHAINSIM_DEPS "${_deps_default}" CACHE PATH "cmake/setup-deps.sh's cache of Kokkos builds")
+
+# The Kokkos install chainsim's backend needs: OpenMP's serves the serial backend too.
+set(_kokkos_install_openmp openmp)
+set(_kokkos_install_serial openmp)
+set(_kokkos_install_threads threads)
+set(_kokkos_install_cuda cuda)
+if(NOT DEFINED _kokkos_install_${CHAINSIM_BACKEND})
+  message(FATAL_ERROR "CHAINSIM_BACKEND=${CHAINSIM_BACKEND}: choose openmp, serial, threads or cuda")
+endif()
+set(_kokkos_install ${_kokkos_install_${CHAINSIM_BACKEND}})
+
+# The version of an installed Kokkos prefix, from its KokkosConfigVersion.cmake ("" if none).
+function(_chainsim_prefix_version prefix out)
+  file(GLOB _cv "${prefix}/lib*/cmake/Kokkos/KokkosConfigVersion.cmake")
+  set(_v "")
+  if(_cv)
+    list(GET _cv 0 _cv)
+    file(STRINGS "${_cv}" _line REGEX "set\\(PACKAGE_VERSION \"[0-9.]+\"\\)")
+    string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" _v "${_line}")
+  endif()
+  set(${out} "${_v}" PARENT_SCOPE)
+endfunction()
+
+# The prefix of CHAINSIM_DEPS to use: setup-deps' versioned ones (whole once it wrote
+# .chainsim-source), and the unversioned 3.4.01 prefix an earlier setup-deps made.
+function(_chainsim_cached_kokkos out_prefix out_origin)
+  file(GLOB _candidates LIST_DIRECTORIES true "${CHAINSIM_DEPS}/kokkos-*-${_kokkos_install}")
+  list(APPEND _candidates "${CHAINSIM_DEPS}/kokkos-${_kokkos_install}")
+  set(_best "")
+  set(_best_v "0")
+  foreach(_p IN LISTS _candidates)
+    if(NOT IS_DIRECTORY "${_p}")
+      continue()
+    endif()
+    _chainsim_prefix_version("${_p}" _v)
+    get_filename_component(_name "${_p}" NAME)
+    if(NOT _v OR (NOT EXISTS "${_p}/.chainsim-source" AND NOT _name STREQUAL "kokkos-${_kokkos_install}"))
+      continue()
+    endif()
+    if(CHAINSIM_KOKKOS_VERSION AND NOT _v VERSION_EQUAL CHAINSIM_KOKKOS_VERSION)
+      continue()
+    endif()
+    if(_v VERSION_LESS 5 AND _v VERSION_GREATER _best_v)
+      set(_best "${_p}")
+      set(_best_v "${_v}")
+    endif()
+  endforeach()
+  set(_origin "")
+  if(_best)
+    if(EXISTS "${_best}/.chainsim-source")
+      file(READ "${_best}/.chainsim-source" _origin)
+      string(STRIP "${_origin}" _origin)
+    else()
+      set(_origin "Debian trilinos source package, built by an earlier cmake/setup-deps.sh")
+    endif()
+    set(_origin "${_best} (source: ${_origin})")
+  endif()
+  set(${out_prefix} "${_best}" PARENT_SCOPE)
+  set(${out_origin} "${_origin}" PARENT_SCOPE)
+endfunction()
+
+if(CHAINSIM_KOKKOS_SOURCE)
+  # SYSTEM (CMake 3.25): its headers come in as -isystem, as from an installed Kokkos.
+  if(CMAKE_VERSION VERSION_LESS 3.25)
+    message(FATAL_ERROR "CHAINSIM_KOKKOS_SOURCE needs CMake 3.25 (add_subdirectory SYSTEM)")
+  endif()
+  add_subdirectory(${CHAINSIM_KOKKOS_SOURCE} ${PROJECT_BINARY_DIR}/kokkos EXCLUDE_FROM_ALL SYSTEM)
+  get_directory_property(Kokkos_VERSION DIRECTORY ${CHAINSIM_KOKKOS_SOURCE} DEFINITION Kokkos_VERSION)
+  get_directory_property(Kokkos_DEVICES DIRECTORY ${CHAINSIM_KOKKOS_SOURCE} DEFINITION KOKKOS_ENABLED_DEVICES)
+  set(Kokkos_DIR ${CHAINSIM_KOKKOS_SOURCE})
+  set(CHAINSIM_KOKKOS_ORIGIN "source tree ${CHAINSIM_KOKKOS_SOURCE}, configured as a subproject")
+else()
+  set(_given "")
+  # A Kokkos_DIR inside CHAINSIM_DEPS is the one this file chose on an earlier configure.
+  string(FIND "${Kokkos_DIR}" "${CHAINSIM_DEPS}/" _ours)
+  if(Kokkos_DIR AND NOT _ours EQUAL 0)
+    set(_given "Kokkos_DIR=${Kokkos_DIR}")
+  endif()
+  if(Kokkos_ROOT)
+    set(_given "Kokkos_ROOT=${Kokkos_ROOT}")
+  endif()
+  if(NOT _given AND DEFINED ENV{Kokkos_ROOT})
+    set(_given "Kokkos_ROOT=$ENV{Kokkos_ROOT} (environment)")
+  endif()
+  if(NOT _given AND (CMAKE_PREFIX_PATH OR DEFINED ENV{CMAKE_PREFIX_PATH}))
+    set(_given "CMAKE_PREFIX_PATH")
+  endif()
+  if(_given)
+    find_package(Kokkos CONFIG REQUIRED)
+    set(CHAINSIM_KOKKOS_ORIGIN "${Kokkos_DIR} (given: ${_given})")
+  else()
+    _chainsim_cached_kokkos(_prefix _origin)
+    if(_prefix)
+      file(GLOB _dir "${_prefix}/lib*/cmake/Kokkos")
+      set(Kokkos_DIR "${_dir}" CACHE PATH "The directory containing KokkosConfig.cmake" FORCE)
+      find_package(Kokkos CONFIG REQUIRED)
+      set(CHAINSIM_KOKKOS_ORIGIN "${_origin}")
+    else()
+      find_package(Kokkos CONFIG QUIET)
+      if(NOT Kokkos_FOUND)
+        set(_which "")
+        if(CHAINSIM_KOKKOS_VERSION)
+          set(_which " ${CHAINSIM_KOKKOS_VERSION}")
+        endif()
+        message(FATAL_ERROR "chainsim: no Kokkos${_which} for the ${CHAINSIM_BACKEND} backend in ${CHAINSIM_DEPS} or on the system: "
+                            "run cmake/setup-deps.sh ${_kokkos_install}, or pass -DKokkos_ROOT=<a Kokkos install>")
+      endif()
+      set(CHAINSIM_KOKKOS_ORIGIN "${Kokkos_DIR} (found on the system)")
+    endif()
+  endif()
+endif()
+
+# Kokkos 5 needs C++20; chainsim is C++17 (and 3.4 is the oldest tested: CI builds it).
+if(Kokkos_VERSION VERSION_LESS 3.4 OR NOT Kokkos_VERSION VERSION_LESS 5)
+  message(FATAL_ERROR "chainsim: Kokkos ${Kokkos_VERSION} (${CHAINSIM_KOKKOS_ORIGIN}) is outside 3.4 <= version < 5: "
+                      "Kokkos 5 needs C++20 and chainsim is C++17; point -DKokkos_ROOT at a 4.x or 3.4+ install")
+endif()
+
+# The backend must exist in that Kokkos: say plainly what is missing, in one line.
+string(TOUPPER "${CHAINSIM_BACKEND}" _backend)
+set(_space_openmp Kokkos::OpenMP)
+set(_space_serial Kokkos::Serial)
+set(_space_threads Kokkos::Threads)
+set(_space_cuda Kokkos::Cuda)
+set(_enable Kokkos_ENABLE_${_backend})
+if(_backend STREQUAL "THREADS" AND Kokkos_VERSION VERSION_LESS 4)
+  set(_enable Kokkos_ENABLE_PTHREAD)  # Kokkos 3's name of the option
+endif()
+if(NOT ${_enable})
+  message(FATAL_ERROR "chainsim: CHAINSIM_BACKEND=${CHAINSIM_BACKEND} needs a Kokkos with ${_enable}, but Kokkos ${Kokkos_VERSION} "
+                      "(${CHAINSIM_KOKKOS_ORIGIN}) enables only ${Kokkos_DEVICES}: build one with cmake/setup-deps.sh ${_kokkos_install}")
+endif()
+# Device lambdas: an option in Kokkos 3 (off by default), always on in Kokkos 4.
+if(_backend STREQUAL "CUDA" AND Kokkos_VERSION VERSION_LESS 4 AND NOT Kokkos_ENABLE_CUDA_LAMBDA)
+  message(FATAL_ERROR "chainsim: the cuda backend on Kokkos ${Kokkos_VERSION} needs Kokkos_ENABLE_CUDA_LAMBDA=ON (${CHAINSIM_KOKKOS_ORIGIN})")
+endif()
+set(CHAINSIM_EXECUTION_SPACE ${_space_${CHAINSIM_BACKEND}})

@@ -141,6 +141,13 @@ if(CHAINSIM_BUILD_TESTS)
   endif()
   # --warn NoTests: a name ctest mangles (it splits at ";") fails instead of passing empty.
   catch_discover_tests(chainsim_tests EXTRA_ARGS --warn NoTests PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false")
+  # Configure-time checks: a preset whose backend this build's Kokkos lacks stops with one line.
+  if(NOT CHAINSIM_KOKKOS_SOURCE AND CHAINSIM_BACKEND MATCHES "^(openmp|serial)$")
+    add_test(NAME cmake_backend_missing
+             COMMAND ${PROJECT_SOURCE_DIR}/tests/cmake/backend_missing.sh ${PROJECT_SOURCE_DIR} ${Kokkos_DIR}
+                     ${PROJECT_BINARY_DIR}/cmake-test/backend_missing)
+    set_tests_properties(cmake_backend_missing PROPERTIES LABELS cmake TIMEOUT 120)
+  endif()
 endif()
 
 if(CHAINSIM_ENABLE_MPI)

@@ -9,6 +9,11 @@
 # one line saying why. Sets Kokkos_VERSION, CHAINSIM_KOKKOS_ORIGIN (where it came from, for the
 # summary) and CHAINSIM_EXECUTION_SPACE.
 
+# Stops configuring with TEXT as one line (CMake wraps a message's text unless it is indented).
+macro(_chainsim_fail text)
+  message(FATAL_ERROR " ${text}")
+endmacro()
+
 set(CHAINSIM_KOKKOS_SOURCE "" CACHE PATH "Kokkos source tree to configure as a subproject (empty: an installed Kokkos)")
 set(CHAINSIM_KOKKOS_VERSION "" CACHE STRING "Kokkos version to take from CHAINSIM_DEPS (empty: the newest below 5)")
 if(DEFINED ENV{CHAINSIM_DEPS})
@@ -26,9 +31,10 @@ set(_kokkos_install_serial openmp)
 set(_kokkos_install_threads threads)
 set(_kokkos_install_cuda cuda)
 if(NOT DEFINED _kokkos_install_${CHAINSIM_BACKEND})
-  message(FATAL_ERROR "CHAINSIM_BACKEND=${CHAINSIM_BACKEND}: choose openmp, serial, threads or cuda")
+  _chainsim_fail("chainsim: CHAINSIM_BACKEND=${CHAINSIM_BACKEND}: choose openmp, serial, threads or cuda")
 endif()
 set(_kokkos_install ${_kokkos_install_${CHAINSIM_BACKEND}})
+
 
 # The version of an installed Kokkos prefix, from its KokkosConfigVersion.cmake ("" if none).
 function(_chainsim_prefix_version prefix out)
@@ -108,7 +114,7 @@ else()
   endif()
   if(_given)
     find_package(Kokkos CONFIG REQUIRED)
-    set(CHAINSIM_KOKKOS_ORIGIN "${Kokkos_DIR} (given: ${_given})")
+    set(CHAINSIM_KOKKOS_ORIGIN "${Kokkos_DIR}, given by ${_given}")
   else()
     _chainsim_cached_kokkos(_prefix _origin)
     if(_prefix)
@@ -123,18 +129,16 @@ else()
         if(CHAINSIM_KOKKOS_VERSION)
           set(_which " ${CHAINSIM_KOKKOS_VERSION}")
         endif()
-        message(FATAL_ERROR "chainsim: no Kokkos${_which} for the ${CHAINSIM_BACKEND} backend in ${CHAINSIM_DEPS} or on the system: "
-                            "run cmake/setup-deps.sh ${_kokkos_install}, or pass -DKokkos_ROOT=<a Kokkos install>")
+        _chainsim_fail("chainsim: no Kokkos${_which} for the ${CHAINSIM_BACKEND} backend in ${CHAINSIM_DEPS} or on the system: run cmake/setup-deps.sh ${_kokkos_install}, or pass -DKokkos_ROOT=<a Kokkos install>")
       endif()
-      set(CHAINSIM_KOKKOS_ORIGIN "${Kokkos_DIR} (found on the system)")
+      set(CHAINSIM_KOKKOS_ORIGIN "${Kokkos_DIR}, found on the system")
     endif()
   endif()
 endif()
 
 # Kokkos 5 needs C++20; chainsim is C++17 (and 3.4 is the oldest tested: CI builds it).
 if(Kokkos_VERSION VERSION_LESS 3.4 OR NOT Kokkos_VERSION VERSION_LESS 5)
-  message(FATAL_ERROR "chainsim: Kokkos ${Kokkos_VERSION} (${CHAINSIM_KOKKOS_ORIGIN}) is outside 3.4 <= version < 5: "
-                      "Kokkos 5 needs C++20 and chainsim is C++17; point -DKokkos_ROOT at a 4.x or 3.4+ install")
+  _chainsim_fail("chainsim: Kokkos ${Kokkos_VERSION} (${CHAINSIM_KOKKOS_ORIGIN}) is outside 3.4 <= version < 5: Kokkos 5 needs C++20 and chainsim is C++17; point -DKokkos_ROOT at a 4.x or 3.4+ install")
 endif()
 
 # The backend must exist in that Kokkos: say plainly what is missing, in one line.
@@ -148,11 +152,10 @@ if(_backend STREQUAL "THREADS" AND Kokkos_VERSION VERSION_LESS 4)
   set(_enable Kokkos_ENABLE_PTHREAD)  # Kokkos 3's name of the option
 endif()
 if(NOT ${_enable})
-  message(FATAL_ERROR "chainsim: CHAINSIM_BACKEND=${CHAINSIM_BACKEND} needs a Kokkos with ${_enable}, but Kokkos ${Kokkos_VERSION} "
-                      "(${CHAINSIM_KOKKOS_ORIGIN}) enables only ${Kokkos_DEVICES}: build one with cmake/setup-deps.sh ${_kokkos_install}")
+  _chainsim_fail("chainsim: CHAINSIM_BACKEND=${CHAINSIM_BACKEND} needs a Kokkos with ${_enable}, but Kokkos ${Kokkos_VERSION} (${CHAINSIM_KOKKOS_ORIGIN}) enables only ${Kokkos_DEVICES}: build one with cmake/setup-deps.sh ${_kokkos_install}")
 endif()
 # Device lambdas: an option in Kokkos 3 (off by default), always on in Kokkos 4.
 if(_backend STREQUAL "CUDA" AND Kokkos_VERSION VERSION_LESS 4 AND NOT Kokkos_ENABLE_CUDA_LAMBDA)
-  message(FATAL_ERROR "chainsim: the cuda backend on Kokkos ${Kokkos_VERSION} needs Kokkos_ENABLE_CUDA_LAMBDA=ON (${CHAINSIM_KOKKOS_ORIGIN})")
+  _chainsim_fail("chainsim: the cuda backend on Kokkos ${Kokkos_VERSION} needs Kokkos_ENABLE_CUDA_LAMBDA=ON (${CHAINSIM_KOKKOS_ORIGIN})")
 endif()
 set(CHAINSIM_EXECUTION_SPACE ${_space_${CHAINSIM_BACKEND}})

@@ -139,7 +139,7 @@ std::unique_ptr<RunFiles> claim_files(const std::string& path, const std::string
 #endif
 
 int run_command(const std::string& scene_path, const std::string& output, const std::vector<std::string>& sets,
-                bool overwrite, bool quiet, bool resume, bool force, const std::string& plot_dir) {
+                bool overwrite, bool quiet, bool resume, bool force, std::string& complete_file) {
 #if CHAINSIM_ENABLE_MPI
   // Under mpirun -np K (K > 1) the ranks share the members and write the file together; rank 0 talks.
   const int ranks = mpi::size(), rank = mpi::rank();
@@ -301,7 +301,7 @@ int run_command(const std::string& scene_path, const std::string& output, const 
                wall_seconds > 0 ? grain_steps / wall_seconds : 0.0,
                failed ? fmt::format(", {} members unstable (see info)", failed) : "", path);
   if (g_signal) return 128 + g_signal;
-  if (!plot_dir.empty() && complete) analyze_and_plot(path, plot_dir);
+  if (complete) complete_file = path;
   return 0;
 }
 
@@ -361,7 +361,13 @@ int cli_main(int argc, char** argv) {
     if (*run) mpi_session.emplace(argc, argv), g_rank = mpi::rank(), g_ranks = mpi::size();
 #endif
     Kokkos::ScopeGuard kokkos(argc, argv);
-    if (*run) return run_command(scene_path, output, sets, overwrite, quiet, resume, force, plot_dir);
+    if (*run) {
+      // --plot once the run has let go of its files (their lock).
+      std::string complete_file;
+      const int status = run_command(scene_path, output, sets, overwrite, quiet, resume, force, complete_file);
+      if (status == 0 && !plot_dir.empty() && !complete_file.empty()) analyze_and_plot(complete_file, plot_dir);
+      return status;
+    }
     if (action) return action();
   } catch (const SceneError& e) {
     return say_agreed(e.what(), 2);

@@ -347,7 +347,7 @@ int run_command(const std::string& scene_path, const std::string& output, const 
   }
   if (!quiet) summary.print(path);
   if (g_signal) return 128 + g_signal;
-  if (complete) complete_file = path;
+  if (summary.complete) complete_file = path;
   return 0;
 }
 

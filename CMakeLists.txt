@@ -195,6 +195,9 @@ if(CHAINSIM_BUILD_TESTS)
   # Not part of `all` (about 20 compiles of Kokkos headers): CI builds it, or
   # cmake --build build/openmp --target headers_self_contained.
   file(GLOB_RECURSE _headers RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS src/*.hpp kernels/*.hpp)
+  if(NOT CHAINSIM_ENABLE_MPI)  # src/parallel is MPI's (mpi.h): compiled only in MPI builds
+    list(FILTER _headers EXCLUDE REGEX "^src/parallel/")
+  endif()
   set(_header_sources)
   foreach(_header ${_headers})
     string(MAKE_C_IDENTIFIER ${_header} _id)

@@ -11,7 +11,9 @@
 set -euo pipefail
 mpiexec=$1 np=$2 chainsim=$3 h5diff=$4 out=$5 scenes=$6
 rm -rf "$out" && mkdir -p "$out/ranks.h5.partial"
-export OMP_NUM_THREADS=1 OMP_PROC_BIND=false
+# KOKKOS_DISABLE_WARNINGS: Kokkos 4 warns of oversubscription (3 ranks on 2 cores) on every rank, and
+# those lines land in the middle of rank 0's one error line.
+export OMP_NUM_THREADS=1 OMP_PROC_BIND=false KOKKOS_DISABLE_WARNINGS=1
 mpi=("$mpiexec" --oversubscribe --allow-run-as-root)
 fail() { cat "$out/err.log" 2>/dev/null; echo "write_error: $1" >&2; exit 1; }
 

@@ -60,6 +60,7 @@ struct PipeOut {
   }
   void flush() { raw(buf.data(), used), used = 0; }
   void bytes(const void* p, std::size_t n) {
+    if (n == 0) return;  // p may be an empty vector's null data(): memcpy must not see it (UBSan)
     if (used + n > buf.size()) flush();
     if (n >= buf.size()) return raw(static_cast<const char*>(p), n);
     std::memcpy(buf.data() + used, p, n), used += n;
@@ -81,6 +82,7 @@ struct PipeIn {
     }
   }
   void bytes(void* out, std::size_t n) {
+    if (n == 0) return;  // out may be an empty vector's null data()
     char* p = static_cast<char*>(out);
     const std::size_t have = std::min(n, end - at);
     std::memcpy(p, buf.data() + at, have), at += have, p += have, n -= have;

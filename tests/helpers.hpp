@@ -26,6 +26,21 @@
 
 namespace chainsim::test {
 
+// A fresh directory under /tmp (chainsim-PREFIX-XXXXXX), removed with everything in it.
+struct TempDir {
+  std::filesystem::path path;
+  explicit TempDir(const std::string& prefix) {
+    std::string tmpl = (std::filesystem::temp_directory_path() / ("chainsim-" + prefix + "-XXXXXX")).string();
+    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
+    path = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
+
 // Built with -fsanitize=address (the asan preset): some limits (ulimit -v) cannot hold then.
 #if defined(__SANITIZE_ADDRESS__)
 constexpr bool address_sanitizer = true;

@@ -28,18 +28,6 @@ std::uint64_t row_hash(std::uint64_t row, const void* p, std::size_t n) {
   return (std::uint64_t(crc & 0xffffffffu) << 32) | (adler & 0xffffffffu);
 }
 
-// The first byte of a field's values (strings: the vector of them).
-const void* data_of(const schema::Field& f) {
-  return std::visit(
-      [](auto* p) -> const void* {
-        if constexpr (std::is_same_v<decltype(p), Table*>)
-          return p->data.data();
-        else
-          return p->data();
-      },
-      f);
-}
-
 }  // namespace
 
 std::uint32_t crc_of(const void* p, std::size_t n) {
@@ -64,7 +52,7 @@ Digest resume_digest(const RunResults& r, const std::vector<std::size_t>* rows, 
     }
     if (d.split == Split::Lead) {
       const std::size_t bytes = schema::dims(d, e)[0] * schema::element_size(d.element);
-      digest.emplace_back(d.path, lead ? row_hash(0, data_of(f), bytes) : 0);
+      digest.emplace_back(d.path, lead ? row_hash(0, schema::data_of(f), bytes) : 0);
       continue;
     }
     // An absent table digests as 0; the other per-member items of an absent group hash their
@@ -77,7 +65,7 @@ Digest resume_digest(const RunResults& r, const std::vector<std::size_t>* rows, 
       for (std::size_t j = 0; j < e.m; ++j) sum += row_hash(row_of(j), (**strings)[j].data(), (**strings)[j].size());
     } else {
       const std::size_t row_bytes = schema::row_elements(d, e) * schema::element_size(d.element);
-      const auto* base = static_cast<const unsigned char*>(data_of(f));
+      const auto* base = static_cast<const unsigned char*>(schema::data_of(f));
       for (std::size_t j = 0; j < e.m; ++j) sum += row_hash(row_of(j), base + j * row_bytes, row_bytes);
     }
     digest.emplace_back(d.path, sum);

@@ -43,6 +43,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <type_traits>
 #include <variant>
 #include <vector>
 
@@ -62,6 +63,18 @@ enum class Split { Rows, Lead, RankBlobs };
 // The RunResults field a dataset lives in. Tables are M x (N, S or K); [M][K][N] is a flat vector.
 using Field = std::variant<std::vector<double>*, std::vector<std::int64_t>*, std::vector<int>*,
                            std::vector<std::string>*, Table*, std::vector<std::vector<unsigned char>>*>;
+
+// The first byte of a field's values (strings and blobs: the vector of them).
+inline const void* data_of(const Field& f) {
+  return std::visit(
+      [](auto* p) -> const void* {
+        if constexpr (std::is_same_v<decltype(p), Table*>)
+          return p->data.data();
+        else
+          return p->data();
+      },
+      f);
+}
 
 // Which observer or option makes a group: present() says whether r has it (null: always, and a
 // file without it is not a chainsim file); mark() sets that on read, when the group exists.

@@ -169,15 +169,7 @@ void write_one(hid_t g, const Dataset& d, const RunResults& r, const Part& part)
   if (d.shape == schema::Shape::Blobs) return write_blobs(g, d, part);
   if (const auto* strings = std::get_if<std::vector<std::string>*>(&f)) return write_strings(g, d.name(), dims[0], **strings, part);
   const Mine mine = d.split == schema::Split::Rows ? Mine::Rows : part.lead ? Mine::All : Mine::None;
-  const void* data = std::visit(
-      [](auto* p) -> const void* {
-        if constexpr (std::is_same_v<decltype(p), Table*>)
-          return p->data.data();
-        else
-          return p->data();
-      },
-      f);
-  write_dataset(g, d.name(), dims, file_type(d.element), memory_type(d.element), data, part, mine);
+  write_dataset(g, d.name(), dims, file_type(d.element), memory_type(d.element), schema::data_of(f), part, mine);
 }
 
 // The serial writer's Part: every row and blob of `r`.

@@ -15,6 +15,7 @@
 #include <variant>
 #include <vector>
 
+#include "helpers.hpp"
 #include "io/hdf5_file.hpp"
 #include "io/results_schema.hpp"
 
@@ -26,18 +27,9 @@ namespace schema = chainsim::schema;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "chainsim-schema-XXXXXX").string();
-    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
+// A fresh directory under /tmp, removed with everything in it.
+struct TempDir : chainsim::test::TempDir {
+  TempDir() : chainsim::test::TempDir("schema") {}
 };
 
 // Distinct values in every field the schema lists (M = 3, N = 4, S = 5, K = 2, B = 2), every

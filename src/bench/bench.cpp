@@ -201,17 +201,17 @@ std::vector<std::pair<std::string, int>> groups_for(const Axes& a) {
 // ---------------------------------------------------------------------------------------------
 // The three precompressed excess laws of the plain loops: (1 + x)^p - 1, -1 once separated.
 struct HertzExcess {
-  static constexpr const char* name = "hertz";
+  [[maybe_unused]] static constexpr const char* name = "hertz";
   template <class Real>
   static Real excess(Real x, Real p) { return law::Hertz::excess(x, p); }
 };
 struct LinearExcess {  // p = 1: no sqrt, no division; against hertz it prices the sqrt and the divide
-  static constexpr const char* name = "linear";
+  [[maybe_unused]] static constexpr const char* name = "linear";
   template <class Real>
   static Real excess(Real x, Real p) { return law::Linear::excess(x, p); }
 };
 struct LibmExcess {
-  static constexpr const char* name = "pow-libm";
+  [[maybe_unused]] static constexpr const char* name = "pow-libm";
   template <class Real>
   static Real excess(Real x, Real p) {
     const Real xc = x > Real(-1) ? x : Real(-1);
@@ -219,7 +219,7 @@ struct LibmExcess {
   }
 };
 struct VecExcess {  // the kernel's general law on the host: fast::excess_power
-  static constexpr const char* name = "pow-vec";
+  [[maybe_unused]] static constexpr const char* name = "pow-vec";
   template <class Real>
   static Real excess(Real x, Real p) { return law::General::excess(x, p); }
 };

@@ -201,40 +201,44 @@ std::string repeat(const std::string& s, std::size_t n) {
 
 }  // namespace
 
+// The bound catches quadratic parsing (toml11 took > 100 s on these), not the speed of a build:
+// ASan's instrumented allocations make the linear parse ~1.5x slower (1.04 s measured).
+constexpr double parse_limit = address_sanitizer ? 5.0 : 1.0;
+
 TEST_CASE("deep nesting is refused, not a stack overflow (toml11 crashed at depth 10000)", "[scene][hostile]") {
   const std::string deep = repeat("[", 10000) + repeat("]", 10000);
   CHECK(seconds([&] { check_error("depth 10000 list", std::string(minimal) + "[observe]\nsnapshots = " + deep + "\n", {},
-                                  {"observe.snapshots = [[[[", "nested value depth"}); }) < 1.0);
-  CHECK(seconds([&] { check_error("depth 10000 via --set", minimal, {"kick.v_i=" + deep}, {"kick.v_i = [[[[", "--set"}); }) < 1.0);
+                                  {"observe.snapshots = [[[[", "nested value depth"}); }) < parse_limit);
+  CHECK(seconds([&] { check_error("depth 10000 via --set", minimal, {"kick.v_i=" + deep}, {"kick.v_i = [[[[", "--set"}); }) < parse_limit);
   const std::string tables = "x = " + repeat("{a=", 10000) + "1" + repeat("}", 10000) + "\n";
-  CHECK(seconds([&] { check_error("depth 10000 inline tables", tables + minimal, {}, {"nested value depth"}); }) < 1.0);
+  CHECK(seconds([&] { check_error("depth 10000 inline tables", tables + minimal, {}, {"nested value depth"}); }) < parse_limit);
   // Dotted keys and headers nest tables without toml++'s value limit: 1e5 levels parse (on the
   // parser's big stack) and are refused as unknown keys.
   const std::string dotted = "[observe]\n" + repeat("x.", 100000) + "x = 1\n";
-  CHECK(seconds([&] { check_error("1e5-deep dotted key", std::string(minimal) + dotted, {}, {"observe.x: unknown key"}); }) < 1.0);
+  CHECK(seconds([&] { check_error("1e5-deep dotted key", std::string(minimal) + dotted, {}, {"observe.x: unknown key"}); }) < parse_limit);
   const std::string header = "[observe." + repeat("x.", 100000) + "x]\n";
-  CHECK(seconds([&] { check_error("1e5-deep header", std::string(minimal) + header, {}, {"observe.x: unknown key"}); }) < 1.0);
+  CHECK(seconds([&] { check_error("1e5-deep header", std::string(minimal) + header, {}, {"observe.x: unknown key"}); }) < parse_limit);
 }
 
 TEST_CASE("long scenes: capped at 1 MiB, and parsed in linear time below it (toml11 was quadratic)", "[scene][hostile]") {
   // 2 MB on one line (toml11: > 200 s) and 1e6 dotted keys (> 120 s): refused by size at once.
   const std::string list2mb = std::string(minimal) + "[observe]\nsnapshots = [" + repeat("0.001, ", 300000) + "0.001]\n";
   REQUIRE(list2mb.size() > 2000000);
-  CHECK(seconds([&] { check_error("2 MB list", list2mb, {}, {"test-scene: ", "bytes; a scene is at most 1 MiB"}); }) < 1.0);
+  CHECK(seconds([&] { check_error("2 MB list", list2mb, {}, {"test-scene: ", "bytes; a scene is at most 1 MiB"}); }) < parse_limit);
   std::string keys = std::string(minimal) + "[observe]\n";
   for (int i = 0; i < 1000000; ++i) keys += "x.k" + std::to_string(i) + " = 1\n";
-  CHECK(seconds([&] { check_error("1e6 dotted keys", keys, {}, {"at most 1 MiB"}); }) < 1.0);
+  CHECK(seconds([&] { check_error("1e6 dotted keys", keys, {}, {"at most 1 MiB"}); }) < parse_limit);
   CHECK(seconds([&] { check_error("2 MB --set", minimal, {"observe.snapshots=[" + repeat("0.001, ", 300000) + "0.001]"},
-                                  {"with its --set values", "at most 1 MiB"}); }) < 1.0);
+                                  {"with its --set values", "at most 1 MiB"}); }) < parse_limit);
   // Just below the cap: a 0.9 MB one-line list parses (and is a valid list of snapshots) ...
   const std::string list = std::string(minimal) + "[observe]\nsnapshots = [" + repeat("0.001, ", 140000) + "0.001]\n";
   REQUIRE(list.size() < (1u << 20));
-  CHECK(seconds([&] { CHECK(scene_from(list).observe.snapshots.size() == 140001); }) < 1.0);
+  CHECK(seconds([&] { CHECK(scene_from(list).observe.snapshots.size() == 140001); }) < parse_limit);
   // ... and so do 60000 dotted keys (0.8 MB), refused by name.
   std::string some = std::string(minimal) + "[observe]\n";
   for (int i = 0; i < 60000; ++i) some += "x.k" + std::to_string(i) + " = 1\n";
   REQUIRE(some.size() < (1u << 20));
-  CHECK(seconds([&] { check_error("6e4 dotted keys", some, {}, {"observe.x: unknown key in [observe]"}); }) < 1.0);
+  CHECK(seconds([&] { check_error("6e4 dotted keys", some, {}, {"observe.x: unknown key in [observe]"}); }) < parse_limit);
 }
 
 TEST_CASE("UTF-8: every ill-formed class is refused wherever it stands (toml11 over-read in literal strings)",

@@ -72,6 +72,7 @@ include(cmake/flags.cmake)
 # The library: scene -> ensemble -> kernels -> results -> HDF5 -> analysis (see README "Layout").
 add_library(chainsim_core STATIC
   src/model/scene.cpp
+  src/model/chain.cpp
   src/ensemble/run.cpp
   src/ensemble/footprint.cpp
   src/ensemble/batches_double.cpp

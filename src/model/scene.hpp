@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -22,6 +23,48 @@ constexpr double b = 5657.0;
 constexpr double hertz_eta = 2.5 * b;
 }  // namespace paper
 
+// Grains that differ ([chain.grains]): one mass and one radius per grain, top (grain 1) first.
+// The members made from one profile share it. Absent (null): every grain has chain.mass and
+// chain.diameter / 2, and the member runs on the uniform chain's kernels.
+struct GrainProfile {
+  std::vector<double> mass, radius;
+  std::string summary;  // how it was made, one line for `info`: "radius taper q = 0.98, mass ~ radius^3"
+};
+
+// The interaction of neighbouring grains.
+//   power_law: one-sided contact f = eta overlap^p (the paper's; default)
+//   Two-sided lattice bonds, r = elongation of a bond from its rest length, f = -dV/dr:
+//   fput:  V = k1 r^2 / 2 + k2 r^3 / 3 + k3 r^4 / 4     (harmonic: k2 = k3 = 0)
+//   toda:  V = (a / b) (exp(-b r) - 1 + b r)
+//   morse: V = depth (1 - exp(-alpha r))^2
+//   lennard_jones: V = epsilon ((s / d)^12 - 2 (s / d)^6 + 1), d = s + r, s the rest spacing
+enum class Potential : int { PowerLaw = 0, Fput = 1, Toda = 2, Morse = 3, LennardJones = 4 };
+struct LatticeSpec {
+  Potential potential = Potential::PowerLaw;
+  double k1 = 0, k2 = 0, k3 = 0;       // fput
+  double a = 0, b = 0;                 // toda
+  double depth = 0, alpha = 0;         // morse
+  double epsilon = 0, spacing = 0;     // lennard_jones
+};
+
+// What bounds the chain at each end. The floor under a vertical chain is the bottom wall.
+// Periodic closes the chain into a ring (grain N touches grain 1): no gravity, both ends.
+enum class End : int { Free = 0, Wall = 1, Periodic = 2 };
+
+// [striker]: a grain of its own mass and radius arriving at the top grain with `velocity`, just
+// touching it at t = 0 (the laboratory's impact). It replaces the kick.
+struct StrikerSpec {
+  bool present = false;
+  double mass = 1, velocity = 0, radius = 50;
+};
+
+// [initial]: displacement and velocity of every grain at t = 0 (beside the kick), from lists,
+// seeded random perturbations or a file. Null: the chain starts at rest in its static state.
+struct InitialState {
+  std::vector<double> displacement, velocity;  // size grains each
+  std::string summary;
+};
+
 // One member of the ensemble: a chain, a kick and an integrator.
 struct MemberSpec {
   int grains = 2000;
@@ -33,6 +76,19 @@ struct MemberSpec {
   bool auto_dt = false;     // dt = "auto": chosen by auto_time_step from `accuracy`
   double accuracy = 1e-4;   // target relative error of the leading peak, for dt = "auto"
   std::int64_t steps = 0;   // llround(run.t_end / dt), at most 1e15: filled once the scene is validated
+
+  // Beyond the paper's chain (README "Chain models"); the defaults are the paper's.
+  std::shared_ptr<const GrainProfile> profile;  // null: uniform grains
+  LatticeSpec lattice;                           // potential = power_law: the contact above
+  End top = End::Free, bottom = End::Wall;
+  double precompression = 0;                     // static force F0 on every contact (gravity = 0)
+  StrikerSpec striker;
+  std::shared_ptr<const InitialState> initial;   // null: at rest, the top grain kicked with v_i
+
+  double mass_of(int grain) const { return profile ? profile->mass[grain] : mass; }
+  double radius_of(int grain) const { return profile ? profile->radius[grain] : diameter / 2; }
+  // The speed the signal starts with: the striker's or the kick's (it scales the thresholds).
+  double signal_speed() const { return striker.present ? striker.velocity : v_i; }
 };
 
 // The two frequencies that bound the time step: the fastest linear mode of the precompressed

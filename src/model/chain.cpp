@@ -1,0 +1,56 @@
+#include "model/chain.hpp"
+
+#include <cmath>
+
+namespace chainsim {
+
+namespace {
+double reduced_radius(double a, double b) { return a * b / (a + b); }
+}  // namespace
+
+double contact_eta(const MemberSpec& m, int contact) {
+  if (!m.profile) return m.eta;
+  const double r_ref = m.diameter / 2;
+  const double above = m.radius_of(contact);
+  const double below = contact + 1 < m.grains ? m.radius_of(contact + 1) : above;
+  const double ratio = reduced_radius(above, below) / reduced_radius(r_ref, r_ref);
+  return ratio == 1 ? m.eta : m.eta * std::sqrt(ratio);
+}
+
+double striker_eta(const MemberSpec& m) {
+  const double r_ref = m.diameter / 2;
+  const double ratio = reduced_radius(m.striker.radius, m.radius_of(0)) / reduced_radius(r_ref, r_ref);
+  return ratio == 1 ? m.eta : m.eta * std::sqrt(ratio);
+}
+
+std::vector<double> static_forces(const MemberSpec& m) {
+  std::vector<double> f(m.grains, m.precompression);
+  if (!(m.gravity > 0)) return f;
+  const bool equal = !m.profile || !needs_grain_masses(m);
+  double above = 0;
+  for (int i = 0; i < m.grains; ++i) {
+    if (equal) {
+      f[i] = m.mass * m.gravity * (i + 1);  // exactly the uniform chain's
+    } else {
+      above += m.profile->mass[i];
+      f[i] = above * m.gravity;
+    }
+  }
+  return f;
+}
+
+std::vector<double> static_overlaps(const MemberSpec& m) {
+  std::vector<double> o = static_forces(m);
+  for (int i = 0; i < m.grains; ++i) o[i] = o[i] > 0 ? std::pow(o[i] / contact_eta(m, i), 1.0 / m.p) : 0.0;
+  return o;
+}
+
+bool needs_grain_masses(const MemberSpec& m) {
+  if (m.lattice.potential != Potential::PowerLaw) return true;
+  if (!m.profile) return false;
+  for (double x : m.profile->mass)
+    if (x != m.profile->mass[0]) return true;
+  return m.profile->mass[0] != m.mass;
+}
+
+}  // namespace chainsim

@@ -1,0 +1,34 @@
+// A member's chain as numbers per grain and per contact: what the scene describes, before any
+// device table is made. Contact i joins grain i (above) and grain i + 1; contact N - 1 joins the
+// bottom grain and whatever bounds it (the floor, a wall, grain 0 of a ring, or nothing).
+#pragma once
+
+#include <vector>
+
+#include "model/scene.hpp"
+
+namespace chainsim {
+
+// Stiffness of contact i between unequal spheres (paper Eq. 2-3 generalised): Hertz's
+// eta ~ E* sqrt(R*), R* = R_i R_j / (R_i + R_j), scaled from the member's eta, which is that of
+// two equal grains of chain.diameter. The floor (and a wall) counts as a grain of the bottom
+// grain's radius, as in the uniform chain. The factor is Hertz's geometry; for p != 3/2 it is
+// applied as it is (README "Chain models").
+double contact_eta(const MemberSpec& m, int contact);
+
+// Stiffness of the striker's contact with the top grain.
+double striker_eta(const MemberSpec& m);
+
+// Static force on every contact: the weight of grains 0..i under gravity (paper Eq. 4 with
+// per-grain masses), or the precompression F0 of a horizontal chain; 0 when neither. A profile of
+// equal masses gives the uniform chain's m g (i + 1) exactly.
+std::vector<double> static_forces(const MemberSpec& m);
+
+// Static overlap of every contact: (static force / contact_eta)^(1/p); 0 without a static force.
+std::vector<double> static_overlaps(const MemberSpec& m);
+
+// True when the member needs per-grain masses in the kernel (a profile of unequal masses, or a
+// lattice chain); a profile of equal masses runs as the uniform chain does.
+bool needs_grain_masses(const MemberSpec& m);
+
+}  // namespace chainsim

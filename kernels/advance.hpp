@@ -55,6 +55,51 @@ KOKKOS_INLINE_FUNCTION double step_maximum(double v0, double a0, double v1, doub
   return (2 * s3 - 3 * s2 + 1) * v0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * v1 + (s3 - s2) * d1;
 }
 
+// The force of a contact from its predicted compression delta, as a compile-time variant:
+//   observed(delta, inverse_scale)  the value the pulse observer records (and force() takes)
+//   force(x, coef, p, k)            the force, coef being the contact table's coefficient
+// A one-sided power law, precompressed (the excess over the static force) or free.
+template <class Law, bool Precompressed>
+struct PowerLawContact {
+  static constexpr bool precompressed = Precompressed, power_law = true;
+  using striker_law = Law;
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real inverse_scale) {
+    return Precompressed ? delta * inverse_scale : delta;
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
+    if constexpr (Precompressed)
+      return coef * Law::excess(x, p);
+    else
+      return coef * Law::power(x, p);
+  }
+};
+
+// A two-sided lattice bond (lattice_law.hpp); coef is 1, or 0 for the bond to a free end.
+template <class Bond>
+struct BondContact {
+  static constexpr bool precompressed = false, power_law = false;
+  using striker_law = law::General;  // a striker's contact (the scene offers none on lattice chains)
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
+    return delta;
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real, const Real* k) {
+    return coef * Bond::force(x, k);
+  }
+};
+
+// Grain masses as the corrector sees them: one per member (the paper's chain), or one per grain
+// (a row of the batch's accel_scale table: profiles, lattice chains).
+struct UniformMass {
+  static constexpr bool per_grain = false;
+};
+struct GrainMasses {
+  static constexpr bool per_grain = true;
+};
+
 struct AdvanceOptions {
   Watch watch = Watch::Peaks;
   int window_margin = 16;
@@ -124,13 +169,37 @@ struct Advance {
       if (!fused) force = &s.contact_force(m, 0);
     }
 
-    dispatch_law(c.law, [&](auto law) {
-      using Law = decltype(law);
-      if (c.precompressed)
-        window = steps<Law, true>(team, m, c, rows, force, first, last, window);
-      else
-        window = steps<Law, false>(team, m, c, rows, force, first, last, window);
-    });
+    // The striker (one body, not a grain of the rows): every thread of the team keeps the same
+    // copy and advances it identically, so it needs no barrier; one writes it back.
+    Real striker[NV] = {};
+    if (c.top == MemberConstants<Real>::Striker)
+      for (int k = 0; k < NV; ++k) striker[k] = s.striker(m, k);
+    if (c.periodic) refresh_ghost(team, c, rows);
+
+    if (c.bond != BondKind::None) {
+      dispatch_bond(c.bond, [&](auto bond) {
+        window = steps<BondContact<decltype(bond)>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
+      });
+    } else {
+      dispatch_law(c.law, [&](auto law) {
+        using Law = decltype(law);
+        // Per-grain masses are compiled for Hertz and the general law only (ensemble/laws.hpp
+        // sends the other exponents' profiles to the general law): that bounds the kernel count.
+        constexpr bool with_masses = std::is_same<Law, law::Hertz>::value || std::is_same<Law, law::General>::value;
+        if (with_masses && c.grain_masses) {
+          if constexpr (with_masses) {
+            if (c.precompressed)
+              window = steps<PowerLawContact<Law, true>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
+            else
+              window = steps<PowerLawContact<Law, false>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
+          }
+        } else if (c.precompressed) {
+          window = steps<PowerLawContact<Law, true>, UniformMass>(team, m, c, rows, force, striker, first, last, window);
+        } else {
+          window = steps<PowerLawContact<Law, false>, UniformMass>(team, m, c, rows, force, striker, first, last, window);
+        }
+      });
+    }
 
     if (scratch_cols > 0) {
       team.team_barrier();
@@ -141,17 +210,30 @@ struct Advance {
     Kokkos::single(Kokkos::PerTeam(team), [&]() {
       s.step(m) = last;
       s.window(m) = window;
+      if (c.top == MemberConstants<Real>::Striker)
+        for (int k = 0; k < NV; ++k) s.striker(m, k) = striker[k];
     });
+  }
+
+  // A ring's ghost column (the floor's place) mirrors grain 0, so the bond from the last grain
+  // reads grain 0 as the floor's is read: no branch in the force loop.
+  KOKKOS_INLINE_FUNCTION void refresh_ghost(const TeamMember& team, const MemberConstants<Real>& c,
+                                            Real* const* rows) const {
+    team.team_barrier();
+    Kokkos::single(Kokkos::PerTeam(team), [&]() {
+      for (int k = 0; k < NV; ++k) rows[k][c.grains] = rows[k][0];
+    });
+    team.team_barrier();
   }
 
   // All steps of one member's launch. Longer than 80 lines for a reason: the step's three
   // lambdas (contact force, observers, corrector) are defined inside the loop body, where they
   // see this member's rows and the step; GCC keeps them inline (and the host loops vectorised)
   // only where they are defined once and called from few places.
-  template <class Law, bool Precompressed>
+  template <class Contact, class Masses>
   KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c,
-                                   Real* const* rows, Real* force, std::int64_t first, std::int64_t last,
-                                   int window) const {
+                                   Real* const* rows, Real* force, Real* striker, std::int64_t first,
+                                   std::int64_t last, int window) const {
     // Unmanaged row pointers: the hot loops index plain arrays.
     const Real* r_row[NV];
     Real* w_row[NV];
@@ -162,8 +244,13 @@ struct Advance {
     double* peak_time = TrackPeaks ? &s.peak_time(m, 0) : nullptr;
     float* max_compression = TrackPulse ? &s.max_compression(m, 0) : nullptr;
     float* pulse_displacement = TrackPulse ? &s.pulse_displacement(m, 0) : nullptr;
+    const Real* accel_row = Masses::per_grain ? &s.accel_scale(c.mass_row, 0) : nullptr;
     const Real p = c.p, accel_scale = c.accel_scale, peak_threshold = c.peak_threshold;
+    const Real bond_k[3] = {c.bond_k[0], c.bond_k[1], c.bond_k[2]};
     const double dt = c.dt;
+    // Something acts on grain 0 from above (a striker, a wall, the ring's last bond): computed
+    // once per step, outside the vector loops.
+    const bool top_acts = c.top != MemberConstants<Real>::Free || c.periodic;
 
     // Grains [0, settled) are done observing: their leading peak (and, watching the pulse, its
     // end) is recorded, so the detectors would never fire there again. Masking them out of the
@@ -185,14 +272,12 @@ struct Advance {
         Real here[NV], below[NV];
         for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
         const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
-        const Real x = Precompressed ? delta * inv_scale[i] : delta;
+        const Real x = Contact::observed(delta, inv_scale[i]);
         if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
           max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
-        if constexpr (Precompressed)
-          return coef[i] * Law::excess(x, p);
-        else
-          return coef[i] * Law::power(x, p);
+        return Contact::force(x, coef[i], p, bond_k);
       };
+      const Real f_top = top_acts ? top_force<Contact>(c, r_row, coef, inv_scale, striker) : Real(0);
 
       // The observers look at each grain's state before (psi_old, v_old, a_old) and after the step.
       const double step_start = double(step);
@@ -222,7 +307,10 @@ struct Advance {
         for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
         psi_old = r[0], v_old = r[1], a_old = r[2];
         Method::predict(r);
-        Method::correct(r, (f_above - f_below) * accel_scale);
+        if constexpr (Masses::per_grain)
+          Method::correct(r, (f_above - f_below) * accel_row[i]);
+        else
+          Method::correct(r, (f_above - f_below) * accel_scale);
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
       };
 
@@ -230,16 +318,43 @@ struct Advance {
       // local memory (and its branches in every device kernel's code).
       if constexpr (on_host) {
         if (fused)
-          fused_tiles(contact, corrector, observe, done_observing, w_row, window, settled);
+          fused_tiles(contact, corrector, observe, done_observing, w_row, window, settled, f_top);
         else
-          two_passes(team, contact, corrector, observe, force, window);
+          two_passes(team, contact, corrector, observe, force, window, top_acts, f_top);
       } else {
-        two_passes(team, contact, corrector, observe, force, window);
+        two_passes(team, contact, corrector, observe, force, window, top_acts, f_top);
       }
       team.team_barrier();
       window = grown_window(c, r_row, window);
+      if (c.top == MemberConstants<Real>::Striker) {  // M psi_s'' = M g - f_top
+        Method::predict(striker);
+        Method::correct(striker, c.striker_gravity - f_top * c.striker_accel_scale);
+      }
+      if (c.periodic) refresh_ghost(team, c, w_row);
     }
     return window;
+  }
+
+  // The force on grain 0 from above, from the predicted positions: the striker's contact (a free
+  // one-sided contact, the member's law), a wall's contact at psi = 0 (the contact law, or the
+  // lattice bond), or the ring's bond from the last grain to grain 0 (through the ghost column).
+  template <class Contact>
+  KOKKOS_FORCEINLINE_FUNCTION Real top_force(const MemberConstants<Real>& c, const Real* const* r_row, const Real* coef,
+                                             const Real* inv_scale, const Real* striker) const {
+    const Real bond_k[3] = {c.bond_k[0], c.bond_k[1], c.bond_k[2]};
+    Real here[NV];
+    for (int k = 0; k < NV; ++k) here[k] = r_row[k][0];
+    if (c.periodic) {  // the contact pass computes this bond again (and observes it): the same value
+      const int last = c.grains - 1;
+      Real above[NV];
+      for (int k = 0; k < NV; ++k) above[k] = r_row[k][last];
+      const Real delta = Method::position_predicted(above) - Method::position_predicted(here);
+      return Contact::force(Contact::observed(delta, inv_scale[last]), coef[last], c.p, bond_k);
+    }
+    const Real delta = -Method::position_predicted(here);  // the wall (or the striker's touch) at 0
+    if (c.top == MemberConstants<Real>::Striker)
+      return c.striker_coef * Contact::striker_law::power(Method::position_predicted(striker) + delta, c.p);
+    return Contact::force(Contact::observed(delta, c.top_inverse_scale), c.top_coef, c.p, bond_k);
   }
 
   // Host (a team is one thread): forces and corrector fused over tiles of grains that stay in L1,
@@ -253,9 +368,8 @@ struct Advance {
   template <class Contact, class Corrector, class Observe, class DoneObserving>
   KOKKOS_FORCEINLINE_FUNCTION void fused_tiles(const Contact& contact, const Corrector& corrector, const Observe& observe,
                                                const DoneObserving& done_observing, Real* const* w_row, int window,
-                                               int& settled) const {
-    constexpr int tile = 256;
-    Real f_top = 0;  // force on the tile's first grain from above (the top grain: none)
+                                               int& settled, Real f_top) const {
+    constexpr int tile = 256;  // f_top: force on the tile's first grain from above
     for (int t0 = 0; t0 < window; t0 += tile) {
       const int t1 = t0 + tile < window ? t0 + tile : window;
       Real f[tile + 1];  // f[j]: contact above grain t0 + j
@@ -294,7 +408,10 @@ struct Advance {
   // host the straightforward reference of the fused step.
   template <class Contact, class Corrector, class Observe>
   KOKKOS_FORCEINLINE_FUNCTION void two_passes(const TeamMember& team, const Contact& contact, const Corrector& corrector,
-                                              const Observe& observe, Real* force, int window) const {
+                                              const Observe& observe, Real* force, int window, bool top_acts,
+                                              Real f_top) const {
+    // Column 0 is the force from above on grain 0: 0 unless something acts there.
+    if (top_acts) Kokkos::single(Kokkos::PerTeam(team), [&]() { force[0] = f_top; });
     for_each_grain<ExecSpace>(team, 0, window, [&](int i) { force[i + 1] = contact(i); });
     team.team_barrier();
     for_each_grain<ExecSpace>(team, 0, window, [&](int i) {

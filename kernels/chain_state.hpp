@@ -6,6 +6,7 @@
 
 #include "force_law.hpp"
 #include "integrators.hpp"
+#include "lattice_law.hpp"
 
 namespace chainsim {
 
@@ -22,6 +23,20 @@ struct MemberConstants {
   Real peak_threshold = 0;       // r1 a leading peak must exceed (theta * v_i * dt)
   double dt = 0;
   double mass = 1;
+
+  // Beyond the paper's chain; the defaults are its uniform, kicked, floored chain.
+  BondKind bond = BondKind::None;  // a two-sided lattice bond instead of the contact law
+  Real bond_k[3] = {0, 0, 0};      // the bond's parameters (lattice_law.hpp)
+  int grain_masses = 0;            // 1: accel_scale per grain, row `mass_row` of the mass tables
+  int mass_row = 0;
+  int periodic = 0;                // a ring: column `grains` mirrors grain 0 (the ghost)
+  enum Top : int { Free = 0, Striker = 1, Wall = 2 };
+  int top = Free;                  // what acts on grain 0 from above
+  Real top_coef = 0, top_inverse_scale = 1;  // the wall's contact, as a contact table column
+  Real striker_coef = 0;           // eta of the striker's contact with grain 0 (a free contact)
+  Real striker_accel_scale = 0;    // dt^2 / (2 M)
+  Real striker_gravity = 0;        // g dt^2 / 2: the striker's own weight
+  double striker_mass = 0, striker_weight = 0;  // M and M g, for the energy
 };
 
 template <class Real, class MemorySpace>
@@ -40,6 +55,12 @@ struct ChainState {
   //                  coefficient = eta delta^p (static force), inverse_scale = 1 / delta
   //   free:          force  = coefficient * law.power(Delta), coefficient = eta
   ContactTable coefficient, inverse_scale;
+  // Per-grain masses (members with grain_masses): dt^2 / (2 m_i) for the kernel and m_i for the
+  // energy, (mass row, grain); empty when no member of the batch needs them.
+  ContactTable accel_scale;
+  Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> grain_mass;
+  // The striker of each member that has one, (member, value): its scaled derivatives, as r[k].
+  Grid striker;
 
   Kokkos::View<MemberConstants<Real>*, MemorySpace> constants;
   Kokkos::View<std::int64_t*, MemorySpace> step;         // steps done

@@ -24,12 +24,35 @@ KOKKOS_INLINE_FUNCTION double excess_energy(double x, double p) {
   return (math::pow(y, q) - 1.0 - q * x) / q;
 }
 
+// Energy of a lattice bond compressed by d (lattice_law.hpp's parameters k): V(r = -d).
+KOKKOS_INLINE_FUNCTION double bond_energy(BondKind kind, double d, const double* k) {
+  switch (kind) {
+    case BondKind::Fput: return d * d * (k[0] / 2 - d * (k[1] / 3 - d * k[2] / 4));
+    case BondKind::Toda: {  // (a / b) (e^z - 1 - z), z = b d, by its series where it cancels
+      const double z = k[1] * d;
+      const double excess = math::fabs(z) < 1e-2 ? z * z * (0.5 + z * (1.0 / 6 + z * (1.0 / 24 + z / 120)))
+                                                 : math::expm1(z) - z;
+      return k[0] / k[1] * excess;
+    }
+    case BondKind::Morse: {  // D (e^(alpha d) - 1)^2, D = k0 / (2 alpha)
+      const double e = math::expm1(k[1] * d);
+      return k[0] / (2 * k[1]) * e * e;
+    }
+    case BondKind::LennardJones: {  // eps (u - 1)^2, eps = k0 / 12
+      const double u1 = math::expm1(-6 * math::log1p(-d * k[2]));
+      return k[0] / 12 * u1 * u1;
+    }
+    default: return 0;
+  }
+}
+
 // Per member: energy above equilibrium, non-finite count, deepest grain with a leading peak.
 struct MemberProbe {
   double energy = 0;
   double max_overlap = 0;  // largest overlap in the window, absolute (same units as diameter)
   int non_finite = 0;
   int front = 0;           // grains whose leading peak has passed (deepest index + 1)
+  double striker_velocity = 0, striker_displacement = 0;  // members with a striker
 };
 
 // The four quantities of a probe in one team reduction (one pass over the window, one set of
@@ -84,6 +107,14 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
         const MemberConstants<Real> c = s.constants(m);
         const int window = s.window(m);
         const double p = c.p, dt = c.dt, mass = c.mass;
+        const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
+        // Energy of a contact (bond) compressed by d beyond its static state; delta is the
+        // static overlap of a precompressed contact.
+        auto contact_energy = [&](double d, double coef, double delta) {
+          if (c.bond != BondKind::None) return coef * bond_energy(c.bond, d, k);
+          if (c.precompressed) return coef * delta * excess_energy(d / delta, p);
+          return d > 0 ? coef * math::pow(d, p + 1.0) / (p + 1.0) : 0.0;
+        };
         MemberProbe result;
         Kokkos::parallel_reduce(
             Kokkos::TeamVectorRange(team, window),
@@ -97,15 +128,36 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
               if (with_energy) {
                 const double v = double(s.r[1](m, i)) / dt;
                 const double coef = s.coefficient(c.profile, i);
-                const double u = c.precompressed ? coef * delta * excess_energy(d / delta, p)
-                                 : d > 0         ? coef * math::pow(d, p + 1.0) / (p + 1.0)
-                                                 : 0.0;
-                q.energy += 0.5 * mass * v * v + u;
+                // Written out as before the lattice bonds (not through contact_energy): GCC
+                // contracts the sum into FMAs the same way, so the energies stay bitwise.
+                const double u = c.bond != BondKind::None ? coef * bond_energy(c.bond, d, k)
+                                 : c.precompressed        ? coef * delta * excess_energy(d / delta, p)
+                                 : d > 0                  ? coef * math::pow(d, p + 1.0) / (p + 1.0)
+                                                          : 0.0;
+                const double m_i = c.grain_masses ? s.grain_mass(c.mass_row, i) : mass;
+                q.energy += 0.5 * m_i * v * v + u;
               }
               if (with_front && s.peak_time(m, i) >= 0 && i + 1 > q.front) q.front = i + 1;
             },
             ProbeReducer(result));
-        Kokkos::single(Kokkos::PerTeam(team), [&]() { out(m) = result; });
+        Kokkos::single(Kokkos::PerTeam(team), [&]() {
+          // What acts on grain 0 from above, outside the grains' sum (a ring's last bond is in it).
+          const double psi0 = s.r[0](m, 0);
+          if (c.top == MemberConstants<Real>::Striker) {
+            const double psi = double(s.striker(m, 0)), v = double(s.striker(m, 1)) / dt;
+            result.striker_displacement = psi;
+            result.striker_velocity = v;
+            if (with_energy) {
+              const double o = psi - psi0;
+              result.energy += 0.5 * c.striker_mass * v * v - c.striker_weight * psi +
+                               (o > 0 ? double(c.striker_coef) * math::pow(o, p + 1.0) / (p + 1.0) : 0.0);
+            }
+          } else if (c.top == MemberConstants<Real>::Wall && with_energy) {
+            const double delta = c.precompressed ? 1.0 / double(c.top_inverse_scale) : 0.0;
+            result.energy += contact_energy(-psi0, double(c.top_coef), delta);
+          }
+          out(m) = result;
+        });
       });
 }
 

@@ -64,9 +64,10 @@ class BatchOf final : public Batch {
     method = Method::name;
     precision = std::is_same<Real, float>::value ? "float" : "double";
     for (int m : chosen) max_grains = std::max(max_grains, all[m].grains);
-    allocate(int(chosen.size()));
+    allocate(all);
     const Contacts contacts = contact_tables(all);
-    initial_state(all, contacts);
+    const std::vector<int> mass_rows = mass_tables(all);
+    initial_state(all, contacts, mass_rows);
     probe_ = decltype(probe_)("chainsim::probe", chosen.size());
     snap_v_ = decltype(snap_v_)("chainsim::snapshot::velocity", chosen.size(), max_grains);
     snap_d_ = decltype(snap_d_)("chainsim::snapshot::displacement", chosen.size(), max_grains);
@@ -80,7 +81,8 @@ class BatchOf final : public Batch {
   };
 
   // The device state, rows padded; observer arrays only for what the batch watches.
-  void allocate(int count) {
+  void allocate(const std::vector<MemberSpec>& all) {
+    const int count = int(members.size());
     // + the floor column, and rows padded to 64 bytes so every member's row starts aligned
     // (measured +25% for the vector loops against N + 1 columns).
     constexpr int per_line = int(64 / sizeof(Real));
@@ -90,6 +92,9 @@ class BatchOf final : public Batch {
     // Only the two-pass (device) step keeps a per-grain force array; the fused host step has none.
     state_.contact_force =
         typename State::Grid("chainsim::state::contact_force", count, options_.advance.fused_on(on_host) ? 0 : cols);
+    bool strikers = false;
+    for (int m : members) strikers |= all[m].striker.present;
+    state_.striker = typename State::Grid("chainsim::state::striker", strikers ? count : 0, Method::values);
     state_.constants = decltype(state_.constants)("chainsim::state::constants", count);
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
@@ -103,83 +108,207 @@ class BatchOf final : public Batch {
     Kokkos::deep_copy(state_.pulse_displacement, std::numeric_limits<float>::quiet_NaN());
   }
 
-  // One contact table per distinct chain (mass, eta, p, gravity): sweeps over v_i share one.
+  // One contact table per distinct chain: sweeps over v_i share one. A uniform power-law chain's
+  // table serves members of any length (made for the widest); one with a profile, a lattice bond
+  // or a free bottom depends on its own grains as well.
+  struct ChainKey {
+    double mass, eta, p, gravity, precompression;
+    const GrainProfile* profile;
+    Potential potential;
+    End bottom;
+    int grains;  // 0: any length
+    bool operator==(const ChainKey& o) const {
+      return mass == o.mass && eta == o.eta && p == o.p && gravity == o.gravity && precompression == o.precompression &&
+             profile == o.profile && potential == o.potential && bottom == o.bottom && grains == o.grains;
+    }
+  };
+  static bool table_of_its_own(const MemberSpec& s) {
+    return s.profile || s.lattice.potential != Potential::PowerLaw || s.bottom == End::Free;
+  }
+
   Contacts contact_tables(const std::vector<MemberSpec>& all) {
-    std::vector<std::array<double, 4>> chains;
+    std::vector<ChainKey> chains;
+    std::vector<int> made_from;  // the member each table is made from
     Contacts t;
     for (int m : members) {
       const MemberSpec& s = all[m];
-      const std::array<double, 4> key{s.mass, s.eta, s.p, s.gravity};
+      const ChainKey key{s.mass,          s.eta,       s.p,      s.gravity, s.precompression, s.profile.get(),
+                         s.lattice.potential, s.bottom, table_of_its_own(s) ? s.grains : 0};
       auto it = std::find(chains.begin(), chains.end(), key);
       t.profile_of.push_back(int(it - chains.begin()));
-      if (it == chains.end()) chains.push_back(key);
+      if (it == chains.end()) chains.push_back(key), made_from.push_back(m);
     }
     state_.coefficient = typename State::ContactTable("chainsim::contacts::coefficient", chains.size(), max_grains);
     state_.inverse_scale = typename State::ContactTable("chainsim::contacts::inverse_scale", chains.size(), max_grains);
     t.coef = Kokkos::create_mirror_view(state_.coefficient);
     t.inv = Kokkos::create_mirror_view(state_.inverse_scale);
     for (std::size_t c = 0; c < chains.size(); ++c) {
-      const auto [mass, eta, p, gravity] = chains[c];
+      MemberSpec s = all[made_from[c]];
+      if (!table_of_its_own(s)) s.grains = max_grains;
+      const std::vector<double> force = static_forces(s), overlap = static_overlaps(s);
       for (int i = 0; i < max_grains; ++i) {
-        if (gravity > 0) {
-          t.coef(c, i) = Real(mass * gravity * (i + 1));  // Eq. 4: the static force, exactly
-          t.inv(c, i) = Real(1.0 / equilibrium_overlap(mass, gravity, eta, p, i + 1));
+        const bool inside = i < s.grains;
+        if (s.lattice.potential != Potential::PowerLaw) {
+          t.coef(c, i) = Real(1);
+          t.inv(c, i) = Real(1);
+        } else if (inside && force[i] > 0) {
+          t.coef(c, i) = Real(force[i]);  // Eq. 4: the static force, exactly
+          t.inv(c, i) = Real(1.0 / overlap[i]);
         } else {
-          t.coef(c, i) = Real(eta);
+          t.coef(c, i) = Real(inside ? contact_eta(s, i) : s.eta);
           t.inv(c, i) = Real(1);
         }
       }
+      if (s.bottom == End::Free) t.coef(c, s.grains - 1) = Real(0);  // nothing below the last grain
     }
     Kokkos::deep_copy(state_.coefficient, t.coef);
     Kokkos::deep_copy(state_.inverse_scale, t.inv);
     return t;
   }
 
-  MemberConstants<Real> constants_of(const MemberSpec& s, int profile) const {
-    MemberConstants<Real> c;
+  // Per-grain masses, one row per distinct (profile, dt) among the members that need them.
+  // Returns each batch member's row (-1: uniform mass).
+  std::vector<int> mass_tables(const std::vector<MemberSpec>& all) {
+    std::vector<std::pair<int, double>> rows;  // (member the row is made from, dt)
+    std::vector<int> row_of;
+    for (int m : members) {
+      const MemberSpec& s = all[m];
+      if (!needs_grain_masses(s)) {
+        row_of.push_back(-1);
+        continue;
+      }
+      auto same = [&](const std::pair<int, double>& r) {
+        const MemberSpec& o = all[r.first];
+        return r.second == s.dt && o.profile == s.profile && o.mass == s.mass && o.grains == s.grains;
+      };
+      auto it = std::find_if(rows.begin(), rows.end(), same);
+      row_of.push_back(int(it - rows.begin()));
+      if (it == rows.end()) rows.emplace_back(m, s.dt);
+    }
+    state_.accel_scale = typename State::ContactTable("chainsim::grains::accel_scale", rows.size(), rows.empty() ? 0 : max_grains);
+    state_.grain_mass = decltype(state_.grain_mass)("chainsim::grains::mass", rows.size(), rows.empty() ? 0 : max_grains);
+    auto accel = Kokkos::create_mirror_view(state_.accel_scale);
+    auto mass = Kokkos::create_mirror_view(state_.grain_mass);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      const MemberSpec& s = all[rows[r].first];
+      for (int i = 0; i < max_grains; ++i) {
+        const double m_i = i < s.grains ? s.mass_of(i) : s.mass;
+        mass(r, i) = m_i;
+        accel(r, i) = Real(s.dt * s.dt / (2 * m_i));  // as constants_of's accel_scale
+      }
+    }
+    Kokkos::deep_copy(state_.accel_scale, accel);
+    Kokkos::deep_copy(state_.grain_mass, mass);
+    return row_of;
+  }
+
+  // The speed that scales a member's thresholds: the kick's or the striker's, else the fastest
+  // grain of its initial state.
+  static double signal_scale(const MemberSpec& s) {
+    double v = s.signal_speed();
+    if (v == 0 && s.initial)
+      for (double x : s.initial->velocity) v = std::max(v, std::abs(x));
+    return v;
+  }
+
+  MemberConstants<Real> constants_of(const MemberSpec& s, int profile, int mass_row) const {
+    using C = MemberConstants<Real>;
+    C c;
     c.grains = s.grains;
     c.profile = profile;
-    c.law = law_for_exponent(s.p);
-    c.precompressed = s.gravity > 0;
+    c.law = law_for(s);
+    c.precompressed = s.lattice.potential == Potential::PowerLaw && (s.gravity > 0 || s.precompression > 0);
     c.p = Real(s.p);
     c.accel_scale = Real(s.dt * s.dt / (2 * s.mass));
-    c.window_threshold = Real(options_.window_tolerance * s.v_i * s.dt);
-    c.peak_threshold = Real(options_.peak_threshold * s.v_i * s.dt);
+    const double scale = signal_scale(s);
+    c.window_threshold = Real(options_.window_tolerance * scale * s.dt);
+    c.peak_threshold = Real(options_.peak_threshold * scale * s.dt);
     c.dt = s.dt;
     c.mass = s.mass;
+    c.bond = bond_for(s);
+    const std::array<double, 3> k = bond_parameters(s);
+    for (int j = 0; j < 3; ++j) c.bond_k[j] = Real(k[j]);
+    c.grain_masses = mass_row >= 0;
+    c.mass_row = std::max(mass_row, 0);
+    c.periodic = s.top == End::Periodic && s.bottom == End::Periodic;
+    if (s.striker.present) {
+      c.top = C::Striker;
+      c.striker_coef = Real(striker_eta(s));
+      c.striker_accel_scale = Real(s.dt * s.dt / (2 * s.striker.mass));
+      c.striker_gravity = Real(s.gravity * s.dt * s.dt / 2);
+      c.striker_mass = s.striker.mass;
+      c.striker_weight = s.striker.mass * s.gravity;
+    } else if (s.top == End::Wall) {
+      // A wall above grain 0 acts as a grain of its radius would: the lattice bond, or the
+      // contact, holding F0 in a precompressed horizontal chain.
+      c.top = C::Wall;
+      const double eta = s.profile ? s.eta * std::sqrt(s.radius_of(0) / (s.diameter / 2)) : s.eta;
+      if (c.bond != BondKind::None) {
+        c.top_coef = Real(1);
+      } else if (s.precompression > 0) {
+        c.top_coef = Real(s.precompression);
+        c.top_inverse_scale = Real(1.0 / std::pow(s.precompression / eta, 1.0 / s.p));
+      } else {
+        c.top_coef = Real(eta);
+      }
+    }
     return c;
   }
 
-  // Every member at rest in its static equilibrium, the top grain kicked.
-  void initial_state(const std::vector<MemberSpec>& all, const Contacts& t) {
+  // Every member at rest in its static equilibrium and its top grain kicked (the exact initial
+  // derivatives of the kick), or struck, or started from its [initial] state.
+  void initial_state(const std::vector<MemberSpec>& all, const Contacts& t, const std::vector<int>& mass_rows) {
     auto constants = Kokkos::create_mirror_view(state_.constants);
     auto window = Kokkos::create_mirror_view(state_.window);
     auto peak_value = Kokkos::create_mirror_view(state_.peak_value);
     auto peak_time = Kokkos::create_mirror_view(state_.peak_time);
+    auto striker = Kokkos::create_mirror_view(state_.striker);
     Kokkos::deep_copy(peak_time, -1.0);
     Kokkos::deep_copy(peak_value, 0.0);
+    Kokkos::deep_copy(striker, Real(0));
     std::vector<decltype(Kokkos::create_mirror_view(state_.r[0]))> r(Method::values);
     for (int k = 0; k < Method::values; ++k) {
       r[k] = Kokkos::create_mirror_view(state_.r[k]);
       Kokkos::deep_copy(r[k], Real(0));
     }
     const bool peaks = options_.advance.watch != Watch::Nothing;
+    const double factorial[6] = {1, 1, 2, 6, 24, 120};
     for (int b = 0; b < int(members.size()); ++b) {
       const MemberSpec& s = all[members[b]];
       const int profile = t.profile_of[b];
-      constants(b) = constants_of(s, profile);
-      window(b) = options_.advance.active_window ? std::min(s.grains, 1 + options_.advance.window_margin) : s.grains;
-      // The kick, with the exact initial derivatives (a zero-jerk start leaves an energy
-      // offset ~ dt^2): only the kicked grain and its two neighbours below have any.
-      const auto d = initial_derivatives(s, t.coef(profile, 0), t.inv(profile, 0),
-                                         s.grains > 1 ? double(t.coef(profile, 1)) : 0.0,
-                                         s.grains > 1 ? double(t.inv(profile, 1)) : 1.0);
-      r[1](b, 0) = Real(s.v_i * s.dt);
-      double scale = s.dt;
-      const double factorial[6] = {1, 1, 2, 6, 24, 120};
-      for (int k = 3; k < Method::values; ++k) {
-        scale = std::pow(s.dt, k) / factorial[k];
-        for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
+      constants(b) = constants_of(s, profile, mass_rows[b]);
+      const int margin = options_.advance.window_margin;
+      window(b) = options_.advance.active_window ? std::min(s.grains, 1 + margin) : s.grains;
+      if (constants(b).periodic) window(b) = s.grains;  // a ring has no undisturbed end
+      if (s.initial || s.lattice.potential != Potential::PowerLaw) {
+        // Smooth two-sided forces or a given state: derivatives from the forces themselves.
+        const auto d = numeric_derivatives(s, constants(b), t, profile);
+        int stirred = 0;
+        for (int g = 0; g < s.grains; ++g) {
+          double scale = 1;
+          for (int k = 0; k < Method::values && k < 5; ++k) {
+            r[k](b, g) = Real(d[k][g] * scale);
+            scale *= s.dt / (k + 1);
+            if (d[k][g] != 0) stirred = g + 1;
+          }
+        }
+        if (options_.advance.active_window) window(b) = std::max(window(b), std::min(s.grains, stirred + margin));
+      } else if (s.striker.present) {
+        // Just touching grain 0, which is at rest: no contact force yet, only the striker's weight.
+        striker(b, 0) = Real(0);
+        striker(b, 1) = Real(s.striker.velocity * s.dt);
+        striker(b, 2) = constants(b).striker_gravity;
+      } else {
+        // The kick, with the exact initial derivatives (a zero-jerk start leaves an energy
+        // offset ~ dt^2): only the kicked grain and its two neighbours below have any.
+        const auto d = initial_derivatives(s, t.coef(profile, 0), t.inv(profile, 0),
+                                           s.grains > 1 ? double(t.coef(profile, 1)) : 0.0,
+                                           s.grains > 1 ? double(t.inv(profile, 1)) : 1.0);
+        r[1](b, 0) = Real(s.v_i * s.dt);
+        for (int k = 3; k < Method::values; ++k) {
+          const double scale = std::pow(s.dt, k) / factorial[k];
+          for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
+        }
       }
       if (peaks && s.v_i > 0) {
         peak_value(b, 0) = s.v_i;  // the kicked grain's leading peak is the kick itself
@@ -191,6 +320,67 @@ class BatchOf final : public Batch {
     Kokkos::deep_copy(state_.window, window);
     Kokkos::deep_copy(state_.peak_value, peak_value);
     Kokkos::deep_copy(state_.peak_time, peak_time);
+    Kokkos::deep_copy(state_.striker, striker);
+  }
+
+  // Accelerations of every grain at displacements psi, in double on the host, from the kernel's
+  // own laws and this batch's tables (the ring's bond, a wall and a free bottom included).
+  std::vector<double> host_accelerations(const MemberSpec& s, const MemberConstants<Real>& c, const Contacts& t,
+                                         int profile, const std::vector<double>& psi) const {
+    const int n = s.grains;
+    std::vector<double> f(n + 1, 0.0);  // f[i + 1]: contact i; f[0]: from above grain 0
+    const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
+    auto contact = [&](double delta, double coef, double inv) {
+      double out = 0;
+      if (c.bond != BondKind::None) {
+        dispatch_bond(c.bond, [&](auto bond) { out = coef * decltype(bond)::force(delta, k); });
+      } else {
+        dispatch_law(c.law, [&](auto law) {
+          using Law = decltype(law);
+          out = c.precompressed ? coef * Law::excess(delta * inv, s.p) : coef * Law::power(delta, s.p);
+        });
+      }
+      return out;
+    };
+    for (int i = 0; i < n; ++i) {
+      const double below = i + 1 < n ? psi[i + 1] : c.periodic ? psi[0] : 0.0;
+      f[i + 1] = contact(psi[i] - below, double(t.coef(profile, i)), double(t.inv(profile, i)));
+    }
+    if (c.periodic) f[0] = f[n];
+    else if (c.top == MemberConstants<Real>::Wall) f[0] = contact(-psi[0], double(c.top_coef), double(c.top_inverse_scale));
+    std::vector<double> a(n);
+    for (int i = 0; i < n; ++i) a[i] = (f[i] - f[i + 1]) / s.mass_of(i);
+    return a;
+  }
+
+  // psi and its first four time derivatives at t = 0 for a member started from a state: the
+  // acceleration from the forces, jerk and snap by central differences of it along the Taylor
+  // path psi + v h + a h^2 / 2 (+ j h^3 / 6), h = dt: errors O(dt^2) in terms of order dt^3
+  // and dt^4, below the integrators' own. Needs smooth forces (lattice bonds, contacts that
+  // stay closed); a one-sided contact opening at t = 0 is not (strikers take the exact zeros).
+  std::array<std::vector<double>, 5> numeric_derivatives(const MemberSpec& s, const MemberConstants<Real>& c,
+                                                         const Contacts& t, int profile) const {
+    const int n = s.grains;
+    std::array<std::vector<double>, 5> d;
+    for (auto& x : d) x.assign(n, 0.0);
+    if (s.initial) {
+      d[0] = s.initial->displacement;
+      d[1] = s.initial->velocity;
+    }
+    d[1][0] += s.v_i;
+    const double h = s.dt;
+    auto along = [&](double sign, bool with_jerk) {
+      std::vector<double> x(n);
+      for (int i = 0; i < n; ++i)
+        x[i] = d[0][i] + sign * d[1][i] * h + d[2][i] * h * h / 2 + (with_jerk ? sign * d[3][i] * h * h * h / 6 : 0.0);
+      return host_accelerations(s, c, t, profile, x);
+    };
+    d[2] = host_accelerations(s, c, t, profile, d[0]);
+    const std::vector<double> ahead = along(1, false), behind = along(-1, false);
+    for (int i = 0; i < n; ++i) d[3][i] = (ahead[i] - behind[i]) / (2 * h);
+    const std::vector<double> ahead3 = along(1, true), behind3 = along(-1, true);
+    for (int i = 0; i < n; ++i) d[4][i] = (ahead3[i] - 2 * d[2][i] + behind3[i]) / (h * h);
+    return d;
   }
 
  public:
@@ -199,7 +389,7 @@ class BatchOf final : public Batch {
   static std::array<std::array<double, 3>, 3> initial_derivatives(const MemberSpec& s, double coef0,
                                                                   double inv0, double coef1, double inv1) {
     auto contact_derivative = [&](int k, double coef, double inv) {
-      if (s.gravity > 0) {  // f_eq ((1 + x)^p - 1), x = Delta / delta
+      if (s.gravity > 0 || s.precompression > 0) {  // f_eq ((1 + x)^p - 1), x = Delta / delta
         double falling = 1;
         for (int j = 0; j < k; ++j) falling *= s.p - j;
         return coef * falling * std::pow(inv, k);
@@ -213,14 +403,16 @@ class BatchOf final : public Batch {
       }
       return 0.0;  // singular (p < k): the start cannot be exact; the corrector absorbs it
     };
-    const double v = s.v_i, m = s.mass;
+    // Per-grain masses where the member has a profile (mass_of is s.mass otherwise).
+    const double v = s.v_i, m0 = s.mass_of(0), m1 = s.grains > 1 ? s.mass_of(1) : s.mass,
+                 m2 = s.grains > 2 ? s.mass_of(2) : s.mass;
     const double f1 = contact_derivative(1, coef0, inv0), f2 = contact_derivative(2, coef0, inv0),
                  f3 = contact_derivative(3, coef0, inv0), g1 = contact_derivative(1, coef1, inv1);
-    const double j0 = -f1 * v / m, j1 = f1 * v / m;
+    const double j0 = -f1 * v / m0, j1 = f1 * v / m1;
     const double third0 = f3 * v * v * v + f1 * (j0 - j1), third1 = g1 * j1;
     return {{{j0, j1, 0.0},
-             {-f2 * v * v / m, f2 * v * v / m, 0.0},
-             {-third0 / m, (third0 - third1) / m, third1 / m}}};
+             {-f2 * v * v / m0, f2 * v * v / m1, 0.0},
+             {-third0 / m0, (third0 - third1) / m1, third1 / m2}}};
   }
 
   void advance(const std::vector<std::int64_t>& targets) override {
@@ -308,6 +500,7 @@ class BatchOf final : public Batch {
     f("peak_time", state_.peak_time);
     f("max_compression", state_.max_compression);
     f("pulse_displacement", state_.pulse_displacement);
+    if (state_.striker.extent(0) > 0) f("striker", state_.striker);  // older checkpoints have none
   }
 
   ExecSpace space_;

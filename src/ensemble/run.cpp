@@ -26,7 +26,7 @@ MemberTable member_table(const Scene& scene) {
     t.grains.push_back(m.grains);
     t.method.push_back(m.method);
     t.precision.push_back(m.precision == Precision::Float ? "float" : "double");
-    t.law.push_back(law_name(law_for_exponent(m.p)));
+    t.law.push_back(law_name(m));
   }
   return t;
 }

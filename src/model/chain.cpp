@@ -12,7 +12,9 @@ double contact_eta(const MemberSpec& m, int contact) {
   if (!m.profile) return m.eta;
   const double r_ref = m.diameter / 2;
   const double above = m.radius_of(contact);
-  const double below = contact + 1 < m.grains ? m.radius_of(contact + 1) : above;
+  const double below = contact + 1 < m.grains       ? m.radius_of(contact + 1)
+                       : m.bottom == End::Periodic ? m.radius_of(0)  // a ring closes on grain 0
+                                                   : above;
   const double ratio = reduced_radius(above, below) / reduced_radius(r_ref, r_ref);
   return ratio == 1 ? m.eta : m.eta * std::sqrt(ratio);
 }

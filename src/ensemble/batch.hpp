@@ -46,6 +46,7 @@ class Batch {
 
 struct BatchOptions {
   AdvanceOptions advance;
+  bool grain_masses_always = false;  // every member on the per-grain-mass kernels (for checks)
   double window_tolerance = 1e-20;
   double peak_threshold = 1e-3;
 };
@@ -173,7 +174,7 @@ class BatchOf final : public Batch {
     std::vector<int> row_of;
     for (int m : members) {
       const MemberSpec& s = all[m];
-      if (!needs_grain_masses(s)) {
+      if (!needs_grain_masses(s) && !options_.grain_masses_always) {
         row_of.push_back(-1);
         continue;
       }
@@ -217,6 +218,7 @@ class BatchOf final : public Batch {
     c.grains = s.grains;
     c.profile = profile;
     c.law = law_for(s);
+    if (mass_row >= 0 && c.law != ForceLaw::Hertz) c.law = ForceLaw::General;  // (grain_masses_always)
     c.precompressed = s.lattice.potential == Potential::PowerLaw && (s.gravity > 0 || s.precompression > 0);
     c.p = Real(s.p);
     c.accel_scale = Real(s.dt * s.dt / (2 * s.mass));
@@ -568,6 +570,7 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
                       : scene.run.team_scratch == "off" ? AdvanceOptions::Scratch::Off
                                                         : AdvanceOptions::Scratch::Auto;
   o.window_tolerance = scene.run.window_tolerance;
+  o.grain_masses_always = scene.run.grain_masses_always;
   o.peak_threshold = scene.observe.peak_threshold;
   std::vector<std::unique_ptr<Batch>> batches;
   for (Precision precision : {Precision::Double, Precision::Float}) {

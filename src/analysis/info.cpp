@@ -171,6 +171,12 @@ const Summary kSummaries[] = {
        for (std::size_t s = 0; s < t.cols; ++s) worst = std::fmax(worst, std::fabs(t(i, s)));
        return std::isnan(worst) ? std::string("-") : fmt::format("{:.2e}", worst);
      }},
+    {"/striker/velocity", "striker v_end/v",  // the restitution, sign kept (< 0: it bounced back)
+     [](const RunResults& r, const Table& t, std::size_t i) {
+       for (std::size_t s = t.cols; s-- > 0;)
+         if (!std::isnan(t(i, s)) && i < r.striker_speed.size()) return fmt::format("{:+.4f}", t(i, s) / r.striker_speed[i]);
+       return std::string("-");
+     }},
     {"/front/grain", "front",
      [](const RunResults&, const Table& t, std::size_t i) {
        for (std::size_t s = t.cols; s-- > 0;)  // the last sample with a value
@@ -205,6 +211,7 @@ void print_members(const RunResults& r, std::ostream& os) {
       const Table& t = *std::get<Table*>(d.of(r));
       if (t.rows == m) cols.push_back(column(s.header, true, [&](std::size_t i) { return s.cell(r, t, i); }));
     }
+  if (r.has_model) cols.push_back(column("model", false, [&](std::size_t i) { return at(r.model_summary, i); }));
   cols.push_back(column("status", false, [&](std::size_t i) {
     std::string s = i < r.status_code.size() ? status_text(r.status_code[i]) : "?";
     const std::string msg = newlines_as_spaces(at(r.status_message, i));

@@ -73,6 +73,21 @@ struct RunResults {
   Table snapshot_time;                   // M x K, the actual times (a whole number of steps)
   std::vector<double> snapshot_velocity, snapshot_displacement;  // M*K*N_max, row-major
 
+  // /grains: each member's per-grain mass and radius (M x N_max), when a member has a profile
+  // (members without one get their uniform values).
+  bool has_grains = false;
+  Table grain_mass, grain_radius;
+
+  // /striker: mass and initial speed (M), sampled velocity and displacement (M x S), when a
+  // member has a striker (NaN for those without). Restitution = -velocity / speed once apart.
+  bool has_striker = false;
+  std::vector<double> striker_mass, striker_speed;
+  Table striker_time, striker_velocity, striker_displacement;
+
+  // /model/summary: what each member is beyond the paper's chain, one line (when any member is).
+  bool has_model = false;
+  std::vector<std::string> model_summary;
+
   // /status, per member.
   std::vector<int> status_code;
   std::vector<std::int64_t> status_step;

@@ -8,6 +8,7 @@
 
 #include "chainsim_config.hpp"
 #include "ensemble/batch.hpp"
+#include "model/chain.hpp"
 #include "common/revision.hpp"
 
 namespace chainsim {
@@ -110,6 +111,29 @@ RunResults empty_results(const Scene& scene, std::size_t samples) {
   if (obs.energy) res.energy_time = res.energy_total = res.energy_drift = Table(M, samples, NAN);
   res.has_front = obs.front;
   if (obs.front) res.front_time = res.front_grain = res.window_grains = Table(M, samples, NAN);
+  for (std::size_t m = 0; m < M; ++m) {
+    const MemberSpec& spec = scene.members[m];
+    res.has_grains |= bool(spec.profile);
+    res.has_striker |= spec.striker.present;
+    res.has_model |= !model_summary(spec).empty();
+  }
+  if (res.has_grains) {
+    res.grain_mass = res.grain_radius = Table(M, n_max, NAN);
+    for (std::size_t m = 0; m < M; ++m)
+      for (int i = 0; i < scene.members[m].grains; ++i) {
+        res.grain_mass(m, i) = scene.members[m].mass_of(i);
+        res.grain_radius(m, i) = scene.members[m].radius_of(i);
+      }
+  }
+  if (res.has_striker) {
+    res.striker_time = res.striker_velocity = res.striker_displacement = Table(M, samples, NAN);
+    for (const MemberSpec& spec : scene.members) {
+      res.striker_mass.push_back(spec.striker.present ? spec.striker.mass : NAN);
+      res.striker_speed.push_back(spec.striker.present ? spec.striker.velocity : NAN);
+    }
+  }
+  if (res.has_model)
+    for (const MemberSpec& spec : scene.members) res.model_summary.push_back(model_summary(spec));
   res.snapshot_request = obs.snapshots;
   res.snapshot_time = Table(M, K, NAN);
   res.snapshot_velocity.assign(M * K * n_max, NAN);
@@ -258,6 +282,11 @@ void EnsembleRun::observe(std::size_t sample) {
         res_.energy_time(m, sample) = t;
         res_.energy_total(m, sample) = pr.energy;
         res_.energy_drift(m, sample) = drift;
+      }
+      if (spec.striker.present) {
+        res_.striker_time(m, sample) = t;
+        res_.striker_velocity(m, sample) = pr.striker_velocity;
+        res_.striker_displacement(m, sample) = pr.striker_displacement;
       }
       if (obs.front) {
         res_.front_time(m, sample) = t;

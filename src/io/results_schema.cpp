@@ -22,6 +22,12 @@ constexpr Presence kFront{"observe.front", [](const RunResults& r) { return r.ha
 // Present with a snapshot time; reading /snapshots/requested is what marks it.
 constexpr Presence kSnapshots{"observe.snapshots", [](const RunResults& r) { return !r.snapshot_request.empty(); },
                               [](RunResults&) {}, true};
+constexpr Presence kGrains{"chain.grains (a grain profile)", [](const RunResults& r) { return r.has_grains; },
+                           [](RunResults& r) { r.has_grains = true; }, false};
+constexpr Presence kStriker{"[striker]", [](const RunResults& r) { return r.has_striker; },
+                            [](RunResults& r) { r.has_striker = true; }, true};
+constexpr Presence kModel{"a chain model beyond the paper's", [](const RunResults& r) { return r.has_model; },
+                          [](RunResults& r) { r.has_model = true; }, false};
 constexpr Presence kCheckpoint{"an unfinished run (periodic checkpoint, interrupt)",
                                [](const RunResults& r) { return r.checkpoint.present; },
                                [](RunResults& r) { r.checkpoint.present = true; }, false};
@@ -62,6 +68,14 @@ const std::vector<Dataset> kDatasets = {
   {"/snapshots/time",                S::MxK,    E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_time)},
   {"/snapshots/velocity",            S::MxKxN,  E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_velocity)},
   {"/snapshots/displacement",        S::MxKxN,  E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_displacement)},
+  {"/grains/mass",                   S::MxN,    E::F64,    &kGrains,     P::Rows,      CHAINSIM_FIELD(grain_mass)},
+  {"/grains/radius",                 S::MxN,    E::F64,    &kGrains,     P::Rows,      CHAINSIM_FIELD(grain_radius)},
+  {"/striker/mass",                  S::M,      E::F64,    &kStriker,    P::Rows,      CHAINSIM_FIELD(striker_mass)},
+  {"/striker/speed",                 S::M,      E::F64,    &kStriker,    P::Rows,      CHAINSIM_FIELD(striker_speed)},
+  {"/striker/time",                  S::MxS,    E::F64,    &kStriker,    P::Rows,      CHAINSIM_FIELD(striker_time)},
+  {"/striker/velocity",              S::MxS,    E::F64,    &kStriker,    P::Rows,      CHAINSIM_FIELD(striker_velocity)},
+  {"/striker/displacement",          S::MxS,    E::F64,    &kStriker,    P::Rows,      CHAINSIM_FIELD(striker_displacement)},
+  {"/model/summary",                 S::M,      E::String, &kModel,      P::Rows,      CHAINSIM_FIELD(model_summary)},
   {"/status/code",                   S::M,      E::I32,    &kAlways,     P::Rows,      CHAINSIM_FIELD(status_code)},
   {"/status/step",                   S::M,      E::I64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(status_step)},
   {"/status/time",                   S::M,      E::F64,    &kAlways,     P::Rows,      CHAINSIM_FIELD(status_time)},

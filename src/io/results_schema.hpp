@@ -20,6 +20,10 @@
 //   /snapshots/requested                            double [K]        only if K > 0
 //   /snapshots/time                                 double [M][K]
 //   /snapshots/{velocity,displacement}              double [M][K][N]
+//   /grains/{mass,radius}                           double [M][N]     only if has_grains
+//   /striker/{mass,speed}                           double [M]        only if has_striker
+//   /striker/{time,velocity,displacement}           double [M][S]
+//   /model/summary                                  variable-length UTF-8 strings [M], only if has_model
 //   /status/code                                    int32  [M]        (Status)
 //   /status/step                                    int64  [M]
 //   /status/time                                    double [M]

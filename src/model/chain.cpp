@@ -1,5 +1,7 @@
 #include "model/chain.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 
 namespace chainsim {
@@ -53,6 +55,31 @@ bool needs_grain_masses(const MemberSpec& m) {
   for (double x : m.profile->mass)
     if (x != m.profile->mass[0]) return true;
   return m.profile->mass[0] != m.mass;
+}
+
+std::string model_summary(const MemberSpec& m) {
+  std::vector<std::string> parts;
+  const LatticeSpec& l = m.lattice;
+  switch (l.potential) {
+    case Potential::Fput: parts.push_back(fmt::format("fput k1 = {} k2 = {} k3 = {}", l.k1, l.k2, l.k3)); break;
+    case Potential::Toda: parts.push_back(fmt::format("toda a = {} b = {}", l.a, l.b)); break;
+    case Potential::Morse: parts.push_back(fmt::format("morse depth = {} alpha = {}", l.depth, l.alpha)); break;
+    case Potential::LennardJones:
+      parts.push_back(fmt::format("lennard_jones epsilon = {} spacing = {}", l.epsilon, l.spacing));
+      break;
+    default: break;
+  }
+  if (m.profile) parts.push_back("grains: " + m.profile->summary);
+  const char* end_names[] = {"free", "wall", "periodic"};
+  if (m.top != End::Free || m.bottom != End::Wall)
+    parts.push_back(fmt::format("top {}, bottom {}", end_names[int(m.top)], end_names[int(m.bottom)]));
+  if (m.precompression > 0) parts.push_back(fmt::format("precompression F0 = {}", m.precompression));
+  if (m.striker.present)
+    parts.push_back(fmt::format("striker M = {} v = {} R = {}", m.striker.mass, m.striker.velocity, m.striker.radius));
+  if (m.initial) parts.push_back("initial: " + m.initial->summary);
+  std::string out;
+  for (const std::string& p : parts) out += (out.empty() ? "" : "; ") + p;
+  return out;
 }
 
 }  // namespace chainsim

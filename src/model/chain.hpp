@@ -3,6 +3,7 @@
 // bottom grain and whatever bounds it (the floor, a wall, grain 0 of a ring, or nothing).
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "model/scene.hpp"
@@ -30,5 +31,9 @@ std::vector<double> static_overlaps(const MemberSpec& m);
 // True when the member needs per-grain masses in the kernel (a profile of unequal masses, or a
 // lattice chain); a profile of equal masses runs as the uniform chain does.
 bool needs_grain_masses(const MemberSpec& m);
+
+// What a member is beyond the paper's chain, one line ("" for the paper's chain itself): the
+// potential and its parameters, the grain profile, the ends, precompression, striker, initial state.
+std::string model_summary(const MemberSpec& m);
 
 }  // namespace chainsim

@@ -37,7 +37,8 @@ struct TempDir : chainsim::test::TempDir {
 RunResults full_results() {
   const std::size_t m = 3, n = 4, s = 5, k = 2;
   RunResults r;
-  r.has_peaks = r.has_pulse = r.has_energy = r.has_front = true;
+  for (const schema::Presence* p : schema::presences())  // every optional group, a new one too
+    if (p->mark) p->mark(r);
   r.snapshot_request = {0.5, 1.5};
   r.checkpoint.present = true;
   r.checkpoint.blobs = {std::vector<unsigned char>(17, 5), std::vector<unsigned char>(3, 9)};
@@ -194,7 +195,8 @@ TEST_CASE("every schema entry round-trips through a file, and the file holds not
         },
         a.of(written), a.of(read)));
   }
-  CHECK((read.has_peaks && read.has_pulse && read.has_energy && read.has_front));
+  for (const schema::Presence* p : schema::presences())
+    if (p->present) CHECK(p->present(read));
   CHECK(read.checkpoint.present);
   CHECK_FALSE(read.checkpoint.unchecked);
   CHECK(datasets_in(path) == expected);

@@ -518,8 +518,47 @@ Row measure_plain_case(const PlainCase& pc, int members, int grains, double p, i
 
 Watch watch_of(const std::string& w) { return w == "nothing" ? Watch::Nothing : w == "pulse" ? Watch::Pulse : Watch::Peaks; }
 
+// A member of a chain model beside the paper's (BenchSettings::models): the same chain, kick
+// sweep and dt, changed only where the model is.
+void apply_model(const std::string& model, MemberSpec& spec) {
+  if (model == "masses") {  // a gentle taper: every grain's mass differs (the per-grain-mass kernel)
+    auto profile = std::make_shared<GrainProfile>();
+    for (int i = 0; i < spec.grains; ++i) {
+      profile->radius.push_back(spec.diameter / 2 * std::pow(0.9999, i));
+      profile->mass.push_back(spec.mass * std::pow(0.9999, 3 * i));
+    }
+    profile->summary = "radius taper q = 0.9999, mass ~ radius^3";
+    spec.profile = profile;
+  } else if (model == "striker") {
+    spec.striker = {true, spec.mass, spec.v_i, spec.diameter / 2};
+    spec.v_i = 0;
+  } else if (model == "wall") {  // horizontal and precompressed between walls (F0 = m g N / 2)
+    spec.gravity = 0, spec.precompression = spec.mass * spec.grains / 2, spec.top = End::Wall;
+  } else if (model != "paper") {  // lattice bonds, stiffness at rest as the paper chain's bottom contact
+    spec.gravity = 0;
+    const double k = 1.5 * spec.eta * std::pow(spec.mass * spec.grains / spec.eta, 0.5 / 1.5);
+    spec.lattice.potential = model == "toda"            ? Potential::Toda
+                             : model == "morse"         ? Potential::Morse
+                             : model == "lennard_jones" ? Potential::LennardJones
+                                                        : Potential::Fput;
+    spec.lattice.k1 = k, spec.lattice.k3 = k;                  // fput (and ring): k1 = k3 = k
+    spec.lattice.a = k, spec.lattice.b = 1;                    // toda: a b = k
+    spec.lattice.depth = k / 2, spec.lattice.alpha = 1;        // morse: 2 D alpha^2 = k
+    spec.lattice.epsilon = k / 72, spec.lattice.spacing = 1;   // lj: 72 eps / s^2 = k
+    if (model == "ring") spec.top = spec.bottom = End::Periodic;
+  }
+}
+
+// The kernel path a model's rows take, for the law column.
+std::string model_law(const std::string& model, const MemberSpec& spec) {
+  if (model == "paper") return law_name(spec);
+  if (model == "masses" || model == "striker" || model == "wall") return std::string(law_name(spec)) + "+" + model;
+  return model == "ring" ? std::string(law_name(spec)) + "+ring" : law_name(spec);
+}
+
 template <class Exec, class Real, class Method>
-Row measure_kernel(int members, int grains, double p, const std::string& watch, int threads, const BenchSettings& s) {
+Row measure_kernel(int members, int grains, double p, const std::string& watch, int threads, const BenchSettings& s,
+                   const std::string& model = "paper") {
   std::vector<MemberSpec> specs(members);
   for (int m = 0; m < members; ++m) {
     MemberSpec& spec = specs[m];
@@ -530,6 +569,7 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
     spec.method = Method::name;
     spec.precision = std::is_same<Real, float>::value ? Precision::Float : Precision::Double;
     spec.dt = 5e-4;
+    apply_model(model, spec);
   }
   std::vector<int> chosen(members);
   std::iota(chosen.begin(), chosen.end(), 0);
@@ -550,7 +590,7 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
               : std::is_same<Exec, Kokkos::Serial>::value                                              ? "serial"
                                                                                                       : "openmp";
   r.threads = threads, r.variant = Method::name, r.real = std::is_same<Real, float>::value ? "float" : "double";
-  r.law = law_name(law_for_exponent(p));
+  r.law = model_law(model, specs[0]);
   r.p = p, r.members = members, r.grains = grains, r.watch = watch;
   r.bytes_per_grain = double(batch->bytes_per_grain());
   time_repetitions(run, double(members) * grains, s, r);
@@ -562,8 +602,11 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
 
 template <class Exec>
 Row measure_kernel_case(const std::string& method, const std::string& real, int members, int grains, double p,
-                        const std::string& watch, int threads, const BenchSettings& s) {
-  auto with = [&](auto r, auto m) { return measure_kernel<Exec, decltype(r), decltype(m)>(members, grains, p, watch, threads, s); };
+                        const std::string& watch, int threads, const BenchSettings& s,
+                        const std::string& model = "paper") {
+  auto with = [&](auto r, auto m) {
+    return measure_kernel<Exec, decltype(r), decltype(m)>(members, grains, p, watch, threads, s, model);
+  };
   const bool dbl = real == "double";
   if (method == "gear4") return dbl ? with(double{}, method::Gear4{}) : with(float{}, method::Gear4{});
   if (method == "gear6") return dbl ? with(double{}, method::Gear6{}) : with(float{}, method::Gear6{});
@@ -648,18 +691,19 @@ void run_plain_cases(const BenchSettings& s, const Axes& a, int threads, Emitter
 }
 
 Row measure_kernel_on(const std::string& backend, const std::string& method, const std::string& real, int members,
-                      int grains, double p, const std::string& watch, int threads, const BenchSettings& s) {
+                      int grains, double p, const std::string& watch, int threads, const BenchSettings& s,
+                      const std::string& model = "paper") {
   if (backend == "device")
-    return measure_kernel_case<Kokkos::DefaultExecutionSpace>(method, real, members, grains, p, watch, threads, s);
+    return measure_kernel_case<Kokkos::DefaultExecutionSpace>(method, real, members, grains, p, watch, threads, s, model);
   if (backend == "serial") {
 #ifdef KOKKOS_ENABLE_SERIAL
-    return measure_kernel_case<Kokkos::Serial>(method, real, members, grains, p, watch, threads, s);
+    return measure_kernel_case<Kokkos::Serial>(method, real, members, grains, p, watch, threads, s, model);
 #else
     throw std::runtime_error("bench: this Kokkos has no Serial backend");
 #endif
   }
 #ifdef KOKKOS_ENABLE_OPENMP
-  return measure_kernel_case<Kokkos::OpenMP>(method, real, members, grains, p, watch, threads, s);
+  return measure_kernel_case<Kokkos::OpenMP>(method, real, members, grains, p, watch, threads, s, model);
 #else
   throw std::runtime_error("bench: this Kokkos has no OpenMP backend");
 #endif
@@ -681,6 +725,11 @@ void run_kernel_cases(const BenchSettings& s, const Axes& a, const std::string& 
           for (int members : a.members)
             for (const std::string& watch : watches_for(method, p, members))
               emit(measure_kernel_on(backend, method, real, members, grains, p, watch, threads, s));
+  // Each chain model beside the paper's rows: gear4, Hertz, the largest M.
+  for (const std::string& model : s.models)
+    for (int grains : a.grains)
+      for (const std::string& real : a.precisions)
+        emit(measure_kernel_on(backend, "gear4", real, a.members.back(), grains, 1.5, s.watch, threads, s, model));
 }
 
 // The paper's fig-2 scene through run_scene, active window on and off.
@@ -750,6 +799,7 @@ std::vector<Row> run_group(const BenchSettings& s, const std::string& backend, i
     return out;
   };
   if (!s.methods.empty()) args.push_back("--methods=" + join(s.methods));
+  if (!s.models.empty()) args.push_back("--models=" + join(s.models));
   if (!s.precisions.empty()) args.push_back("--precisions=" + join(s.precisions));
   if (!s.baseline) args.push_back("--no-baseline");
   args.push_back("--baselines=" + s.baselines);

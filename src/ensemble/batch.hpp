@@ -312,6 +312,8 @@ class BatchOf final : public Batch {
           for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
         }
       }
+      if (constants(b).periodic)  // the ghost column mirrors grain 0 from the start (the probe reads it)
+        for (int k = 0; k < Method::values; ++k) r[k](b, s.grains) = r[k](b, 0);
       if (peaks && s.v_i > 0) {
         peak_value(b, 0) = s.v_i;  // the kicked grain's leading peak is the kick itself
         peak_time(b, 0) = 0.0;

@@ -337,9 +337,9 @@ class BatchOf final : public Batch {
     auto contact = [&](double delta, double coef, double inv) {
       double out = 0;
       if (c.bond != BondKind::None) {
-        dispatch_bond(c.bond, [&](auto bond) { out = coef * decltype(bond)::force(delta, k); });
+        with_bond(c.bond, [&](auto bond) { out = coef * decltype(bond)::force(delta, k); });
       } else {
-        dispatch_law(c.law, [&](auto law) {
+        with_law(c.law, [&](auto law) {
           using Law = decltype(law);
           out = c.precompressed ? coef * Law::excess(delta * inv, s.p) : coef * Law::power(delta, s.p);
         });

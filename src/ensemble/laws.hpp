@@ -49,6 +49,28 @@ inline std::array<double, 3> bond_parameters(const MemberSpec& m) {
   }
 }
 
+// Host code's dispatch on the tags (the initial state's forces): kernels' dispatch_law and
+// dispatch_bond are device functions, and nvcc refuses a host lambda passed to one.
+template <class F>
+void with_law(ForceLaw tag, F&& f) {
+  switch (tag) {
+    case ForceLaw::Linear: f(law::Linear{}); break;
+    case ForceLaw::Hertz: f(law::Hertz{}); break;
+    case ForceLaw::Quadratic: f(law::Quadratic{}); break;
+    case ForceLaw::FiveHalves: f(law::FiveHalves{}); break;
+    default: f(law::General{}); break;
+  }
+}
+template <class F>
+void with_bond(BondKind tag, F&& f) {
+  switch (tag) {
+    case BondKind::Toda: f(bond::Toda{}); break;
+    case BondKind::Morse: f(bond::Morse{}); break;
+    case BondKind::LennardJones: f(bond::LennardJones{}); break;
+    default: f(bond::Fput{}); break;
+  }
+}
+
 // The law's name in output files (/members/law) and benchmark tables: the kernel path taken.
 inline const char* law_name(ForceLaw law) {
   switch (law) {

@@ -73,6 +73,7 @@ include(cmake/flags.cmake)
 add_library(chainsim_core STATIC
   src/model/scene.cpp
   src/model/chain.cpp
+  src/model/profile.cpp
   src/ensemble/run.cpp
   src/ensemble/footprint.cpp
   src/ensemble/batches_double.cpp

@@ -53,4 +53,36 @@ bool needs_grain_masses(const MemberSpec& m) {
   return m.profile->mass[0] != m.mass;
 }
 
+double bond_energy(const LatticeSpec& l, double r) {
+  switch (l.potential) {
+    case Potential::Fput: return r * r * (l.k1 / 2 + r * (l.k2 / 3 + r * l.k3 / 4));
+    case Potential::Toda: return l.a / l.b * (std::expm1(-l.b * r) + l.b * r);
+    case Potential::Morse: {
+      const double e = -std::expm1(-l.alpha * r);  // 1 - exp(-alpha r)
+      return l.depth * e * e;
+    }
+    case Potential::LennardJones: {
+      const double x6 = std::pow(l.spacing / (l.spacing + r), 6);
+      return l.epsilon * (x6 * x6 - 2 * x6 + 1);
+    }
+    default: return 0;
+  }
+}
+
+double bond_stiffness(const LatticeSpec& l, double r) {
+  switch (l.potential) {
+    case Potential::Fput: return l.k1 + r * (2 * l.k2 + 3 * l.k3 * r);
+    case Potential::Toda: return l.a * l.b * std::exp(-l.b * r);
+    case Potential::Morse: {
+      const double e = std::exp(-l.alpha * r);
+      return 2 * l.depth * l.alpha * l.alpha * e * (2 * e - 1);
+    }
+    case Potential::LennardJones: {
+      const double d = l.spacing + r, x6 = std::pow(l.spacing / d, 6);
+      return l.epsilon * (156 * x6 * x6 - 84 * x6) / (d * d);
+    }
+    default: return 0;
+  }
+}
+
 }  // namespace chainsim

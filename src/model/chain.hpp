@@ -32,3 +32,12 @@ std::vector<double> static_overlaps(const MemberSpec& m);
 bool needs_grain_masses(const MemberSpec& m);
 
 }  // namespace chainsim
+
+namespace chainsim {
+
+// A lattice bond (LatticeSpec, potential != power_law) at elongation r: its energy V(r) and its
+// stiffness V''(r), for the time step (V''(0) is the linear chain's k) and for the scene's checks.
+double bond_energy(const LatticeSpec& lattice, double r);
+double bond_stiffness(const LatticeSpec& lattice, double r);
+
+}  // namespace chainsim

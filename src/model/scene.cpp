@@ -16,6 +16,7 @@
 #include <set>
 #include <sstream>
 #include <string_view>
+#include <tuple>
 
 // toml++ header-only: nothing new to load at run time (the MPI and GPU bundles stay as they are),
 // and the fuzzer's sanitizers see the parser's code too. It bounds nesting (256 values deep) and
@@ -36,6 +37,9 @@
 #undef TOML_UNREACHABLE
 #define TOML_UNREACHABLE ::std::abort()
 #include <toml++/toml.h>
+
+#include "model/chain.hpp"
+#include "model/profile.hpp"
 
 namespace chainsim {
 namespace {
@@ -307,10 +311,24 @@ class Reader {
 // The keys each section admits; anything else is an error naming the key.
 const std::map<std::string, std::set<std::string>>& known_keys() {
   static const std::map<std::string, std::set<std::string>> keys = {
-      {"", {"chain", "kick", "integrator", "run", "observe", "output"}},
-      {"chain", {"grains", "diameter", "mass", "b", "eta", "p", "gravity", "material"}},
+      {"", {"chain", "kick", "striker", "initial", "integrator", "run", "observe", "output"}},
+      {"chain", {"grains", "diameter", "mass", "b", "eta", "p", "gravity", "material", "potential", "top", "bottom",
+                 "precompression", "fput", "toda", "morse", "lennard_jones", "profile"}},
       {"chain.material", {"radius", "young", "poisson"}},
+      {"chain.fput", {"k1", "k2", "k3"}},
+      {"chain.toda", {"a", "b"}},
+      {"chain.morse", {"depth", "alpha"}},
+      {"chain.lennard_jones", {"epsilon", "spacing"}},
+      {"chain.profile", {"radius", "mass", "impurities", "random"}},  // mass: a string or a table, checked by hand
+      {"chain.profile.radius", {"taper", "linear", "pattern", "list"}},
+      {"chain.profile.impurities", {"grains", "mass", "radius"}},
+      {"chain.profile.random", {"mass", "width", "seed"}},
       {"kick", {"v_i"}},
+      {"striker", {"mass", "velocity", "radius"}},
+      {"initial", {"velocity", "displacement", "random"}},
+      {"initial.velocity", {"grains", "values"}},
+      {"initial.displacement", {"grains", "values"}},
+      {"initial.random", {"velocity", "displacement", "seed"}},
       {"integrator", {"method", "dt", "precision", "accuracy"}},
       {"run", {"t_end", "sample_every", "active_window", "fused_host_kernel", "team_scratch", "window_margin", "window_tolerance",
                "max_members", "max_energy_drift", "checkpoint_every", "checkpoint_wall_seconds"}},
@@ -391,10 +409,16 @@ std::vector<Value> sweep_values(const std::string& name, const toml::node& v) {
   return out;
 }
 
+// A member while its sweep values are applied: what it needs beyond MemberSpec to be finished.
+struct Draft : MemberSpec {
+  double taper = 1;  // chain.profile.radius.taper of this member
+  bool striker_mass_given = false, striker_radius_given = false;
+};
+
 // Sweepable keys in expansion order: the first varies slowest, the last fastest.
 struct Axis {
   std::string section, key;
-  std::function<void(MemberSpec&, const std::string& name, const Value&)> apply;
+  std::function<void(Draft&, const std::string& name, const Value&)> apply;
 };
 
 double positive(const std::string& name, const Value& v) {
@@ -405,6 +429,11 @@ double positive(const std::string& name, const Value& v) {
 double non_negative(const std::string& name, const Value& v) {
   const double x = as_number(name, v);
   if (!(x >= 0) || !std::isfinite(x)) fail(name, repr(v), "must be a finite number >= 0");
+  return x;
+}
+double finite(const std::string& name, const Value& v) {
+  const double x = as_number(name, v);
+  if (!std::isfinite(x)) fail(name, repr(v), "must be a finite number");
   return x;
 }
 const std::string* string_of(const Value& v) {
@@ -430,8 +459,31 @@ const std::vector<Axis>& axes() {
       {"chain", "b", [](MemberSpec& m, const std::string& n, const Value& v) { m.eta = positive(n, v); }},
       {"chain", "eta", [](MemberSpec& m, const std::string& n, const Value& v) { m.eta = positive(n, v); }},
       {"chain", "gravity", [](MemberSpec& m, const std::string& n, const Value& v) { m.gravity = non_negative(n, v); }},
+      {"chain", "precompression",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.precompression = non_negative(n, v); }},
+      {"chain.fput", "k1", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.k1 = positive(n, v); }},
+      {"chain.fput", "k2", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.k2 = finite(n, v); }},
+      {"chain.fput", "k3", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.k3 = finite(n, v); }},
+      {"chain.toda", "a", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.a = positive(n, v); }},
+      {"chain.toda", "b", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.b = positive(n, v); }},
+      {"chain.morse", "depth", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.depth = positive(n, v); }},
+      {"chain.morse", "alpha", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.alpha = positive(n, v); }},
+      {"chain.lennard_jones", "epsilon",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.epsilon = positive(n, v); }},
+      {"chain.lennard_jones", "spacing",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.spacing = positive(n, v); }},
+      {"chain.profile.radius", "taper", [](Draft& m, const std::string& n, const Value& v) { m.taper = positive(n, v); }},
       {"kick", "v_i", [](MemberSpec& m, const std::string& n, const Value& v) {
          m.v_i = non_negative(n, v);
+       }},
+      {"striker", "mass", [](Draft& m, const std::string& n, const Value& v) {
+         m.striker.mass = positive(n, v);
+         m.striker_mass_given = true;
+       }},
+      {"striker", "velocity", [](MemberSpec& m, const std::string& n, const Value& v) { m.striker.velocity = positive(n, v); }},
+      {"striker", "radius", [](Draft& m, const std::string& n, const Value& v) {
+         m.striker.radius = positive(n, v);
+         m.striker_radius_given = true;
        }},
       {"integrator", "method", [](MemberSpec& m, const std::string& n, const Value& v) {
          const std::string* s = string_of(v);
@@ -604,6 +656,22 @@ void on_big_stack(std::size_t bytes, const std::function<void()>& f) {
   if (job.error) std::rethrow_exception(job.error);
 }
 
+// The static chain of unequal grains or under precompression: no contact may overlap by the sum
+// of its grains' radii (the uniform chain's check below, per contact).
+void check_static_overlaps(const MemberSpec& m, const std::string& member) {
+  if (m.lattice.potential != Potential::PowerLaw) return;
+  const std::vector<double> overlaps = static_overlaps(m);
+  for (int i = 0; i < m.grains; ++i) {
+    const double reach = m.radius_of(i) + m.radius_of(i + 1 < m.grains ? i + 1 : i);
+    if (!(overlaps[i] < reach))
+      fail("chain", "",
+           fmt::format("the static chain overlaps itself{}: contact {} (below grain {}) overlaps by {:.4g}, not below its "
+                       "grains' radii together, {:.4g} (static force {:.4g}, chain.precompression = {}, chain.gravity = {}); "
+                       "lighten or stiffen the chain",
+                       member, i + 1, i + 1, overlaps[i], reach, static_forces(m)[i], m.precompression, m.gravity));
+  }
+}
+
 // A member's quantities must be finite in its precision, and its static chain must not overlap
 // itself: refused here, with the reason, rather than run and stopped at step 0.
 void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std::string& eta_key,
@@ -619,20 +687,36 @@ void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std
   if (too_big(m.eta))
     fail(eta_key, text(eta_key, m.eta), fmt::format("makes eta = {:.3g}, beyond a {} ({:.2g}){}", m.eta, kind, limit, member));
   const double N = m.grains;
-  const double weight = m.mass * m.gravity * N;         // the load on the bottom contact
+  double weight = m.mass * m.gravity * N;  // the load on the bottom contact
+  if (m.profile) {
+    double total = 0, heaviest = 0;
+    for (double x : m.profile->mass) total += x, heaviest = std::max(heaviest, x);
+    if (too_big(heaviest) || too_big(total))
+      fail("chain.profile", "", fmt::format("a grain's mass {:.3g} or the chain's {:.3g} ({}) is beyond a {} ({:.2g}){}",
+                                            heaviest, total, m.profile->summary, kind, limit, member));
+    weight = total * m.gravity;
+  }
   const double column = 0.5 * weight * m.diameter * N;  // potential energy of the column
   if (too_big(weight) || too_big(column))
     fail("chain.mass", text("chain.mass", m.mass),
          fmt::format("the weight m g N = {:.3g} or the column's energy m g D N^2 / 2 = {:.3g} (chain.grains = {}, "
                      "chain.gravity = {}, chain.diameter = {}{}) is beyond a {} ({:.2g})",
                      weight, column, m.grains, m.gravity, m.diameter, member, kind, limit));
-  const double kinetic = 0.5 * m.mass * m.v_i * m.v_i;
+  const double top_mass = m.mass_of(0);  // chain.mass for the uniform chain
+  const double kinetic = 0.5 * top_mass * m.v_i * m.v_i;
   if (too_big(kinetic))
     fail("kick.v_i", text("kick.v_i", m.v_i),
          fmt::format("the kick's energy m v_i^2 / 2 = {:.3g} (chain.mass = {}{}) is beyond a {} ({:.2g})", kinetic,
-                     m.mass, member, kind, limit));
+                     top_mass, member, kind, limit));
+  if (m.striker.present) {
+    const double striker = 0.5 * m.striker.mass * m.striker.velocity * m.striker.velocity;
+    if (too_big(striker) || too_big(m.striker.mass) || too_big(m.striker.radius))
+      fail("striker.velocity", text("striker.velocity", m.striker.velocity),
+           fmt::format("the striker's energy M v^2 / 2 = {:.3g} (striker.mass = {}{}) is beyond a {} ({:.2g})", striker,
+                       m.striker.mass, member, kind, limit));
+  }
   // The kick's collision force, eta o^p at its overlap o (m v_i^2 / 2 = eta o^(p+1) / (p+1)).
-  const double o = std::pow((m.p + 1) * m.mass * m.v_i * m.v_i / (2 * m.eta), 1 / (m.p + 1));
+  const double o = std::pow((m.p + 1) * top_mass * m.v_i * m.v_i / (2 * m.eta), 1 / (m.p + 1));
   const double kick_force = m.eta * std::pow(o, m.p);
   const TimeScales ts = time_scales(m);
   if (too_big(kick_force) || too_big(ts.linear) || too_big(ts.kick))
@@ -640,6 +724,7 @@ void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std
          fmt::format("the contact force at the kick eta o^p = {:.3g} or a contact's frequency ({:.3g}, {:.3g}) "
                      "(chain.p = {}, chain.mass = {}{}) is beyond a {} ({:.2g})",
                      kick_force, ts.linear, ts.kick, m.p, m.mass, member, kind, limit));
+  if (m.profile || m.precompression > 0) return check_static_overlaps(m, member);
   const double bottom = m.gravity > 0 ? std::pow(weight / m.eta, 1 / m.p) : 0.0;  // its static overlap
   if (!(bottom < m.diameter))
     fail("chain", "",
@@ -675,13 +760,275 @@ struct Stiffness {
   const char* key() const { return has_material ? "chain.material" : has_b ? "chain.b" : "chain.eta"; }
 };
 
+// ---- Chain models beyond the paper (README "Chain models: scene keys"): read once, per member
+// finished and checked in finish_member.
+
+// A list of finite numbers (each > 0 where `positive`), at least one.
+std::vector<double> number_list(const std::string& name, const toml::node& v, bool positive) {
+  if (!v.is_array() || v.as_array()->empty()) fail(name, repr(v), "must be a list of numbers, at least one");
+  std::vector<double> out;
+  for (const auto& e : *v.as_array()) {
+    const double x = Reader::as_number(name, e);
+    if (!std::isfinite(x) || (positive && !(x > 0)))
+      fail(name, repr(v), fmt::format("{} must be a finite number{}", repr(e), positive ? " > 0" : ""));
+    out.push_back(x);
+  }
+  return out;
+}
+
+// Grain numbers, 1-based (the range up to N is checked per member, where N is known).
+std::vector<long long> grain_list(const std::string& name, const toml::node& v) {
+  if (!v.is_array() || v.as_array()->empty()) fail(name, repr(v), "must be a list of grain numbers (1 = the top grain)");
+  std::vector<long long> out;
+  for (const auto& e : *v.as_array()) {
+    const double x = Reader::as_number(name, e);
+    if (!(x >= 1 && x <= 1e8) || x != std::floor(x))
+      fail(name, repr(v), fmt::format("{} is not a grain number: grains are numbered from 1 (the top)", repr(e)));
+    out.push_back(static_cast<long long>(x));
+  }
+  return out;
+}
+
+std::uint64_t seed_of(const Reader& read, const std::string& section) {
+  return std::uint64_t(read.integer(section, "seed", 0, 0, 9.2e18, "must be a whole number from 0 to 9.2e18"));
+}
+
+// [chain.profile] radius = { taper | linear | pattern | list }.
+void read_profile_radius(const Reader& read, ProfileRecipe& r) {
+  const toml::table* t = read.table("chain.profile.radius");
+  if (!t) return;
+  const std::string name = "chain.profile.radius";
+  if (t->size() != 1)
+    fail(name, repr(*read.find("chain.profile", "radius")),
+         "give one of { taper = q }, { linear = [top, bottom] }, { pattern = [...] }, { list = [...] }");
+  using R = ProfileRecipe::Radius;
+  if (t->contains("taper")) r.radius = R::Taper;  // q is a sweep axis
+  if (const toml::node* v = t->get("linear")) {
+    r.radius = R::Linear, r.radius_values = number_list(name + ".linear", *v, true);
+    if (r.radius_values.size() != 2) fail(name + ".linear", repr(*v), "needs two radii [top, bottom]");
+  }
+  if (const toml::node* v = t->get("pattern")) r.radius = R::Pattern, r.radius_values = number_list(name + ".pattern", *v, true);
+  if (const toml::node* v = t->get("list")) r.radius = R::List, r.radius_values = number_list(name + ".list", *v, true);
+}
+
+// [chain.profile] mass = "from_radius" | "uniform" | { pattern = [...] } | { list = [...] }.
+void read_profile_mass(const Reader& read, ProfileRecipe& r) {
+  const toml::node* v = read.find("chain.profile", "mass");
+  if (!v) return;
+  const std::string name = "chain.profile.mass";
+  const char* forms = "must be \"from_radius\", \"uniform\", { pattern = [...] } or { list = [...] }";
+  using M = ProfileRecipe::Mass;
+  if (const auto* s = v->as_string()) {
+    if (s->get() != "from_radius" && s->get() != "uniform") fail(name, repr(*v), forms);
+    r.mass = s->get() == "uniform" ? M::Uniform : M::FromRadius;
+    return;
+  }
+  const toml::table* t = v->as_table();
+  if (!t || t->size() != 1 || !(t->contains("pattern") || t->contains("list"))) fail(name, repr(*v), forms);
+  const bool pattern = t->contains("pattern");
+  r.mass = pattern ? M::Pattern : M::List;
+  r.mass_values = number_list(name + (pattern ? ".pattern" : ".list"), *t->get(pattern ? "pattern" : "list"), true);
+}
+
+// [chain.profile] impurities and random.
+void read_profile_extras(const Reader& read, ProfileRecipe& r) {
+  if (read.table("chain.profile.impurities")) {
+    const std::string s = "chain.profile.impurities";
+    const toml::node* grains = read.find(s, "grains");
+    if (!grains) fail(s + ".grains", "", "missing: the grains (1 = the top) that carry the impurity");
+    r.impurity_grains = grain_list(s + ".grains", *grains);
+    if (!read.find(s, "mass") && !read.find(s, "radius")) fail(s, "", "give the impurity's mass, radius or both");
+    r.impurity_mass = read.number(s, "mass", 0);
+    r.impurity_radius = read.number(s, "radius", 0);
+    if (read.find(s, "mass") && (!(r.impurity_mass > 0) || !std::isfinite(r.impurity_mass)))
+      fail(s + ".mass", read.text(s, "mass", 0), "must be a finite number > 0");
+    if (read.find(s, "radius") && (!(r.impurity_radius > 0) || !std::isfinite(r.impurity_radius)))
+      fail(s + ".radius", read.text(s, "radius", 0), "must be a finite number > 0");
+  }
+  if (read.table("chain.profile.random")) {
+    const std::string s = "chain.profile.random";
+    const std::string kind = read.string(s, "mass", "");
+    if (kind != "lognormal" && kind != "uniform")
+      fail(s + ".mass", read.find(s, "mass") ? "\"" + kind + "\"" : "",
+           "must be \"lognormal\" (mass exp(width z)) or \"uniform\" (mass (1 + width u), u in [-1, 1])");
+    r.random = kind == "lognormal" ? ProfileRecipe::Random::Lognormal : ProfileRecipe::Random::Uniform;
+    if (!read.find(s, "width")) fail(s + ".width", "", "missing: the spread of the random masses");
+    r.random_width = read.number(s, "width", 0);
+    const bool uniform = r.random == ProfileRecipe::Random::Uniform;
+    if (!(r.random_width >= 0) || !std::isfinite(r.random_width) || (uniform && !(r.random_width < 1)))
+      fail(s + ".width", read.text(s, "width", 0),
+           uniform ? "must lie in [0, 1): mass (1 + width u) must stay > 0" : "must be a finite number >= 0");
+    r.random_seed = seed_of(read, s);
+  }
+}
+
+// [initial] velocity / displacement = { grains = [...], values = [...] }.
+void read_initial_list(const Reader& read, const std::string& what, std::vector<long long>& grains,
+                       std::vector<double>& values) {
+  const std::string s = "initial." + what;
+  if (!read.table(s)) return;
+  const toml::node* g = read.find(s, "grains");
+  const toml::node* v = read.find(s, "values");
+  if (!g || !v) fail(s, "", "give both grains (1 = the top) and values");
+  grains = grain_list(s + ".grains", *g);
+  values = number_list(s + ".values", *v, false);
+  if (grains.size() != values.size())
+    fail(s, repr(*read.find("initial", what)),
+         fmt::format("grains has {} entries and values {}: give one value per grain", grains.size(), values.size()));
+}
+
+InitialRecipe read_initial(const Reader& read) {
+  InitialRecipe r;
+  read_initial_list(read, "velocity", r.velocity_grains, r.velocity_values);
+  read_initial_list(read, "displacement", r.displacement_grains, r.displacement_values);
+  if (read.table("initial.random")) {
+    const std::string s = "initial.random";
+    r.random = true;
+    r.random_velocity = read.number(s, "velocity", 0);
+    r.random_displacement = read.number(s, "displacement", 0);
+    if (!(r.random_velocity >= 0) || !std::isfinite(r.random_velocity))
+      fail(s + ".velocity", read.text(s, "velocity", 0), "must be a finite number >= 0 (uniform in [-x, x])");
+    if (!(r.random_displacement >= 0) || !std::isfinite(r.random_displacement))
+      fail(s + ".displacement", read.text(s, "displacement", 0), "must be a finite number >= 0 (uniform in [-x, x])");
+    r.random_seed = seed_of(read, s);
+  }
+  return r;
+}
+
+End end_of(const Reader& read, const std::string& key, const std::string& fallback) {
+  const std::string s = read.string("chain", key, fallback);
+  if (s == "free") return End::Free;
+  if (s == "wall") return End::Wall;
+  if (s == "periodic") return End::Periodic;
+  fail("chain." + key, "\"" + s + "\"", "must be \"free\", \"wall\" or \"periodic\"");
+}
+
+// What the scene says beyond the paper's chain, read once for all members.
+struct Models {
+  Potential potential = Potential::PowerLaw;
+  End top = End::Free, bottom = End::Wall;
+  bool has_profile = false, has_initial = false, has_striker = false;
+  ProfileRecipe profile;
+  InitialRecipe initial;
+  // The members that agree on these share one profile / one initial state.
+  std::map<std::tuple<int, double, double, double>, std::shared_ptr<const GrainProfile>> profiles;
+  std::map<int, std::shared_ptr<const InitialState>> initials;
+};
+
+Models read_models(const Reader& read, bool kick_given) {
+  Models md;
+  const std::string potential = read.string("chain", "potential", "power_law");
+  const std::pair<const char*, Potential> names[] = {{"power_law", Potential::PowerLaw}, {"fput", Potential::Fput},
+                                                     {"toda", Potential::Toda}, {"morse", Potential::Morse},
+                                                     {"lennard_jones", Potential::LennardJones}};
+  bool known = false;
+  for (const auto& [n, p] : names)
+    if (potential == n) md.potential = p, known = true;
+  if (!known)
+    fail("chain.potential", "\"" + potential + "\"", "must be \"power_law\", \"fput\", \"toda\", \"morse\" or \"lennard_jones\"");
+  for (const auto& [n, p] : names)
+    if (p != Potential::PowerLaw && p != md.potential && read.table(std::string("chain.") + n))
+      fail(std::string("chain.") + n, "", fmt::format("given, but chain.potential = \"{}\": give the table of the chosen potential", potential));
+  const std::pair<const char*, std::vector<const char*>> required[] = {
+      {"toda", {"a", "b"}}, {"morse", {"depth", "alpha"}}, {"lennard_jones", {"epsilon"}}};
+  for (const auto& [n, keys] : required)
+    if (potential == n)
+      for (const char* k : keys)
+        if (!read.find(std::string("chain.") + n, k))
+          fail(fmt::format("chain.{}.{}", n, k), "", fmt::format("missing: chain.potential = \"{}\" needs it", potential));
+  md.top = end_of(read, "top", "free");
+  md.bottom = end_of(read, "bottom", "wall");
+  md.has_profile = read.table("chain.profile") != nullptr;
+  if (md.has_profile) {
+    read_profile_radius(read, md.profile);
+    read_profile_mass(read, md.profile);
+    read_profile_extras(read, md.profile);
+  }
+  md.has_initial = read.table("initial") != nullptr;
+  if (md.has_initial) md.initial = read_initial(read);
+  md.has_striker = read.table("striker") != nullptr;
+  if (md.has_striker && read.table("kick"))
+    fail("striker", "", "give [kick] or [striker], not both: the striker replaces the kick");
+  if (md.has_striker && !read.find("striker", "velocity")) fail("striker.velocity", "", "missing: the striker's speed");
+  if (!md.has_striker && !md.has_initial && !kick_given)
+    fail("kick.v_i", "", "missing: the kick velocity of the top grain (or a [striker], or an [initial] state)");
+  return md;
+}
+
+// The spacing of every Lennard-Jones bond at t = 0 must lie outside the core, where the force
+// is ~1e4 epsilon / spacing and dt = "auto" would be meaningless: above 0.8 of the rest spacing.
+void check_lennard_jones_start(const MemberSpec& m) {
+  if (m.lattice.potential != Potential::LennardJones || !m.initial) return;
+  const std::vector<double>& psi = m.initial->displacement;  // positive downward
+  const double s = m.lattice.spacing;
+  auto check = [&](double d, const std::string& bond) {
+    if (!(d > 0.8 * s))
+      fail("initial", "",
+           fmt::format("the bond {} starts at spacing d = {:.6g} <= 0.8 chain.lennard_jones.spacing = {}: inside the "
+                       "Lennard-Jones core ({})", bond, d, s, m.initial->summary));
+  };
+  const int n = m.grains;
+  for (int i = 0; i + 1 < n; ++i) check(s - (psi[i] - psi[i + 1]), fmt::format("of grains {} and {}", i + 1, i + 2));
+  if (m.top == End::Wall) check(s + psi[0], "of the top wall and grain 1");
+  if (m.bottom == End::Wall) check(s - psi[n - 1], fmt::format("of grain {} and the bottom wall", n));
+  if (m.bottom == End::Periodic) check(s - (psi[n - 1] - psi[0]), fmt::format("of grain {} and grain 1 (the ring)", n));
+}
+
+// The model fields of one member after its sweep values: defaults that depend on the chain, the
+// shared profile and initial state, and the rules that join keys. `text` quotes a key's value.
+void finish_member(Draft& m, Models& md, const std::function<std::string(const std::string&, double)>& text) {
+  m.lattice.potential = md.potential;
+  m.top = md.top, m.bottom = md.bottom;
+  if (md.potential == Potential::Fput && m.lattice.k1 == 0) m.lattice.k1 = 1;  // the default: harmonic, k = 1
+  if (md.potential == Potential::LennardJones && m.lattice.spacing == 0) m.lattice.spacing = m.diameter;
+  m.striker.present = md.has_striker;
+  if (!m.striker_mass_given) m.striker.mass = m.mass;
+  if (!m.striker_radius_given) m.striker.radius = m.diameter / 2;
+  const bool lattice = md.potential != Potential::PowerLaw, vertical = m.gravity > 0;
+  const std::string gravity = text("chain.gravity", m.gravity);
+  if ((m.top == End::Periodic) != (m.bottom == End::Periodic))
+    fail(m.top == End::Periodic ? "chain.top" : "chain.bottom", "\"periodic\"",
+         "periodic closes the chain into a ring: give it for both chain.top and chain.bottom");
+  if (m.top == End::Periodic && vertical)
+    fail("chain.gravity", gravity, "a ring has no floor: periodic ends need chain.gravity = 0");
+  if (m.precompression > 0 && vertical)
+    fail("chain.precompression", text("chain.precompression", m.precompression),
+         fmt::format("a static force F0 is for horizontal chains (chain.gravity = {}: the weights precompress a vertical "
+                     "one); set chain.gravity = 0", gravity));
+  if (lattice && vertical)
+    fail("chain.potential", text("chain.potential", 0),
+         fmt::format("lattice chains are horizontal here: set chain.gravity = 0 (it is {})", gravity));
+  if (!lattice && vertical && m.top == End::Wall)
+    fail("chain.top", "\"wall\"", "a wall on top of a vertical (chain.gravity > 0) power-law chain is not supported yet");
+  if (!lattice && vertical && m.bottom == End::Free)
+    fail("chain.bottom", "\"free\"", fmt::format("nothing holds a vertical chain up (chain.gravity = {}): a free bottom needs "
+                                                 "chain.gravity = 0", gravity));
+  if (md.has_profile) {
+    auto& slot = md.profiles[{m.grains, m.diameter, m.mass, m.taper}];
+    if (!slot) slot = make_profile(md.profile, m.grains, m.diameter, m.mass, m.taper);
+    m.profile = slot;
+  }
+  if (md.has_initial) {
+    auto& slot = md.initials[m.grains];
+    if (!slot) slot = make_initial(md.initial, m.grains);
+    m.initial = slot;
+  }
+  check_lennard_jones_start(m);
+}
+
 // The members: the Cartesian product of the sweep axes (last axis fastest), each with its eta,
 // its physics checked and its dt chosen where it is "auto".
 void expand_members(const Reader& read, const std::vector<std::pair<const Axis*, std::vector<Value>>>& sweeps,
-                    long count, const Stiffness& stiffness, Scene& scene) {
+                    long count, const Stiffness& stiffness, Models& models, Scene& scene) {
+  // A key's text as written where it is one value, else this member's value.
+  const auto text = [&](const std::string& key, double value) {
+    const std::size_t dot = key.rfind('.');
+    const toml::node* v = read.find(key.substr(0, dot), key.substr(dot + 1));
+    return v && !v->is_array() && !v->is_table() ? repr(*v) : fmt::format("{}", value);
+  };
   std::vector<std::size_t> index(sweeps.size(), 0);
   for (long n = 0; n < count; ++n) {
-    MemberSpec m;
+    Draft m;
     bool eta_given = false;
     for (std::size_t a = 0; a < sweeps.size(); ++a) {
       const Axis& axis = *sweeps[a].first;
@@ -696,12 +1043,8 @@ void expand_members(const Reader& read, const std::vector<std::pair<const Axis*,
       const double b = stiffness.has_b ? m.eta : paper::b;
       m.eta = (m.p + 1.0) * b;
     }
-    // A key's text as written where it is one value, else this member's value.
-    check_physics(m, scene.members.size(), count > 1, stiffness.key(), [&](const std::string& key, double value) {
-      const std::size_t dot = key.find('.');
-      const toml::node* v = read.find(key.substr(0, dot), key.substr(dot + 1));
-      return v && !v->is_array() && !v->is_table() ? repr(*v) : fmt::format("{}", value);
-    });
+    finish_member(m, models, text);
+    check_physics(m, scene.members.size(), count > 1, stiffness.key(), text);
     if (m.auto_dt) m.dt = auto_time_step(m);
     const TimeScales ts = time_scales(m);
     const double omega_dt = std::max(ts.linear, ts.kick) * m.dt;
@@ -858,7 +1201,7 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
     sweeps.emplace_back(&axis, sweep_values(axis.section + "." + axis.key, *v));
     if (sweeps.back().second.size() > 1) scene.swept.push_back(axis.section + "." + axis.key);
   }
-  if (!read.find("kick", "v_i")) fail("kick.v_i", "", "missing: the kick velocity of the top grain");
+  Models models = read_models(read, read.find("kick", "v_i"));
   if (!read.find("integrator", "dt")) fail("integrator.dt", "", "missing: the time step");
 
   scene.run.max_members = long(read.integer("run", "max_members", scene.run.max_members, 1, 1e12,
@@ -870,7 +1213,7 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
          fmt::format("the sweeps make {} members; raise run.max_members to run them", count));
 
   if (stiffness.has_material) stiffness.material_b = material_hertz_b(read);
-  expand_members(read, sweeps, long(count), stiffness, scene);
+  expand_members(read, sweeps, long(count), stiffness, models, scene);
   read_run(read, scene);
   check_step_counts(read, scene);
   read_observe(read, scene);
@@ -887,7 +1230,89 @@ Scene parse_scene(const std::string& text, const std::string& origin, const std:
   return scene;
 }
 
+namespace {
+
+// The energy the signal can put into one contact, the kick's m_1 v_i^2 / 2 or, for a striker,
+// that of the top grain leaving an elastic two-body collision at 2 M v / (M + m_1) (for M = m_1
+// the kick's); an initial state's fastest grain against a neighbour moving oppositely.
+double signal_energy(const MemberSpec& m) {
+  const double m1 = m.mass_of(0);
+  double v1 = m.v_i;
+  if (m.striker.present) v1 = 2 * m.striker.mass * m.striker.velocity / (m.striker.mass + m1);
+  double e = 0.5 * m1 * v1 * v1;
+  if (m.initial) {
+    double fastest = 0, heaviest = m.mass;
+    for (double v : m.initial->velocity) fastest = std::max(fastest, std::abs(v));
+    if (m.profile) heaviest = *std::max_element(m.profile->mass.begin(), m.profile->mass.end());
+    e = std::max(e, heaviest * fastest * fastest);  // reduced mass m / 2 at relative speed 2 v
+  }
+  return e;
+}
+
+// The compression r > 0 at which a lattice bond holds energy e, V(-r) = e; where V stops
+// growing before (FPUT with k2 > 0, k3 = 0: the bond breaks) the top of its barrier.
+double bond_compression(const LatticeSpec& l, double e) {
+  double lo = 0, hi;
+  if (l.potential == Potential::LennardJones) {
+    hi = l.spacing;  // V -> infinity as the spacing closes
+  } else {
+    hi = std::sqrt(2 * e / bond_stiffness(l, 0));  // the harmonic estimate
+    for (int k = 0; k < 200 && bond_energy(l, -hi) < e; ++k) {
+      if (bond_energy(l, -2 * hi) <= bond_energy(l, -hi)) return hi;
+      hi *= 2;
+    }
+  }
+  for (int k = 0; k < 200 && hi - lo > 1e-15 * hi; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (bond_energy(l, -mid) < e ? lo : hi) = mid;
+  }
+  return hi;
+}
+
+// time_scales beyond the paper's chain: per-grain masses (the lightest grain against the
+// stiffest contact), precompression, a striker, lattice bonds.
+TimeScales model_time_scales(const MemberSpec& m) {
+  double lightest = m.mass;
+  if (m.profile) lightest = *std::min_element(m.profile->mass.begin(), m.profile->mass.end());
+  const double e = signal_energy(m);
+  TimeScales t;
+  if (m.lattice.potential != Potential::PowerLaw) {
+    const double k0 = bond_stiffness(m.lattice, 0);
+    t.linear = 2 * std::sqrt(k0 / lightest);
+    if (e > 0) {
+      const double r = bond_compression(m.lattice, e);
+      const double k = std::max(bond_stiffness(m.lattice, -r), bond_stiffness(m.lattice, r));
+      if (k > k0) t.kick = 2 * std::sqrt(k / lightest);  // a kick only stiffer than the linear chain counts
+    }
+    return t;
+  }
+  const double p = m.p;
+  const std::vector<double> overlaps = static_overlaps(m);
+  const int contacts = m.bottom == End::Free ? m.grains - 1 : m.grains;
+  double k_linear = 0, eta_max = 0;
+  for (int i = 0; i < contacts; ++i) {
+    const double eta = contact_eta(m, i);
+    eta_max = std::max(eta_max, eta);
+    if (overlaps[i] > 0) k_linear = std::max(k_linear, p * eta * std::pow(overlaps[i], p - 1));
+  }
+  if (k_linear > 0) t.linear = 2 * std::sqrt(k_linear / lightest);
+  // All of the signal's energy in the stiffest contact, e = eta o^(p+1) / (p+1); a scale of its
+  // own where it is nonlinear, beyond the top's static overlap (as for the paper's chain).
+  const double o = std::pow((p + 1) * e / eta_max, 1 / (p + 1));
+  if (e > 0 && o > overlaps[0]) t.kick = 2 * std::sqrt(p * eta_max * std::pow(o, p - 1) / lightest);
+  if (m.striker.present) {
+    const double big = m.striker.mass, small = m.mass_of(0), mu = big * small / (big + small), v = m.striker.velocity;
+    const double eta = striker_eta(m), os = std::pow((p + 1) * mu * v * v / (2 * eta), 1 / (p + 1));
+    t.kick = std::max(t.kick, 2 * std::sqrt(p * eta * std::pow(os, p - 1) / std::min(big, small)));
+  }
+  return t;
+}
+
+}  // namespace
+
 TimeScales time_scales(const MemberSpec& m) {
+  if (m.profile || m.lattice.potential != Potential::PowerLaw || m.striker.present || m.precompression > 0 || m.initial)
+    return model_time_scales(m);
   const double p = m.p, eta = m.eta, mass = m.mass;
   auto omega = [&](double overlap) { return overlap > 0 ? 2 * std::sqrt(p * eta * std::pow(overlap, p - 1) / mass) : 0.0; };
   TimeScales t;

@@ -203,7 +203,7 @@ std::string repeat(const std::string& s, std::size_t n) {
 
 // The bound catches quadratic parsing (toml11 took > 100 s on these), not the speed of a build:
 // ASan's instrumented allocations make the linear parse ~1.5x slower (1.04 s measured).
-constexpr double parse_limit = address_sanitizer ? 5.0 : 1.0;
+constexpr double parse_limit = chainsim::test::address_sanitizer ? 5.0 : 1.0;
 
 TEST_CASE("deep nesting is refused, not a stack overflow (toml11 crashed at depth 10000)", "[scene][hostile]") {
   const std::string deep = repeat("[", 10000) + repeat("]", 10000);

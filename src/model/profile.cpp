@@ -115,14 +115,14 @@ std::shared_ptr<const GrainProfile> make_profile(const ProfileRecipe& r, int gra
     if (r.impurity_radius > 0) summary += fmt::format(" radius {}", r.impurity_radius);
   }
   // Values the recipe allowed can still fail on a long chain: q^(N-1) underflows, a mass overflows.
-  for (int i = 0; i < grains; ++i) {
+  for (int i = 0; i < grains; ++i)
     if (!(p->radius[i] > 0) || !std::isfinite(p->radius[i]))
       refuse(fmt::format("chain.profile.radius: grain {} gets radius {} ({}, chain.grains = {}): must be a finite number > 0",
                          i + 1, p->radius[i], radius_how, grains));
+  for (int i = 0; i < grains; ++i)
     if (!(p->mass[i] > 0) || !std::isfinite(p->mass[i]))
       refuse(fmt::format("chain.profile.mass: grain {} gets mass {} ({}): must be a finite number > 0", i + 1, p->mass[i],
                          summary));
-  }
   p->summary = summary;
   return p;
 }

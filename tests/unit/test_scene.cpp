@@ -127,6 +127,9 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
       {"material with p != 1.5", "", "--set 'chain.material={ radius = 1.0, young = 1.0, poisson = 0.3 }' --set chain.p=2.0", "chain.p = 1.5"},
       {"--set without =", "", "--set kick.v_i", "--set = \"kick.v_i\": expected key=value"},
       {"missing kick", "", "--set kick={}", "kick.v_i: missing"},
+      {"kick and striker", "[striker]\nvelocity = 1.0\n", "", "striker: give [kick] or [striker], not both"},
+      {"taper ratio 0", "[chain.profile]\nradius = { taper = 0.0 }\n", "", "chain.profile.radius.taper = 0.0"},
+      {"ring with a floor", "", "--set chain.top=periodic --set chain.bottom=periodic", "a ring has no floor"},
       {"unwritable output", "", "-o /proc/no/such/dir/x.h5", "output.path = \"/proc/no/such/dir/x.h5\": cannot write"},
       {"unknown flag", "", "--frobnicate", "frobnicate"},
   };
@@ -400,4 +403,143 @@ TEST_CASE("every message is one line with control characters escaped", "[scene][
   for (const std::string bad : {"gr\xC3\xB6\xC3\x9F" "e = 1\n", "x\xD2\x87 = 1\n", "x = 1 \xE2\xB4\x80\n", "x\xEF\xBB\xBE = 1\n"})
     check_error("non-ASCII bare key " + bad, std::string(minimal) + bad, {}, {"test-scene:", "not valid TOML"});
   check_error("long value", minimal, {"integrator.method=\"" + std::string(5000, 'x') + "\""}, {"(5002 bytes)", "unknown method"});
+}
+
+// ---- Issue 14: the chain-model keys. Each rule one line naming the key, the value and the reason.
+
+namespace {
+
+// A striker instead of the kick, on a horizontal chain.
+const char* struck = R"(
+[chain]
+grains = 50
+gravity = 0
+[striker]
+velocity = 1.0
+[integrator]
+dt = 1e-3
+[run]
+t_end = 0.01
+)";
+
+}  // namespace
+
+TEST_CASE("chain models: bad masses, radii and profiles are refused by key, value and reason", "[scene][models]") {
+  check_error("negative mass in a pattern", minimal, {"chain.profile.mass={ pattern = [1.0, -0.5] }"},
+              {"chain.profile.mass.pattern = [1.0, -0.5]", "-0.5 must be a finite number > 0"});
+  check_error("zero mass in a list", minimal, {"chain.profile.mass={ list = [0.0, 1.0] }"},
+              {"chain.profile.mass.list = [0.0, 1.0]", "0.0 must be a finite number > 0"});
+  check_error("zero impurity mass", minimal, {"chain.profile.impurities={ grains = [3], mass = 0.0 }"},
+              {"chain.profile.impurities.mass = 0.0: must be a finite number > 0"});
+  check_error("negative striker mass", struck, {"striker.mass=-1.0"}, {"striker.mass = -1.0: must be a finite number > 0"});
+  check_error("zero striker velocity", struck, {"striker.velocity=0"}, {"striker.velocity = 0: must be a finite number > 0"});
+  check_error("zero radius in a list", minimal, {"chain.profile.radius={ list = [50.0, 0.0] }"},
+              {"chain.profile.radius.list = [50.0, 0.0]", "0.0 must be a finite number > 0"});
+  check_error("negative impurity radius", minimal, {"chain.profile.impurities={ grains = [2], radius = -1.0 }"},
+              {"chain.profile.impurities.radius = -1.0: must be a finite number > 0"});
+  check_error("zero striker radius", struck, {"striker.radius=0.0"}, {"striker.radius = 0.0: must be a finite number > 0"});
+  check_error("taper 0", minimal, {"chain.profile.radius={ taper = 0.0 }"},
+              {"chain.profile.radius.taper = 0.0: must be a finite number > 0"});
+  check_error("taper < 0 in a sweep", minimal, {"chain.profile.radius={ taper = [0.9, -0.9] }"},
+              {"chain.profile.radius.taper = -0.9: must be a finite number > 0"});
+  check_error("taper underflows", minimal, {"chain.profile.radius={ taper = 1e-300 }"},
+              {"chain.profile.radius: grain 3 gets radius 0", "chain.grains = 50"});
+  check_error("radius list of the wrong length", minimal, {"chain.profile.radius={ list = [50.0, 40.0, 30.0] }"},
+              {"chain.profile.radius.list: 3 values for chain.grains = 50"});
+  check_error("mass list of the wrong length", minimal, {"chain.profile.mass={ list = [1.0, 2.0] }"},
+              {"chain.profile.mass.list: 2 values for chain.grains = 50"});
+  check_error("linear radius needs two", minimal, {"chain.profile.radius={ linear = [50.0] }"},
+              {"chain.profile.radius.linear = [50.0]: needs two radii"});
+  check_error("two radius forms", minimal, {"chain.profile.radius={ taper = 0.9, list = [1.0] }"},
+              {"chain.profile.radius = { taper = 0.9, list = [1.0] }: give one of"});
+  check_error("mass form unknown", minimal, {"chain.profile.mass=heavy"}, {"chain.profile.mass = \"heavy\": must be"});
+  check_error("impurity beyond N", minimal, {"chain.profile.impurities={ grains = [10, 51], mass = 2.0 }"},
+              {"chain.profile.impurities.grains = 51: grains are numbered 1 to chain.grains = 50"});
+  check_error("impurity at grain 0", minimal, {"chain.profile.impurities={ grains = [0], mass = 2.0 }"},
+              {"chain.profile.impurities.grains = [0]: 0 is not a grain number"});
+  check_error("impurity without mass or radius", minimal, {"chain.profile.impurities={ grains = [3] }"},
+              {"chain.profile.impurities: give the impurity's mass, radius or both"});
+  check_error("random kind unknown", minimal, {"chain.profile.random={ mass = \"gaussian\", width = 0.1 }"},
+              {"chain.profile.random.mass = \"gaussian\": must be \"lognormal\""});
+  check_error("uniform random width 1", minimal, {"chain.profile.random={ mass = \"uniform\", width = 1.0 }"},
+              {"chain.profile.random.width = 1.0: must lie in [0, 1)"});
+  check_error("negative seed", minimal, {"chain.profile.random={ mass = \"lognormal\", width = 0.1, seed = -1 }"},
+              {"chain.profile.random.seed = -1"});
+  // A heavy impurity under gravity overlaps its contact, which chain.mass alone would not show.
+  check_error("heavy impurity overlaps", minimal, {"chain.profile.impurities={ grains = [1], mass = 1e8 }"},
+              {"chain: the static chain overlaps itself: contact 1"});
+}
+
+TEST_CASE("chain models: ends, precompression, lattices, strikers and initial states that cannot be", "[scene][models]") {
+  const std::string flat = "chain.gravity=0";
+  check_error("periodic top only", minimal, {flat, "chain.top=periodic"},
+              {"chain.top = \"periodic\": periodic closes the chain into a ring"});
+  check_error("periodic bottom only", minimal, {flat, "chain.bottom=periodic"}, {"chain.bottom = \"periodic\""});
+  check_error("ring under gravity", minimal, {"chain.top=periodic", "chain.bottom=periodic"},
+              {"chain.gravity = 1: a ring has no floor"});
+  check_error("unknown end", minimal, {"chain.top=open"}, {"chain.top = \"open\": must be \"free\", \"wall\" or \"periodic\""});
+  check_error("wall on a vertical power-law chain", minimal, {"chain.top=wall"},
+              {"chain.top = \"wall\"", "not supported yet"});
+  check_error("free bottom under gravity", minimal, {"chain.bottom=free"}, {"chain.bottom = \"free\": nothing holds"});
+  check_error("negative precompression", minimal, {flat, "chain.precompression=-1.0"},
+              {"chain.precompression = -1.0: must be a finite number >= 0"});
+  check_error("precompression under gravity", minimal, {"chain.precompression=10.0"},
+              {"chain.precompression = 10.0: a static force F0 is for horizontal chains"});
+  check_error("lattice under gravity", minimal, {"chain.potential=toda", "chain.toda={ a = 1.0, b = 1.0 }"},
+              {"chain.potential = \"toda\": lattice chains are horizontal here"});
+  check_error("unknown potential", minimal, {flat, "chain.potential=hooke"}, {"chain.potential = \"hooke\": must be"});
+  check_error("fput k1 = 0", minimal, {flat, "chain.potential=fput", "chain.fput.k1=0.0"},
+              {"chain.fput.k1 = 0.0: must be a finite number > 0"});
+  check_error("fput k1 < 0", minimal, {flat, "chain.potential=fput", "chain.fput.k1=-1.0"}, {"chain.fput.k1 = -1.0"});
+  check_error("fput k3 infinite", minimal, {flat, "chain.potential=fput", "chain.fput.k3=inf"},
+              {"chain.fput.k3 = inf: must be a finite number"});
+  check_error("toda a = 0", minimal, {flat, "chain.potential=toda", "chain.toda={ a = 0.0, b = 1.0 }"},
+              {"chain.toda.a = 0.0: must be a finite number > 0"});
+  check_error("toda b < 0", minimal, {flat, "chain.potential=toda", "chain.toda={ a = 1.0, b = -1.0 }"},
+              {"chain.toda.b = -1.0"});
+  check_error("toda b missing", minimal, {flat, "chain.potential=toda", "chain.toda={ a = 1.0 }"},
+              {"chain.toda.b: missing"});
+  check_error("morse depth 0", minimal, {flat, "chain.potential=morse", "chain.morse={ depth = 0.0, alpha = 1.0 }"},
+              {"chain.morse.depth = 0.0"});
+  check_error("morse alpha < 0", minimal, {flat, "chain.potential=morse", "chain.morse={ depth = 1.0, alpha = -2.0 }"},
+              {"chain.morse.alpha = -2.0"});
+  check_error("LJ epsilon 0", minimal, {flat, "chain.potential=lennard_jones", "chain.lennard_jones={ epsilon = 0.0 }"},
+              {"chain.lennard_jones.epsilon = 0.0"});
+  check_error("LJ spacing < 0", minimal,
+              {flat, "chain.potential=lennard_jones", "chain.lennard_jones={ epsilon = 1.0, spacing = -1.0 }"},
+              {"chain.lennard_jones.spacing = -1.0"});
+  check_error("another potential's table", minimal, {flat, "chain.potential=fput", "chain.toda={ a = 1.0, b = 1.0 }"},
+              {"chain.toda: given, but chain.potential = \"fput\""});
+  // psi positive downward: grain 3 down by 30 closes the bond to grain 4 to 70 < 0.8 * 100.
+  const std::vector<std::string> lj = {flat, "chain.potential=lennard_jones", "chain.lennard_jones={ epsilon = 1.0, spacing = 100.0 }"};
+  auto with = [](std::vector<std::string> a, const std::string& b) { return a.push_back(b), a; };
+  check_error("LJ started in its core", minimal, with(lj, "initial.displacement={ grains = [3], values = [30.0] }"),
+              {"initial: the bond of grains 3 and 4 starts at spacing d = 70 <= 0.8 chain.lennard_jones.spacing = 100"});
+  check_error("LJ started in its core against the wall", minimal,
+              with(lj, "initial.displacement={ grains = [50], values = [21.0] }"), {"of grain 50 and the bottom wall"});
+  CHECK(scene_from(minimal, with(lj, "initial.displacement={ grains = [3], values = [19.0] }")).members.size() == 1);
+  check_error("kick and striker", minimal, {"striker.velocity=1.0"}, {"striker: give [kick] or [striker], not both"});
+  check_error("striker without speed", struck, {"striker={ mass = 2.0 }"}, {"striker.velocity: missing"});
+  check_error("initial lists of unequal length", minimal, {"initial.velocity={ grains = [1, 5], values = [0.1] }"},
+              {"initial.velocity = { grains = [1, 5], values = [0.1] }: grains has 2 entries and values 1"});
+  check_error("initial grain beyond N", minimal, {"initial.velocity={ grains = [60], values = [0.1] }"},
+              {"initial.velocity.grains = 60: grains are numbered 1 to chain.grains = 50"});
+  check_error("initial random < 0", minimal, {"initial.random={ velocity = -1e-3 }"},
+              {"initial.random.velocity = -1e-3: must be a finite number >= 0"});
+}
+
+TEST_CASE("chain models: unknown keys in the new tables are refused", "[scene][models]") {
+  check_error("fput", minimal, {"chain.fput.k4=1.0"}, {"chain.fput.k4: unknown key in [chain.fput]"});
+  check_error("toda", minimal, {"chain.toda.c=1.0"}, {"chain.toda.c: unknown key in [chain.toda]"});
+  check_error("morse", minimal, {"chain.morse.width=1.0"}, {"chain.morse.width: unknown key"});
+  check_error("lennard_jones", minimal, {"chain.lennard_jones.sigma=1.0"}, {"chain.lennard_jones.sigma: unknown key"});
+  check_error("profile", minimal, {"chain.profile.colour=1"}, {"chain.profile.colour: unknown key in [chain.profile]"});
+  check_error("radius", minimal, {"chain.profile.radius.tapr=0.9"}, {"chain.profile.radius.tapr: unknown key"});
+  check_error("impurities", minimal, {"chain.profile.impurities.grain=[1]"}, {"chain.profile.impurities.grain: unknown key"});
+  check_error("random", minimal, {"chain.profile.random.sed=1"}, {"chain.profile.random.sed: unknown key"});
+  check_error("striker", struck, {"striker.speed=1.0"}, {"striker.speed: unknown key in [striker]"});
+  check_error("initial", minimal, {"initial.temperature=1.0"}, {"initial.temperature: unknown key in [initial]"});
+  check_error("initial.random", minimal, {"initial.random.sed=1"}, {"initial.random.sed: unknown key"});
+  check_error("initial.velocity", minimal, {"initial.velocity.value=[1.0]"}, {"initial.velocity.value: unknown key"});
+  check_error("profile not a table", minimal, {"chain.profile=3"}, {"chain.profile = 3: must be a table"});
 }

@@ -132,12 +132,20 @@ std::shared_ptr<const InitialState> make_initial(const InitialRecipe& r, int gra
   s->displacement.assign(grains, 0.0);
   s->velocity.assign(grains, 0.0);
   std::vector<std::string> parts;
+  if (!r.file.empty()) {
+    if (r.file_velocity.size() != std::size_t(grains))
+      refuse(fmt::format("initial.file = \"{}\": its member 0 has {} grains, chain.grains = {}", r.file,
+                         r.file_velocity.size(), grains));
+    s->velocity = r.file_velocity;
+    s->displacement = r.file_displacement;
+    parts.push_back(fmt::format("the last snapshot of member 0 in {}", r.file));
+  }
   if (r.random) {
     // Velocity first, then displacement, grain by grain: one stream, fixed by the seed.
     PortableRandom rng(r.random_seed);
     for (int i = 0; i < grains; ++i) {
-      s->velocity[i] = r.random_velocity * rng.symmetric();
-      s->displacement[i] = r.random_displacement * rng.symmetric();
+      s->velocity[i] += r.random_velocity * rng.symmetric();
+      s->displacement[i] += r.random_displacement * rng.symmetric();
     }
     parts.push_back(fmt::format("random velocity +-{} displacement +-{} seed {}", r.random_velocity,
                                 r.random_displacement, r.random_seed));

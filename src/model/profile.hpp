@@ -38,6 +38,8 @@ std::shared_ptr<const GrainProfile> make_profile(const ProfileRecipe& recipe, in
                                                  double taper);
 
 struct InitialRecipe {
+  std::string file;  // initial.file: a chainsim output, the last snapshot of its member 0 ...
+  std::vector<double> file_velocity, file_displacement;  // ... as read at scene time
   std::vector<long long> velocity_grains, displacement_grains;  // 1-based
   std::vector<double> velocity_values, displacement_values;
   bool random = false;
@@ -45,7 +47,8 @@ struct InitialRecipe {
   std::uint64_t random_seed = 0;
 };
 
-// The state of `grains` grains: the random perturbation first, then the listed grains set.
+// The state of `grains` grains: the file's state (which must have as many grains), plus the
+// random perturbation, then the listed grains set.
 std::shared_ptr<const InitialState> make_initial(const InitialRecipe& recipe, int grains);
 
 }  // namespace chainsim

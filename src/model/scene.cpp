@@ -38,6 +38,7 @@
 #define TOML_UNREACHABLE ::std::abort()
 #include <toml++/toml.h>
 
+#include "io/hdf5_file.hpp"  // initial.file: read_results, the results reader (no HDF5 calls here)
 #include "model/chain.hpp"
 #include "model/profile.hpp"
 
@@ -325,7 +326,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"chain.profile.random", {"mass", "width", "seed"}},
       {"kick", {"v_i"}},
       {"striker", {"mass", "velocity", "radius"}},
-      {"initial", {"velocity", "displacement", "random"}},
+      {"initial", {"velocity", "displacement", "random", "file"}},
       {"initial.velocity", {"grains", "values"}},
       {"initial.displacement", {"grains", "values"}},
       {"initial.random", {"velocity", "displacement", "seed"}},
@@ -877,8 +878,36 @@ void read_initial_list(const Reader& read, const std::string& what, std::vector<
          fmt::format("grains has {} entries and values {}: give one value per grain", grains.size(), values.size()));
 }
 
+// initial.file: the last snapshot of member 0 of a chainsim output (read by the results reader,
+// in its child process: a damaged file is a one-line error, not a crash).
+void read_initial_file(const Reader& read, InitialRecipe& r) {
+  r.file = read.string("initial", "file", "");
+  const std::string shown_path = "\"" + r.file + "\"";
+  if (r.file.empty()) fail("initial.file", shown_path, "must be the path of a chainsim output");
+  RunResults results;
+  try {
+    results = read_results(r.file);
+  } catch (const FileError& e) {
+    fail("initial.file", shown_path, e.what());
+  }
+  const std::size_t members = results.member_count(), k = results.snapshot_request.size();
+  if (members == 0 || k == 0)
+    fail("initial.file", shown_path, "holds no snapshots: run it with observe.snapshots = [t]");
+  const std::size_t width = results.snapshot_velocity.size() / (members * k);  // N_max
+  const std::size_t grains = std::size_t(results.members.grains[0]), from = (k - 1) * width;
+  r.file_velocity.assign(results.snapshot_velocity.begin() + from, results.snapshot_velocity.begin() + from + grains);
+  r.file_displacement.assign(results.snapshot_displacement.begin() + from,
+                             results.snapshot_displacement.begin() + from + grains);
+  for (std::size_t i = 0; i < grains; ++i)
+    if (!std::isfinite(r.file_velocity[i]) || !std::isfinite(r.file_displacement[i]))
+      fail("initial.file", shown_path,
+           fmt::format("member 0's last snapshot (t = {}) has no finite state at grain {}: did the member stop before it?",
+                       results.snapshot_request[k - 1], i + 1));
+}
+
 InitialRecipe read_initial(const Reader& read) {
   InitialRecipe r;
+  if (read.find("initial", "file")) read_initial_file(read, r);
   read_initial_list(read, "velocity", r.velocity_grains, r.velocity_values);
   read_initial_list(read, "displacement", r.displacement_grains, r.displacement_values);
   if (read.table("initial.random")) {

@@ -4,11 +4,13 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <numeric>
+#include <fstream>
 #include <set>
 
 #include "helpers.hpp"
 #include "model/chain.hpp"
 #include "model/random.hpp"
+#include "io/hdf5_file.hpp"
 
 using namespace chainsim;
 using chainsim::test::scene_from;
@@ -279,4 +281,41 @@ TEST_CASE("dt = auto for unequal grains, precompression and strikers", "[scene][
   // A heavy striker drives the top grain faster (up to 2 v): a shorter step.
   const MemberSpec heavy = member({"striker.mass=10.0"}, struck50);
   CHECK(time_scales(heavy).kick > time_scales(kicked).kick);
+}
+
+TEST_CASE("initial.file: the last snapshot of member 0 of a chainsim output", "[scene][models][cli]") {
+  chainsim::test::TempDir dir("initial-file");
+  const std::string scene = dir.file("first.toml"), out = dir.file("first.h5");
+  std::ofstream(scene) << chain50 << "[observe]\nsnapshots = [0.002, 0.005]\n";
+  REQUIRE(chainsim::test::chainsim_exit("run " + scene + " -q -o " + out) == 0);
+  const RunResults first = read_results(out);
+  const std::size_t k = first.snapshot_request.size(), width = first.snapshot_velocity.size() / k;
+  REQUIRE(k == 2);
+  const std::vector<double> v(first.snapshot_velocity.begin() + width, first.snapshot_velocity.begin() + width + 50);
+  const std::vector<double> psi(first.snapshot_displacement.begin() + width,
+                                first.snapshot_displacement.begin() + width + 50);
+  CHECK(std::any_of(v.begin(), v.end(), [](double x) { return x != 0; }));  // the kick has moved it
+  const MemberSpec m = member({"initial.file=\"" + out + "\""});
+  REQUIRE(m.initial);
+  CHECK(m.initial->velocity == v);
+  CHECK(m.initial->displacement == psi);
+  CHECK_THAT(m.initial->summary, Catch::Matchers::Contains(out));
+  // Listed grains are set on top of the file's state.
+  const MemberSpec set = member({"initial.file=\"" + out + "\"", "initial.velocity={ grains = [50], values = [0.5] }"});
+  CHECK(set.initial->velocity[49] == 0.5);
+  CHECK(set.initial->velocity[0] == v[0]);
+  auto error = [&](const std::vector<std::string>& sets) {
+    try {
+      (void)scene_from(chain50, sets);
+    } catch (const SceneError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK_THAT(error({"chain.grains=40", "initial.file=\"" + out + "\""}),
+             Catch::Matchers::Contains("its member 0 has 50 grains, chain.grains = 40"));
+  CHECK_THAT(error({"initial.file=\"" + dir.file("none.h5") + "\""}), Catch::Matchers::Contains("initial.file = \""));
+  std::ofstream(dir.file("plain.toml")) << chain50;
+  REQUIRE(chainsim::test::chainsim_exit("run " + dir.file("plain.toml") + " -q -o " + dir.file("plain.h5")) == 0);
+  CHECK_THAT(error({"initial.file=\"" + dir.file("plain.h5") + "\""}), Catch::Matchers::Contains("holds no snapshots"));
 }

@@ -79,6 +79,7 @@ add_library(chainsim_core STATIC
   src/ensemble/batches_double.cpp
   src/ensemble/batches_float.cpp
   src/io/hdf5_handles.cpp
+  src/io/profile_file.cpp
   src/io/results_schema.cpp
   src/io/results_writer.cpp
   src/io/results_reader.cpp

@@ -14,7 +14,7 @@ namespace {
 [[noreturn]] void refuse(const std::string& message) { throw SceneError(message); }
 
 // A list's values for every grain: a list must have one per grain, a pattern repeats.
-std::vector<double> per_grain(const std::vector<double>& values, bool pattern, int grains, const char* key) {
+std::vector<double> per_grain(const std::vector<double>& values, bool pattern, int grains, const std::string& key) {
   if (!pattern && values.size() != std::size_t(grains))
     refuse(fmt::format("{}: {} values for chain.grains = {}: a list gives one per grain", key, values.size(), grains));
   std::vector<double> out(grains);
@@ -47,8 +47,8 @@ std::vector<double> radii(const ProfileRecipe& r, int grains, double diameter, d
       how = fmt::format("radius pattern [{}]", fmt::join(r.radius_values, ", "));
       return per_grain(r.radius_values, true, grains, "chain.profile.radius.pattern");
     case R::List:
-      how = "radius list";
-      return per_grain(r.radius_values, false, grains, "chain.profile.radius.list");
+      how = r.radius_list_key == "chain.profile.radius.list" ? "radius list" : "radius from " + r.file;
+      return per_grain(r.radius_values, false, grains, r.radius_list_key);
   }
   return {};
 }
@@ -73,8 +73,8 @@ std::vector<double> masses(const ProfileRecipe& r, const std::vector<double>& ra
       how = fmt::format("mass pattern [{}]", fmt::join(r.mass_values, ", "));
       return per_grain(r.mass_values, true, grains, "chain.profile.mass.pattern");
     case M::List:
-      how = "mass list";
-      return per_grain(r.mass_values, false, grains, "chain.profile.mass.list");
+      how = r.mass_list_key == "chain.profile.mass.list" ? "mass list" : "mass from " + r.file;
+      return per_grain(r.mass_values, false, grains, r.mass_list_key);
     default:
       how = "uniform mass";
       return std::vector<double>(grains, mass);

@@ -26,6 +26,9 @@ struct ProfileRecipe {
   Random random = Random::None;
   double random_width = 0;
   std::uint64_t random_seed = 0;
+  // What a list is called in messages: the key, or the file's dataset ([chain.profile] file).
+  std::string radius_list_key = "chain.profile.radius.list", mass_list_key = "chain.profile.mass.list";
+  std::string file;  // the file's path, for the summary
 };
 
 // The profile of a chain of `grains` grains of reference `diameter` and `mass`; `taper` is this

@@ -38,7 +38,8 @@
 #define TOML_UNREACHABLE ::std::abort()
 #include <toml++/toml.h>
 
-#include "io/hdf5_file.hpp"  // initial.file: read_results, the results reader (no HDF5 calls here)
+#include "io/hdf5_file.hpp"     // initial.file: read_results, the results reader (no HDF5 calls here)
+#include "io/profile_file.hpp"  // [chain.profile] file
 #include "model/chain.hpp"
 #include "model/profile.hpp"
 
@@ -320,7 +321,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"chain.toda", {"a", "b"}},
       {"chain.morse", {"depth", "alpha"}},
       {"chain.lennard_jones", {"epsilon", "spacing"}},
-      {"chain.profile", {"radius", "mass", "impurities", "random"}},  // mass: a string or a table, checked by hand
+      {"chain.profile", {"radius", "mass", "impurities", "random", "file"}},  // mass: a string or a table, checked by hand
       {"chain.profile.radius", {"taper", "linear", "pattern", "list"}},
       {"chain.profile.impurities", {"grains", "mass", "radius"}},
       {"chain.profile.random", {"mass", "width", "seed"}},
@@ -863,6 +864,38 @@ void read_profile_extras(const Reader& read, ProfileRecipe& r) {
   }
 }
 
+// [chain.profile] file = "PATH": /radius and /mass as lists (each where the file has it).
+void read_profile_from_file(const Reader& read, ProfileRecipe& r) {
+  const std::string path = read.string("chain.profile", "file", "");
+  const std::string shown_path = "\"" + path + "\"";
+  if (path.empty()) fail("chain.profile.file", shown_path, "must be the path of an HDF5 file with /mass and/or /radius");
+  ProfileArrays arrays;
+  try {
+    arrays = read_profile_file(path);
+  } catch (const FileError& e) {
+    fail("chain.profile.file", shown_path, e.what());
+  }
+  r.file = path;
+  auto take = [&](const std::vector<double>& values, const char* dataset, const char* key) {
+    if (values.empty()) return false;
+    if (read.find("chain.profile", key))
+      fail("chain.profile.file", shown_path,
+           fmt::format("has {} and chain.profile.{} is given too: give one of them", dataset, key));
+    for (std::size_t i = 0; i < values.size(); ++i)
+      if (!(values[i] > 0) || !std::isfinite(values[i]))
+        fail("chain.profile.file", shown_path, fmt::format("{}[{}] = {}: must be a finite number > 0", dataset, i, values[i]));
+    return true;
+  };
+  if (take(arrays.radius, "/radius", "radius")) {
+    r.radius = ProfileRecipe::Radius::List, r.radius_values = arrays.radius;
+    r.radius_list_key = "chain.profile.file = " + shown_path + ": /radius";
+  }
+  if (take(arrays.mass, "/mass", "mass")) {
+    r.mass = ProfileRecipe::Mass::List, r.mass_values = arrays.mass;
+    r.mass_list_key = "chain.profile.file = " + shown_path + ": /mass";
+  }
+}
+
 // [initial] velocity / displacement = { grains = [...], values = [...] }.
 void read_initial_list(const Reader& read, const std::string& what, std::vector<long long>& grains,
                        std::vector<double>& values) {
@@ -972,6 +1005,7 @@ Models read_models(const Reader& read, bool kick_given) {
     read_profile_radius(read, md.profile);
     read_profile_mass(read, md.profile);
     read_profile_extras(read, md.profile);
+    if (read.find("chain.profile", "file")) read_profile_from_file(read, md.profile);
   }
   md.has_initial = read.table("initial") != nullptr;
   if (md.has_initial) md.initial = read_initial(read);

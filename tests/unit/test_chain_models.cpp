@@ -12,6 +12,8 @@
 #include "model/random.hpp"
 #include "io/hdf5_file.hpp"
 
+#include <hdf5.h>
+
 using namespace chainsim;
 using chainsim::test::scene_from;
 
@@ -318,4 +320,55 @@ TEST_CASE("initial.file: the last snapshot of member 0 of a chainsim output", "[
   std::ofstream(dir.file("plain.toml")) << chain50;
   REQUIRE(chainsim::test::chainsim_exit("run " + dir.file("plain.toml") + " -q -o " + dir.file("plain.h5")) == 0);
   CHECK_THAT(error({"initial.file=\"" + dir.file("plain.h5") + "\""}), Catch::Matchers::Contains("holds no snapshots"));
+}
+
+namespace {
+
+// An HDF5 file with the given 1-D datasets (name -> values), as another program would write it.
+void write_datasets(const std::string& path, const std::vector<std::pair<std::string, std::vector<double>>>& sets) {
+  const hid_t file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  REQUIRE(file >= 0);
+  for (const auto& [name, values] : sets) {
+    const hsize_t n = values.size();
+    const hid_t space = H5Screate_simple(1, &n, nullptr);
+    const hid_t set = H5Dcreate2(file, name.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE(H5Dwrite(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) >= 0);
+    H5Dclose(set);
+    H5Sclose(space);
+  }
+  H5Fclose(file);
+}
+
+}  // namespace
+
+TEST_CASE("[chain.profile] file: /radius and /mass of length N from an HDF5 file", "[scene][models]") {
+  chainsim::test::TempDir dir("profile-file");
+  std::vector<double> radius(50), mass(50);
+  for (int i = 0; i < 50; ++i) radius[i] = 50.0 - 0.5 * i, mass[i] = 1.0 + 0.01 * i;
+  write_datasets(dir.file("both.h5"), {{"/radius", radius}, {"/mass", mass}});
+  write_datasets(dir.file("radius.h5"), {{"/radius", radius}});
+  write_datasets(dir.file("short.h5"), {{"/mass", std::vector<double>(30, 1.0)}});
+  write_datasets(dir.file("negative.h5"), {{"/mass", std::vector<double>(50, -1.0)}});
+  write_datasets(dir.file("other.h5"), {{"/weights", mass}});
+  const auto file = [&](const std::string& name) { return "chain.profile.file=\"" + dir.file(name) + "\""; };
+  const MemberSpec both = member({file("both.h5")});
+  CHECK(both.profile->radius == radius);
+  CHECK(both.profile->mass == mass);
+  CHECK_THAT(both.profile->summary, Catch::Matchers::Contains("both.h5"));
+  const MemberSpec r = member({file("radius.h5")});  // masses from the radii, as for a radius list
+  CHECK(r.profile->mass[10] == Approx(std::pow(45.0 / 50.0, 3)).epsilon(1e-15));
+  auto error = [&](const std::vector<std::string>& sets) {
+    try {
+      (void)scene_from(chain50, sets);
+    } catch (const SceneError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK_THAT(error({file("short.h5")}), Catch::Matchers::Contains("short.h5\": /mass: 30 values for chain.grains = 50"));
+  CHECK_THAT(error({file("negative.h5")}), Catch::Matchers::Contains("/mass[0] = -1: must be a finite number > 0"));
+  CHECK_THAT(error({file("other.h5")}), Catch::Matchers::Contains("holds neither /mass nor /radius"));
+  CHECK_THAT(error({file("none.h5")}), Catch::Matchers::Contains("chain.profile.file = \""));
+  CHECK_THAT(error({file("radius.h5"), "chain.profile.radius={ taper = 0.9 }"}),
+             Catch::Matchers::Contains("has /radius and chain.profile.radius is given too"));
 }

@@ -1,0 +1,17 @@
+// A grain profile from a file ([chain.profile] file): HDF5 datasets /mass and /radius, each
+// optional, 1-D, numeric, top grain first. Read in a child process (read_isolated), so a damaged
+// file is a FileError "PATH: ...", never a crash of the scene's reader.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace chainsim {
+
+struct ProfileArrays {
+  std::vector<double> mass, radius;  // empty where the file has no such dataset
+};
+
+ProfileArrays read_profile_file(const std::string& path);
+
+}  // namespace chainsim

@@ -977,6 +977,31 @@ struct Models {
   std::map<int, std::shared_ptr<const InitialState>> initials;
 };
 
+// Per-grain values the scene may hold (two doubles per grain and object): 3.2 GB at 2e8. A sweep
+// over chain.grains with a profile could otherwise fill memory before the first step; checked
+// from the sweep values before any is made (every combination of the Cartesian product exists).
+constexpr double kMaxStoredGrains = 2e8;
+
+void check_stored_grains(const std::vector<std::pair<const Axis*, std::vector<Value>>>& sweeps, const Models& md) {
+  if (!md.has_profile && !md.has_initial) return;
+  double grains = MemberSpec().grains, combinations = 1;  // a profile per (grains, diameter, mass, taper)
+  for (const auto& [axis, values] : sweeps) {
+    const std::string name = axis->section + "." + axis->key;
+    if (name == "chain.grains") {
+      grains = 0;
+      for (const Value& v : values) grains += std::max(0.0, as_number(name, v));
+    } else if (name == "chain.diameter" || name == "chain.mass" || name == "chain.profile.radius.taper") {
+      combinations *= double(values.size());
+    }
+  }
+  const double stored = (md.has_profile ? grains * combinations : 0) + (md.has_initial ? grains : 0);
+  if (stored > kMaxStoredGrains)
+    fail(md.has_profile ? "chain.profile" : "initial", "",
+         fmt::format("the sweeps make per-grain arrays of {:.3g} grains in all; at most {:.0e} are kept: sweep fewer "
+                     "chain lengths (or masses, diameters, taper ratios) with a profile or an initial state",
+                     stored, kMaxStoredGrains));
+}
+
 Models read_models(const Reader& read, bool kick_given) {
   Models md;
   const std::string potential = read.string("chain", "potential", "power_law");
@@ -1089,6 +1114,7 @@ void expand_members(const Reader& read, const std::vector<std::pair<const Axis*,
     const toml::node* v = read.find(key.substr(0, dot), key.substr(dot + 1));
     return v && !v->is_array() && !v->is_table() ? repr(*v) : fmt::format("{}", value);
   };
+  check_stored_grains(sweeps, models);
   std::vector<std::size_t> index(sweeps.size(), 0);
   for (long n = 0; n < count; ++n) {
     Draft m;

@@ -51,7 +51,7 @@ MemberSpec member(const std::vector<std::string>& sets, const char* scene = chai
 
 }  // namespace
 
-TEST_CASE("the paper's scene keeps the paper's member: no profile, no lattice, free top, floor", "[scene][models]") {
+TEST_CASE("the paper's scene keeps the paper's member: no profile or lattice and a free top over the floor", "[scene][models]") {
   const MemberSpec m = member({});
   CHECK(!m.profile);
   CHECK(!m.initial);
@@ -64,7 +64,7 @@ TEST_CASE("the paper's scene keeps the paper's member: no profile, no lattice, f
   CHECK(!needs_grain_masses(m));
 }
 
-TEST_CASE("a taper of q: R_n = R_1 q^(n-1), masses as R^3", "[scene][models]") {
+TEST_CASE("a taper of q: R_n = R_1 q^(n-1) and masses as R^3", "[scene][models]") {
   const MemberSpec m = member({"chain.profile.radius={ taper = 0.98 }", "chain.mass=2.0"});
   REQUIRE(m.profile);
   REQUIRE(m.profile->radius.size() == 50);
@@ -83,7 +83,7 @@ TEST_CASE("a taper of q: R_n = R_1 q^(n-1), masses as R^3", "[scene][models]") {
   CHECK(!needs_grain_masses(one));
 }
 
-TEST_CASE("a taper ratio sweeps, and each ratio has its own profile", "[scene][models]") {
+TEST_CASE("a taper ratio sweeps and each ratio has its own profile", "[scene][models]") {
   const Scene s = scene_from(chain50, {"chain.profile.radius={ taper = [0.9, 0.95] }", "kick.v_i=[0.1, 1.0]"});
   REQUIRE(s.members.size() == 4);
   CHECK(s.swept == std::vector<std::string>{"chain.profile.radius.taper", "kick.v_i"});
@@ -94,7 +94,7 @@ TEST_CASE("a taper ratio sweeps, and each ratio has its own profile", "[scene][m
   CHECK(s.members[2].profile->radius[1] == Approx(47.5));
 }
 
-TEST_CASE("a sweep over v_i shares one profile object, a sweep over the mass does not", "[scene][models]") {
+TEST_CASE("a sweep over v_i shares one profile object and a sweep over the mass does not", "[scene][models]") {
   const Scene s = scene_from(chain50, {"chain.profile.radius={ pattern = [50.0, 35.0] }",
                                        "kick.v_i={ log = [1e-3, 1.0], count = 20 }"});
   REQUIRE(s.members.size() == 20);
@@ -105,7 +105,7 @@ TEST_CASE("a sweep over v_i shares one profile object, a sweep over the mass doe
   CHECK(masses.members[1].profile->mass[0] == 2.0);
 }
 
-TEST_CASE("a pattern repeats down the chain; linear and list radii; from_radius masses", "[scene][models]") {
+TEST_CASE("a pattern repeats down the chain - linear and list radii - from_radius masses", "[scene][models]") {
   const MemberSpec dimer = member({"chain.profile.radius={ pattern = [50.0, 35.0] }"});
   const double light = std::pow(35.0 / 50.0, 3);
   for (int i = 0; i < 50; ++i) {
@@ -131,7 +131,7 @@ TEST_CASE("a pattern repeats down the chain; linear and list radii; from_radius 
   CHECK(!needs_grain_masses(same));
 }
 
-TEST_CASE("impurities land on the listed grains, numbered from 1 at the top", "[scene][models]") {
+TEST_CASE("impurities land on the listed grains numbered from 1 at the top", "[scene][models]") {
   const MemberSpec m = member({"chain.profile.impurities={ grains = [1, 10, 50], mass = 2.0 }"});
   for (int i = 0; i < 50; ++i) CHECK(m.profile->mass[i] == (i == 0 || i == 9 || i == 49 ? 2.0 : 1.0));
   CHECK(m.profile->radius == std::vector<double>(50, 50.0));
@@ -146,7 +146,7 @@ TEST_CASE("impurities land on the listed grains, numbered from 1 at the top", "[
   CHECK(small.profile->mass[3] == 1.0);
 }
 
-TEST_CASE("random masses: a seed gives one profile everywhere, another seed another", "[scene][models]") {
+TEST_CASE("random masses: a seed gives one profile everywhere and another seed another", "[scene][models]") {
   const std::string seven = "chain.profile.random={ mass = \"lognormal\", width = 0.1, seed = 7 }";
   const MemberSpec a = member({seven}), b = member({seven});
   const MemberSpec c = member({"chain.profile.random={ mass = \"lognormal\", width = 0.1, seed = 8 }"});
@@ -179,7 +179,7 @@ TEST_CASE("lognormal masses: log m has mean 0 and standard deviation width over 
   CHECK(std::abs(sd - width) < 3 * width / std::sqrt(2.0 * n));
 }
 
-TEST_CASE("a striker replaces the kick: mass, speed and radius, defaults from the chain", "[scene][models]") {
+TEST_CASE("a striker replaces the kick: mass and speed and radius with defaults from the chain", "[scene][models]") {
   const char* struck = R"(
 [chain]
 grains = 50
@@ -207,7 +207,7 @@ t_end = 0.01
   CHECK(sweep.members[2].striker.radius == 30.0);
 }
 
-TEST_CASE("an initial state: listed grains (from 1), seeded random perturbations, kick 0 by default", "[scene][models]") {
+TEST_CASE("an initial state: listed grains (from 1) and seeded random perturbations with kick 0 by default", "[scene][models]") {
   const MemberSpec m = member({"kick={}", "initial.velocity={ grains = [1, 5], values = [0.1, -0.1] }",
                                "initial.displacement={ grains = [3], values = [0.01] }"});
   REQUIRE(m.initial);
@@ -230,7 +230,7 @@ TEST_CASE("an initial state: listed grains (from 1), seeded random perturbations
   CHECK(sweep.members[0].initial == sweep.members[1].initial);
 }
 
-TEST_CASE("lattice chains and ends: fields, defaults, and the rest stiffness dt = auto uses", "[scene][models]") {
+TEST_CASE("lattice chains and ends: fields and defaults and the rest stiffness dt = auto uses", "[scene][models]") {
   const std::vector<std::string> flat = {"chain.gravity=0", "integrator.dt=\"auto\"", "run.t_end=10.0"};
   auto with = [&](std::vector<std::string> more) {
     more.insert(more.begin(), flat.begin(), flat.end());
@@ -265,7 +265,7 @@ TEST_CASE("lattice chains and ends: fields, defaults, and the rest stiffness dt 
   CHECK(hard.dt < with({"chain.potential=toda", "chain.toda={ a = 1.0, b = 1.0 }", "kick.v_i=1e-6"}).dt);
 }
 
-TEST_CASE("dt = auto for unequal grains, precompression and strikers", "[scene][models]") {
+TEST_CASE("dt = auto for unequal grains and precompression and strikers", "[scene][models]") {
   // Precompression F0: every contact at (F0 / eta)^(1/p), k = p eta o^(p-1).
   const MemberSpec pre = member({"chain.gravity=0", "chain.precompression=10.0", "kick.v_i=1e-4"});
   const double eta = 2.5 * 5657, o = std::pow(10.0 / eta, 1 / 1.5);
@@ -341,7 +341,7 @@ void write_datasets(const std::string& path, const std::vector<std::pair<std::st
 
 }  // namespace
 
-TEST_CASE("[chain.profile] file: /radius and /mass of length N from an HDF5 file", "[scene][models]") {
+TEST_CASE("chain.profile.file: /radius and /mass of length N from an HDF5 file", "[scene][models]") {
   chainsim::test::TempDir dir("profile-file");
   std::vector<double> radius(50), mass(50);
   for (int i = 0; i < 50; ++i) radius[i] = 50.0 - 0.5 * i, mass[i] = 1.0 + 0.01 * i;

@@ -424,7 +424,7 @@ t_end = 0.01
 
 }  // namespace
 
-TEST_CASE("chain models: bad masses, radii and profiles are refused by key, value and reason", "[scene][models]") {
+TEST_CASE("chain models: bad masses and radii and profiles are refused by key and value and reason", "[scene][models]") {
   check_error("negative mass in a pattern", minimal, {"chain.profile.mass={ pattern = [1.0, -0.5] }"},
               {"chain.profile.mass.pattern = [1.0, -0.5]", "-0.5 must be a finite number > 0"});
   check_error("zero mass in a list", minimal, {"chain.profile.mass={ list = [0.0, 1.0] }"},
@@ -466,11 +466,17 @@ TEST_CASE("chain models: bad masses, radii and profiles are refused by key, valu
   check_error("negative seed", minimal, {"chain.profile.random={ mass = \"lognormal\", width = 0.1, seed = -1 }"},
               {"chain.profile.random.seed = -1"});
   // A heavy impurity under gravity overlaps its contact, which chain.mass alone would not show.
+  check_error("a sweep of chain lengths that would fill memory", minimal,
+              {"chain.gravity=0", "chain.profile.radius={ taper = 1.0 }", "chain.grains={ linear = [1e7, 1e8], count = 100 }"},
+              {"chain.profile: the sweeps make per-grain arrays of 5.5e+09 grains", "at most 2e+08 are kept"});
+  check_error("initial states too", minimal,
+              {"chain.gravity=0", "initial.random={ velocity = 1e-3 }", "chain.grains={ linear = [1e7, 1e8], count = 100 }"},
+              {"initial: the sweeps make per-grain arrays"});
   check_error("heavy impurity overlaps", minimal, {"chain.profile.impurities={ grains = [1], mass = 1e8 }"},
               {"chain: the static chain overlaps itself: contact 1"});
 }
 
-TEST_CASE("chain models: ends, precompression, lattices, strikers and initial states that cannot be", "[scene][models]") {
+TEST_CASE("chain models: ends and precompression and lattices and strikers and initial states that cannot be", "[scene][models]") {
   const std::string flat = "chain.gravity=0";
   check_error("periodic top only", minimal, {flat, "chain.top=periodic"},
               {"chain.top = \"periodic\": periodic closes the chain into a ring"});

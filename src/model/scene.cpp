@@ -658,20 +658,67 @@ void on_big_stack(std::size_t bytes, const std::function<void()>& f) {
   if (job.error) std::rethrow_exception(job.error);
 }
 
+// What time_scales (and the overlap check) needs from a member's grains and static chain: O(N) to find, so kept for the
+// last few chains (a sweep over v_i asks for one chain's ~5 times per member).
+struct ChainStatics {
+  double lightest = 0, heaviest = 0;  // grain masses
+  double fastest = 0;                 // the initial state's largest |velocity|
+  double k_linear = 0, eta_max = 0;   // power law: the stiffest static contact's p eta delta^(p-1), the largest eta
+  double top = 0;                     // the top contact's static overlap
+  int overlapping = -1;               // the first contact whose static overlap reaches its grains' radii together
+};
+
+ChainStatics find_statics(const MemberSpec& m) {
+  ChainStatics c;
+  c.lightest = c.heaviest = m.mass;
+  if (m.profile) {
+    c.lightest = *std::min_element(m.profile->mass.begin(), m.profile->mass.end());
+    c.heaviest = *std::max_element(m.profile->mass.begin(), m.profile->mass.end());
+  }
+  if (m.initial)
+    for (double v : m.initial->velocity) c.fastest = std::max(c.fastest, std::abs(v));
+  if (m.lattice.potential != Potential::PowerLaw) return c;
+  const std::vector<double> overlaps = static_overlaps(m);
+  const int contacts = m.bottom == End::Free ? m.grains - 1 : m.grains;
+  for (int i = 0; i < contacts; ++i) {
+    const double eta = contact_eta(m, i);
+    c.eta_max = std::max(c.eta_max, eta);
+    if (overlaps[i] > 0) c.k_linear = std::max(c.k_linear, m.p * eta * std::pow(overlaps[i], m.p - 1));
+    const double reach = m.radius_of(i) + m.radius_of(i + 1 < m.grains ? i + 1 : i);
+    if (c.overlapping < 0 && !(overlaps[i] < reach)) c.overlapping = i;
+  }
+  c.top = overlaps[0];
+  return c;
+}
+
+ChainStatics statics_of(const MemberSpec& m) {
+  struct Entry {
+    std::weak_ptr<const GrainProfile> profile;  // weak: a profile freed and another made at its address never matches
+    std::weak_ptr<const InitialState> initial;
+    std::tuple<int, double, double, double, double, double, double, End, Potential> chain;
+    ChainStatics statics;
+  };
+  thread_local std::vector<Entry> cache;
+  const auto chain = std::make_tuple(m.grains, m.diameter, m.mass, m.eta, m.p, m.gravity, m.precompression, m.bottom,
+                                     m.lattice.potential);
+  for (const Entry& e : cache)
+    if (e.chain == chain && e.profile.lock() == m.profile && e.initial.lock() == m.initial) return e.statics;
+  if (cache.size() >= 8) cache.clear();
+  cache.push_back({m.profile, m.initial, chain, find_statics(m)});
+  return cache.back().statics;
+}
+
 // The static chain of unequal grains or under precompression: no contact may overlap by the sum
 // of its grains' radii (the uniform chain's check below, per contact).
 void check_static_overlaps(const MemberSpec& m, const std::string& member) {
-  if (m.lattice.potential != Potential::PowerLaw) return;
-  const std::vector<double> overlaps = static_overlaps(m);
-  for (int i = 0; i < m.grains; ++i) {
-    const double reach = m.radius_of(i) + m.radius_of(i + 1 < m.grains ? i + 1 : i);
-    if (!(overlaps[i] < reach))
-      fail("chain", "",
-           fmt::format("the static chain overlaps itself{}: contact {} (below grain {}) overlaps by {:.4g}, not below its "
-                       "grains' radii together, {:.4g} (static force {:.4g}, chain.precompression = {}, chain.gravity = {}); "
-                       "lighten or stiffen the chain",
-                       member, i + 1, i + 1, overlaps[i], reach, static_forces(m)[i], m.precompression, m.gravity));
-  }
+  const int i = statics_of(m).overlapping;
+  if (m.lattice.potential != Potential::PowerLaw || i < 0) return;
+  const double reach = m.radius_of(i) + m.radius_of(i + 1 < m.grains ? i + 1 : i);
+  fail("chain", "",
+       fmt::format("the static chain overlaps itself{}: contact {} (below grain {}) overlaps by {:.4g}, not below its "
+                   "grains' radii together, {:.4g} (static force {:.4g}, chain.precompression = {}, chain.gravity = {}); "
+                   "lighten or stiffen the chain",
+                   member, i + 1, i + 1, static_overlaps(m)[i], reach, static_forces(m)[i], m.precompression, m.gravity));
 }
 
 // A member's quantities must be finite in its precision, and its static chain must not overlap
@@ -1324,18 +1371,12 @@ namespace {
 // The energy the signal can put into one contact, the kick's m_1 v_i^2 / 2 or, for a striker,
 // that of the top grain leaving an elastic two-body collision at 2 M v / (M + m_1) (for M = m_1
 // the kick's); an initial state's fastest grain against a neighbour moving oppositely.
-double signal_energy(const MemberSpec& m) {
+double signal_energy(const MemberSpec& m, const ChainStatics& c) {
   const double m1 = m.mass_of(0);
   double v1 = m.v_i;
   if (m.striker.present) v1 = 2 * m.striker.mass * m.striker.velocity / (m.striker.mass + m1);
-  double e = 0.5 * m1 * v1 * v1;
-  if (m.initial) {
-    double fastest = 0, heaviest = m.mass;
-    for (double v : m.initial->velocity) fastest = std::max(fastest, std::abs(v));
-    if (m.profile) heaviest = *std::max_element(m.profile->mass.begin(), m.profile->mass.end());
-    e = std::max(e, heaviest * fastest * fastest);  // reduced mass m / 2 at relative speed 2 v
-  }
-  return e;
+  // reduced mass m / 2 at relative speed 2 v for the initial state
+  return std::max(0.5 * m1 * v1 * v1, c.heaviest * c.fastest * c.fastest);
 }
 
 // The compression r > 0 at which a lattice bond holds energy e, V(-r) = e; where V stops
@@ -1361,9 +1402,8 @@ double bond_compression(const LatticeSpec& l, double e) {
 // time_scales beyond the paper's chain: per-grain masses (the lightest grain against the
 // stiffest contact), precompression, a striker, lattice bonds.
 TimeScales model_time_scales(const MemberSpec& m) {
-  double lightest = m.mass;
-  if (m.profile) lightest = *std::min_element(m.profile->mass.begin(), m.profile->mass.end());
-  const double e = signal_energy(m);
+  const ChainStatics c = statics_of(m);
+  const double e = signal_energy(m, c), lightest = c.lightest;
   TimeScales t;
   if (m.lattice.potential != Potential::PowerLaw) {
     const double k0 = bond_stiffness(m.lattice, 0);
@@ -1376,19 +1416,11 @@ TimeScales model_time_scales(const MemberSpec& m) {
     return t;
   }
   const double p = m.p;
-  const std::vector<double> overlaps = static_overlaps(m);
-  const int contacts = m.bottom == End::Free ? m.grains - 1 : m.grains;
-  double k_linear = 0, eta_max = 0;
-  for (int i = 0; i < contacts; ++i) {
-    const double eta = contact_eta(m, i);
-    eta_max = std::max(eta_max, eta);
-    if (overlaps[i] > 0) k_linear = std::max(k_linear, p * eta * std::pow(overlaps[i], p - 1));
-  }
-  if (k_linear > 0) t.linear = 2 * std::sqrt(k_linear / lightest);
+  if (c.k_linear > 0) t.linear = 2 * std::sqrt(c.k_linear / lightest);
   // All of the signal's energy in the stiffest contact, e = eta o^(p+1) / (p+1); a scale of its
   // own where it is nonlinear, beyond the top's static overlap (as for the paper's chain).
-  const double o = std::pow((p + 1) * e / eta_max, 1 / (p + 1));
-  if (e > 0 && o > overlaps[0]) t.kick = 2 * std::sqrt(p * eta_max * std::pow(o, p - 1) / lightest);
+  const double o = std::pow((p + 1) * e / c.eta_max, 1 / (p + 1));
+  if (e > 0 && o > c.top) t.kick = 2 * std::sqrt(p * c.eta_max * std::pow(o, p - 1) / lightest);
   if (m.striker.present) {
     const double big = m.striker.mass, small = m.mass_of(0), mu = big * small / (big + small), v = m.striker.velocity;
     const double eta = striker_eta(m), os = std::pow((p + 1) * mu * v * v / (2 * eta), 1 / (p + 1));

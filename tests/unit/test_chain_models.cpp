@@ -276,6 +276,13 @@ TEST_CASE("dt = auto for unequal grains and precompression and strikers", "[scen
   const double k_bottom = 1.5 * eta * std::sqrt(ov[49]);
   CHECK(static_forces(light)[49] == Approx(49.25));
   CHECK(time_scales(light).linear == Approx(2 * std::sqrt(k_bottom / 0.25)).epsilon(1e-12));
+  // A profile equal to the uniform chain gives the uniform chain's step (the paper's formula).
+  for (const std::string v : {"1e-3", "1.0", "10.0"}) {
+    const std::vector<std::string> sets = {"integrator.dt=\"auto\"", "run.t_end=10.0", "chain.grains=2000", "kick.v_i=" + v};
+    std::vector<std::string> tapered = sets;
+    tapered.push_back("chain.profile.radius={ taper = 1.0 }");
+    CHECK(member(tapered).dt == Approx(member(sets).dt).epsilon(1e-12));
+  }
   // A striker of the top grain's mass leaves grain 1 with the striker's speed: the kick's scale.
   const MemberSpec kicked = member({"chain.gravity=0", "kick.v_i=2.0"});
   const MemberSpec struck = member({}, struck50);

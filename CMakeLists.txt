@@ -73,11 +73,13 @@ include(cmake/flags.cmake)
 add_library(chainsim_core STATIC
   src/model/scene.cpp
   src/model/chain.cpp
+  src/model/profile.cpp
   src/ensemble/run.cpp
   src/ensemble/footprint.cpp
   src/ensemble/batches_double.cpp
   src/ensemble/batches_float.cpp
   src/io/hdf5_handles.cpp
+  src/io/profile_file.cpp
   src/io/results_schema.cpp
   src/io/results_writer.cpp
   src/io/results_reader.cpp

@@ -203,7 +203,8 @@ struct Advance {
 
     if (scratch_cols > 0) {
       team.team_barrier();
-      for_each_grain<ExecSpace>(team, 0, c.grains, [&](int i) {
+      // A ring's ghost column goes back too: the probe reads it between launches.
+      for_each_grain<ExecSpace>(team, 0, c.grains + c.periodic, [&](int i) {
         for (int k = 0; k < NV; ++k) s.r[k](m, i) = local(k, i);
       });
     }

@@ -266,9 +266,12 @@ void EnsembleRun::observe(std::size_t sample) {
                                             pr.non_finite, steps_[m], t));
         continue;
       }
-      if (pr.max_overlap > spec.diameter) {
-        stop(Status::Overlap, fmt::format("overlap {:.4g} exceeds the diameter {:.4g} at step {} (t = {:.6g})",
-                                          pr.max_overlap, spec.diameter, steps_[m], t));
+      // Grains passing through each other: the overlap beyond a diameter (a Lennard-Jones
+      // chain's rest spacing).
+      const double reach = spec.lattice.potential == Potential::LennardJones ? spec.lattice.spacing : spec.diameter;
+      if (pr.max_overlap > reach) {
+        stop(Status::Overlap, fmt::format("overlap {:.4g} exceeds the {} {:.4g} at step {} (t = {:.6g})", pr.max_overlap,
+                                          reach == spec.diameter ? "diameter" : "rest spacing", reach, steps_[m], t));
         continue;
       }
       if (sample == 0) energy0_[m] = pr.energy;

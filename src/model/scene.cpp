@@ -332,7 +332,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"initial.displacement", {"grains", "values"}},
       {"initial.random", {"velocity", "displacement", "seed"}},
       {"integrator", {"method", "dt", "precision", "accuracy"}},
-      {"run", {"t_end", "sample_every", "active_window", "fused_host_kernel", "team_scratch", "window_margin", "window_tolerance",
+      {"run", {"t_end", "sample_every", "active_window", "fused_host_kernel", "grain_masses_always", "team_scratch", "window_margin", "window_tolerance",
                "max_members", "max_energy_drift", "checkpoint_every", "checkpoint_wall_seconds"}},
       {"observe", {"leading_peak", "energy", "front", "pulse", "snapshots", "peak_threshold"}},
       {"output", {"path"}},
@@ -1211,6 +1211,7 @@ void read_run(const Reader& read, Scene& scene) {
     fail("run.sample_every", sample_text, fmt::format("more than 1e6 samples in run.t_end = {}", t_end_text));
   run.active_window = read.boolean("run", "active_window", run.active_window);
   run.fused_host_kernel = read.boolean("run", "fused_host_kernel", run.fused_host_kernel);
+  run.grain_masses_always = read.boolean("run", "grain_masses_always", run.grain_masses_always);
   run.team_scratch = read.string("run", "team_scratch", run.team_scratch);
   if (run.team_scratch != "auto" && run.team_scratch != "on" && run.team_scratch != "off")
     fail("run.team_scratch", "\"" + run.team_scratch + "\"", "must be \"auto\", \"on\" or \"off\"");

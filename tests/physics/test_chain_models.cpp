@@ -203,81 +203,141 @@ ModeFit fit_mode(const Snapshots& snap, int m, const std::vector<double>& phi, d
 
 }  // namespace
 
-TEST_CASE("harmonic chain: every normal mode oscillates at 2 sqrt(k/m) sin(q/2), ring and fixed ends",
-          "[chain_models][harmonic]") {
-  // FPUT with k2 = k3 = 0: m psi_n'' = k (psi_{n+1} - 2 psi_n + psi_{n-1}). A ring of N grains has
-  // the modes cos(q n), q = 2 pi j / N; walls at both ends (psi_{-1} = psi_N = 0) the modes
-  // sin(q (n + 1)), q = pi j / (N + 1).
-  const int N = 8;
-  const double k = 2.5, mass = 1.5, A = 1e-2;
-  // Snapshots every 1.0 (the shortest period is pi sqrt(m / k) = 2.4) to t = 300: 50-120 periods.
-  std::string times;
-  for (int i = 1; i <= 300; ++i) times += (i > 1 ? ", " : "") + std::to_string(i) + ".0";
-  const Scene base = horizontal_scene(N, "gear6", 1e-3, 300.0, "leading_peak = false\nsnapshots = [" + times + "]");
-  MemberSpec chain = base.members[0];
-  chain.lattice.potential = Potential::Fput;
-  chain.lattice.k1 = k;
-  chain.mass = mass;
+namespace {
 
+// A chain of N FPUT bonds with k2 = k3 = 0 (the harmonic chain), each member one normal mode
+// started from its displacement A phi at rest: a ring's modes cos(q n), q = 2 pi j / N (j up to
+// N / 2: j and N - j are the same frequency), or, walls at both ends (psi_{-1} = psi_N = 0),
+// sin(q (n + 1)), q = pi j / (N + 1). m psi_n'' = k (psi_{n+1} - 2 psi_n + psi_{n-1}) gives
+// omega_q = 2 sqrt(k / m) sin(q / 2).
+struct HarmonicModes {
+  static constexpr int N = 8;
+  static constexpr double k = 2.5, mass = 1.5, A = 1e-2;
   struct Mode {
     bool ring;
     int j;
     double q;
     std::vector<double> phi;
+    double omega() const { return 2 * std::sqrt(k / mass) * std::sin(q / 2); }
+    // k A^2 / 2 sum over bonds (phi_{n+1} - phi_n)^2, the walls' and the ring's closing bond included.
+    double energy() const {
+      double sum = 0;
+      for (int n = -1; n < N; ++n) {
+        const double above = n < 0 ? (ring ? phi[N - 1] : 0.0) : phi[n];
+        const double below = n + 1 < N ? phi[n + 1] : ring ? phi[0] : 0.0;
+        if (ring && n < 0) continue;  // the ring has N bonds: the closing one is counted at n = N - 1
+        sum += (below - above) * (below - above);
+      }
+      return 0.5 * k * A * A * sum;
+    }
   };
   std::vector<Mode> modes;
-  for (int j = 1; j <= N / 2; ++j) modes.push_back({true, j, 2 * pi * j / N, {}});
-  for (int j = 1; j <= N; ++j) modes.push_back({false, j, pi * j / (N + 1), {}});
-  Scene scene = base;
-  scene.members.clear();
-  for (Mode& mode : modes) {
-    MemberSpec m = chain;
-    m.top = m.bottom = mode.ring ? End::Periodic : End::Wall;
-    auto state = std::make_shared<InitialState>();
-    for (int n = 0; n < N; ++n) mode.phi.push_back(mode.ring ? std::cos(mode.q * n) : std::sin(mode.q * (n + 1)));
-    for (double x : mode.phi) state->displacement.push_back(A * x);
-    state->velocity.assign(N, 0.0);
-    m.initial = state;
-    scene.members.push_back(m);
+  Scene scene;
+
+  // Snapshots every `every` to t_end (less than half the shortest period, pi sqrt(m / k) = 2.4).
+  HarmonicModes(bool rings, bool walls, double t_end, double every) {
+    std::string times;
+    for (int i = 1; i * every <= t_end * (1 + 1e-12); ++i) times += (i > 1 ? ", " : "") + number(i * every);
+    scene = horizontal_scene(N, "gear6", 1e-3, t_end, "energy = true\nleading_peak = false\nsnapshots = [" + times + "]");
+    MemberSpec chain = scene.members[0];
+    chain.lattice.potential = Potential::Fput;
+    chain.lattice.k1 = k;
+    chain.mass = mass;
+    for (int j = 1; rings && j <= N / 2; ++j) modes.push_back({true, j, 2 * pi * j / N, {}});
+    for (int j = 1; walls && j <= N; ++j) modes.push_back({false, j, pi * j / (N + 1), {}});
+    scene.members.clear();
+    for (Mode& mode : modes) {
+      MemberSpec m = chain;
+      m.top = m.bottom = mode.ring ? End::Periodic : End::Wall;
+      auto state = std::make_shared<InitialState>();
+      for (int n = 0; n < N; ++n) mode.phi.push_back(mode.ring ? std::cos(mode.q * n) : std::sin(mode.q * (n + 1)));
+      for (double x : mode.phi) state->displacement.push_back(A * x);
+      state->velocity.assign(N, 0.0);
+      m.initial = state;
+      scene.members.push_back(m);
+    }
   }
-  // And a kicked ring (every mode, and a drifting centre of mass) for its total momentum.
-  MemberSpec kicked = chain;
-  kicked.top = kicked.bottom = End::Periodic;
+};
+
+}  // namespace
+
+TEST_CASE("harmonic chain: every normal mode oscillates at 2 sqrt(k/m) sin(q/2), ring and fixed ends",
+          "[chain_models][harmonic]") {
+  // 4 ring modes and 8 between walls, to t = 300 (50 to 120 periods), and a kicked ring (every
+  // mode and a drifting centre of mass) for the total momentum.
+  HarmonicModes h(true, true, 300.0, 1.0);
+  const int N = h.N;
+  Scene& scene = h.scene;
+  MemberSpec kicked = scene.members[0];
+  kicked.initial = nullptr;
   kicked.v_i = 0.1;
   scene.members.push_back(kicked);
+  // A ring started displaced books a wrong E(0) (its closing bond at t = 0; the case below), so
+  // the energy check, which stops a member drifting by 1% from E(0), would stop the ring modes at
+  // their first sample: it is off here, and the energy is checked against the mode's own below.
+  scene.run.max_energy_drift = 1e300;
 
   const RunResults r = run_scene(scene);
   const Snapshots snap(r);
-  double worst_frequency = 0;
-  for (std::size_t i = 0; i < modes.size(); ++i) {
-    const Mode& mode = modes[i];
+  double worst_frequency = 0, worst_energy = 0, worst_mode_momentum = 0;
+  for (std::size_t i = 0; i < h.modes.size(); ++i) {
+    const auto& mode = h.modes[i];
+    INFO((mode.ring ? "ring" : "walls") << " j = " << mode.j << ": " << r.status_message[i]);
     REQUIRE(r.status_code[i] == int(Status::Ok));
-    const ModeFit fit = fit_mode(snap, int(i), mode.phi, A);
-    const double expected = 2 * std::sqrt(k / mass) * std::sin(mode.q / 2);
-    const double error = std::abs(fit.omega / expected - 1);
+    const ModeFit fit = fit_mode(snap, int(i), mode.phi, h.A);
+    const double error = std::abs(fit.omega / mode.omega() - 1);
     worst_frequency = std::max(worst_frequency, error);
-    double momentum = 0, scale = 0;  // a ring's modes carry none, at every snapshot
-    for (std::size_t s = 0; mode.ring && s < snap.K; ++s)
-      for (int n = 0; n < N; ++n) momentum += mass * snap.v(int(i), s, n), scale += mass * std::abs(snap.v(int(i), s, n));
-    INFO((mode.ring ? "ring" : "walls") << " j = " << mode.j << ": omega " << fit.omega << " against " << expected
-                                        << " (relative " << error << "), amplitude error " << fit.amplitude_error
-                                        << ", leakage into other modes " << fit.leakage << ", momentum " << momentum);
+    double energy = 0;  // every sample after t = 0 (t = 0 of the rings: the case below)
+    for (std::size_t s = 1; s < r.energy_total.cols; ++s)
+      energy = std::max(energy, std::abs(r.energy_total(i, s) / mode.energy() - 1));
+    if (!mode.ring) energy = std::max(energy, std::abs(r.energy_total(i, 0) / mode.energy() - 1));
+    worst_energy = std::max(worst_energy, energy);
+    double momentum = 0;  // a ring's modes carry none, at every snapshot; relative to m A omega N
+    for (std::size_t s = 0; mode.ring && s < snap.K; ++s) {
+      double sum = 0;
+      for (int n = 0; n < N; ++n) sum += h.mass * snap.v(int(i), s, n);
+      momentum = std::max(momentum, std::abs(sum) / (h.mass * h.A * mode.omega() * N));
+    }
+    worst_mode_momentum = std::max(worst_mode_momentum, momentum);
+    INFO("omega " << fit.omega << " against " << mode.omega() << " (relative " << error << "), amplitude error "
+                  << fit.amplitude_error << ", leakage into other modes " << fit.leakage << ", energy error " << energy
+                  << ", momentum " << momentum);
+    // Measured: frequency errors 0 to 5.1e-15, amplitude 2e-13 to 3e-12, leakage 2e-16 to 6e-13,
+    // energy up to 6.3e-12, momentum up to 5.8e-15 of m A omega N.
     CHECK(error < 1e-8);
     CHECK(fit.amplitude_error < 1e-8);
     CHECK(fit.leakage < 1e-8);
-    CHECK(std::abs(momentum) <= 1e-14 * scale);
+    CHECK(energy < 1e-8);
+    CHECK(momentum < 1e-13);
   }
-  // The kicked ring: m v_i at every snapshot, to round-off.
-  const int ring = int(modes.size());
+  // The kicked ring: m v_i at every snapshot, to round-off (measured 7.7e-14 after 3e5 steps, a
+  // random walk of ~sqrt(steps) epsilon = 6e-14).
+  const int ring = int(h.modes.size());
   REQUIRE(r.status_code[ring] == int(Status::Ok));
   double worst_momentum = 0;
   for (std::size_t s = 0; s < snap.K; ++s) {
     double momentum = 0;
-    for (int n = 0; n < N; ++n) momentum += mass * snap.v(ring, s, n);
-    worst_momentum = std::max(worst_momentum, std::abs(momentum / (mass * kicked.v_i) - 1));
+    for (int n = 0; n < N; ++n) momentum += h.mass * snap.v(ring, s, n);
+    worst_momentum = std::max(worst_momentum, std::abs(momentum / (h.mass * kicked.v_i) - 1));
   }
-  INFO("worst mode frequency error " << worst_frequency << "; kicked ring's momentum error " << worst_momentum);
-  CHECK(worst_momentum < 1e-13);
+  INFO("worst mode frequency error " << worst_frequency << ", energy error " << worst_energy << ", ring modes' momentum "
+                                     << worst_mode_momentum << "; kicked ring's momentum error " << worst_momentum);
+  CHECK(worst_momentum < 5e-13);
+}
+
+// Fails today: the probe at t = 0 reads the ring's ghost column (grain N, the closing bond's
+// partner of grain N - 1) before the first launch has copied grain 0 into it, so a ring started
+// displaced books bond N - 1 against 0 instead of against grain 0, and E(0) is wrong; the
+// energy check then stops the member at its first sample as drifting.
+TEST_CASE("a ring started from a displacement books its closing bond at t = 0", "[chain_models][harmonic][!mayfail]") {
+  HarmonicModes h(true, false, 10.0, 5.0);
+  const RunResults r = run_scene(h.scene);
+  for (std::size_t i = 0; i < h.modes.size(); ++i) {
+    INFO("ring j = " << h.modes[i].j << ": E(0) " << r.energy_total(i, 0) << " against " << h.modes[i].energy()
+                     << "; " << r.status_message[i]);
+    CHECK(std::abs(r.energy_total(i, 0) / h.modes[i].energy() - 1) < 1e-12);
+    CHECK(r.status_code[i] == int(Status::Ok));
+  }
 }
 
 // ---- Two unequal spheres ----

@@ -397,11 +397,12 @@ TEST_CASE("two unequal spheres: Hertz's elastic collision, outgoing velocities a
 TEST_CASE("a striker of the grains' mass is the kick on a chain one grain longer; a lighter one bounces back",
           "[chain_models][striker]") {
   // Members: 0 the kick of v on N + 1 grains; 1, 2, 3 strikers of M/m = 1, 0.5, 2 at v onto N
-  // grains, the striker's radius the grains'. Horizontal, the floor below: t_end ends before
-  // the pulse reaches it, so the chain and striker keep their momentum M v.
+  // grains, the striker's radius the grains'. Horizontal, the floor below, out of reach: the
+  // pulse travels about 37 grains per unit time, so by t_end = 5 it is some 190 grains deep and
+  // the chain with its striker keeps its momentum M v.
   const int N = 300;
-  const double v = 1.0;
-  const Scene kick = horizontal_scene(N + 1, "gear4", 5e-4, 8.0, "energy = true\nsnapshots = [8.0]", v);
+  const double v = 1.0, t_end = 5.0;
+  const Scene kick = horizontal_scene(N + 1, "gear4", 1e-4, t_end, "energy = true\nsnapshots = [5.0]", v);
   Scene scene = kick;
   const std::vector<double> ratios = {1.0, 0.5, 2.0};
   for (double ratio : ratios) {
@@ -418,46 +419,62 @@ TEST_CASE("a striker of the grains' mass is the kick on a chain one grain longer
   for (std::size_t i = 0; i < scene.members.size(); ++i) REQUIRE(r.status_code[i] == int(Status::Ok));
   const Snapshots snap(r);
 
-  // M = m: grain i struck is grain i + 1 kicked, beyond depth 10.
+  // M = m: grain i struck is grain i + 1 kicked (same peaks to 1e-6 beyond depth 10).
   double worst = 0, worst_time = 0;
   int compared = 0, bitwise = 0;
   for (int i = 10; i < N; ++i) {
     const double kicked = r.peak_value(0, i + 1), struck = r.peak_value(1, i);
-    if (std::isnan(kicked) && std::isnan(struck)) continue;
-    REQUIRE(std::isfinite(kicked));
-    REQUIRE(std::isfinite(struck));
+    if (std::isnan(kicked) != std::isnan(struck))
+      FAIL("grain " << i << " struck, " << i + 1 << " kicked: peaks " << struck << ", " << kicked);
+    if (std::isnan(kicked)) continue;
     ++compared;
     bitwise += kicked == struck && r.peak_time(0, i + 1) == r.peak_time(1, i);
     worst = std::max(worst, std::abs(struck / kicked - 1));
     worst_time = std::max(worst_time, std::abs(r.peak_time(1, i) / r.peak_time(0, i + 1) - 1));
   }
+  double snapshot_differences = 0;  // and the state behind them, grain for grain
+  for (int i = 0; i < N; ++i)
+    snapshot_differences += snap.v(1, 0, i) != snap.v(0, 0, i + 1) || snap.psi(1, 0, i) != snap.psi(0, 0, i + 1);
   INFO("M = m: " << compared << " peaks compared, " << bitwise << " bitwise; worst relative value " << worst
-                 << ", time " << worst_time);
-  CHECK(compared > 100);
+                 << ", time " << worst_time << "; snapshot grains differing " << snapshot_differences);
+  CHECK(compared > 150);
+  // Measured: all 181 peaks found, values and times bitwise equal, and the snapshot bitwise too:
+  // the striker is stepped with the same arithmetic as a grain.
   CHECK(worst < 1e-6);
   CHECK(worst_time < 1e-6);
 
-  // Each striker: the chain's momentum from the snapshot gives the striker's velocity,
-  // v_s = (M v - sum m v_n) / M; energy E(t) = M v^2 / 2 throughout.
+  // Each striker: the chain's momentum gives the striker's velocity v_s = (M v - sum m v_n) / M,
+  // and the energy the observer books (chain and striker) stays M v^2 / 2. Where the striker has
+  // left the chain, the chain's energy computed here from the snapshot (kinetic and Hertz,
+  // eta delta^(5/2) / (5/2)) is M (v^2 - v_s^2) / 2.
   for (std::size_t k = 0; k < ratios.size(); ++k) {
     const int member = int(k) + 1;
-    const double M = scene.members[member].striker.mass, mass = scene.members[member].mass;
-    double momentum = 0, kinetic = 0;
+    const MemberSpec& spec = scene.members[member];
+    const double M = spec.striker.mass, e0 = 0.5 * M * v * v;
+    double momentum = 0, chain_energy = 0;
     for (int n = 0; n < N; ++n) {
-      momentum += mass * snap.v(member, 0, n);
-      kinetic += 0.5 * mass * std::pow(snap.v(member, 0, n), 2);
+      momentum += spec.mass * snap.v(member, 0, n);
+      const double overlap = snap.psi(member, 0, n) - (n + 1 < N ? snap.psi(member, 0, n + 1) : 0.0);
+      chain_energy += 0.5 * spec.mass * std::pow(snap.v(member, 0, n), 2) +
+                      (overlap > 0 ? spec.eta * std::pow(overlap, 2.5) / 2.5 : 0.0);
     }
     const double v_s = (M * v - momentum) / M;
     double drift = 0;
-    for (std::size_t s = 0; s < r.energy_total.cols; ++s)
-      drift = std::max(drift, std::abs(r.energy_total(member, s) / (0.5 * M * v * v) - 1));
-    INFO("M/m = " << ratios[k] << ": striker leaves at " << v_s << ", the chain's kinetic energy " << kinetic
-                  << " of " << 0.5 * M * v * v << ", worst energy error " << drift
-                  << "; last grain's velocity " << snap.v(member, 0, N - 1));
+    for (std::size_t s = 0; s < r.energy_total.cols; ++s) drift = std::max(drift, std::abs(r.energy_total(member, s) / e0 - 1));
+    const double balance = (chain_energy + 0.5 * M * v_s * v_s) / e0 - 1;
+    INFO("M/m = " << ratios[k] << ": striker leaves at " << v_s << ", the chain holds " << chain_energy << " of " << e0
+                  << " (balance " << balance << "), worst energy drift " << drift << "; last grain's velocity "
+                  << snap.v(member, 0, N - 1));
     CHECK(snap.v(member, 0, N - 1) == 0);  // the pulse has not reached the floor
+    // Measured: drift 7.8e-8, 1.3e-7, 3.8e-8 and balance 7.1e-8, 1.3e-7, 3.7e-8 for M/m = 1,
+    // 0.5, 2 (gear4 at dt = 1e-4: the Hertz contact's opening costs that much; the kick itself
+    // drifts as much as M = m). Every striker has left the chain by t = 5: v_s = -0.071 (M = m:
+    // the small rebound of a kicked grain's), -0.363 (M/m = 0.5), +3.8e-5 (M/m = 2, after its
+    // train of pulses: it never turned back).
     CHECK(drift < 1e-6);
-    if (ratios[k] < 1) CHECK(v_s < 0);
-    if (ratios[k] > 1) CHECK(v_s > 0);
+    CHECK(std::abs(balance) < 1e-6);
+    if (ratios[k] < 1) CHECK(v_s < -0.3 * v);
+    if (ratios[k] > 1) CHECK(v_s >= 0);
     CHECK(std::abs(v_s) < v);
   }
 }

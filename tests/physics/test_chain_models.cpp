@@ -523,7 +523,7 @@ TEST_CASE("a profile of equal grains and the per-grain-mass kernels are bitwise 
                                     std::make_pair("per-grain-mass kernels", &per_grain),
                                     std::make_pair("both", &both)}) {
     INFO(name << " against the uniform chain");
-    chainsim::test::require_same(reference, run_scene(*scene));
+    chainsim::test::require_same(reference, run_scene(*scene));  // measured: all bitwise (peaks, energy, snapshots)
   }
 }
 

@@ -183,7 +183,7 @@ if(CHAINSIM_BUILD_TESTS)
   # The kernel cases once more at 3 threads (2 is the suite's default): a reduction or a window
   # update that depends on how the work is split shows as a difference from Serial. Not the
   # instances on Serial itself (index 0 of tests/execution_spaces.hpp's list): no threads there.
-  foreach(_name test_kernels test_observers)
+  foreach(_name test_kernels test_observers test_chain_kernels)
     if(_name IN_LIST _seen_names)
       # (--order decl, the default, only makes its argument hash differ from the call above.)
       catch_discover_tests(chainsim_tests TEST_SPEC "-#" "[#${_name}]~*ExecutionSpaces - 0"

@@ -1,0 +1,152 @@
+// The chain models' kernel variants on every backend (issue 14): lattice bonds (each kind), per-
+// grain masses (Hertz and the general law, under gravity and horizontal), a striker, a top wall
+// and a ring, in both precisions and all three integrators, bitwise against Serial; and on each
+// backend the fused host step, the two-pass step and team scratch bitwise the same.
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "execution_spaces.hpp"
+#include "helpers.hpp"
+
+using namespace chainsim;
+using chainsim::test::ExecutionSpaces;
+using chainsim::test::ReferenceSpace;
+using chainsim::test::scene_from;
+
+namespace {
+
+// Every model variant the kernels compile, each once per (method, precision): 6 members per
+// model, those named in `models` (all when empty). `sets` are --set overrides of the run (fused
+// step, scratch); the scene text names them and the models, so cached_run keeps them apart.
+// Lattice bonds stiff (V''(0) = 100, 10 grains per unit time) so that their signal travels as
+// far as the contacts' in the short run.
+Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::vector<std::string>& models = {}) {
+  Scene scene = scene_from(R"(
+    [chain]
+    grains = 300
+    gravity = 0.0
+    [kick]
+    v_i = 0.2
+    [integrator]
+    method = ["gear4", "gear6", "verlet"]
+    precision = ["double", "float"]
+    dt = 1e-3
+    [run]
+    t_end = 5.0
+    [observe]
+    energy = true
+    pulse = true
+    front = true
+    snapshots = [2.5])",
+                           sets);
+  scene.text += "\n# tests/kernels/test_chain_kernels.cpp: chain-model members set in code:";
+  for (const std::string& name : models) scene.text += " " + name;
+  const std::vector<MemberSpec> plain = scene.members;
+  scene.members.clear();
+  const int N = plain[0].grains;
+
+  auto dimer = std::make_shared<GrainProfile>();  // masses 1, 0.5 and radii 50, 40 alternating
+  for (int i = 0; i < N; ++i) dimer->mass.push_back(i % 2 ? 0.5 : 1.0), dimer->radius.push_back(i % 2 ? 40.0 : 50.0);
+  dimer->summary = "dimer";
+  auto bump = std::make_shared<InitialState>();  // a smooth displacement near the top, at rest
+  for (int i = 0; i < N; ++i) bump->displacement.push_back(0.02 * std::exp(-std::pow((i - 30) / 5.0, 2)));
+  bump->velocity.assign(N, 0.0);
+
+  for (const MemberSpec& base : plain) {
+    auto add = [&](const std::string& name, auto&& change) {
+      if (!models.empty() && std::find(models.begin(), models.end(), name) == models.end()) return;
+      MemberSpec m = base;
+      change(m);
+      scene.members.push_back(m);
+    };
+    add("toda", [&](MemberSpec& m) {  // from a given state, free bottom
+      m.lattice.potential = Potential::Toda, m.lattice.a = 10.0, m.lattice.b = 10.0;
+      m.v_i = 0, m.initial = bump, m.bottom = End::Free;
+    });
+    add("fput", [&](MemberSpec& m) {  // kicked between two walls
+      m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k2 = 50.0, m.lattice.k3 = 100.0;
+      m.top = End::Wall;
+    });
+    add("morse", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::Morse, m.lattice.depth = 2.0, m.lattice.alpha = 5.0;
+    });
+    add("lennard_jones", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::LennardJones, m.lattice.epsilon = 1.5, m.lattice.spacing = 1.04;
+    });
+    add("ring", [&](MemberSpec& m) {  // of FPUT bonds
+      m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k3 = 200.0;
+      m.top = m.bottom = End::Periodic;
+    });
+    add("dimer_gravity", [&](MemberSpec& m) { m.profile = dimer, m.gravity = 1.0; });  // Hertz, per-grain masses
+    add("dimer_general", [&](MemberSpec& m) { m.profile = dimer, m.p = 1.37; });        // the general law
+    add("striker_gravity", [&](MemberSpec& m) {
+      m.v_i = 0, m.gravity = 1.0;
+      m.striker.present = true, m.striker.mass = 0.7, m.striker.velocity = 0.2, m.striker.radius = 45.0;
+    });
+    add("striker_dimer", [&](MemberSpec& m) {  // horizontal
+      m.v_i = 0, m.profile = dimer;
+      m.striker.present = true, m.striker.mass = 2.0, m.striker.velocity = 0.2, m.striker.radius = 50.0;
+    });
+  }
+  return scene;
+}
+
+const std::vector<std::string> all_but_the_ring = {"toda",          "fput",          "morse",           "lennard_jones",
+                                                   "dimer_gravity", "dimer_general", "striker_gravity", "striker_dimer"};
+
+// The device's two passes (run on the host), team scratch, and both: each must equal the fused
+// host step on global rows, bitwise.
+void require_step_paths_agree(const std::string& backend, const std::vector<std::string>& models) {
+  const RunResults fused = run_scene_on(backend, chain_model_scene({}, models));
+  for (const auto& sets : std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
+                                                                {"run.team_scratch=\"on\""},
+                                                                {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
+    const RunResults other = run_scene_on(backend, chain_model_scene(sets, models));
+    for (std::size_t m = 0; m < fused.member_count(); ++m)
+      if (fused.status_code[m] != other.status_code[m])
+        FAIL_CHECK("member " << m << ": " << fused.status_message[m] << " | " << sets.front() << ": " << other.status_message[m]);
+    INFO(backend << ": fused, global rows against " << sets.front() << (sets.size() > 1 ? ", " + sets.back() : std::string()));
+    chainsim::test::require_same(fused, other);
+  }
+}
+
+}  // namespace
+
+TEMPLATE_LIST_TEST_CASE("chain models: lattice, per-grain masses, striker, wall and ring equal Serial bitwise",
+                        "[kernels][chain_models]", ExecutionSpaces) {
+  const std::string backend = chainsim::test::backend_name<TestType>();
+  const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
+  const Scene scene = chain_model_scene();
+  const RunResults& serial = chainsim::test::cached_run(reference, scene);
+  REQUIRE(serial.member_count() == 54);
+  for (std::size_t m = 0; m < serial.member_count(); ++m) {
+    int found = 0;
+    for (std::size_t i = 0; i < serial.peak_value.cols; ++i) found += std::isfinite(serial.peak_value(m, i));
+    INFO("member " << m << ": " << serial.status_message[m] << ", " << found << " leading peaks");
+    CHECK(serial.status_code[m] == int(Status::Ok));
+    CHECK(found > 20);  // every member's signal went somewhere
+  }
+  if (!std::is_same<TestType, ReferenceSpace>::value) {
+    INFO(backend << " against " << reference);
+    chainsim::test::require_same(serial, run_scene_on(backend, scene));
+  }
+}
+
+TEMPLATE_LIST_TEST_CASE("chain models: the fused step, the two passes and team scratch agree bitwise",
+                        "[kernels][chain_models]", ExecutionSpaces) {
+  require_step_paths_agree(chainsim::test::backend_name<TestType>(), all_but_the_ring);
+}
+
+// Fails today: a ring's ghost column (grain N, the closing bond's partner of grain N - 1) lives
+// in team scratch during a launch and is not written back, and the probe reads the global one:
+// stale (0), so the ring's energy is wrong and the member is stopped as drifting (-0.193 at
+// t = 0.05 here). With the drift check off, peaks, pulse and snapshots are bitwise the fused
+// step's and only the energy differs: the motion is right, its booking is not. Team scratch is
+// the default on devices ("auto"), so this stops every ring on a GPU.
+TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise, team scratch included",
+                        "[kernels][chain_models][!mayfail]", ExecutionSpaces) {
+  require_step_paths_agree(chainsim::test::backend_name<TestType>(), {"ring"});
+}
+

@@ -35,6 +35,7 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
     dt = 1e-3
     [run]
     t_end = 5.0
+    sample_every = 0.5
     [observe]
     energy = true
     pulse = true
@@ -141,8 +142,8 @@ TEMPLATE_LIST_TEST_CASE("chain models: the fused step, the two passes and team s
 
 // Fails today: a ring's ghost column (grain N, the closing bond's partner of grain N - 1) lives
 // in team scratch during a launch and is not written back, and the probe reads the global one:
-// stale (0), so the ring's energy is wrong and the member is stopped as drifting (-0.193 at
-// t = 0.05 here). With the drift check off, peaks, pulse and snapshots are bitwise the fused
+// stale (0), so the ring's energy is wrong and the member is stopped as drifting (0.238 at
+// its first sample, t = 0.5, here). With the drift check off, peaks, pulse and snapshots are bitwise the fused
 // step's and only the energy differs: the motion is right, its booking is not. Team scratch is
 // the default on devices ("auto"), so this stops every ring on a GPU.
 TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise, team scratch included",

@@ -70,9 +70,8 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
       m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k2 = 50.0, m.lattice.k3 = 100.0;
       m.top = End::Wall;
     });
-    add("morse", [&](MemberSpec& m) {
-      m.lattice.potential = Potential::Morse, m.lattice.depth = 2.0, m.lattice.alpha = 5.0;
-    });
+    add("morse",
+        [&](MemberSpec& m) { m.lattice.potential = Potential::Morse, m.lattice.depth = 2.0, m.lattice.alpha = 5.0; });
     add("lennard_jones", [&](MemberSpec& m) {
       m.lattice.potential = Potential::LennardJones, m.lattice.epsilon = 1.5, m.lattice.spacing = 1.04;
     });
@@ -81,7 +80,7 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
       m.top = m.bottom = End::Periodic;
     });
     add("dimer_gravity", [&](MemberSpec& m) { m.profile = dimer, m.gravity = 1.0; });  // Hertz, per-grain masses
-    add("dimer_general", [&](MemberSpec& m) { m.profile = dimer, m.p = 1.37; });        // the general law
+    add("dimer_general", [&](MemberSpec& m) { m.profile = dimer, m.p = 1.37; });       // the general law
     add("striker_gravity", [&](MemberSpec& m) {
       m.v_i = 0, m.gravity = 1.0;
       m.striker.present = true, m.striker.mass = 0.7, m.striker.velocity = 0.2, m.striker.radius = 45.0;
@@ -94,29 +93,33 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
   return scene;
 }
 
-const std::vector<std::string> all_but_the_ring = {"toda",          "fput",          "morse",           "lennard_jones",
-                                                   "dimer_gravity", "dimer_general", "striker_gravity", "striker_dimer"};
+const std::vector<std::string> all_but_the_ring = {
+    "toda", "fput", "morse", "lennard_jones", "dimer_gravity", "dimer_general", "striker_gravity", "striker_dimer"};
 
 // The device's two passes (run on the host), team scratch, and both: each must equal the fused
 // host step on global rows, bitwise.
 void require_step_paths_agree(const std::string& backend, const std::vector<std::string>& models) {
   const RunResults fused = run_scene_on(backend, chain_model_scene({}, models));
-  for (const auto& sets : std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
-                                                                {"run.team_scratch=\"on\""},
-                                                                {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
+  for (const auto& sets :
+       std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
+                                             {"run.team_scratch=\"on\""},
+                                             {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
     const RunResults other = run_scene_on(backend, chain_model_scene(sets, models));
     for (std::size_t m = 0; m < fused.member_count(); ++m)
       if (fused.status_code[m] != other.status_code[m])
-        FAIL_CHECK("member " << m << ": " << fused.status_message[m] << " | " << sets.front() << ": " << other.status_message[m]);
-    INFO(backend << ": fused, global rows against " << sets.front() << (sets.size() > 1 ? ", " + sets.back() : std::string()));
+        FAIL_CHECK("member " << m << ": " << fused.status_message[m] << " | " << sets.front() << ": "
+                             << other.status_message[m]);
+    INFO(backend << ": fused, global rows against " << sets.front()
+                 << (sets.size() > 1 ? ", " + sets.back() : std::string()));
     chainsim::test::require_same(fused, other);
   }
 }
 
 }  // namespace
 
-TEMPLATE_LIST_TEST_CASE("chain models: lattice, per-grain masses, striker, wall and ring equal Serial bitwise",
-                        "[kernels][chain_models]", ExecutionSpaces) {
+TEMPLATE_LIST_TEST_CASE(
+    "chain models: lattice bonds and per-grain masses and strikers and walls and rings equal Serial bitwise",
+    "[kernels][chain_models]", ExecutionSpaces) {
   const std::string backend = chainsim::test::backend_name<TestType>();
   const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
   const Scene scene = chain_model_scene();
@@ -135,7 +138,7 @@ TEMPLATE_LIST_TEST_CASE("chain models: lattice, per-grain masses, striker, wall 
   }
 }
 
-TEMPLATE_LIST_TEST_CASE("chain models: the fused step, the two passes and team scratch agree bitwise",
+TEMPLATE_LIST_TEST_CASE("chain models: the fused step and the two passes and team scratch agree bitwise",
                         "[kernels][chain_models]", ExecutionSpaces) {
   require_step_paths_agree(chainsim::test::backend_name<TestType>(), all_but_the_ring);
 }
@@ -146,8 +149,7 @@ TEMPLATE_LIST_TEST_CASE("chain models: the fused step, the two passes and team s
 // its first sample, t = 0.5, here). With the drift check off, peaks, pulse and snapshots are bitwise the fused
 // step's and only the energy differs: the motion is right, its booking is not. Team scratch is
 // the default on devices ("auto"), so this stops every ring on a GPU.
-TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise, team scratch included",
+TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise with team scratch included",
                         "[kernels][chain_models][!mayfail]", ExecutionSpaces) {
   require_step_paths_agree(chainsim::test::backend_name<TestType>(), {"ring"});
 }
-

@@ -34,8 +34,8 @@ std::string number(double x) {
 Scene horizontal_scene(int grains, const std::string& method, double dt, double t_end, const std::string& observe,
                        double v_i = 0, const std::string& precision = "double") {
   return scene_from("[chain]\ngrains = " + std::to_string(grains) + "\ngravity = 0.0\n[kick]\nv_i = " + number(v_i) +
-                    "\n[integrator]\nmethod = \"" + method + "\"\nprecision = \"" + precision + "\"\ndt = " +
-                    number(dt) + "\n[run]\nt_end = " + number(t_end) + "\n[observe]\n" + observe + "\n");
+                    "\n[integrator]\nmethod = \"" + method + "\"\nprecision = \"" + precision +
+                    "\"\ndt = " + number(dt) + "\n[run]\nt_end = " + number(t_end) + "\n[observe]\n" + observe + "\n");
 }
 
 // Snapshot k of member m (the M x K x N_max layout of RunResults), grain i.
@@ -43,7 +43,8 @@ struct Snapshots {
   const RunResults& r;
   std::size_t K, N;
   explicit Snapshots(const RunResults& results)
-      : r(results), K(results.snapshot_request.size()),
+      : r(results),
+        K(results.snapshot_request.size()),
         N(results.snapshot_velocity.size() / (results.member_count() * results.snapshot_request.size())) {}
   double v(int m, std::size_t k, int i) const { return r.snapshot_velocity[(m * K + k) * N + i]; }
   double psi(int m, std::size_t k, int i) const { return r.snapshot_displacement[(m * K + k) * N + i]; }
@@ -81,14 +82,15 @@ struct TodaSoliton {
 
 }  // namespace
 
-TEST_CASE("Toda soliton: speed, peak and shape after 500 grains equal Toda's exact solution",
+TEST_CASE("Toda soliton: speed and peak and shape after 500 grains equal Toda's exact solution",
           "[chain_models][toda]") {
   // a, b and m all differ, so that no two of them can be confused unseen; kappa = 1 makes the
   // soliton about 3 grains wide, its peak compression ln(cosh^2 kappa) / b = 1.24.
   const TodaSoliton wave{1.3, 0.7, 1.2, 1.0, 25.0};
   const int N = 600;
   // Peaks of grains n0 + 5 .. n0 + 505: the soliton travels 500 grains between the first and
-  // the last; the shape is taken just after the last (t = 494), the chain ends 60 grains ahead.
+  // the last; the shape is taken just after the last (t = 494, the centre at bond 531), 69 grains
+  // before the chain ends.
   const int first = int(wave.n0) + 5, last = first + 500;
   const double t_shape = std::ceil(wave.peak_time(last) + 1), t_end = t_shape + 5;
   // Gear6's errors fall as dt^5 (measured, dt = 0.02, 0.01, 0.005, 0.0025: shape 3.1e-6, 1.0e-7,
@@ -137,8 +139,8 @@ TEST_CASE("Toda soliton: speed, peak and shape after 500 grains equal Toda's exa
   for (int n = 0; n + 1 < N; ++n) {
     const double measured = snap.psi(0, 0, n + 1) - snap.psi(0, 0, n);
     shape_error = std::max(shape_error, std::abs(measured - wave.elongation(n, t)) / r_peak);
-    velocity_error = std::max(velocity_error, std::abs(snap.v(0, 0, n) - wave.velocity_closed_form(n, t)) /
-                                                  wave.peak_velocity());
+    velocity_error =
+        std::max(velocity_error, std::abs(snap.v(0, 0, n) - wave.velocity_closed_form(n, t)) / wave.peak_velocity());
   }
   INFO("peak value error " << peak_error << ", peak time error " << time_error << ", speed error " << speed_error
                            << ", shape error (bonds) " << shape_error << ", velocity profile error " << velocity_error
@@ -238,7 +240,8 @@ struct HarmonicModes {
   HarmonicModes(bool rings, bool walls, double t_end, double every) {
     std::string times;
     for (int i = 1; i * every <= t_end * (1 + 1e-12); ++i) times += (i > 1 ? ", " : "") + number(i * every);
-    scene = horizontal_scene(N, "gear6", 1e-3, t_end, "energy = true\nleading_peak = false\nsnapshots = [" + times + "]");
+    scene =
+        horizontal_scene(N, "gear6", 1e-3, t_end, "energy = true\nleading_peak = false\nsnapshots = [" + times + "]");
     MemberSpec chain = scene.members[0];
     chain.lattice.potential = Potential::Fput;
     chain.lattice.k1 = k;
@@ -261,7 +264,7 @@ struct HarmonicModes {
 
 }  // namespace
 
-TEST_CASE("harmonic chain: every normal mode oscillates at 2 sqrt(k/m) sin(q/2), ring and fixed ends",
+TEST_CASE("harmonic chain: every normal mode oscillates at 2 sqrt(k/m) sin(q/2) on a ring and between walls",
           "[chain_models][harmonic]") {
   // 4 ring modes and 8 between walls, to t = 300 (50 to 120 periods), and a kicked ring (every
   // mode and a drifting centre of mass) for the total momentum.
@@ -320,8 +323,9 @@ TEST_CASE("harmonic chain: every normal mode oscillates at 2 sqrt(k/m) sin(q/2),
     for (int n = 0; n < N; ++n) momentum += h.mass * snap.v(ring, s, n);
     worst_momentum = std::max(worst_momentum, std::abs(momentum / (h.mass * kicked.v_i) - 1));
   }
-  INFO("worst mode frequency error " << worst_frequency << ", energy error " << worst_energy << ", ring modes' momentum "
-                                     << worst_mode_momentum << "; kicked ring's momentum error " << worst_momentum);
+  INFO("worst mode frequency error " << worst_frequency << ", energy error " << worst_energy
+                                     << ", ring modes' momentum " << worst_mode_momentum
+                                     << "; kicked ring's momentum error " << worst_momentum);
   CHECK(worst_momentum < 5e-13);
 }
 
@@ -333,8 +337,8 @@ TEST_CASE("a ring started from a displacement books its closing bond at t = 0", 
   HarmonicModes h(true, false, 10.0, 5.0);
   const RunResults r = run_scene(h.scene);
   for (std::size_t i = 0; i < h.modes.size(); ++i) {
-    INFO("ring j = " << h.modes[i].j << ": E(0) " << r.energy_total(i, 0) << " against " << h.modes[i].energy()
-                     << "; " << r.status_message[i]);
+    INFO("ring j = " << h.modes[i].j << ": E(0) " << r.energy_total(i, 0) << " against " << h.modes[i].energy() << "; "
+                     << r.status_message[i]);
     CHECK(std::abs(r.energy_total(i, 0) / h.modes[i].energy() - 1) < 1e-12);
     CHECK(r.status_code[i] == int(Status::Ok));
   }
@@ -342,7 +346,7 @@ TEST_CASE("a ring started from a displacement books its closing bond at t = 0", 
 
 // ---- Two unequal spheres ----
 
-TEST_CASE("two unequal spheres: Hertz's elastic collision, outgoing velocities and contact time",
+TEST_CASE("two unequal spheres: Hertz's elastic collision gives the outgoing velocities and the contact time",
           "[chain_models][collision]") {
   // Grain 1 (top, m1, radius 50) kicked with v into grain 2 (m2, radius 80) at rest, touching,
   // nothing else: the exact elastic collision, and Hertz's contact time
@@ -394,7 +398,7 @@ TEST_CASE("two unequal spheres: Hertz's elastic collision, outgoing velocities a
 
 // ---- A striker ----
 
-TEST_CASE("a striker of the grains' mass is the kick on a chain one grain longer; a lighter one bounces back",
+TEST_CASE("a striker of the grains' mass is the kick on a chain one grain longer and a lighter one bounces back",
           "[chain_models][striker]") {
   // Members: 0 the kick of v on N + 1 grains; 1, 2, 3 strikers of M/m = 1, 0.5, 2 at v onto N
   // grains, the striker's radius the grains'. Horizontal, the floor below, out of reach: the
@@ -460,7 +464,8 @@ TEST_CASE("a striker of the grains' mass is the kick on a chain one grain longer
     }
     const double v_s = (M * v - momentum) / M;
     double drift = 0;
-    for (std::size_t s = 0; s < r.energy_total.cols; ++s) drift = std::max(drift, std::abs(r.energy_total(member, s) / e0 - 1));
+    for (std::size_t s = 0; s < r.energy_total.cols; ++s)
+      drift = std::max(drift, std::abs(r.energy_total(member, s) / e0 - 1));
     const double balance = (chain_energy + 0.5 * M * v_s * v_s) / e0 - 1;
     INFO("M/m = " << ratios[k] << ": striker leaves at " << v_s << ", the chain holds " << chain_energy << " of " << e0
                   << " (balance " << balance << "), worst energy drift " << drift << "; last grain's velocity "
@@ -519,9 +524,9 @@ TEST_CASE("a profile of equal grains and the per-grain-mass kernels are bitwise 
   int peaks = 0;
   for (double x : reference.peak_value.data) peaks += std::isfinite(x);
   CHECK(peaks > 8 * 100);  // the pulse went deep in every member
-  for (const auto& [name, scene] : {std::make_pair("equal-grain profile", &profiled),
-                                    std::make_pair("per-grain-mass kernels", &per_grain),
-                                    std::make_pair("both", &both)}) {
+  for (const auto& [name, scene] :
+       {std::make_pair("equal-grain profile", &profiled), std::make_pair("per-grain-mass kernels", &per_grain),
+        std::make_pair("both", &both)}) {
     INFO(name << " against the uniform chain");
     chainsim::test::require_same(reference, run_scene(*scene));  // measured: all bitwise (peaks, energy, snapshots)
   }
@@ -534,31 +539,40 @@ namespace {
 // V(r) of each bond written from scene.hpp's definitions (not from the kernel's forms).
 double bond_potential(const LatticeSpec& l, double r) {
   switch (l.potential) {
-    case Potential::Fput: return l.k1 * r * r / 2 + l.k2 * r * r * r / 3 + l.k3 * r * r * r * r / 4;
-    case Potential::Toda: return l.a / l.b * (std::exp(-l.b * r) - 1 + l.b * r);
-    case Potential::Morse: return l.depth * std::pow(1 - std::exp(-l.alpha * r), 2);
+    case Potential::Fput:
+      return l.k1 * r * r / 2 + l.k2 * r * r * r / 3 + l.k3 * r * r * r * r / 4;
+    case Potential::Toda:
+      return l.a / l.b * (std::exp(-l.b * r) - 1 + l.b * r);
+    case Potential::Morse:
+      return l.depth * std::pow(1 - std::exp(-l.alpha * r), 2);
     case Potential::LennardJones: {
       const double x = l.spacing / (l.spacing + r);
       return l.epsilon * (std::pow(x, 12) - 2 * std::pow(x, 6) + 1);
     }
-    default: return NAN;
+    default:
+      return NAN;
   }
 }
 
 // V''(0): the harmonic part of each bond, k r^2 / 2.
 double bond_stiffness(const LatticeSpec& l) {
   switch (l.potential) {
-    case Potential::Fput: return l.k1;
-    case Potential::Toda: return l.a * l.b;
-    case Potential::Morse: return 2 * l.depth * l.alpha * l.alpha;
-    case Potential::LennardJones: return 72 * l.epsilon / (l.spacing * l.spacing);
-    default: return NAN;
+    case Potential::Fput:
+      return l.k1;
+    case Potential::Toda:
+      return l.a * l.b;
+    case Potential::Morse:
+      return 2 * l.depth * l.alpha * l.alpha;
+    case Potential::LennardJones:
+      return 72 * l.epsilon / (l.spacing * l.spacing);
+    default:
+      return NAN;
   }
 }
 
 }  // namespace
 
-TEST_CASE("each lattice bond conserves energy under a kick, and the probe books it as V(r) says",
+TEST_CASE("each lattice bond conserves energy under a kick and the probe books it as V(r) says",
           "[chain_models][lattice_energy]") {
   // A free top kicked into 64 grains, a wall below; gear6 at a small step over a short run.
   // E(0) = m v^2 / 2 exactly (every bond at rest); the energy at every sample must stay there,

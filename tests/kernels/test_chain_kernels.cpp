@@ -143,13 +143,10 @@ TEMPLATE_LIST_TEST_CASE("chain models: the fused step and the two passes and tea
   require_step_paths_agree(chainsim::test::backend_name<TestType>(), all_but_the_ring);
 }
 
-// Fails today: a ring's ghost column (grain N, the closing bond's partner of grain N - 1) lives
-// in team scratch during a launch and is not written back, and the probe reads the global one:
-// stale (0), so the ring's energy is wrong and the member is stopped as drifting (0.238 at
-// its first sample, t = 0.5, here). With the drift check off, peaks, pulse and snapshots are bitwise the fused
-// step's and only the energy differs: the motion is right, its booking is not. Team scratch is
-// the default on devices ("auto"), so this stops every ring on a GPU.
+// A ring's ghost column (grain N, the closing bond's partner of grain N - 1) lives in team
+// scratch during a launch and must be written back: the probe reads the global one between
+// launches (before 95428d6 it was stale, and every ring on a GPU was stopped as drifting).
 TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise with team scratch included",
-                        "[kernels][chain_models][!mayfail]", ExecutionSpaces) {
+                        "[kernels][chain_models]", ExecutionSpaces) {
   require_step_paths_agree(chainsim::test::backend_name<TestType>(), {"ring"});
 }

@@ -275,10 +275,6 @@ TEST_CASE("harmonic chain: every normal mode oscillates at 2 sqrt(k/m) sin(q/2) 
   kicked.initial = nullptr;
   kicked.v_i = 0.1;
   scene.members.push_back(kicked);
-  // A ring started displaced books a wrong E(0) (its closing bond at t = 0; the case below), so
-  // the energy check, which stops a member drifting by 1% from E(0), would stop the ring modes at
-  // their first sample: it is off here, and the energy is checked against the mode's own below.
-  scene.run.max_energy_drift = 1e300;
 
   const RunResults r = run_scene(scene);
   const Snapshots snap(r);
@@ -329,11 +325,10 @@ TEST_CASE("harmonic chain: every normal mode oscillates at 2 sqrt(k/m) sin(q/2) 
   CHECK(worst_momentum < 5e-13);
 }
 
-// Fails today: the probe at t = 0 reads the ring's ghost column (grain N, the closing bond's
-// partner of grain N - 1) before the first launch has copied grain 0 into it, so a ring started
-// displaced books bond N - 1 against 0 instead of against grain 0, and E(0) is wrong; the
-// energy check then stops the member at its first sample as drifting.
-TEST_CASE("a ring started from a displacement books its closing bond at t = 0", "[chain_models][harmonic][!mayfail]") {
+// The probe at t = 0 reads the ring's ghost column (grain N, the closing bond's partner of
+// grain N - 1): before 817e303 nothing had copied grain 0 into it yet, so a ring started
+// displaced booked bond N - 1 against 0, E(0) was wrong, and the energy check stopped it.
+TEST_CASE("a ring started from a displacement books its closing bond at t = 0", "[chain_models][harmonic]") {
   HarmonicModes h(true, false, 10.0, 5.0);
   const RunResults r = run_scene(h.scene);
   for (std::size_t i = 0; i < h.modes.size(); ++i) {

@@ -486,7 +486,7 @@ class BatchOf final : public Batch {
       const std::size_t size = h.span() * sizeof(typename decltype(h)::value_type);
       if (it == names.end() || blobs[it - names.begin()].size() != size)
         throw std::runtime_error("checkpoint: " + prefix + name + " is missing or has the wrong size");
-      std::memcpy(h.data(), blobs[it - names.begin()].data(), size);
+      if (size > 0) std::memcpy(h.data(), blobs[it - names.begin()].data(), size);  // an empty View's data() is null
       Kokkos::deep_copy(view, h);
     });
   }

@@ -43,6 +43,7 @@ Digest resume_digest(const RunResults& r, const std::vector<std::size_t>* rows, 
   digest.emplace_back("scene", lead ? row_hash(0, r.scene_text.data(), r.scene_text.size()) : 0);
   for (const schema::Dataset& d : schema::datasets()) {
     if (d.shape == schema::Shape::Blobs) continue;  // blob_crc32 covers them
+    if (d.presence->since_0_2 && !d.present(r)) continue;  // absent, and unknown to 0.1's files
     const schema::Field f = d.of(r);
     std::uint64_t sum = 0;
     if (d.split == Split::RankBlobs) {  // the names of every blob of the file, in file order

@@ -22,12 +22,12 @@ constexpr Presence kFront{"observe.front", [](const RunResults& r) { return r.ha
 // Present with a snapshot time; reading /snapshots/requested is what marks it.
 constexpr Presence kSnapshots{"observe.snapshots", [](const RunResults& r) { return !r.snapshot_request.empty(); },
                               [](RunResults&) {}, true};
-constexpr Presence kGrains{"chain.grains (a grain profile)", [](const RunResults& r) { return r.has_grains; },
-                           [](RunResults& r) { r.has_grains = true; }, false};
+constexpr Presence kGrains{"chain.profile (a grain profile)", [](const RunResults& r) { return r.has_grains; },
+                           [](RunResults& r) { r.has_grains = true; }, false, true};
 constexpr Presence kStriker{"[striker]", [](const RunResults& r) { return r.has_striker; },
-                            [](RunResults& r) { r.has_striker = true; }, true};
+                            [](RunResults& r) { r.has_striker = true; }, true, true};
 constexpr Presence kModel{"a chain model beyond the paper's", [](const RunResults& r) { return r.has_model; },
-                          [](RunResults& r) { r.has_model = true; }, false};
+                          [](RunResults& r) { r.has_model = true; }, false, true};
 constexpr Presence kCheckpoint{"an unfinished run (periodic checkpoint, interrupt)",
                                [](const RunResults& r) { return r.checkpoint.present; },
                                [](RunResults& r) { r.checkpoint.present = true; }, false};

@@ -87,6 +87,9 @@ struct Presence {
   bool (*present)(const RunResults& r);
   void (*mark)(RunResults& r);
   bool observer;  // listed among the observers by `chainsim info`
+  // Added in 0.2.0 (the chain models): a checkpoint of 0.1 names none of its items, so the
+  // checkpoint digest leaves the group out where it is absent, and those files still verify.
+  bool since_0_2 = false;
 };
 
 struct Dataset {

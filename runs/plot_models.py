@@ -1,0 +1,129 @@
+#!/usr/bin/env python3
+"""Figures of the chain-model scenes (runs/models/*.toml), one PNG per output file.
+
+    /usr/bin/python3 runs/plot_models.py OUTDIR FILE.h5 [FILE.h5 ...]
+
+What each figure shows is chosen from the file's members (/model/summary):
+  models-tapered.png   leading peak vs depth for each taper ratio (the uniform chain, q = 1, too)
+  models-dimer.png     leading peak vs depth, heavy and light grains apart; v(n) at a snapshot
+                       (dimer-NAME.h5, e.g. another mass ratio by --set: models-dimer-NAME.png)
+  models-striker.png   the striker's velocity vs time for each M/m, and the chain's leading peak
+  models-fput-beta.png energy of the lowest normal modes vs time (projections of the snapshots)
+  models-toda.png      v(n) at each snapshot: the kick's train of solitons
+Program units as the scenes give them; depth n counts grains from the top (grain 1).
+"""
+import os
+import sys
+
+import h5py
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def strings(ds):
+    return [s.decode() if isinstance(s, bytes) else s for s in ds[:]]
+
+
+def summary(f):
+    return strings(f["model/summary"]) if "model" in f else [""] * len(f["members/v_i"])
+
+
+def peaks(f, m):
+    n = int(f["members/grains"][m])
+    return np.arange(1, n + 1), f["peaks/value"][m, :n]
+
+
+def tapered(f, ax):
+    for m, text in enumerate(summary(f)):
+        n, v = peaks(f, m)
+        ax[0].semilogy(n, v, label=text.replace("grains: ", "") or "uniform")
+    ax[0].set(xlabel="depth n", ylabel="leading peak velocity", title="tapered chains under gravity")
+    ax[0].legend(fontsize=7)
+    if "grains" in f:
+        for m in range(len(f["members/v_i"])):
+            ax[1].plot(np.arange(1, f["grains/mass"].shape[1] + 1), f["grains/mass"][m])
+        ax[1].set(xlabel="grain n", ylabel="mass", title="mass profiles")
+
+
+def dimer(f, ax):
+    n, v = peaks(f, 0)
+    ax[0].semilogy(n[0::2], v[0::2], ".", ms=3, label="heavy grains")
+    ax[0].semilogy(n[1::2], v[1::2], ".", ms=3, label="light grains")
+    ratio = f["grains/mass"][0, 1] / f["grains/mass"][0, 0]
+    ax[0].set(xlabel="depth n", ylabel="leading peak velocity", title=f"dimer chain, mass ratio {ratio:.3f}")
+    ax[0].legend()
+    if "snapshots" in f:
+        t = f["snapshots/time"][0, 0]
+        vel = f["snapshots/velocity"][0, 0, : len(n)]
+        ax[1].plot(n, vel, lw=0.8)
+        ax[1].set(xlabel="grain n", ylabel="velocity", title=f"v(n) at t = {t:g}")
+
+
+def striker(f, ax):
+    s = f["striker"]
+    for m in range(len(f["members/v_i"])):
+        ratio = s["mass"][m] / f["members/mass"][m]
+        ax[0].plot(s["time"][m], s["velocity"][m] / s["speed"][m], label=f"M/m = {ratio:g}")
+        n, v = peaks(f, m)
+        ax[1].plot(n, v / s["speed"][m], label=f"M/m = {ratio:g}")
+    ax[0].axhline(0, color="0.6", lw=0.5)
+    ax[0].set(xlabel="time", ylabel="striker velocity / v", title="striker on a horizontal Hertz chain")
+    ax[1].set(xlabel="depth n", ylabel="leading peak / v", title="the chain's leading peak")
+    ax[0].legend()
+    ax[1].legend()
+
+
+def fput(f, ax):
+    n = int(f["members/grains"][0])
+    grains = np.arange(1, n + 1)
+    times = f["snapshots/time"][:]
+    for m, text in enumerate(summary(f)):
+        k1 = 1.0
+        disp = f["snapshots/displacement"][m, :, :n]
+        vel = f["snapshots/velocity"][m, :, :n]
+        for j in range(1, 5):  # fixed ends: modes sin(pi j n / (N + 1)), normalised
+            mode = np.sqrt(2 / (n + 1)) * np.sin(np.pi * j * grains / (n + 1))
+            omega = 2 * np.sqrt(k1) * np.sin(np.pi * j / (2 * (n + 1)))
+            a, adot = disp @ mode, vel @ mode
+            ax[m].plot(times[m], 0.5 * (adot**2 + omega**2 * a**2), label=f"mode {j}")
+        ax[m].set(xlabel="time", ylabel="mode energy", title=text.split(";")[0])
+        ax[m].legend(fontsize=7)
+
+
+def toda(f, ax):
+    for m in range(len(f["members/v_i"])):
+        n = int(f["members/grains"][m])
+        for k, t in enumerate(f["snapshots/time"][m]):
+            ax[m].plot(np.arange(1, n + 1), f["snapshots/velocity"][m, k, :n], lw=0.8, label=f"t = {t:g}")
+        ax[m].set(xlabel="grain n", ylabel="velocity", title=f"Toda chain, kick v = {f['members/v_i'][m]:g}")
+        ax[m].legend(fontsize=7)
+
+
+KINDS = {"tapered": tapered, "dimer": dimer, "striker": striker, "fput-beta": fput, "toda": toda}
+
+
+def main():
+    if len(sys.argv) < 3:
+        sys.exit(__doc__)
+    outdir = sys.argv[1]
+    os.makedirs(outdir, exist_ok=True)
+    for path in sys.argv[2:]:
+        name = os.path.splitext(os.path.basename(path))[0]  # dimer-40.h5: a dimer figure too
+        kind = next((k for k in KINDS if name == k or name.startswith(k + "-")), None)
+        if kind is None:
+            sys.exit(f"{path}: no figure for '{name}' (one of {', '.join(KINDS)}, or NAME-anything)")
+        with h5py.File(path, "r") as f:
+            fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+            KINDS[kind](f, ax)
+            fig.tight_layout()
+            out = os.path.join(outdir, f"models-{name}.png")
+            fig.savefig(out, dpi=110)
+            plt.close(fig)
+            print(out)
+
+
+if __name__ == "__main__":
+    main()

@@ -189,14 +189,18 @@ struct Advance {
         if (with_masses && c.grain_masses) {
           if constexpr (with_masses) {
             if (c.precompressed)
-              window = steps<PowerLawContact<Law, true>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
+              window =
+                  steps<PowerLawContact<Law, true>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
             else
-              window = steps<PowerLawContact<Law, false>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
+              window = steps<PowerLawContact<Law, false>, GrainMasses>(team, m, c, rows, force, striker, first, last,
+                                                                       window);
           }
         } else if (c.precompressed) {
-          window = steps<PowerLawContact<Law, true>, UniformMass>(team, m, c, rows, force, striker, first, last, window);
+          window =
+              steps<PowerLawContact<Law, true>, UniformMass>(team, m, c, rows, force, striker, first, last, window);
         } else {
-          window = steps<PowerLawContact<Law, false>, UniformMass>(team, m, c, rows, force, striker, first, last, window);
+          window =
+              steps<PowerLawContact<Law, false>, UniformMass>(team, m, c, rows, force, striker, first, last, window);
         }
       });
     }
@@ -232,9 +236,9 @@ struct Advance {
   // see this member's rows and the step; GCC keeps them inline (and the host loops vectorised)
   // only where they are defined once and called from few places.
   template <class Contact, class Masses>
-  KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c,
-                                   Real* const* rows, Real* force, Real* striker, std::int64_t first,
-                                   std::int64_t last, int window) const {
+  KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c, Real* const* rows,
+                                   Real* force, Real* striker, std::int64_t first, std::int64_t last,
+                                   int window) const {
     // Unmanaged row pointers: the hot loops index plain arrays.
     const Real* r_row[NV];
     Real* w_row[NV];
@@ -367,9 +371,9 @@ struct Advance {
   // altogether. Bitwise the same as two_passes (tested: run.fused_host_kernel = false runs those
   // on the host).
   template <class Contact, class Corrector, class Observe, class DoneObserving>
-  KOKKOS_FORCEINLINE_FUNCTION void fused_tiles(const Contact& contact, const Corrector& corrector, const Observe& observe,
-                                               const DoneObserving& done_observing, Real* const* w_row, int window,
-                                               int& settled, Real f_top) const {
+  KOKKOS_FORCEINLINE_FUNCTION void fused_tiles(const Contact& contact, const Corrector& corrector,
+                                               const Observe& observe, const DoneObserving& done_observing,
+                                               Real* const* w_row, int window, int& settled, Real f_top) const {
     constexpr int tile = 256;  // f_top: force on the tile's first grain from above
     for (int t0 = 0; t0 < window; t0 += tile) {
       const int t1 = t0 + tile < window ? t0 + tile : window;
@@ -408,9 +412,9 @@ struct Advance {
   // Device: two team-wide passes through the per-grain force array (column 0 stays 0); on the
   // host the straightforward reference of the fused step.
   template <class Contact, class Corrector, class Observe>
-  KOKKOS_FORCEINLINE_FUNCTION void two_passes(const TeamMember& team, const Contact& contact, const Corrector& corrector,
-                                              const Observe& observe, Real* force, int window, bool top_acts,
-                                              Real f_top) const {
+  KOKKOS_FORCEINLINE_FUNCTION void two_passes(const TeamMember& team, const Contact& contact,
+                                              const Corrector& corrector, const Observe& observe, Real* force,
+                                              int window, bool top_acts, Real f_top) const {
     // Column 0 is the force from above on grain 0: 0 unless something acts there.
     if (top_acts) Kokkos::single(Kokkos::PerTeam(team), [&]() { force[0] = f_top; });
     for_each_grain<ExecSpace>(team, 0, window, [&](int i) { force[i + 1] = contact(i); });

@@ -29,13 +29,13 @@ struct MemberConstants {
   Real bond_k[3] = {0, 0, 0};      // the bond's parameters (lattice_law.hpp)
   int grain_masses = 0;            // 1: accel_scale per grain, row `mass_row` of the mass tables
   int mass_row = 0;
-  int periodic = 0;                // a ring: column `grains` mirrors grain 0 (the ghost)
+  int periodic = 0;  // a ring: column `grains` mirrors grain 0 (the ghost)
   enum Top : int { Free = 0, Striker = 1, Wall = 2 };
-  int top = Free;                  // what acts on grain 0 from above
-  Real top_coef = 0, top_inverse_scale = 1;  // the wall's contact, as a contact table column
-  Real striker_coef = 0;           // eta of the striker's contact with grain 0 (a free contact)
-  Real striker_accel_scale = 0;    // dt^2 / (2 M)
-  Real striker_gravity = 0;        // g dt^2 / 2: the striker's own weight
+  int top = Free;                               // what acts on grain 0 from above
+  Real top_coef = 0, top_inverse_scale = 1;     // the wall's contact, as a contact table column
+  Real striker_coef = 0;                        // eta of the striker's contact with grain 0 (a free contact)
+  Real striker_accel_scale = 0;                 // dt^2 / (2 M)
+  Real striker_gravity = 0;                     // g dt^2 / 2: the striker's own weight
   double striker_mass = 0, striker_weight = 0;  // M and M g, for the energy
 };
 

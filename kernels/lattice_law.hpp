@@ -61,10 +61,18 @@ struct LennardJones {
 template <class F>
 KOKKOS_FORCEINLINE_FUNCTION void dispatch_bond(BondKind tag, F&& f) {
   switch (tag) {
-    case BondKind::Toda: f(bond::Toda{}); break;
-    case BondKind::Morse: f(bond::Morse{}); break;
-    case BondKind::LennardJones: f(bond::LennardJones{}); break;
-    default: f(bond::Fput{}); break;
+    case BondKind::Toda:
+      f(bond::Toda{});
+      break;
+    case BondKind::Morse:
+      f(bond::Morse{});
+      break;
+    case BondKind::LennardJones:
+      f(bond::LennardJones{});
+      break;
+    default:
+      f(bond::Fput{});
+      break;
   }
 }
 

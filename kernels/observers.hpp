@@ -27,11 +27,12 @@ KOKKOS_INLINE_FUNCTION double excess_energy(double x, double p) {
 // Energy of a lattice bond compressed by d (lattice_law.hpp's parameters k): V(r = -d).
 KOKKOS_INLINE_FUNCTION double bond_energy(BondKind kind, double d, const double* k) {
   switch (kind) {
-    case BondKind::Fput: return d * d * (k[0] / 2 - d * (k[1] / 3 - d * k[2] / 4));
+    case BondKind::Fput:
+      return d * d * (k[0] / 2 - d * (k[1] / 3 - d * k[2] / 4));
     case BondKind::Toda: {  // (a / b) (e^z - 1 - z), z = b d, by its series where it cancels
       const double z = k[1] * d;
-      const double excess = math::fabs(z) < 1e-2 ? z * z * (0.5 + z * (1.0 / 6 + z * (1.0 / 24 + z / 120)))
-                                                 : math::expm1(z) - z;
+      const double excess =
+          math::fabs(z) < 1e-2 ? z * z * (0.5 + z * (1.0 / 6 + z * (1.0 / 24 + z / 120))) : math::expm1(z) - z;
       return k[0] / k[1] * excess;
     }
     case BondKind::Morse: {  // D (e^(alpha d) - 1)^2, D = k0 / (2 alpha)
@@ -42,7 +43,8 @@ KOKKOS_INLINE_FUNCTION double bond_energy(BondKind kind, double d, const double*
       const double u1 = math::expm1(-6 * math::log1p(-d * k[2]));
       return k[0] / 12 * u1 * u1;
     }
-    default: return 0;
+    default:
+      return 0;
   }
 }
 

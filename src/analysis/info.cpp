@@ -174,7 +174,8 @@ const Summary kSummaries[] = {
     {"/striker/velocity", "striker v_end/v",  // the restitution, sign kept (< 0: it bounced back)
      [](const RunResults& r, const Table& t, std::size_t i) {
        for (std::size_t s = t.cols; s-- > 0;)
-         if (!std::isnan(t(i, s)) && i < r.striker_speed.size()) return fmt::format("{:+.4f}", t(i, s) / r.striker_speed[i]);
+         if (!std::isnan(t(i, s)) && i < r.striker_speed.size())
+           return fmt::format("{:+.4f}", t(i, s) / r.striker_speed[i]);
        return std::string("-");
      }},
     {"/front/grain", "front",

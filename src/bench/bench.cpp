@@ -541,10 +541,10 @@ void apply_model(const std::string& model, MemberSpec& spec) {
                              : model == "morse"         ? Potential::Morse
                              : model == "lennard_jones" ? Potential::LennardJones
                                                         : Potential::Fput;
-    spec.lattice.k1 = k, spec.lattice.k3 = k;                  // fput (and ring): k1 = k3 = k
-    spec.lattice.a = k, spec.lattice.b = 1;                    // toda: a b = k
-    spec.lattice.depth = k / 2, spec.lattice.alpha = 1;        // morse: 2 D alpha^2 = k
-    spec.lattice.epsilon = k / 72, spec.lattice.spacing = 1;   // lj: 72 eps / s^2 = k
+    spec.lattice.k1 = k, spec.lattice.k3 = k;                 // fput (and ring): k1 = k3 = k
+    spec.lattice.a = k, spec.lattice.b = 1;                   // toda: a b = k
+    spec.lattice.depth = k / 2, spec.lattice.alpha = 1;       // morse: 2 D alpha^2 = k
+    spec.lattice.epsilon = k / 72, spec.lattice.spacing = 1;  // lj: 72 eps / s^2 = k
     if (model == "ring") spec.top = spec.bottom = End::Periodic;
   }
 }
@@ -694,7 +694,8 @@ Row measure_kernel_on(const std::string& backend, const std::string& method, con
                       int grains, double p, const std::string& watch, int threads, const BenchSettings& s,
                       const std::string& model = "paper") {
   if (backend == "device")
-    return measure_kernel_case<Kokkos::DefaultExecutionSpace>(method, real, members, grains, p, watch, threads, s, model);
+    return measure_kernel_case<Kokkos::DefaultExecutionSpace>(method, real, members, grains, p, watch, threads, s,
+                                                              model);
   if (backend == "serial") {
 #ifdef KOKKOS_ENABLE_SERIAL
     return measure_kernel_case<Kokkos::Serial>(method, real, members, grains, p, watch, threads, s, model);

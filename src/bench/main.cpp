@@ -28,9 +28,10 @@ void add_bench_options(CLI::App* bench, BenchSettings* s) {
   bench->add_option("--exponents", s->exponents, "contact exponents p")->delimiter(',');
   bench->add_option("--methods", s->methods, "gear4, gear6, verlet")->delimiter(',');
   bench->add_option("--precisions", s->precisions, "double, float")->delimiter(',');
-  bench->add_option("--models", s->models,
-                    "chain models beside the paper's (gear4, p 1.5): masses, striker, wall, fput, toda, morse, "
-                    "lennard_jones, ring")
+  bench
+      ->add_option("--models", s->models,
+                   "chain models beside the paper's (gear4, p 1.5): masses, striker, wall, fput, toda, morse, "
+                   "lennard_jones, ring")
       ->delimiter(',')
       ->check(CLI::IsMember({"masses", "striker", "wall", "fput", "toda", "morse", "lennard_jones", "ring"}));
   bench->add_option("--watch", s->watch, "kernel observer: nothing, peaks (default), pulse")

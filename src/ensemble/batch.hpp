@@ -133,8 +133,15 @@ class BatchOf final : public Batch {
     Contacts t;
     for (int m : members) {
       const MemberSpec& s = all[m];
-      const ChainKey key{s.mass,          s.eta,       s.p,      s.gravity, s.precompression, s.profile.get(),
-                         s.lattice.potential, s.bottom, table_of_its_own(s) ? s.grains : 0};
+      const ChainKey key{s.mass,
+                         s.eta,
+                         s.p,
+                         s.gravity,
+                         s.precompression,
+                         s.profile.get(),
+                         s.lattice.potential,
+                         s.bottom,
+                         table_of_its_own(s) ? s.grains : 0};
       auto it = std::find(chains.begin(), chains.end(), key);
       t.profile_of.push_back(int(it - chains.begin()));
       if (it == chains.end()) chains.push_back(key), made_from.push_back(m);
@@ -186,8 +193,10 @@ class BatchOf final : public Batch {
       row_of.push_back(int(it - rows.begin()));
       if (it == rows.end()) rows.emplace_back(m, s.dt);
     }
-    state_.accel_scale = typename State::ContactTable("chainsim::grains::accel_scale", rows.size(), rows.empty() ? 0 : max_grains);
-    state_.grain_mass = decltype(state_.grain_mass)("chainsim::grains::mass", rows.size(), rows.empty() ? 0 : max_grains);
+    state_.accel_scale =
+        typename State::ContactTable("chainsim::grains::accel_scale", rows.size(), rows.empty() ? 0 : max_grains);
+    state_.grain_mass =
+        decltype(state_.grain_mass)("chainsim::grains::mass", rows.size(), rows.empty() ? 0 : max_grains);
     auto accel = Kokkos::create_mirror_view(state_.accel_scale);
     auto mass = Kokkos::create_mirror_view(state_.grain_mass);
     for (std::size_t r = 0; r < rows.size(); ++r) {
@@ -350,8 +359,10 @@ class BatchOf final : public Batch {
       const double below = i + 1 < n ? psi[i + 1] : c.periodic ? psi[0] : 0.0;
       f[i + 1] = contact(psi[i] - below, double(t.coef(profile, i)), double(t.inv(profile, i)));
     }
-    if (c.periodic) f[0] = f[n];
-    else if (c.top == MemberConstants<Real>::Wall) f[0] = contact(-psi[0], double(c.top_coef), double(c.top_inverse_scale));
+    if (c.periodic)
+      f[0] = f[n];
+    else if (c.top == MemberConstants<Real>::Wall)
+      f[0] = contact(-psi[0], double(c.top_coef), double(c.top_inverse_scale));
     std::vector<double> a(n);
     for (int i = 0; i < n; ++i) a[i] = (f[i] - f[i + 1]) / s.mass_of(i);
     return a;
@@ -414,9 +425,8 @@ class BatchOf final : public Batch {
                  f3 = contact_derivative(3, coef0, inv0), g1 = contact_derivative(1, coef1, inv1);
     const double j0 = -f1 * v / m0, j1 = f1 * v / m1;
     const double third0 = f3 * v * v * v + f1 * (j0 - j1), third1 = g1 * j1;
-    return {{{j0, j1, 0.0},
-             {-f2 * v * v / m0, f2 * v * v / m1, 0.0},
-             {-third0 / m0, (third0 - third1) / m1, third1 / m2}}};
+    return {
+        {{j0, j1, 0.0}, {-f2 * v * v / m0, f2 * v * v / m1, 0.0}, {-third0 / m0, (third0 - third1) / m1, third1 / m2}}};
   }
 
   void advance(const std::vector<std::int64_t>& targets) override {

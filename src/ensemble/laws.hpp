@@ -29,11 +29,16 @@ inline ForceLaw law_for(const MemberSpec& m) {
 
 inline BondKind bond_for(const MemberSpec& m) {
   switch (m.lattice.potential) {
-    case Potential::Fput: return BondKind::Fput;
-    case Potential::Toda: return BondKind::Toda;
-    case Potential::Morse: return BondKind::Morse;
-    case Potential::LennardJones: return BondKind::LennardJones;
-    default: return BondKind::None;
+    case Potential::Fput:
+      return BondKind::Fput;
+    case Potential::Toda:
+      return BondKind::Toda;
+    case Potential::Morse:
+      return BondKind::Morse;
+    case Potential::LennardJones:
+      return BondKind::LennardJones;
+    default:
+      return BondKind::None;
   }
 }
 
@@ -41,11 +46,16 @@ inline BondKind bond_for(const MemberSpec& m) {
 inline std::array<double, 3> bond_parameters(const MemberSpec& m) {
   const LatticeSpec& l = m.lattice;
   switch (m.lattice.potential) {
-    case Potential::Fput: return {l.k1, l.k2, l.k3};
-    case Potential::Toda: return {l.a, l.b, 0};
-    case Potential::Morse: return {2 * l.depth * l.alpha, l.alpha, 0};
-    case Potential::LennardJones: return {12 * l.epsilon, l.spacing, 1 / l.spacing};
-    default: return {0, 0, 0};
+    case Potential::Fput:
+      return {l.k1, l.k2, l.k3};
+    case Potential::Toda:
+      return {l.a, l.b, 0};
+    case Potential::Morse:
+      return {2 * l.depth * l.alpha, l.alpha, 0};
+    case Potential::LennardJones:
+      return {12 * l.epsilon, l.spacing, 1 / l.spacing};
+    default:
+      return {0, 0, 0};
   }
 }
 
@@ -54,20 +64,38 @@ inline std::array<double, 3> bond_parameters(const MemberSpec& m) {
 template <class F>
 void with_law(ForceLaw tag, F&& f) {
   switch (tag) {
-    case ForceLaw::Linear: f(law::Linear{}); break;
-    case ForceLaw::Hertz: f(law::Hertz{}); break;
-    case ForceLaw::Quadratic: f(law::Quadratic{}); break;
-    case ForceLaw::FiveHalves: f(law::FiveHalves{}); break;
-    default: f(law::General{}); break;
+    case ForceLaw::Linear:
+      f(law::Linear{});
+      break;
+    case ForceLaw::Hertz:
+      f(law::Hertz{});
+      break;
+    case ForceLaw::Quadratic:
+      f(law::Quadratic{});
+      break;
+    case ForceLaw::FiveHalves:
+      f(law::FiveHalves{});
+      break;
+    default:
+      f(law::General{});
+      break;
   }
 }
 template <class F>
 void with_bond(BondKind tag, F&& f) {
   switch (tag) {
-    case BondKind::Toda: f(bond::Toda{}); break;
-    case BondKind::Morse: f(bond::Morse{}); break;
-    case BondKind::LennardJones: f(bond::LennardJones{}); break;
-    default: f(bond::Fput{}); break;
+    case BondKind::Toda:
+      f(bond::Toda{});
+      break;
+    case BondKind::Morse:
+      f(bond::Morse{});
+      break;
+    case BondKind::LennardJones:
+      f(bond::LennardJones{});
+      break;
+    default:
+      f(bond::Fput{});
+      break;
   }
 }
 
@@ -85,11 +113,16 @@ inline const char* law_name(ForceLaw law) {
 // A member's /members/law: the contact law's path, or the lattice bond's name.
 inline const char* law_name(const MemberSpec& m) {
   switch (bond_for(m)) {
-    case BondKind::Fput: return "fput";
-    case BondKind::Toda: return "toda";
-    case BondKind::Morse: return "morse";
-    case BondKind::LennardJones: return "lennard_jones";
-    default: return law_name(law_for(m));
+    case BondKind::Fput:
+      return "fput";
+    case BondKind::Toda:
+      return "toda";
+    case BondKind::Morse:
+      return "morse";
+    case BondKind::LennardJones:
+      return "lennard_jones";
+    default:
+      return law_name(law_for(m));
   }
 }
 

@@ -270,8 +270,9 @@ void EnsembleRun::observe(std::size_t sample) {
       // chain's rest spacing).
       const double reach = spec.lattice.potential == Potential::LennardJones ? spec.lattice.spacing : spec.diameter;
       if (pr.max_overlap > reach) {
-        stop(Status::Overlap, fmt::format("overlap {:.4g} exceeds the {} {:.4g} at step {} (t = {:.6g})", pr.max_overlap,
-                                          reach == spec.diameter ? "diameter" : "rest spacing", reach, steps_[m], t));
+        stop(Status::Overlap,
+             fmt::format("overlap {:.4g} exceeds the {} {:.4g} at step {} (t = {:.6g})", pr.max_overlap,
+                         reach == spec.diameter ? "diameter" : "rest spacing", reach, steps_[m], t));
         continue;
       }
       if (sample == 0) energy0_[m] = pr.energy;

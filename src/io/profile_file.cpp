@@ -20,9 +20,11 @@ std::vector<double> read_vector(hid_t file, const std::string& name) {
   Handle space = h5::space_handle(H5Dget_space(set), "cannot read the shape of " + name);
   const std::vector<hsize_t> dims = h5::dims_of(space, name);
   if (dims.size() != 1) throw h5::Failure(name + " has shape " + h5::shape_text(dims) + ": one value per grain (1-D)");
-  if (dims[0] > 100000000) throw h5::Failure(name + " has " + std::to_string(dims[0]) + " values: more than 1e8 grains");
+  if (dims[0] > 100000000)
+    throw h5::Failure(name + " has " + std::to_string(dims[0]) + " values: more than 1e8 grains");
   std::vector<double> out(dims[0]);
-  if (!out.empty()) h5::check(H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), "cannot read " + name);
+  if (!out.empty())
+    h5::check(H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), "cannot read " + name);
   return out;
 }
 

@@ -14,7 +14,7 @@ double contact_eta(const MemberSpec& m, int contact) {
   if (!m.profile) return m.eta;
   const double r_ref = m.diameter / 2;
   const double above = m.radius_of(contact);
-  const double below = contact + 1 < m.grains       ? m.radius_of(contact + 1)
+  const double below = contact + 1 < m.grains      ? m.radius_of(contact + 1)
                        : m.bottom == End::Periodic ? m.radius_of(0)  // a ring closes on grain 0
                                                    : above;
   const double ratio = reduced_radius(above, below) / reduced_radius(r_ref, r_ref);
@@ -61,13 +61,20 @@ std::string model_summary(const MemberSpec& m) {
   std::vector<std::string> parts;
   const LatticeSpec& l = m.lattice;
   switch (l.potential) {
-    case Potential::Fput: parts.push_back(fmt::format("fput k1 = {} k2 = {} k3 = {}", l.k1, l.k2, l.k3)); break;
-    case Potential::Toda: parts.push_back(fmt::format("toda a = {} b = {}", l.a, l.b)); break;
-    case Potential::Morse: parts.push_back(fmt::format("morse depth = {} alpha = {}", l.depth, l.alpha)); break;
+    case Potential::Fput:
+      parts.push_back(fmt::format("fput k1 = {} k2 = {} k3 = {}", l.k1, l.k2, l.k3));
+      break;
+    case Potential::Toda:
+      parts.push_back(fmt::format("toda a = {} b = {}", l.a, l.b));
+      break;
+    case Potential::Morse:
+      parts.push_back(fmt::format("morse depth = {} alpha = {}", l.depth, l.alpha));
+      break;
     case Potential::LennardJones:
       parts.push_back(fmt::format("lennard_jones epsilon = {} spacing = {}", l.epsilon, l.spacing));
       break;
-    default: break;
+    default:
+      break;
   }
   if (m.profile) parts.push_back("grains: " + m.profile->summary);
   const char* end_names[] = {"free", "wall", "periodic"};
@@ -84,8 +91,10 @@ std::string model_summary(const MemberSpec& m) {
 
 double bond_energy(const LatticeSpec& l, double r) {
   switch (l.potential) {
-    case Potential::Fput: return r * r * (l.k1 / 2 + r * (l.k2 / 3 + r * l.k3 / 4));
-    case Potential::Toda: return l.a / l.b * (std::expm1(-l.b * r) + l.b * r);
+    case Potential::Fput:
+      return r * r * (l.k1 / 2 + r * (l.k2 / 3 + r * l.k3 / 4));
+    case Potential::Toda:
+      return l.a / l.b * (std::expm1(-l.b * r) + l.b * r);
     case Potential::Morse: {
       const double e = -std::expm1(-l.alpha * r);  // 1 - exp(-alpha r)
       return l.depth * e * e;
@@ -94,14 +103,17 @@ double bond_energy(const LatticeSpec& l, double r) {
       const double x6 = std::pow(l.spacing / (l.spacing + r), 6);
       return l.epsilon * (x6 * x6 - 2 * x6 + 1);
     }
-    default: return 0;
+    default:
+      return 0;
   }
 }
 
 double bond_stiffness(const LatticeSpec& l, double r) {
   switch (l.potential) {
-    case Potential::Fput: return l.k1 + r * (2 * l.k2 + 3 * l.k3 * r);
-    case Potential::Toda: return l.a * l.b * std::exp(-l.b * r);
+    case Potential::Fput:
+      return l.k1 + r * (2 * l.k2 + 3 * l.k3 * r);
+    case Potential::Toda:
+      return l.a * l.b * std::exp(-l.b * r);
     case Potential::Morse: {
       const double e = std::exp(-l.alpha * r);
       return 2 * l.depth * l.alpha * l.alpha * e * (2 * e - 1);
@@ -110,7 +122,8 @@ double bond_stiffness(const LatticeSpec& l, double r) {
       const double d = l.spacing + r, x6 = std::pow(l.spacing / d, 6);
       return l.epsilon * (156 * x6 * x6 - 84 * x6) / (d * d);
     }
-    default: return 0;
+    default:
+      return 0;
   }
 }
 

@@ -102,7 +102,8 @@ std::shared_ptr<const GrainProfile> make_profile(const ProfileRecipe& r, int gra
   if (r.random != ProfileRecipe::Random::None) {
     PortableRandom rng(r.random_seed);
     const bool lognormal = r.random == ProfileRecipe::Random::Lognormal;
-    for (double& m : p->mass) m *= lognormal ? std::exp(r.random_width * rng.normal()) : 1 + r.random_width * rng.symmetric();
+    for (double& m : p->mass)
+      m *= lognormal ? std::exp(r.random_width * rng.normal()) : 1 + r.random_width * rng.symmetric();
     summary += fmt::format(", random mass {} width {} seed {}", lognormal ? "lognormal" : "uniform", r.random_width,
                            r.random_seed);
   }
@@ -110,19 +111,21 @@ std::shared_ptr<const GrainProfile> make_profile(const ProfileRecipe& r, int gra
     check_grains(r.impurity_grains, grains, "chain.profile.impurities.grains");
     if (r.impurity_mass > 0)
       for (long long g : r.impurity_grains) p->mass[g - 1] = r.impurity_mass;
-    summary += fmt::format(", impurities at {} grain{}", r.impurity_grains.size(), r.impurity_grains.size() > 1 ? "s" : "");
+    summary +=
+        fmt::format(", impurities at {} grain{}", r.impurity_grains.size(), r.impurity_grains.size() > 1 ? "s" : "");
     if (r.impurity_mass > 0) summary += fmt::format(" mass {}", r.impurity_mass);
     if (r.impurity_radius > 0) summary += fmt::format(" radius {}", r.impurity_radius);
   }
   // Values the recipe allowed can still fail on a long chain: q^(N-1) underflows, a mass overflows.
   for (int i = 0; i < grains; ++i)
     if (!(p->radius[i] > 0) || !std::isfinite(p->radius[i]))
-      refuse(fmt::format("chain.profile.radius: grain {} gets radius {} ({}, chain.grains = {}): must be a finite number > 0",
-                         i + 1, p->radius[i], radius_how, grains));
+      refuse(fmt::format(
+          "chain.profile.radius: grain {} gets radius {} ({}, chain.grains = {}): must be a finite number > 0", i + 1,
+          p->radius[i], radius_how, grains));
   for (int i = 0; i < grains; ++i)
     if (!(p->mass[i] > 0) || !std::isfinite(p->mass[i]))
-      refuse(fmt::format("chain.profile.mass: grain {} gets mass {} ({}): must be a finite number > 0", i + 1, p->mass[i],
-                         summary));
+      refuse(fmt::format("chain.profile.mass: grain {} gets mass {} ({}): must be a finite number > 0", i + 1,
+                         p->mass[i], summary));
   p->summary = summary;
   return p;
 }
@@ -152,7 +155,8 @@ std::shared_ptr<const InitialState> make_initial(const InitialRecipe& r, int gra
   }
   check_grains(r.velocity_grains, grains, "initial.velocity.grains");
   check_grains(r.displacement_grains, grains, "initial.displacement.grains");
-  for (std::size_t k = 0; k < r.velocity_grains.size(); ++k) s->velocity[r.velocity_grains[k] - 1] = r.velocity_values[k];
+  for (std::size_t k = 0; k < r.velocity_grains.size(); ++k)
+    s->velocity[r.velocity_grains[k] - 1] = r.velocity_values[k];
   for (std::size_t k = 0; k < r.displacement_grains.size(); ++k)
     s->displacement[r.displacement_grains[k] - 1] = r.displacement_values[k];
   if (!r.velocity_grains.empty()) parts.push_back(fmt::format("velocity at {} grain(s)", r.velocity_grains.size()));

@@ -20,8 +20,8 @@ struct ProfileRecipe {
   Radius radius = Radius::Uniform;
   std::vector<double> radius_values;  // linear: [top, bottom]; pattern; list
   Mass mass = Mass::Auto;
-  std::vector<double> mass_values;    // pattern; list
-  std::vector<long long> impurity_grains;  // 1-based, as the README numbers grains
+  std::vector<double> mass_values;                // pattern; list
+  std::vector<long long> impurity_grains;         // 1-based, as the README numbers grains
   double impurity_mass = 0, impurity_radius = 0;  // 0: not given
   Random random = Random::None;
   double random_width = 0;
@@ -42,7 +42,7 @@ std::shared_ptr<const GrainProfile> make_profile(const ProfileRecipe& recipe, in
 
 struct InitialRecipe {
   std::string file;  // initial.file: a chainsim output, the last snapshot of its member 0 ...
-  std::vector<double> file_velocity, file_displacement;  // ... as read at scene time
+  std::vector<double> file_velocity, file_displacement;         // ... as read at scene time
   std::vector<long long> velocity_grains, displacement_grains;  // 1-based
   std::vector<double> velocity_values, displacement_values;
   bool random = false;

@@ -314,14 +314,16 @@ class Reader {
 const std::map<std::string, std::set<std::string>>& known_keys() {
   static const std::map<std::string, std::set<std::string>> keys = {
       {"", {"chain", "kick", "striker", "initial", "integrator", "run", "observe", "output"}},
-      {"chain", {"grains", "diameter", "mass", "b", "eta", "p", "gravity", "material", "potential", "top", "bottom",
-                 "precompression", "fput", "toda", "morse", "lennard_jones", "profile"}},
+      {"chain",
+       {"grains", "diameter", "mass", "b", "eta", "p", "gravity", "material", "potential", "top", "bottom",
+        "precompression", "fput", "toda", "morse", "lennard_jones", "profile"}},
       {"chain.material", {"radius", "young", "poisson"}},
       {"chain.fput", {"k1", "k2", "k3"}},
       {"chain.toda", {"a", "b"}},
       {"chain.morse", {"depth", "alpha"}},
       {"chain.lennard_jones", {"epsilon", "spacing"}},
-      {"chain.profile", {"radius", "mass", "impurities", "random", "file"}},  // mass: a string or a table, checked by hand
+      {"chain.profile",
+       {"radius", "mass", "impurities", "random", "file"}},  // mass: a string or a table, checked by hand
       {"chain.profile.radius", {"taper", "linear", "pattern", "list"}},
       {"chain.profile.impurities", {"grains", "mass", "radius"}},
       {"chain.profile.random", {"mass", "width", "seed"}},
@@ -332,8 +334,10 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"initial.displacement", {"grains", "values"}},
       {"initial.random", {"velocity", "displacement", "seed"}},
       {"integrator", {"method", "dt", "precision", "accuracy"}},
-      {"run", {"t_end", "sample_every", "active_window", "fused_host_kernel", "grain_masses_always", "team_scratch", "window_margin", "window_tolerance",
-               "max_members", "max_energy_drift", "checkpoint_every", "checkpoint_wall_seconds"}},
+      {"run",
+       {"t_end", "sample_every", "active_window", "fused_host_kernel", "grain_masses_always", "team_scratch",
+        "window_margin", "window_tolerance", "max_members", "max_energy_drift", "checkpoint_every",
+        "checkpoint_wall_seconds"}},
       {"observe", {"leading_peak", "energy", "front", "pulse", "snapshots", "peak_threshold"}},
       {"output", {"path"}},
   };
@@ -454,7 +458,8 @@ const std::vector<Axis>& axes() {
        }},
       {"chain", "diameter", [](MemberSpec& m, const std::string& n, const Value& v) { m.diameter = positive(n, v); }},
       {"chain", "mass", [](MemberSpec& m, const std::string& n, const Value& v) { m.mass = positive(n, v); }},
-      {"chain", "p", [](MemberSpec& m, const std::string& n, const Value& v) {
+      {"chain", "p",
+       [](MemberSpec& m, const std::string& n, const Value& v) {
          m.p = positive(n, v);
          if (m.p > 20) fail(n, repr(v), "contact exponents above 20 are not supported");
        }},
@@ -468,38 +473,45 @@ const std::vector<Axis>& axes() {
       {"chain.fput", "k3", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.k3 = finite(n, v); }},
       {"chain.toda", "a", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.a = positive(n, v); }},
       {"chain.toda", "b", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.b = positive(n, v); }},
-      {"chain.morse", "depth", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.depth = positive(n, v); }},
-      {"chain.morse", "alpha", [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.alpha = positive(n, v); }},
+      {"chain.morse", "depth",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.depth = positive(n, v); }},
+      {"chain.morse", "alpha",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.alpha = positive(n, v); }},
       {"chain.lennard_jones", "epsilon",
        [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.epsilon = positive(n, v); }},
       {"chain.lennard_jones", "spacing",
        [](MemberSpec& m, const std::string& n, const Value& v) { m.lattice.spacing = positive(n, v); }},
-      {"chain.profile.radius", "taper", [](Draft& m, const std::string& n, const Value& v) { m.taper = positive(n, v); }},
-      {"kick", "v_i", [](MemberSpec& m, const std::string& n, const Value& v) {
-         m.v_i = non_negative(n, v);
-       }},
-      {"striker", "mass", [](Draft& m, const std::string& n, const Value& v) {
+      {"chain.profile.radius", "taper",
+       [](Draft& m, const std::string& n, const Value& v) { m.taper = positive(n, v); }},
+      {"kick", "v_i", [](MemberSpec& m, const std::string& n, const Value& v) { m.v_i = non_negative(n, v); }},
+      {"striker", "mass",
+       [](Draft& m, const std::string& n, const Value& v) {
          m.striker.mass = positive(n, v);
          m.striker_mass_given = true;
        }},
-      {"striker", "velocity", [](MemberSpec& m, const std::string& n, const Value& v) { m.striker.velocity = positive(n, v); }},
-      {"striker", "radius", [](Draft& m, const std::string& n, const Value& v) {
+      {"striker", "velocity",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.striker.velocity = positive(n, v); }},
+      {"striker", "radius",
+       [](Draft& m, const std::string& n, const Value& v) {
          m.striker.radius = positive(n, v);
          m.striker_radius_given = true;
        }},
-      {"integrator", "method", [](MemberSpec& m, const std::string& n, const Value& v) {
+      {"integrator", "method",
+       [](MemberSpec& m, const std::string& n, const Value& v) {
          const std::string* s = string_of(v);
          if (!s) fail(n, repr(v), "must be a string: \"gear4\", \"gear6\" or \"verlet\"");
          if (*s != "gear4" && *s != "gear6" && *s != "verlet")
            fail(n, repr(v), "unknown method (gear4, gear6, verlet)");
          m.method = *s;
        }},
-      {"integrator", "precision", [](MemberSpec& m, const std::string& n, const Value& v) {
+      {"integrator", "precision",
+       [](MemberSpec& m, const std::string& n, const Value& v) {
          const std::string* s = string_of(v);
          if (!s || (*s != "double" && *s != "float")) fail(n, repr(v), "must be \"double\" or \"float\"");
          m.precision = *s == "float" ? Precision::Float : Precision::Double;
        }},
-      {"integrator", "dt", [](MemberSpec& m, const std::string& n, const Value& v) {
+      {"integrator", "dt",
+       [](MemberSpec& m, const std::string& n, const Value& v) {
          if (const std::string* s = string_of(v)) {
            if (*s != "auto") fail(n, repr(v), "must be a number or \"auto\"");
            m.auto_dt = true;
@@ -507,7 +519,8 @@ const std::vector<Axis>& axes() {
          }
          m.dt = positive(n, v);
        }},
-      {"integrator", "accuracy", [](MemberSpec& m, const std::string& n, const Value& v) {
+      {"integrator", "accuracy",
+       [](MemberSpec& m, const std::string& n, const Value& v) {
          m.accuracy = positive(n, v);
          if (m.accuracy >= 1) fail(n, repr(v), "a relative accuracy must be < 1");
        }},
@@ -715,10 +728,11 @@ void check_static_overlaps(const MemberSpec& m, const std::string& member) {
   if (m.lattice.potential != Potential::PowerLaw || i < 0) return;
   const double reach = m.radius_of(i) + m.radius_of(i + 1 < m.grains ? i + 1 : i);
   fail("chain", "",
-       fmt::format("the static chain overlaps itself{}: contact {} (below grain {}) overlaps by {:.4g}, not below its "
-                   "grains' radii together, {:.4g} (static force {:.4g}, chain.precompression = {}, chain.gravity = {}); "
-                   "lighten or stiffen the chain",
-                   member, i + 1, i + 1, static_overlaps(m)[i], reach, static_forces(m)[i], m.precompression, m.gravity));
+       fmt::format(
+           "the static chain overlaps itself{}: contact {} (below grain {}) overlaps by {:.4g}, not below its "
+           "grains' radii together, {:.4g} (static force {:.4g}, chain.precompression = {}, chain.gravity = {}); "
+           "lighten or stiffen the chain",
+           member, i + 1, i + 1, static_overlaps(m)[i], reach, static_forces(m)[i], m.precompression, m.gravity));
 }
 
 // A member's quantities must be finite in its precision, and its static chain must not overlap
@@ -741,8 +755,9 @@ void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std
     double total = 0, heaviest = 0;
     for (double x : m.profile->mass) total += x, heaviest = std::max(heaviest, x);
     if (too_big(heaviest) || too_big(total))
-      fail("chain.profile", "", fmt::format("a grain's mass {:.3g} or the chain's {:.3g} ({}) is beyond a {} ({:.2g}){}",
-                                            heaviest, total, m.profile->summary, kind, limit, member));
+      fail("chain.profile", "",
+           fmt::format("a grain's mass {:.3g} or the chain's {:.3g} ({}) is beyond a {} ({:.2g}){}", heaviest, total,
+                       m.profile->summary, kind, limit, member));
     weight = total * m.gravity;
   }
   const double column = 0.5 * weight * m.diameter * N;  // potential energy of the column
@@ -827,7 +842,8 @@ std::vector<double> number_list(const std::string& name, const toml::node& v, bo
 
 // Grain numbers, 1-based (the range up to N is checked per member, where N is known).
 std::vector<long long> grain_list(const std::string& name, const toml::node& v) {
-  if (!v.is_array() || v.as_array()->empty()) fail(name, repr(v), "must be a list of grain numbers (1 = the top grain)");
+  if (!v.is_array() || v.as_array()->empty())
+    fail(name, repr(v), "must be a list of grain numbers (1 = the top grain)");
   std::vector<long long> out;
   for (const auto& e : *v.as_array()) {
     const double x = Reader::as_number(name, e);
@@ -856,7 +872,8 @@ void read_profile_radius(const Reader& read, ProfileRecipe& r) {
     r.radius = R::Linear, r.radius_values = number_list(name + ".linear", *v, true);
     if (r.radius_values.size() != 2) fail(name + ".linear", repr(*v), "needs two radii [top, bottom]");
   }
-  if (const toml::node* v = t->get("pattern")) r.radius = R::Pattern, r.radius_values = number_list(name + ".pattern", *v, true);
+  if (const toml::node* v = t->get("pattern"))
+    r.radius = R::Pattern, r.radius_values = number_list(name + ".pattern", *v, true);
   if (const toml::node* v = t->get("list")) r.radius = R::List, r.radius_values = number_list(name + ".list", *v, true);
 }
 
@@ -915,7 +932,8 @@ void read_profile_extras(const Reader& read, ProfileRecipe& r) {
 void read_profile_from_file(const Reader& read, ProfileRecipe& r) {
   const std::string path = read.string("chain.profile", "file", "");
   const std::string shown_path = "\"" + path + "\"";
-  if (path.empty()) fail("chain.profile.file", shown_path, "must be the path of an HDF5 file with /mass and/or /radius");
+  if (path.empty())
+    fail("chain.profile.file", shown_path, "must be the path of an HDF5 file with /mass and/or /radius");
   ProfileArrays arrays;
   try {
     arrays = read_profile_file(path);
@@ -930,7 +948,8 @@ void read_profile_from_file(const Reader& read, ProfileRecipe& r) {
            fmt::format("has {} and chain.profile.{} is given too: give one of them", dataset, key));
     for (std::size_t i = 0; i < values.size(); ++i)
       if (!(values[i] > 0) || !std::isfinite(values[i]))
-        fail("chain.profile.file", shown_path, fmt::format("{}[{}] = {}: must be a finite number > 0", dataset, i, values[i]));
+        fail("chain.profile.file", shown_path,
+             fmt::format("{}[{}] = {}: must be a finite number > 0", dataset, i, values[i]));
     return true;
   };
   if (take(arrays.radius, "/radius", "radius")) {
@@ -981,8 +1000,9 @@ void read_initial_file(const Reader& read, InitialRecipe& r) {
   for (std::size_t i = 0; i < grains; ++i)
     if (!std::isfinite(r.file_velocity[i]) || !std::isfinite(r.file_displacement[i]))
       fail("initial.file", shown_path,
-           fmt::format("member 0's last snapshot (t = {}) has no finite state at grain {}: did the member stop before it?",
-                       results.snapshot_request[k - 1], i + 1));
+           fmt::format(
+               "member 0's last snapshot (t = {}) has no finite state at grain {}: did the member stop before it?",
+               results.snapshot_request[k - 1], i + 1));
 }
 
 InitialRecipe read_initial(const Reader& read) {
@@ -1052,24 +1072,29 @@ void check_stored_grains(const std::vector<std::pair<const Axis*, std::vector<Va
 Models read_models(const Reader& read, bool kick_given) {
   Models md;
   const std::string potential = read.string("chain", "potential", "power_law");
-  const std::pair<const char*, Potential> names[] = {{"power_law", Potential::PowerLaw}, {"fput", Potential::Fput},
-                                                     {"toda", Potential::Toda}, {"morse", Potential::Morse},
+  const std::pair<const char*, Potential> names[] = {{"power_law", Potential::PowerLaw},
+                                                     {"fput", Potential::Fput},
+                                                     {"toda", Potential::Toda},
+                                                     {"morse", Potential::Morse},
                                                      {"lennard_jones", Potential::LennardJones}};
   bool known = false;
   for (const auto& [n, p] : names)
     if (potential == n) md.potential = p, known = true;
   if (!known)
-    fail("chain.potential", "\"" + potential + "\"", "must be \"power_law\", \"fput\", \"toda\", \"morse\" or \"lennard_jones\"");
+    fail("chain.potential", "\"" + potential + "\"",
+         "must be \"power_law\", \"fput\", \"toda\", \"morse\" or \"lennard_jones\"");
   for (const auto& [n, p] : names)
     if (p != Potential::PowerLaw && p != md.potential && read.table(std::string("chain.") + n))
-      fail(std::string("chain.") + n, "", fmt::format("given, but chain.potential = \"{}\": give the table of the chosen potential", potential));
+      fail(std::string("chain.") + n, "",
+           fmt::format("given, but chain.potential = \"{}\": give the table of the chosen potential", potential));
   const std::pair<const char*, std::vector<const char*>> required[] = {
       {"toda", {"a", "b"}}, {"morse", {"depth", "alpha"}}, {"lennard_jones", {"epsilon"}}};
   for (const auto& [n, keys] : required)
     if (potential == n)
       for (const char* k : keys)
         if (!read.find(std::string("chain.") + n, k))
-          fail(fmt::format("chain.{}.{}", n, k), "", fmt::format("missing: chain.potential = \"{}\" needs it", potential));
+          fail(fmt::format("chain.{}.{}", n, k), "",
+               fmt::format("missing: chain.potential = \"{}\" needs it", potential));
   md.top = end_of(read, "top", "free");
   md.bottom = end_of(read, "bottom", "wall");
   md.has_profile = read.table("chain.profile") != nullptr;
@@ -1100,7 +1125,8 @@ void check_lennard_jones_start(const MemberSpec& m) {
     if (!(d > 0.8 * s))
       fail("initial", "",
            fmt::format("the bond {} starts at spacing d = {:.6g} <= 0.8 chain.lennard_jones.spacing = {}: inside the "
-                       "Lennard-Jones core ({})", bond, d, s, m.initial->summary));
+                       "Lennard-Jones core ({})",
+                       bond, d, s, m.initial->summary));
   };
   const int n = m.grains;
   for (int i = 0; i + 1 < n; ++i) check(s - (psi[i] - psi[i + 1]), fmt::format("of grains {} and {}", i + 1, i + 2));
@@ -1128,16 +1154,21 @@ void finish_member(Draft& m, Models& md, const std::function<std::string(const s
     fail("chain.gravity", gravity, "a ring has no floor: periodic ends need chain.gravity = 0");
   if (m.precompression > 0 && vertical)
     fail("chain.precompression", text("chain.precompression", m.precompression),
-         fmt::format("a static force F0 is for horizontal chains (chain.gravity = {}: the weights precompress a vertical "
-                     "one); set chain.gravity = 0", gravity));
+         fmt::format(
+             "a static force F0 is for horizontal chains (chain.gravity = {}: the weights precompress a vertical "
+             "one); set chain.gravity = 0",
+             gravity));
   if (lattice && vertical)
     fail("chain.potential", text("chain.potential", 0),
          fmt::format("lattice chains are horizontal here: set chain.gravity = 0 (it is {})", gravity));
   if (!lattice && vertical && m.top == End::Wall)
-    fail("chain.top", "\"wall\"", "a wall on top of a vertical (chain.gravity > 0) power-law chain is not supported yet");
+    fail("chain.top", "\"wall\"",
+         "a wall on top of a vertical (chain.gravity > 0) power-law chain is not supported yet");
   if (!lattice && vertical && m.bottom == End::Free)
-    fail("chain.bottom", "\"free\"", fmt::format("nothing holds a vertical chain up (chain.gravity = {}): a free bottom needs "
-                                                 "chain.gravity = 0", gravity));
+    fail("chain.bottom", "\"free\"",
+         fmt::format("nothing holds a vertical chain up (chain.gravity = {}): a free bottom needs "
+                     "chain.gravity = 0",
+                     gravity));
   if (md.has_profile) {
     auto& slot = md.profiles[{m.grains, m.diameter, m.mass, m.taper}];
     if (!slot) slot = make_profile(md.profile, m.grains, m.diameter, m.mass, m.taper);

@@ -116,7 +116,7 @@ struct RunSpec {
   double sample_every = 0;   // 0: t_end / 100
   bool active_window = true;
   bool fused_host_kernel = true;  // false: the device's two-pass step on the host (for checks)
-  bool grain_masses_always = false;  // true: every member on the per-grain-mass kernels (for checks)
+  bool grain_masses_always = false;   // true: every member on the per-grain-mass kernels (for checks)
   std::string team_scratch = "auto";  // state in team scratch: auto (devices, where it fits), on, off
   int window_margin = 16;
   double window_tolerance = 1e-20;  // relative to v_i dt

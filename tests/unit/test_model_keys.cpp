@@ -51,7 +51,8 @@ MemberSpec member(const std::vector<std::string>& sets, const char* scene = chai
 
 }  // namespace
 
-TEST_CASE("the paper's scene keeps the paper's member: no profile or lattice and a free top over the floor", "[scene][models]") {
+TEST_CASE("the paper's scene keeps the paper's member: no profile or lattice and a free top over the floor",
+          "[scene][models]") {
   const MemberSpec m = member({});
   CHECK(!m.profile);
   CHECK(!m.initial);
@@ -95,12 +96,13 @@ TEST_CASE("a taper ratio sweeps and each ratio has its own profile", "[scene][mo
 }
 
 TEST_CASE("a sweep over v_i shares one profile object and a sweep over the mass does not", "[scene][models]") {
-  const Scene s = scene_from(chain50, {"chain.profile.radius={ pattern = [50.0, 35.0] }",
-                                       "kick.v_i={ log = [1e-3, 1.0], count = 20 }"});
+  const Scene s = scene_from(
+      chain50, {"chain.profile.radius={ pattern = [50.0, 35.0] }", "kick.v_i={ log = [1e-3, 1.0], count = 20 }"});
   REQUIRE(s.members.size() == 20);
   for (const auto& m : s.members) CHECK(m.profile.get() == s.members[0].profile.get());
   CHECK(s.members[0].profile.use_count() == 20);  // one object, held by the members only
-  const Scene masses = scene_from(chain50, {"chain.profile.radius={ pattern = [50.0, 35.0] }", "chain.mass=[1.0, 2.0]"});
+  const Scene masses =
+      scene_from(chain50, {"chain.profile.radius={ pattern = [50.0, 35.0] }", "chain.mass=[1.0, 2.0]"});
   CHECK(masses.members[0].profile != masses.members[1].profile);
   CHECK(masses.members[1].profile->mass[0] == 2.0);
 }
@@ -117,7 +119,8 @@ TEST_CASE("a pattern repeats down the chain - linear and list radii - from_radiu
     CHECK(masses.profile->mass[i] == std::vector<double>{1.0, 0.5, 0.25}[i % 3]);
     CHECK(masses.profile->radius[i] == 50.0);  // the radii stay uniform
   }
-  const MemberSpec linear = member({"chain.profile.radius={ linear = [50.0, 25.0] }", "chain.profile.mass=\"uniform\""});
+  const MemberSpec linear =
+      member({"chain.profile.radius={ linear = [50.0, 25.0] }", "chain.profile.mass=\"uniform\""});
   CHECK(linear.profile->radius.front() == 50.0);
   CHECK(linear.profile->radius.back() == 25.0);
   CHECK(linear.profile->radius[7] == Approx(50.0 - 25.0 * 7 / 49).epsilon(1e-15));
@@ -207,7 +210,8 @@ t_end = 0.01
   CHECK(sweep.members[2].striker.radius == 30.0);
 }
 
-TEST_CASE("an initial state: listed grains (from 1) and seeded random perturbations with kick 0 by default", "[scene][models]") {
+TEST_CASE("an initial state: listed grains (from 1) and seeded random perturbations with kick 0 by default",
+          "[scene][models]") {
   const MemberSpec m = member({"kick={}", "initial.velocity={ grains = [1, 5], values = [0.1, -0.1] }",
                                "initial.displacement={ grains = [3], values = [0.01] }"});
   REQUIRE(m.initial);
@@ -222,8 +226,10 @@ TEST_CASE("an initial state: listed grains (from 1) and seeded random perturbati
   CHECK(a.initial->velocity == b.initial->velocity);
   CHECK(a.initial->displacement == b.initial->displacement);
   CHECK(a.initial->velocity != c.initial->velocity);
-  CHECK(std::all_of(a.initial->velocity.begin(), a.initial->velocity.end(), [](double v) { return std::abs(v) <= 1e-3; }));
-  CHECK(std::all_of(a.initial->displacement.begin(), a.initial->displacement.end(), [](double x) { return std::abs(x) <= 1e-4; }));
+  CHECK(std::all_of(a.initial->velocity.begin(), a.initial->velocity.end(),
+                    [](double v) { return std::abs(v) <= 1e-3; }));
+  CHECK(std::all_of(a.initial->displacement.begin(), a.initial->displacement.end(),
+                    [](double x) { return std::abs(x) <= 1e-4; }));
   CHECK_THAT(a.initial->summary, Catch::Matchers::Contains("seed 1"));
   CHECK(a.v_i == 1.0);  // beside a kick given in the scene
   const Scene sweep = scene_from(chain50, {noise, "kick.v_i=[0.5, 1.0]"});
@@ -251,8 +257,8 @@ TEST_CASE("lattice chains and ends: fields and defaults and the rest stiffness d
   CHECK(time_scales(toda).linear == Approx(2 * std::sqrt(6.0)).epsilon(1e-14));
   const MemberSpec morse = with({"chain.potential=morse", "chain.morse={ depth = 2.0, alpha = 0.5 }", "kick.v_i=1e-6"});
   CHECK(time_scales(morse).linear == Approx(2 * std::sqrt(2 * 2.0 * 0.25)).epsilon(1e-14));
-  const MemberSpec lj = with({"chain.potential=lennard_jones", "chain.lennard_jones={ epsilon = 1.0 }", "kick.v_i=1e-6",
-                              "chain.top=wall"});
+  const MemberSpec lj = with(
+      {"chain.potential=lennard_jones", "chain.lennard_jones={ epsilon = 1.0 }", "kick.v_i=1e-6", "chain.top=wall"});
   CHECK(lj.lattice.spacing == 100.0);  // chain.diameter by default
   CHECK(lj.top == End::Wall);
   CHECK(time_scales(lj).linear == Approx(2 * std::sqrt(72.0 / 1e4)).epsilon(1e-12));
@@ -278,7 +284,8 @@ TEST_CASE("dt = auto for unequal grains and precompression and strikers", "[scen
   CHECK(time_scales(light).linear == Approx(2 * std::sqrt(k_bottom / 0.25)).epsilon(1e-12));
   // A profile equal to the uniform chain gives the uniform chain's step (the paper's formula).
   for (const std::string v : {"1e-3", "1.0", "10.0"}) {
-    const std::vector<std::string> sets = {"integrator.dt=\"auto\"", "run.t_end=10.0", "chain.grains=2000", "kick.v_i=" + v};
+    const std::vector<std::string> sets = {"integrator.dt=\"auto\"", "run.t_end=10.0", "chain.grains=2000",
+                                           "kick.v_i=" + v};
     std::vector<std::string> tapered = sets;
     tapered.push_back("chain.profile.radius={ taper = 1.0 }");
     CHECK(member(tapered).dt == Approx(member(sets).dt).epsilon(1e-12));
@@ -372,7 +379,8 @@ TEST_CASE("chain.profile.file: /radius and /mass of length N from an HDF5 file",
     }
     return std::string();
   };
-  CHECK_THAT(error({file("short.h5")}), Catch::Matchers::Contains("short.h5\": /mass: 30 values for chain.grains = 50"));
+  CHECK_THAT(error({file("short.h5")}),
+             Catch::Matchers::Contains("short.h5\": /mass: 30 values for chain.grains = 50"));
   CHECK_THAT(error({file("negative.h5")}), Catch::Matchers::Contains("/mass[0] = -1: must be a finite number > 0"));
   CHECK_THAT(error({file("other.h5")}), Catch::Matchers::Contains("holds neither /mass nor /radius"));
   CHECK_THAT(error({file("none.h5")}), Catch::Matchers::Contains("chain.profile.file = \""));

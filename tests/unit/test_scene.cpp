@@ -93,7 +93,10 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
   };
   const std::vector<Case> cases = {
       {"malformed TOML", "[chain\ngrains = 3\n", "", "not valid TOML"},
-      {"not UTF-8", "'i*L\xff" "2.' = 1\n", "", "not valid UTF-8 (byte"},
+      {"not UTF-8",
+       "'i*L\xff"
+       "2.' = 1\n",
+       "", "not valid UTF-8 (byte"},
       {"unknown key", "", "--set chain.grain=10", "chain.grain: unknown key"},
       {"unknown section", "[solver]\nx = 1\n", "", "solver: unknown section"},
       {"p = 0", "", "--set chain.p=0", "chain.p = 0: must be a finite number > 0"},
@@ -113,7 +116,8 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
       {"kick of wrong type", "", "--set kick.v_i=true", "kick.v_i = true: must be a number, not a boolean"},
       {"unknown method", "", "--set integrator.method=rk4", "integrator.method = \"rk4\": unknown method"},
       {"unknown precision", "", "--set integrator.precision=half", "integrator.precision = \"half\""},
-      {"unknown team scratch", "", "--set run.team_scratch=always", "run.team_scratch = \"always\": must be \"auto\", \"on\" or \"off\""},
+      {"unknown team scratch", "", "--set run.team_scratch=always",
+       "run.team_scratch = \"always\": must be \"auto\", \"on\" or \"off\""},
       {"b and eta", "", "--set chain.b=1.0 --set chain.eta=2.0", "give only one of b, eta"},
       {"log range through 0", "", "--set 'kick.v_i={ log = [0.0, 1.0], count = 3 }'", "log range needs positive"},
       {"range of count 0", "", "--set 'kick.v_i={ linear = [0.0, 1.0], count = 0 }'", "count must be an integer"},
@@ -124,7 +128,8 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
       {"negative snapshot", "", "--set observe.snapshots=[-1.0]", "observe.snapshots = [-1.0]"},
       {"threshold out of range", "", "--set observe.peak_threshold=2.0", "observe.peak_threshold = 2.0"},
       {"observer not a boolean", "", "--set observe.energy=1", "observe.energy = 1: must be true or false"},
-      {"material with p != 1.5", "", "--set 'chain.material={ radius = 1.0, young = 1.0, poisson = 0.3 }' --set chain.p=2.0", "chain.p = 1.5"},
+      {"material with p != 1.5", "",
+       "--set 'chain.material={ radius = 1.0, young = 1.0, poisson = 0.3 }' --set chain.p=2.0", "chain.p = 1.5"},
       {"--set without =", "", "--set kick.v_i", "--set = \"kick.v_i\": expected key=value"},
       {"missing kick", "", "--set kick={}", "kick.v_i: missing"},
       {"kick and striker", "[striker]\nvelocity = 1.0\n", "", "striker: give [kick] or [striker], not both"},
@@ -424,20 +429,24 @@ t_end = 0.01
 
 }  // namespace
 
-TEST_CASE("chain models: bad masses and radii and profiles are refused by key and value and reason", "[scene][models]") {
+TEST_CASE("chain models: bad masses and radii and profiles are refused by key and value and reason",
+          "[scene][models]") {
   check_error("negative mass in a pattern", minimal, {"chain.profile.mass={ pattern = [1.0, -0.5] }"},
               {"chain.profile.mass.pattern = [1.0, -0.5]", "-0.5 must be a finite number > 0"});
   check_error("zero mass in a list", minimal, {"chain.profile.mass={ list = [0.0, 1.0] }"},
               {"chain.profile.mass.list = [0.0, 1.0]", "0.0 must be a finite number > 0"});
   check_error("zero impurity mass", minimal, {"chain.profile.impurities={ grains = [3], mass = 0.0 }"},
               {"chain.profile.impurities.mass = 0.0: must be a finite number > 0"});
-  check_error("negative striker mass", struck, {"striker.mass=-1.0"}, {"striker.mass = -1.0: must be a finite number > 0"});
-  check_error("zero striker velocity", struck, {"striker.velocity=0"}, {"striker.velocity = 0: must be a finite number > 0"});
+  check_error("negative striker mass", struck, {"striker.mass=-1.0"},
+              {"striker.mass = -1.0: must be a finite number > 0"});
+  check_error("zero striker velocity", struck, {"striker.velocity=0"},
+              {"striker.velocity = 0: must be a finite number > 0"});
   check_error("zero radius in a list", minimal, {"chain.profile.radius={ list = [50.0, 0.0] }"},
               {"chain.profile.radius.list = [50.0, 0.0]", "0.0 must be a finite number > 0"});
   check_error("negative impurity radius", minimal, {"chain.profile.impurities={ grains = [2], radius = -1.0 }"},
               {"chain.profile.impurities.radius = -1.0: must be a finite number > 0"});
-  check_error("zero striker radius", struck, {"striker.radius=0.0"}, {"striker.radius = 0.0: must be a finite number > 0"});
+  check_error("zero striker radius", struck, {"striker.radius=0.0"},
+              {"striker.radius = 0.0: must be a finite number > 0"});
   check_error("taper 0", minimal, {"chain.profile.radius={ taper = 0.0 }"},
               {"chain.profile.radius.taper = 0.0: must be a finite number > 0"});
   check_error("taper < 0 in a sweep", minimal, {"chain.profile.radius={ taper = [0.9, -0.9] }"},
@@ -466,24 +475,28 @@ TEST_CASE("chain models: bad masses and radii and profiles are refused by key an
   check_error("negative seed", minimal, {"chain.profile.random={ mass = \"lognormal\", width = 0.1, seed = -1 }"},
               {"chain.profile.random.seed = -1"});
   // A heavy impurity under gravity overlaps its contact, which chain.mass alone would not show.
-  check_error("a sweep of chain lengths that would fill memory", minimal,
-              {"chain.gravity=0", "chain.profile.radius={ taper = 1.0 }", "chain.grains={ linear = [1e7, 1e8], count = 100 }"},
-              {"chain.profile: the sweeps make per-grain arrays of 5.5e+09 grains", "at most 2e+08 are kept"});
-  check_error("initial states too", minimal,
-              {"chain.gravity=0", "initial.random={ velocity = 1e-3 }", "chain.grains={ linear = [1e7, 1e8], count = 100 }"},
-              {"initial: the sweeps make per-grain arrays"});
+  check_error(
+      "a sweep of chain lengths that would fill memory", minimal,
+      {"chain.gravity=0", "chain.profile.radius={ taper = 1.0 }", "chain.grains={ linear = [1e7, 1e8], count = 100 }"},
+      {"chain.profile: the sweeps make per-grain arrays of 5.5e+09 grains", "at most 2e+08 are kept"});
+  check_error(
+      "initial states too", minimal,
+      {"chain.gravity=0", "initial.random={ velocity = 1e-3 }", "chain.grains={ linear = [1e7, 1e8], count = 100 }"},
+      {"initial: the sweeps make per-grain arrays"});
   check_error("heavy impurity overlaps", minimal, {"chain.profile.impurities={ grains = [1], mass = 1e8 }"},
               {"chain: the static chain overlaps itself: contact 1"});
 }
 
-TEST_CASE("chain models: ends and precompression and lattices and strikers and initial states that cannot be", "[scene][models]") {
+TEST_CASE("chain models: ends and precompression and lattices and strikers and initial states that cannot be",
+          "[scene][models]") {
   const std::string flat = "chain.gravity=0";
   check_error("periodic top only", minimal, {flat, "chain.top=periodic"},
               {"chain.top = \"periodic\": periodic closes the chain into a ring"});
   check_error("periodic bottom only", minimal, {flat, "chain.bottom=periodic"}, {"chain.bottom = \"periodic\""});
   check_error("ring under gravity", minimal, {"chain.top=periodic", "chain.bottom=periodic"},
               {"chain.gravity = 1: a ring has no floor"});
-  check_error("unknown end", minimal, {"chain.top=open"}, {"chain.top = \"open\": must be \"free\", \"wall\" or \"periodic\""});
+  check_error("unknown end", minimal, {"chain.top=open"},
+              {"chain.top = \"open\": must be \"free\", \"wall\" or \"periodic\""});
   check_error("wall on a vertical power-law chain", minimal, {"chain.top=wall"},
               {"chain.top = \"wall\"", "not supported yet"});
   check_error("free bottom under gravity", minimal, {"chain.bottom=free"}, {"chain.bottom = \"free\": nothing holds"});
@@ -517,10 +530,12 @@ TEST_CASE("chain models: ends and precompression and lattices and strikers and i
   check_error("another potential's table", minimal, {flat, "chain.potential=fput", "chain.toda={ a = 1.0, b = 1.0 }"},
               {"chain.toda: given, but chain.potential = \"fput\""});
   // psi positive downward: grain 3 down by 30 closes the bond to grain 4 to 70 < 0.8 * 100.
-  const std::vector<std::string> lj = {flat, "chain.potential=lennard_jones", "chain.lennard_jones={ epsilon = 1.0, spacing = 100.0 }"};
+  const std::vector<std::string> lj = {flat, "chain.potential=lennard_jones",
+                                       "chain.lennard_jones={ epsilon = 1.0, spacing = 100.0 }"};
   auto with = [](std::vector<std::string> a, const std::string& b) { return a.push_back(b), a; };
-  check_error("LJ started in its core", minimal, with(lj, "initial.displacement={ grains = [3], values = [30.0] }"),
-              {"initial: the bond of grains 3 and 4 starts at spacing d = 70 <= 0.8 chain.lennard_jones.spacing = 100"});
+  check_error(
+      "LJ started in its core", minimal, with(lj, "initial.displacement={ grains = [3], values = [30.0] }"),
+      {"initial: the bond of grains 3 and 4 starts at spacing d = 70 <= 0.8 chain.lennard_jones.spacing = 100"});
   check_error("LJ started in its core against the wall", minimal,
               with(lj, "initial.displacement={ grains = [50], values = [21.0] }"), {"of grain 50 and the bottom wall"});
   CHECK(scene_from(minimal, with(lj, "initial.displacement={ grains = [3], values = [19.0] }")).members.size() == 1);
@@ -541,7 +556,8 @@ TEST_CASE("chain models: unknown keys in the new tables are refused", "[scene][m
   check_error("lennard_jones", minimal, {"chain.lennard_jones.sigma=1.0"}, {"chain.lennard_jones.sigma: unknown key"});
   check_error("profile", minimal, {"chain.profile.colour=1"}, {"chain.profile.colour: unknown key in [chain.profile]"});
   check_error("radius", minimal, {"chain.profile.radius.tapr=0.9"}, {"chain.profile.radius.tapr: unknown key"});
-  check_error("impurities", minimal, {"chain.profile.impurities.grain=[1]"}, {"chain.profile.impurities.grain: unknown key"});
+  check_error("impurities", minimal, {"chain.profile.impurities.grain=[1]"},
+              {"chain.profile.impurities.grain: unknown key"});
   check_error("random", minimal, {"chain.profile.random.sed=1"}, {"chain.profile.random.sed: unknown key"});
   check_error("striker", struck, {"striker.speed=1.0"}, {"striker.speed: unknown key in [striker]"});
   check_error("initial", minimal, {"initial.temperature=1.0"}, {"initial.temperature: unknown key in [initial]"});

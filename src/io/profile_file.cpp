@@ -28,13 +28,19 @@ std::vector<double> read_vector(hid_t file, const std::string& name) {
   return out;
 }
 
+// memcpy, but not for 0 bytes: an empty vector's data() may be null, which memcpy must not see
+// (UBSan stops the reading child there: "the reader failed" for a file with only /radius).
+void copy_bytes(void* to, const void* from, std::size_t n) {
+  if (n > 0) std::memcpy(to, from, n);
+}
+
 // The child hands the arrays back as bytes: the radius count, then both arrays.
 std::string pack(const ProfileArrays& a) {
   const std::size_t n = a.radius.size();
   std::string out(sizeof n + (a.mass.size() + n) * sizeof(double), '\0');
   std::memcpy(out.data(), &n, sizeof n);
-  std::memcpy(out.data() + sizeof n, a.radius.data(), n * sizeof(double));
-  std::memcpy(out.data() + sizeof n + n * sizeof(double), a.mass.data(), a.mass.size() * sizeof(double));
+  copy_bytes(out.data() + sizeof n, a.radius.data(), n * sizeof(double));
+  copy_bytes(out.data() + sizeof n + n * sizeof(double), a.mass.data(), a.mass.size() * sizeof(double));
   return out;
 }
 
@@ -44,8 +50,8 @@ ProfileArrays unpack(const std::string& bytes) {
   ProfileArrays a;
   a.radius.resize(n);
   a.mass.resize((bytes.size() - sizeof n) / sizeof(double) - n);
-  std::memcpy(a.radius.data(), bytes.data() + sizeof n, n * sizeof(double));
-  std::memcpy(a.mass.data(), bytes.data() + sizeof n + n * sizeof(double), a.mass.size() * sizeof(double));
+  copy_bytes(a.radius.data(), bytes.data() + sizeof n, n * sizeof(double));
+  copy_bytes(a.mass.data(), bytes.data() + sizeof n + n * sizeof(double), a.mass.size() * sizeof(double));
   return a;
 }
 

@@ -343,14 +343,22 @@ class BatchOf final : public Batch {
     const int n = s.grains;
     std::vector<double> f(n + 1, 0.0);  // f[i + 1]: contact i; f[0]: from above grain 0
     const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
+    // The kernel's contact variants themselves (kernels/advance.hpp), evaluated in double.
     auto contact = [&](double delta, double coef, double inv) {
       double out = 0;
+      auto with = [&](auto variant) {
+        using Contact = decltype(variant);
+        out = Contact::force(Contact::observed(delta, inv), coef, s.p, k);
+      };
       if (c.bond != BondKind::None) {
-        with_bond(c.bond, [&](auto bond) { out = coef * decltype(bond)::force(delta, k); });
+        with_bond(c.bond, [&](auto bond) { with(BondContact<decltype(bond)>{}); });
       } else {
         with_law(c.law, [&](auto law) {
           using Law = decltype(law);
-          out = c.precompressed ? coef * Law::excess(delta * inv, s.p) : coef * Law::power(delta, s.p);
+          if (c.precompressed)
+            with(PowerLawContact<Law, true>{});
+          else
+            with(PowerLawContact<Law, false>{});
         });
       }
       return out;

@@ -66,6 +66,18 @@ inline int chainsim_exit(const std::string& args, const std::string& redirect = 
   return exit_status(cli_binary() + " " + args + " " + redirect);
 }
 
+// The smallest complete scene (50 grains, one kick, ten steps): the scene tests' base.
+inline constexpr const char* minimal_scene = R"(
+[chain]
+grains = 50
+[kick]
+v_i = 1.0
+[integrator]
+dt = 1e-3
+[run]
+t_end = 0.01
+)";
+
 inline Scene scene_from(const std::string& toml, const std::vector<std::string>& sets = {}) {
   return parse_scene(toml, "test-scene", sets);
 }

@@ -19,16 +19,7 @@ using chainsim::test::scene_from;
 
 namespace {
 
-const char* chain50 = R"(
-[chain]
-grains = 50
-[kick]
-v_i = 1.0
-[integrator]
-dt = 1e-3
-[run]
-t_end = 0.01
-)";
+const char* chain50 = chainsim::test::minimal_scene;
 
 // A horizontal chain struck by a striker of the grains' mass (no [kick]).
 const char* struck50 = R"(

@@ -18,16 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* minimal = R"(
-[chain]
-grains = 50
-[kick]
-v_i = 1.0
-[integrator]
-dt = 1e-3
-[run]
-t_end = 0.01
-)";
+const char* minimal = chainsim::test::minimal_scene;
 
 struct Outcome {
   int status;

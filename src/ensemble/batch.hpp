@@ -294,10 +294,11 @@ class BatchOf final : public Batch {
       if (s.initial || s.lattice.potential != Potential::PowerLaw) {
         // Smooth two-sided forces or a given state: derivatives from the forces themselves.
         const auto d = numeric_derivatives(s, constants(b), t, profile);
+        constexpr int known = Method::values < 5 ? Method::values : 5;  // d: psi up to the snap
         int stirred = 0;
         for (int g = 0; g < s.grains; ++g) {
           double scale = 1;
-          for (int k = 0; k < Method::values && k < 5; ++k) {
+          for (int k = 0; k < known; ++k) {
             r[k](b, g) = Real(d[k][g] * scale);
             scale *= s.dt / (k + 1);
             if (d[k][g] != 0) stirred = g + 1;

@@ -11,9 +11,13 @@
 #      $CHAINSIM_DEPS/src/kokkos-4.6.01-cuda (CHAINSIM_DEPS defaults to ~/.cache/chainsim);
 #   2. cmake --preset cuda-compile: the cuda preset, but Kokkos is configured from those sources
 #      as a subproject (CHAINSIM_KOKKOS_SOURCE), which gives its configured headers in seconds;
-#   3. every object file of chainsim_core, chainsim, chainsim-bench and chainsim_tests, compiled
-#      by nvcc_wrapper for sm_90 with the cuda preset's flags. The Kokkos library is not built:
-#      the objects need only its headers (Ninja orders them after no library), and nothing links.
+#   3. the object files of chainsim_core, chainsim, chainsim-bench and chainsim_tests that include
+#      a Kokkos header, compiled by nvcc_wrapper for sm_90 with the cuda preset's flags. Which
+#      objects those are comes from the openmp build's dependency log (build/openmp, which CI's
+#      test stage made; without it, every object): the others are host code that holds no
+#      kernel, and compiling them with nvcc was about a quarter of this check's time. The
+#      Kokkos library is not built: the objects need only its headers (Ninja orders them after
+#      no library), and nothing links. `full` compiles and links everything.
 # `full` does what this script did before: cmake/setup-deps.sh cuda (the Kokkos CUDA library,
 # ~5 min once, cached in $CHAINSIM_DEPS/kokkos-4.6.01-cuda), then cmake --preset cuda and
 # cmake --build --preset cuda: the executables that cmake/gpu-check.sh packs.
@@ -74,6 +78,11 @@ else
   # chainsim's objects, by Ninja's name for them (the Kokkos subproject's lie under kokkos/).
   mapfile -t objects < <(ninja -C "$b" -t targets all |
                          sed -n 's/^\(\(src\/bench\/\)\{0,1\}CMakeFiles\/chainsim[a-z_-]*\.dir\/[^:]*\.o\): .*/\1/p')
+  if [ -f build/openmp/build.ninja ]; then
+    mapfile -t objects < <(ninja -C build/openmp -t deps |
+                           awk '/^[^ ].*\.o: /{o=$1; sub(":$", "", o)} /\/Kokkos_Core\.hpp$/{print o}' |
+                           sort -u | comm -12 - <(printf '%s\n' "${objects[@]}" | sort))
+  fi
   for t in chainsim_core chainsim chainsim-bench chainsim_tests; do
     printf '%s\n' "${objects[@]}" | grep -q "CMakeFiles/$t\.dir/" ||
       { echo "cuda-compile-check: FAILED: no objects of $t in $b/build.ninja" >&2; exit 1; }

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# The oldest supported Kokkos (CI): the whole Catch2 suite on Kokkos 3.4.01 (the openmp-kokkos3
-# preset, build/openmp-kokkos3), then the paper's fig-2 scene run by it and by the default build
-# (build/openmp, Kokkos 4.6.01: cmake/workflow.sh test made it), /peaks/value and /energy/drift
-# compared bitwise (cmake/compare-h5.py). Kokkos 3.4.01 comes from Debian's trilinos source
+# The oldest supported Kokkos (CI): the Catch2 suite's kernels and physics labels on Kokkos 3.4.01
+# (the openmp-kokkos3 preset, build/openmp-kokkos3; the other labels test host code, which the
+# test stage runs, and would cost CI minutes for nothing here), then the paper's fig-2 scene run
+# by it and by the default build (build/openmp, Kokkos 4.6.01: cmake/workflow.sh test made it),
+# /peaks/value and /energy/drift compared bitwise (cmake/compare-h5.py). Kokkos 3.4.01 comes from Debian's trilinos source
 # (cmake/setup-deps.sh --kokkos 3.4.01), or the prefix an earlier set-up left.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -13,7 +14,7 @@ cmake --preset openmp-kokkos3 > build.kokkos3.log 2>&1 || { cat build.kokkos3.lo
 grep -E '^--   Kokkos ' build.kokkos3.log
 rm -f build.kokkos3.log
 cmake --build --preset openmp-kokkos3
-OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} ctest --preset openmp-kokkos3 -j1
+OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} ctest --preset openmp-kokkos3 -j1 -L 'kernels|physics' "$@"
 
 out=build/kokkos3-fig2
 mkdir -p "$out"

@@ -61,7 +61,7 @@ KOKKOS_INLINE_FUNCTION double step_maximum(double v0, double a0, double v1, doub
 // A one-sided power law, precompressed (the excess over the static force) or free.
 template <class Law, bool Precompressed>
 struct PowerLawContact {
-  static constexpr bool precompressed = Precompressed, power_law = true;
+  static constexpr bool precompressed = Precompressed, power_law = true, lossy = false;
   using striker_law = Law;
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real inverse_scale) {
@@ -79,7 +79,7 @@ struct PowerLawContact {
 // A two-sided lattice bond (lattice_law.hpp); coef is 1, or 0 for the bond to a free end.
 template <class Bond>
 struct BondContact {
-  static constexpr bool precompressed = false, power_law = false;
+  static constexpr bool precompressed = false, power_law = false, lossy = false;
   using striker_law = law::General;  // a striker's contact (the scene offers none on lattice chains)
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
@@ -91,13 +91,56 @@ struct BondContact {
   }
 };
 
+// A one-sided power-law contact with losses ([damping]): a dashpot gamma_c and the
+// Kuwabara-Kono term gamma_kk overlap^(1/2), both times d(overlap)/dt, on the elastic force;
+// elastic + dissipative never pulls (clamped where the sum would). Precompression is a member
+// constant here (c.precompressed), not a variant: the losses' kernels are few by design.
+// force() and observed() serve the striker's contact, which stays elastic.
+template <class Law>
+struct LossyContact {
+  static constexpr bool precompressed = false, power_law = true, lossy = true;
+  using striker_law = Law;
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
+    return delta;
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
+    return coef * Law::power(x, p);
+  }
+  // The force the kernel takes (the excess over the static one where precompressed) from the
+  // observed compression x (Delta / delta precompressed, else the overlap) and its rate (the
+  // overlap's d/dt times dt); `power`: the rate of dissipation, (f - f_elastic) d(overlap)/dt >= 0.
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real inv_scale, Real p,
+                                                      bool precompressed, Real gamma_c, Real gamma_kk, Real inverse_dt,
+                                                      Real& power) {
+    const Real elastic = precompressed ? coef * Law::excess(x, p) : coef * Law::power(x, p);
+    const Real static_force = precompressed ? coef : Real(0);
+    const Real overlap = precompressed ? (x + Real(1)) / inv_scale : x;
+    const Real speed = rate * inverse_dt;
+    // coef 0: no contact (the free bottom's); at rest the speed is 0 and so is the dashpot. A
+    // contact just touching and closing pushes already (a kick into a free chain, at t = 0).
+    const bool touching = coef != Real(0) && (overlap > Real(0) || (overlap == Real(0) && speed > Real(0)));
+    const Real dashpot = touching ? (gamma_c + gamma_kk * math::sqrt(overlap)) * speed : Real(0);
+    Real f = elastic + dashpot;
+    if (static_force + f < Real(0)) f = -static_force;
+    power = (f - elastic) * speed;
+    return f;
+  }
+};
+
 // Grain masses as the corrector sees them: one per member (the paper's chain), or one per grain
-// (a row of the batch's accel_scale table: profiles, lattice chains).
+// (a row of the batch's accel_scale table: profiles, lattice chains), or one per grain with the
+// on-site drag -gamma_i v (the lossy kernel's).
 struct UniformMass {
-  static constexpr bool per_grain = false;
+  static constexpr bool per_grain = false, damped = false;
 };
 struct GrainMasses {
-  static constexpr bool per_grain = true;
+  static constexpr bool per_grain = true, damped = false;
+};
+struct DampedMasses {
+  static constexpr bool per_grain = true, damped = true;
 };
 
 struct AdvanceOptions {
@@ -186,7 +229,12 @@ struct Advance {
         // Per-grain masses are compiled for Hertz and the general law only (ensemble/laws.hpp
         // sends the other exponents' profiles to the general law): that bounds the kernel count.
         constexpr bool with_masses = std::is_same<Law, law::Hertz>::value || std::is_same<Law, law::General>::value;
-        if (with_masses && c.grain_masses) {
+        // Losses: Gear steps only (the scene refuses Verlet), Hertz and the general law.
+        constexpr bool with_losses = with_masses && Method::velocity_forces;
+        if (with_losses && c.lossy) {
+          if constexpr (with_losses)
+            window = steps<LossyContact<Law>, DampedMasses>(team, m, c, rows, force, striker, first, last, window);
+        } else if (with_masses && c.grain_masses) {
           if constexpr (with_masses) {
             if (c.precompressed)
               window =
@@ -253,6 +301,29 @@ struct Advance {
     const Real p = c.p, accel_scale = c.accel_scale, peak_threshold = c.peak_threshold;
     const Real bond_k[3] = {c.bond_k[0], c.bond_k[1], c.bond_k[2]};
     const double dt = c.dt;
+    // Losses: the on-site gammas, the dissipated energy and the last step's dissipation rate.
+    const Real* onsite = Masses::damped ? &s.onsite_damping(c.damping_row, 0) : nullptr;
+    double* dissipated = Masses::damped ? &s.dissipated(m, 0) : nullptr;
+    Real* dissipation_rate = Masses::damped ? &s.dissipation_rate(m, 0) : nullptr;
+    const Real inverse_dt = c.inverse_dt, gamma_c = c.contact_damping, gamma_kk = c.kuwabara_kono;
+    const double half_dt = 0.5 * dt;
+    const bool precompressed = c.precompressed;
+    if constexpr (Contact::lossy) {
+      // The rate at t = 0, from the initial state itself: the first step's trapezoid needs it.
+      if (first == 0) {
+        for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
+          const Real x = precompressed ? (r_row[0][i] - r_row[0][i + 1]) * inv_scale[i] : r_row[0][i] - r_row[0][i + 1];
+          Real power;
+          Contact::lossy_force(x, r_row[1][i] - r_row[1][i + 1], coef[i], inv_scale[i], p, precompressed, gamma_c,
+                               gamma_kk, inverse_dt, power);
+          const Real v = r_row[1][i] * inverse_dt;
+          dissipation_rate[i] = power + onsite[i] * v * v;
+        });
+        team.team_barrier();
+      }
+    }
+    (void)onsite, (void)dissipated, (void)dissipation_rate, (void)inverse_dt, (void)gamma_c, (void)gamma_kk,
+        (void)half_dt, (void)precompressed;
     // Something acts on grain 0 from above (a striker, a wall, the ring's last bond): computed
     // once per step, outside the vector loops.
     const bool top_acts = c.top != MemberConstants<Real>::Free || c.periodic;
@@ -277,10 +348,23 @@ struct Advance {
         Real here[NV], below[NV];
         for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
         const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
-        const Real x = Contact::observed(delta, inv_scale[i]);
-        if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
-          max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
-        return Contact::force(x, coef[i], p, bond_k);
+        if constexpr (Contact::lossy) {
+          const Real x = precompressed ? delta * inv_scale[i] : delta;
+          if constexpr (TrackPulse)
+            max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
+          const Real rate = Method::velocity_predicted(here) - Method::velocity_predicted(below);
+          Real power;
+          const Real f =
+              Contact::lossy_force(x, rate, coef[i], inv_scale[i], p, precompressed, gamma_c, gamma_kk, inverse_dt, power);
+          dissipated[i] += half_dt * double(dissipation_rate[i]);  // the old rate's half (the corrector adds the new)
+          dissipation_rate[i] = power;
+          return f;
+        } else {
+          const Real x = Contact::observed(delta, inv_scale[i]);
+          if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
+            max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
+          return Contact::force(x, coef[i], p, bond_k);
+        }
       };
       const Real f_top = top_acts ? top_force<Contact>(c, r_row, coef, inv_scale, striker) : Real(0);
 
@@ -312,10 +396,16 @@ struct Advance {
         for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
         psi_old = r[0], v_old = r[1], a_old = r[2];
         Method::predict(r);
-        if constexpr (Masses::per_grain)
+        if constexpr (Masses::damped) {  // the on-site drag at the predicted velocity, as the contacts'
+          const Real v = r[1] * inverse_dt, drag = onsite[i] * v;
+          Method::template correct<true>(r, (f_above - f_below - drag) * accel_row[i]);
+          dissipation_rate[i] += drag * v;
+          dissipated[i] += half_dt * double(dissipation_rate[i]);
+        } else if constexpr (Masses::per_grain) {
           Method::correct(r, (f_above - f_below) * accel_row[i]);
-        else
+        } else {
           Method::correct(r, (f_above - f_below) * accel_scale);
+        }
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
       };
 

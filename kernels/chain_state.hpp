@@ -37,6 +37,11 @@ struct MemberConstants {
   Real striker_accel_scale = 0;                 // dt^2 / (2 M)
   Real striker_gravity = 0;                     // g dt^2 / 2: the striker's own weight
   double striker_mass = 0, striker_weight = 0;  // M and M g, for the energy
+  // Losses ([damping]): the lossy kernel (LossyContact, DampedMasses) with per-grain masses.
+  int lossy = 0;
+  int damping_row = 0;                          // row of the on-site damping table
+  Real contact_damping = 0, kuwabara_kono = 0;  // gamma_c, gamma_kk
+  Real inverse_dt = 0;                          // 1 / dt: r1 / dt is the velocity
 };
 
 template <class Real, class MemorySpace>
@@ -61,6 +66,13 @@ struct ChainState {
   Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> grain_mass;
   // The striker of each member that has one, (member, value): its scaled derivatives, as r[k].
   Grid striker;
+  // Losses, where a member of the batch has them: the on-site gamma_i (damping row, grain), and
+  // per (member, grain) the energy dissipated so far (double: a sum over every step) and the
+  // dissipation rate at the last step (grain i's on-site drag and contact i's dashpot), from
+  // which each step adds the trapezoid dt (P_old + P_new) / 2.
+  ContactTable onsite_damping;
+  Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> dissipated;
+  Grid dissipation_rate;
 
   Kokkos::View<MemberConstants<Real>*, MemorySpace> constants;
   Kokkos::View<std::int64_t*, MemorySpace> step;         // steps done

@@ -1,8 +1,10 @@
 // Time integrators on scaled derivatives r_k = (d^k psi / dt^k) dt^k / k!, one grain at a time.
 // Each is a compile-time variant with the same three operations, so one kernel serves all:
 //   position_predicted(r)  psi at the new step, as the force evaluation needs it
+//   velocity_predicted(r)  v dt at the new step (velocity-dependent forces: damping)
 //   predict(r)             advance the stored values before the force evaluation
 //   correct(r, A)          fold in the new acceleration term A = a dt^2 / 2
+//   correct<true>(r, A)    the same where the force depends on velocity (Gear's coefficients)
 #pragma once
 
 #include "portability.hpp"
@@ -16,9 +18,14 @@ namespace method {
 struct Gear4 {
   static constexpr int values = 4;
   static constexpr const char* name = "gear4";
+  static constexpr bool velocity_forces = true;  // takes forces that depend on velocity (damping)
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real position_predicted(const Real* r) {
     return r[0] + r[1] + r[2] + r[3];
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real velocity_predicted(const Real* r) {
+    return r[1] + Real(2) * r[2] + Real(3) * r[3];
   }
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static void predict(Real* r) {
@@ -26,10 +33,10 @@ struct Gear4 {
     r[1] = r[1] + Real(2) * r[2] + Real(3) * r[3];
     r[2] = r[2] + Real(3) * r[3];
   }
-  template <class Real>
+  template <bool VelocityDependent = false, class Real>
   KOKKOS_FORCEINLINE_FUNCTION static void correct(Real* r, Real accel_term) {
     const Real c = accel_term - r[2];
-    r[0] += Real(1.0 / 6.0) * c;
+    r[0] += Real(1.0 / 6.0) * c;  // the same with velocity-dependent forces (Gear 1971)
     r[1] += Real(5.0 / 6.0) * c;
     r[2] = accel_term;
     r[3] += Real(1.0 / 3.0) * c;
@@ -40,9 +47,14 @@ struct Gear4 {
 struct Gear6 {
   static constexpr int values = 6;
   static constexpr const char* name = "gear6";
+  static constexpr bool velocity_forces = true;
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real position_predicted(const Real* r) {
     return r[0] + r[1] + r[2] + r[3] + r[4] + r[5];
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real velocity_predicted(const Real* r) {
+    return r[1] + Real(2) * r[2] + Real(3) * r[3] + Real(4) * r[4] + Real(5) * r[5];
   }
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static void predict(Real* r) {
@@ -52,10 +64,12 @@ struct Gear6 {
     r[3] = r[3] + Real(4) * r[4] + Real(10) * r[5];
     r[4] = r[4] + Real(5) * r[5];
   }
-  template <class Real>
+  // c0 = 3/16 is Gear's value for velocity-independent forces; 3/20 keeps the fifth order where
+  // the force depends on velocity (Allen & Tildesley, appendix E).
+  template <bool VelocityDependent = false, class Real>
   KOKKOS_FORCEINLINE_FUNCTION static void correct(Real* r, Real accel_term) {
     const Real c = accel_term - r[2];
-    r[0] += Real(3.0 / 16.0) * c;
+    r[0] += (VelocityDependent ? Real(3.0 / 20.0) : Real(3.0 / 16.0)) * c;
     r[1] += Real(251.0 / 360.0) * c;
     r[2] = accel_term;
     r[3] += Real(11.0 / 18.0) * c;
@@ -68,6 +82,7 @@ struct Gear6 {
 struct Verlet {
   static constexpr int values = 3;
   static constexpr const char* name = "verlet";
+  static constexpr bool velocity_forces = false;
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real position_predicted(const Real* r) {
     return r[0] + r[1] + r[2];
@@ -77,8 +92,10 @@ struct Verlet {
     r[1] += r[2];  // half kick: v(t + dt/2) dt
     r[0] += r[1];  // drift
   }
-  template <class Real>
+  // No velocity-dependent form: the scene refuses Verlet for members with damping.
+  template <bool VelocityDependent = false, class Real>
   KOKKOS_FORCEINLINE_FUNCTION static void correct(Real* r, Real accel_term) {
+    static_assert(!VelocityDependent, "velocity Verlet has no explicit step for velocity-dependent forces");
     r[2] = accel_term;
     r[1] += accel_term;  // second half kick
   }

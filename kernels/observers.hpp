@@ -55,11 +55,13 @@ struct MemberProbe {
   int non_finite = 0;
   int front = 0;           // grains whose leading peak has passed (deepest index + 1)
   double striker_velocity = 0, striker_displacement = 0;  // members with a striker
+  double dissipated = 0;   // energy the losses took so far (members with [damping])
 };
 
-// The four quantities of a probe in one team reduction (one pass over the window, one set of
-// team barriers instead of four): sums for the count and the energy, maxima for the overlap and
-// the front. Kokkos' reducer interface; Kokkos 3.x also joins through volatile references.
+// The quantities of a probe in one team reduction (one pass over the window, one set of
+// team barriers instead of four): sums for the count, the energy and the dissipated energy,
+// maxima for the overlap and the front. Kokkos' reducer interface; Kokkos 3.x also joins
+// through volatile references.
 struct ProbeReducer {
   using reducer = ProbeReducer;
   using value_type = MemberProbe;
@@ -71,6 +73,7 @@ struct ProbeReducer {
   KOKKOS_INLINE_FUNCTION void join(value_type& dest, const value_type& src) const {
     dest.non_finite += src.non_finite;
     dest.energy += src.energy;
+    dest.dissipated += src.dissipated;
     if (src.max_overlap > dest.max_overlap) dest.max_overlap = src.max_overlap;
     if (src.front > dest.front) dest.front = src.front;
   }
@@ -78,6 +81,7 @@ struct ProbeReducer {
   KOKKOS_INLINE_FUNCTION void join(volatile value_type& dest, const volatile value_type& src) const {
     dest.non_finite += src.non_finite;
     dest.energy += src.energy;
+    dest.dissipated += src.dissipated;
     if (src.max_overlap > dest.max_overlap) dest.max_overlap = src.max_overlap;
     if (src.front > dest.front) dest.front = src.front;
   }
@@ -87,6 +91,7 @@ struct ProbeReducer {
   KOKKOS_INLINE_FUNCTION void init(value_type& v) const {
     v.non_finite = 0;
     v.energy = 0;
+    v.dissipated = 0;
     v.max_overlap = -DBL_MAX;
     v.front = 0;
   }
@@ -138,6 +143,7 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
                                                           : 0.0;
                 const double m_i = c.grain_masses ? s.grain_mass(c.mass_row, i) : mass;
                 q.energy += 0.5 * m_i * v * v + u;
+                if (c.lossy) q.dissipated += s.dissipated(m, i);
               }
               if (with_front && s.peak_time(m, i) >= 0 && i + 1 > q.front) q.front = i + 1;
             },

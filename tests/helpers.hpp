@@ -82,6 +82,38 @@ inline Scene scene_from(const std::string& toml, const std::vector<std::string>&
   return parse_scene(toml, "test-scene", sets);
 }
 
+// A number as TOML reads it back exactly.
+inline std::string number(double x) {
+  std::ostringstream out;
+  out.precision(17);
+  out << x;
+  std::string s = out.str();
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+// A horizontal chain at rest, one member, the given integrator; the chain models are set on the
+// returned scene's member afterwards. `observe` is appended to [observe] as it is.
+inline Scene horizontal_scene(int grains, const std::string& method, double dt, double t_end, const std::string& observe,
+                       double v_i = 0, const std::string& precision = "double") {
+  return scene_from("[chain]\ngrains = " + std::to_string(grains) + "\ngravity = 0.0\n[kick]\nv_i = " + number(v_i) +
+                    "\n[integrator]\nmethod = \"" + method + "\"\nprecision = \"" + precision +
+                    "\"\ndt = " + number(dt) + "\n[run]\nt_end = " + number(t_end) + "\n[observe]\n" + observe + "\n");
+}
+
+// Snapshot k of member m (the M x K x N_max layout of RunResults), grain i.
+struct Snapshots {
+  const RunResults& r;
+  std::size_t K, N;
+  explicit Snapshots(const RunResults& results)
+      : r(results),
+        K(results.snapshot_request.size()),
+        N(results.snapshot_velocity.size() / (results.member_count() * results.snapshot_request.size())) {}
+  double v(int m, std::size_t k, int i) const { return r.snapshot_velocity[(m * K + k) * N + i]; }
+  double psi(int m, std::size_t k, int i) const { return r.snapshot_displacement[(m * K + k) * N + i]; }
+  double t(int m, std::size_t k) const { return r.snapshot_time(m, k); }
+};
+
 // Host backends compiled into this Kokkos, by run_scene_on's names.
 inline std::vector<std::string> host_backends() {
   std::vector<std::string> b;

@@ -68,6 +68,7 @@ class BatchOf final : public Batch {
     allocate(all);
     const Contacts contacts = contact_tables(all);
     const std::vector<int> mass_rows = mass_tables(all);
+    damping_rows_ = damping_tables(all);
     initial_state(all, contacts, mass_rows);
     probe_ = decltype(probe_)("chainsim::probe", chosen.size());
     snap_v_ = decltype(snap_v_)("chainsim::snapshot::velocity", chosen.size(), max_grains);
@@ -96,6 +97,10 @@ class BatchOf final : public Batch {
     bool strikers = false;
     for (int m : members) strikers |= all[m].striker.present;
     state_.striker = typename State::Grid("chainsim::state::striker", strikers ? count : 0, Method::values);
+    bool losses = false;
+    for (int m : members) losses |= all[m].damping.any();
+    state_.dissipated = decltype(state_.dissipated)("chainsim::losses::dissipated", losses ? count : 0, cols);
+    state_.dissipation_rate = typename State::Grid("chainsim::losses::rate", losses ? count : 0, cols);
     state_.constants = decltype(state_.constants)("chainsim::state::constants", count);
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
@@ -212,6 +217,35 @@ class BatchOf final : public Batch {
     return row_of;
   }
 
+  // The on-site gammas of the members with losses, one row per distinct (damping, chain length).
+  // Returns each batch member's row (0 where it has no losses: the kernel reads none).
+  std::vector<int> damping_tables(const std::vector<MemberSpec>& all) {
+    std::vector<int> rows, row_of;  // rows: the member each row is made from
+    for (int m : members) {
+      const MemberSpec& s = all[m];
+      if (!s.damping.any()) {
+        row_of.push_back(0);
+        continue;
+      }
+      auto same = [&](int r) {
+        const DampingSpec &a = all[r].damping, &b = s.damping;
+        return a.onsite == b.onsite && a.onsite_grains == b.onsite_grains && all[r].grains == s.grains;
+      };
+      auto it = std::find_if(rows.begin(), rows.end(), same);
+      row_of.push_back(int(it - rows.begin()));
+      if (it == rows.end()) rows.push_back(m);
+    }
+    state_.onsite_damping = typename State::ContactTable("chainsim::losses::onsite", rows.size(),
+                                                         rows.empty() ? 0 : max_grains);
+    auto gamma = Kokkos::create_mirror_view(state_.onsite_damping);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      const MemberSpec& s = all[rows[r]];
+      for (int i = 0; i < max_grains; ++i) gamma(r, i) = Real(i < s.grains && s.damping.onsite_at(i) ? s.damping.onsite : 0);
+    }
+    Kokkos::deep_copy(state_.onsite_damping, gamma);
+    return row_of;
+  }
+
   // The speed that scales a member's thresholds: the kick's or the striker's, else the fastest
   // grain of its initial state.
   static double signal_scale(const MemberSpec& s) {
@@ -221,7 +255,7 @@ class BatchOf final : public Batch {
     return v;
   }
 
-  MemberConstants<Real> constants_of(const MemberSpec& s, int profile, int mass_row) const {
+  MemberConstants<Real> constants_of(const MemberSpec& s, int profile, int mass_row, int damping_row) const {
     using C = MemberConstants<Real>;
     C c;
     c.grains = s.grains;
@@ -241,6 +275,13 @@ class BatchOf final : public Batch {
     for (int j = 0; j < 3; ++j) c.bond_k[j] = Real(k[j]);
     c.grain_masses = mass_row >= 0;
     c.mass_row = std::max(mass_row, 0);
+    c.inverse_dt = Real(1 / s.dt);
+    c.damping_row = damping_row;
+    if (s.damping.any()) {  // needs_grain_masses: the lossy kernel has a mass row
+      c.lossy = 1;
+      c.contact_damping = Real(s.damping.contact);
+      c.kuwabara_kono = Real(s.damping.kuwabara_kono);
+    }
     c.periodic = s.top == End::Periodic && s.bottom == End::Periodic;
     if (s.striker.present) {
       c.top = C::Striker;
@@ -287,12 +328,13 @@ class BatchOf final : public Batch {
     for (int b = 0; b < int(members.size()); ++b) {
       const MemberSpec& s = all[members[b]];
       const int profile = t.profile_of[b];
-      constants(b) = constants_of(s, profile, mass_rows[b]);
+      constants(b) = constants_of(s, profile, mass_rows[b], damping_rows_[b]);
       const int margin = options_.advance.window_margin;
       window(b) = options_.advance.active_window ? std::min(s.grains, 1 + margin) : s.grains;
       if (constants(b).periodic) window(b) = s.grains;  // a ring has no undisturbed end
-      if (s.initial || s.lattice.potential != Potential::PowerLaw) {
-        // Smooth two-sided forces or a given state: derivatives from the forces themselves.
+      if (s.initial || s.lattice.potential != Potential::PowerLaw || (s.damping.any() && !s.striker.present)) {
+        // Smooth two-sided forces, a given state, or a kick into losses (the drag acts at
+        // t = 0): derivatives from the forces themselves. A striker starts where all is at rest.
         const auto d = numeric_derivatives(s, constants(b), t, profile);
         constexpr int known = Method::values < 5 ? Method::values : 5;  // d: psi up to the snap
         int stirred = 0;
@@ -340,18 +382,26 @@ class BatchOf final : public Batch {
   // Accelerations of every grain at displacements psi, in double on the host, from the kernel's
   // own laws and this batch's tables (the ring's bond, a wall and a free bottom included).
   std::vector<double> host_accelerations(const MemberSpec& s, const MemberConstants<Real>& c, const Contacts& t,
-                                         int profile, const std::vector<double>& psi) const {
+                                         int profile, const std::vector<double>& psi,
+                                         const std::vector<double>& velocity) const {
     const int n = s.grains;
     std::vector<double> f(n + 1, 0.0);  // f[i + 1]: contact i; f[0]: from above grain 0
     const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
     // The kernel's contact variants themselves (kernels/advance.hpp), evaluated in double.
-    auto contact = [&](double delta, double coef, double inv) {
+    auto contact = [&](double delta, double coef, double inv, double rate) {
       double out = 0;
       auto with = [&](auto variant) {
         using Contact = decltype(variant);
         out = Contact::force(Contact::observed(delta, inv), coef, s.p, k);
       };
-      if (c.bond != BondKind::None) {
+      if (c.lossy) {
+        with_law(c.law, [&](auto law) {
+          double power;
+          const double x = c.precompressed ? delta * inv : delta;
+          out = LossyContact<decltype(law)>::lossy_force(x, rate, coef, inv, s.p, c.precompressed, s.damping.contact,
+                                                         s.damping.kuwabara_kono, 1.0, power);
+        });
+      } else if (c.bond != BondKind::None) {
         with_bond(c.bond, [&](auto bond) { with(BondContact<decltype(bond)>{}); });
       } else {
         with_law(c.law, [&](auto law) {
@@ -366,14 +416,18 @@ class BatchOf final : public Batch {
     };
     for (int i = 0; i < n; ++i) {
       const double below = i + 1 < n ? psi[i + 1] : c.periodic ? psi[0] : 0.0;
-      f[i + 1] = contact(psi[i] - below, double(t.coef(profile, i)), double(t.inv(profile, i)));
+      const double v_below = i + 1 < n ? velocity[i + 1] : c.periodic ? velocity[0] : 0.0;
+      f[i + 1] = contact(psi[i] - below, double(t.coef(profile, i)), double(t.inv(profile, i)), velocity[i] - v_below);
     }
     if (c.periodic)
       f[0] = f[n];
     else if (c.top == MemberConstants<Real>::Wall)
-      f[0] = contact(-psi[0], double(c.top_coef), double(c.top_inverse_scale));
+      f[0] = contact(-psi[0], double(c.top_coef), double(c.top_inverse_scale), -velocity[0]);
     std::vector<double> a(n);
-    for (int i = 0; i < n; ++i) a[i] = (f[i] - f[i + 1]) / s.mass_of(i);
+    for (int i = 0; i < n; ++i) {
+      const double drag = c.lossy && s.damping.onsite_at(i) ? s.damping.onsite * velocity[i] : 0.0;
+      a[i] = (f[i] - f[i + 1] - drag) / s.mass_of(i);
+    }
     return a;
   }
 
@@ -382,6 +436,8 @@ class BatchOf final : public Batch {
   // path psi + v h + a h^2 / 2 (+ j h^3 / 6), h = dt: errors O(dt^2) in terms of order dt^3
   // and dt^4, below the integrators' own. Needs smooth forces (lattice bonds, contacts that
   // stay closed); a one-sided contact opening at t = 0 is not (strikers take the exact zeros).
+  // Members with losses take forward differences (errors O(dt)): a dashpot's force jumps at t = 0
+  // where a kicked contact starts closing from zero overlap, and only t >= 0 is the motion's.
   std::array<std::vector<double>, 5> numeric_derivatives(const MemberSpec& s, const MemberConstants<Real>& c,
                                                          const Contacts& t, int profile) const {
     const int n = s.grains;
@@ -393,13 +449,25 @@ class BatchOf final : public Batch {
     }
     d[1][0] += s.v_i;
     const double h = s.dt;
-    auto along = [&](double sign, bool with_jerk) {
-      std::vector<double> x(n);
-      for (int i = 0; i < n; ++i)
-        x[i] = d[0][i] + sign * d[1][i] * h + d[2][i] * h * h / 2 + (with_jerk ? sign * d[3][i] * h * h * h / 6 : 0.0);
-      return host_accelerations(s, c, t, profile, x);
+    const bool forward = s.damping.any();
+    auto along = [&](double sign, bool with_jerk, double steps = 1) {
+      const double hk = steps * h;
+      std::vector<double> x(n), u(n);  // and the velocity, for the losses' drag
+      for (int i = 0; i < n; ++i) {
+        x[i] = d[0][i] + sign * d[1][i] * hk + d[2][i] * hk * hk / 2 +
+               (with_jerk ? sign * d[3][i] * hk * hk * hk / 6 : 0.0);
+        u[i] = d[1][i] + sign * d[2][i] * hk + (with_jerk ? d[3][i] * hk * hk / 2 : 0.0);
+      }
+      return host_accelerations(s, c, t, profile, x, u);
     };
-    d[2] = host_accelerations(s, c, t, profile, d[0]);
+    d[2] = host_accelerations(s, c, t, profile, d[0], d[1]);
+    if (forward) {
+      const std::vector<double> one = along(1, false);
+      for (int i = 0; i < n; ++i) d[3][i] = (one[i] - d[2][i]) / h;
+      const std::vector<double> one3 = along(1, true), two3 = along(1, true, 2);
+      for (int i = 0; i < n; ++i) d[4][i] = (two3[i] - 2 * one3[i] + d[2][i]) / (h * h);
+      return d;
+    }
     const std::vector<double> ahead = along(1, false), behind = along(-1, false);
     for (int i = 0; i < n; ++i) d[3][i] = (ahead[i] - behind[i]) / (2 * h);
     const std::vector<double> ahead3 = along(1, true), behind3 = along(-1, true);
@@ -524,11 +592,16 @@ class BatchOf final : public Batch {
     f("max_compression", state_.max_compression);
     f("pulse_displacement", state_.pulse_displacement);
     if (state_.striker.extent(0) > 0) f("striker", state_.striker);  // older checkpoints have none
+    if (state_.dissipated.extent(0) > 0) {
+      f("dissipated", state_.dissipated);
+      f("dissipation_rate", state_.dissipation_rate);
+    }
   }
 
   ExecSpace space_;
   BatchOptions options_;
   State state_;
+  std::vector<int> damping_rows_;  // per batch member (damping_tables)
   Kokkos::View<MemberProbe*, memory_space> probe_;
   Kokkos::View<double**, Kokkos::LayoutRight, memory_space> snap_v_, snap_d_;
 };

@@ -60,9 +60,15 @@ struct RunResults {
   bool has_pulse = false;
   Table max_compression, pulse_displacement;
 
-  // /energy: sampled E(t) - E_eq and drift (E(t) - E(0)) / E(0) (M x samples).
+  // /energy: sampled E(t) - E_eq and drift (E(t) - E(0)) / E(0) (M x samples); for a member
+  // with losses the drift is the balance (E(t) + D(t) - E(0)) / E(0), D below.
   bool has_energy = false;
   Table energy_time, energy_total, energy_drift;
+
+  // /losses: the energy D(t) the losses took from each member so far (M x samples), where a
+  // member has [damping] (NaN for those without).
+  bool has_losses = false;
+  Table losses_time, dissipated;
 
   // /front: deepest grain whose leading peak has passed, and the active window (M x samples).
   bool has_front = false;

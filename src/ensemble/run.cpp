@@ -115,6 +115,7 @@ RunResults empty_results(const Scene& scene, std::size_t samples) {
     const MemberSpec& spec = scene.members[m];
     res.has_grains |= bool(spec.profile);
     res.has_striker |= spec.striker.present;
+    res.has_losses |= spec.damping.any();
     res.has_model |= !model_summary(spec).empty();
   }
   if (res.has_grains) {
@@ -125,6 +126,7 @@ RunResults empty_results(const Scene& scene, std::size_t samples) {
         res.grain_radius(m, i) = scene.members[m].radius_of(i);
       }
   }
+  if (res.has_losses) res.losses_time = res.dissipated = Table(M, samples, NAN);
   if (res.has_striker) {
     res.striker_time = res.striker_velocity = res.striker_displacement = Table(M, samples, NAN);
     for (const MemberSpec& spec : scene.members) {
@@ -276,7 +278,9 @@ void EnsembleRun::observe(std::size_t sample) {
         continue;
       }
       if (sample == 0) energy0_[m] = pr.energy;
-      const double drift = energy0_[m] > 0 ? (pr.energy - energy0_[m]) / energy0_[m] : pr.energy - energy0_[m];
+      // With losses, the balance: what the chain holds plus what it lost is what it started with.
+      const double held = pr.energy + pr.dissipated;
+      const double drift = energy0_[m] > 0 ? (held - energy0_[m]) / energy0_[m] : held - energy0_[m];
       if (!(std::abs(drift) <= scene_.run.max_energy_drift)) {
         stop(Status::EnergyDrift, fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})",
                                               drift, scene_.run.max_energy_drift, steps_[m], t));
@@ -286,6 +290,10 @@ void EnsembleRun::observe(std::size_t sample) {
         res_.energy_time(m, sample) = t;
         res_.energy_total(m, sample) = pr.energy;
         res_.energy_drift(m, sample) = drift;
+      }
+      if (spec.damping.any()) {
+        res_.losses_time(m, sample) = t;
+        res_.dissipated(m, sample) = pr.dissipated;
       }
       if (spec.striker.present) {
         res_.striker_time(m, sample) = t;

@@ -26,6 +26,8 @@ constexpr Presence kGrains{"chain.profile (a grain profile)", [](const RunResult
                            [](RunResults& r) { r.has_grains = true; }, false, true};
 constexpr Presence kStriker{"[striker]", [](const RunResults& r) { return r.has_striker; },
                             [](RunResults& r) { r.has_striker = true; }, true, true};
+constexpr Presence kLosses{"[damping]", [](const RunResults& r) { return r.has_losses; },
+                            [](RunResults& r) { r.has_losses = true; }, true, true};
 constexpr Presence kModel{"a chain model beyond the paper's", [](const RunResults& r) { return r.has_model; },
                           [](RunResults& r) { r.has_model = true; }, false, true};
 constexpr Presence kCheckpoint{"an unfinished run (periodic checkpoint, interrupt)",
@@ -61,6 +63,8 @@ const std::vector<Dataset> kDatasets = {
   {"/energy/time",                   S::MxS,    E::F64,    &kEnergy,     P::Rows,      CHAINSIM_FIELD(energy_time)},
   {"/energy/total",                  S::MxS,    E::F64,    &kEnergy,     P::Rows,      CHAINSIM_FIELD(energy_total)},
   {"/energy/drift",                  S::MxS,    E::F64,    &kEnergy,     P::Rows,      CHAINSIM_FIELD(energy_drift)},
+  {"/losses/time",                   S::MxS,    E::F64,    &kLosses,     P::Rows,      CHAINSIM_FIELD(losses_time)},
+  {"/losses/dissipated",             S::MxS,    E::F64,    &kLosses,     P::Rows,      CHAINSIM_FIELD(dissipated)},
   {"/front/time",                    S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(front_time)},
   {"/front/grain",                   S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(front_grain)},
   {"/front/window",                  S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(window_grains)},

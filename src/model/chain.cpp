@@ -50,7 +50,7 @@ std::vector<double> static_overlaps(const MemberSpec& m) {
 }
 
 bool needs_grain_masses(const MemberSpec& m) {
-  if (m.lattice.potential != Potential::PowerLaw) return true;
+  if (m.lattice.potential != Potential::PowerLaw || m.damping.any()) return true;  // (the lossy kernel's rows)
   if (!m.profile) return false;
   for (double x : m.profile->mass)
     if (x != m.profile->mass[0]) return true;
@@ -84,6 +84,16 @@ std::string model_summary(const MemberSpec& m) {
   if (m.striker.present)
     parts.push_back(fmt::format("striker M = {} v = {} R = {}", m.striker.mass, m.striker.velocity, m.striker.radius));
   if (m.initial) parts.push_back("initial: " + m.initial->summary);
+  if (m.damping.any()) {
+    const DampingSpec& d = m.damping;
+    std::string losses;
+    if (d.onsite > 0)
+      losses += fmt::format(" onsite {}{}", d.onsite,
+                            d.onsite_grains ? fmt::format(" ({} grains)", d.onsite_grains->size()) : "");
+    if (d.contact > 0) losses += fmt::format(" contact {}", d.contact);
+    if (d.kuwabara_kono > 0) losses += fmt::format(" kuwabara_kono {}", d.kuwabara_kono);
+    parts.push_back("damping" + losses);
+  }
   std::string out;
   for (const std::string& p : parts) out += (out.empty() ? "" : "; ") + p;
   return out;

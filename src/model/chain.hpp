@@ -29,7 +29,8 @@ std::vector<double> static_forces(const MemberSpec& m);
 std::vector<double> static_overlaps(const MemberSpec& m);
 
 // True when the member needs per-grain masses in the kernel (a profile of unequal masses, or a
-// lattice chain); a profile of equal masses runs as the uniform chain does.
+// lattice chain, or losses: the lossy kernel takes its rows); a profile of equal masses runs as
+// the uniform chain does.
 bool needs_grain_masses(const MemberSpec& m);
 
 // What a member is beyond the paper's chain, one line ("" for the paper's chain itself): the

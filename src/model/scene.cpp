@@ -313,7 +313,7 @@ class Reader {
 // The keys each section admits; anything else is an error naming the key.
 const std::map<std::string, std::set<std::string>>& known_keys() {
   static const std::map<std::string, std::set<std::string>> keys = {
-      {"", {"chain", "kick", "striker", "initial", "integrator", "run", "observe", "output"}},
+      {"", {"chain", "kick", "striker", "initial", "damping", "integrator", "run", "observe", "output"}},
       {"chain",
        {"grains", "diameter", "mass", "b", "eta", "p", "gravity", "material", "potential", "top", "bottom",
         "precompression", "fput", "toda", "morse", "lennard_jones", "profile"}},
@@ -329,6 +329,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"chain.profile.random", {"mass", "width", "seed"}},
       {"kick", {"v_i"}},
       {"striker", {"mass", "velocity", "radius"}},
+      {"damping", {"onsite", "onsite_grains", "contact", "kuwabara_kono"}},
       {"initial", {"velocity", "displacement", "random", "file"}},
       {"initial.velocity", {"grains", "values"}},
       {"initial.displacement", {"grains", "values"}},
@@ -496,6 +497,12 @@ const std::vector<Axis>& axes() {
          m.striker.radius = positive(n, v);
          m.striker_radius_given = true;
        }},
+      {"damping", "onsite",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.damping.onsite = non_negative(n, v); }},
+      {"damping", "contact",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.damping.contact = non_negative(n, v); }},
+      {"damping", "kuwabara_kono",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.damping.kuwabara_kono = non_negative(n, v); }},
       {"integrator", "method",
        [](MemberSpec& m, const std::string& n, const Value& v) {
          const std::string* s = string_of(v);
@@ -1037,6 +1044,8 @@ struct Models {
   Potential potential = Potential::PowerLaw;
   End top = End::Free, bottom = End::Wall;
   bool has_profile = false, has_initial = false, has_striker = false;
+  std::vector<long long> onsite_grains;  // damping.onsite_grains, 1-based; empty: every grain
+  std::map<int, std::shared_ptr<const std::vector<int>>> onsite_lists;  // per chain length
   ProfileRecipe profile;
   InitialRecipe initial;
   // The members that agree on these share one profile / one initial state.
@@ -1106,6 +1115,11 @@ Models read_models(const Reader& read, bool kick_given) {
   }
   md.has_initial = read.table("initial") != nullptr;
   if (md.has_initial) md.initial = read_initial(read);
+  if (const toml::node* g = read.find("damping", "onsite_grains")) {
+    md.onsite_grains = grain_list("damping.onsite_grains", *g);
+    if (!read.find("damping", "onsite"))
+      fail("damping.onsite_grains", repr(*g), "names the grains of damping.onsite, which is missing");
+  }
   md.has_striker = read.table("striker") != nullptr;
   if (md.has_striker && read.table("kick"))
     fail("striker", "", "give [kick] or [striker], not both: the striker replaces the kick");
@@ -1133,6 +1147,39 @@ void check_lennard_jones_start(const MemberSpec& m) {
   if (m.top == End::Wall) check(s + psi[0], "of the top wall and grain 1");
   if (m.bottom == End::Wall) check(s - psi[n - 1], fmt::format("of grain {} and the bottom wall", n));
   if (m.bottom == End::Periodic) check(s - (psi[n - 1] - psi[0]), fmt::format("of grain {} and grain 1 (the ring)", n));
+}
+
+// [damping] against the rest of the member: what the lossy kernel (a Gear step, power-law
+// contacts) can take, and the grains of damping.onsite_grains in this chain.
+void check_damping(MemberSpec& m, Models& md) {
+  const DampingSpec& d = m.damping;
+  if (!d.any()) return;
+  if (m.method == "verlet")
+    fail("integrator.method", "\"verlet\"",
+         "velocity Verlet cannot take [damping]'s velocity-dependent forces (its second half kick would need the "
+         "force at the new velocity, an implicit step): use \"gear4\" or \"gear6\"");
+  if (m.lattice.potential != Potential::PowerLaw)
+    fail("damping", "", "damping is built for power-law contacts only (chain.potential = \"power_law\"), not yet for lattice bonds");
+  if (m.top != End::Free)
+    fail("chain.top", m.top == End::Wall ? "\"wall\"" : "\"periodic\"",
+         "[damping] is built for a free top (a wall's or a ring's closing contact would stay elastic)");
+  if (d.kuwabara_kono > 0 && m.p != 1.5)
+    fail("damping.kuwabara_kono", fmt::format("{}", d.kuwabara_kono),
+         fmt::format("the Kuwabara-Kono contact is viscoelastic Hertz: it needs chain.p = 1.5 (it is {})", m.p));
+  if (md.onsite_grains.empty()) return;
+  auto& slot = md.onsite_lists[m.grains];
+  if (!slot) {
+    auto list = std::make_shared<std::vector<int>>();
+    for (long long g : md.onsite_grains) {
+      if (g > m.grains)
+        fail("damping.onsite_grains", fmt::format("{}", g), fmt::format("is beyond the chain's {} grains", m.grains));
+      list->push_back(int(g - 1));
+    }
+    std::sort(list->begin(), list->end());
+    list->erase(std::unique(list->begin(), list->end()), list->end());
+    slot = list;
+  }
+  m.damping.onsite_grains = slot;
 }
 
 // The model fields of one member after its sweep values: defaults that depend on the chain, the
@@ -1180,6 +1227,7 @@ void finish_member(Draft& m, Models& md, const std::function<std::string(const s
     m.initial = slot;
   }
   check_lennard_jones_start(m);
+  check_damping(m, md);
 }
 
 // The members: the Cartesian product of the sweep axes (last axis fastest), each with its eta,
@@ -1458,13 +1506,24 @@ TimeScales model_time_scales(const MemberSpec& m) {
     const double eta = striker_eta(m), os = std::pow((p + 1) * mu * v * v / (2 * eta), 1 / (p + 1));
     t.kick = std::max(t.kick, 2 * std::sqrt(p * eta * std::pow(os, p - 1) / std::min(big, small)));
   }
+  if (m.damping.any()) {
+    // The explicit step must resolve the fastest decay, gamma / m of the lightest grain on its own
+    // and 4 gamma_c / m for a dashpot between two (its relative motion), the Kuwabara-Kono one at
+    // the largest overlap: the kick's, or the deepest static one.
+    const DampingSpec& d = m.damping;
+    const double deepest = m.gravity > 0 ? std::pow(m.grains * m.mass * m.gravity / m.eta, 1 / p) : 0.0;
+    const double overlap = std::max(e > 0 ? o : 0.0, deepest);
+    const double rate = (d.onsite + 4 * (d.contact + d.kuwabara_kono * std::sqrt(overlap))) / lightest;
+    t.linear = std::max(t.linear, rate);
+  }
   return t;
 }
 
 }  // namespace
 
 TimeScales time_scales(const MemberSpec& m) {
-  if (m.profile || m.lattice.potential != Potential::PowerLaw || m.striker.present || m.precompression > 0 || m.initial)
+  if (m.profile || m.lattice.potential != Potential::PowerLaw || m.striker.present || m.precompression > 0 || m.initial ||
+      m.damping.any())
     return model_time_scales(m);
   const double p = m.p, eta = m.eta, mass = m.mass;
   auto omega = [&](double overlap) { return overlap > 0 ? 2 * std::sqrt(p * eta * std::pow(overlap, p - 1) / mass) : 0.0; };
@@ -1514,6 +1573,11 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
   std::stringstream buffer;
   buffer << in.rdbuf();
   return parse_scene(buffer.str(), path, overrides);
+}
+
+bool DampingSpec::onsite_at(int grain) const {
+  if (!(onsite > 0)) return false;
+  return !onsite_grains || std::binary_search(onsite_grains->begin(), onsite_grains->end(), grain);
 }
 
 std::vector<double> sample_times(const Scene& scene) {

@@ -58,6 +58,20 @@ struct StrikerSpec {
   double mass = 1, velocity = 0, radius = 50;
 };
 
+// [damping]: losses, each sweepable, all 0 by default (no losses: the elastic kernels).
+//   onsite         -gamma v on every grain, or on onsite_grains only (PULSEDYN's dissipation)
+//   contact        a dashpot gamma_c d(overlap)/dt in every contact, the floor's included
+//   kuwabara_kono  viscoelastic Hertz: gamma_kk overlap^(1/2) d(overlap)/dt (Kuwabara & Kono)
+// A contact never pulls: elastic + dissipative force is clamped at 0. The striker's and a top
+// wall's contacts stay elastic. Velocity Verlet is refused for such members (its second half
+// kick would need the force at the new velocity: an implicit step).
+struct DampingSpec {
+  double onsite = 0, contact = 0, kuwabara_kono = 0;
+  std::shared_ptr<const std::vector<int>> onsite_grains;  // 0-based; null: every grain
+  bool any() const { return onsite > 0 || contact > 0 || kuwabara_kono > 0; }
+  bool onsite_at(int grain) const;
+};
+
 // [initial]: displacement and velocity of every grain at t = 0 (beside the kick), from lists,
 // seeded random perturbations or a file. Null: the chain starts at rest in its static state.
 struct InitialState {
@@ -84,6 +98,7 @@ struct MemberSpec {
   double precompression = 0;                     // static force F0 on every contact (gravity = 0)
   StrikerSpec striker;
   std::shared_ptr<const InitialState> initial;   // null: at rest, the top grain kicked with v_i
+  DampingSpec damping;
 
   double mass_of(int grain) const { return profile ? profile->mass[grain] : mass; }
   double radius_of(int grain) const { return profile ? profile->radius[grain] : diameter / 2; }

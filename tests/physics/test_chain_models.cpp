@@ -13,43 +13,14 @@
 #include "model/chain.hpp"
 
 using namespace chainsim;
+using chainsim::test::horizontal_scene;
+using chainsim::test::number;
 using chainsim::test::scene_from;
+using chainsim::test::Snapshots;
 
 namespace {
 
 constexpr double pi = 3.14159265358979323846;
-
-// A number as TOML reads it back exactly.
-std::string number(double x) {
-  std::ostringstream out;
-  out.precision(17);
-  out << x;
-  std::string s = out.str();
-  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-  return s;
-}
-
-// A horizontal chain at rest, one member, the given integrator; the chain models are set on the
-// returned scene's member afterwards. `observe` is appended to [observe] as it is.
-Scene horizontal_scene(int grains, const std::string& method, double dt, double t_end, const std::string& observe,
-                       double v_i = 0, const std::string& precision = "double") {
-  return scene_from("[chain]\ngrains = " + std::to_string(grains) + "\ngravity = 0.0\n[kick]\nv_i = " + number(v_i) +
-                    "\n[integrator]\nmethod = \"" + method + "\"\nprecision = \"" + precision +
-                    "\"\ndt = " + number(dt) + "\n[run]\nt_end = " + number(t_end) + "\n[observe]\n" + observe + "\n");
-}
-
-// Snapshot k of member m (the M x K x N_max layout of RunResults), grain i.
-struct Snapshots {
-  const RunResults& r;
-  std::size_t K, N;
-  explicit Snapshots(const RunResults& results)
-      : r(results),
-        K(results.snapshot_request.size()),
-        N(results.snapshot_velocity.size() / (results.member_count() * results.snapshot_request.size())) {}
-  double v(int m, std::size_t k, int i) const { return r.snapshot_velocity[(m * K + k) * N + i]; }
-  double psi(int m, std::size_t k, int i) const { return r.snapshot_displacement[(m * K + k) * N + i]; }
-  double t(int m, std::size_t k) const { return r.snapshot_time(m, k); }
-};
 
 // ---- The Toda soliton ----
 

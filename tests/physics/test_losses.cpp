@@ -1,0 +1,162 @@
+// Oracles of the losses ([damping], issue 14): closed forms and balances no implementation detail
+// can tune. Uniform on-site drag takes the total momentum of a free chain down as exp(-gamma t / m)
+// whatever the contacts do; a dashpot contact between two grains is the damped linear oscillator
+// until its force reaches zero; Kuwabara-Kono's restitution departs from 1 as v^(1/5); and every
+// member books what it loses, so E(t) + D(t) = E(0) converges at second order in dt.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <vector>
+
+#include "analysis/fit.hpp"
+#include "helpers.hpp"
+
+using namespace chainsim;
+using chainsim::test::horizontal_scene;
+using chainsim::test::scene_from;
+using chainsim::test::Snapshots;
+
+TEST_CASE("uniform on-site drag takes a free chain's momentum down as exp(-gamma t / m)", "[losses][onsite]") {
+  // Free at both ends, no gravity: the contacts are internal forces, only the drag changes the
+  // total momentum, dP/dt = -(gamma / m) P exactly, from P(0) = m v.
+  const double gamma = 0.5, v = 1.0;
+  for (const char* method : {"gear4", "gear6"}) {
+    Scene scene = horizontal_scene(20, method, 1e-4, 2.0, "snapshots = [1.0, 2.0]", v);
+    MemberSpec& m = scene.members[0];
+    m.bottom = End::Free;
+    m.damping.onsite = gamma;
+    const RunResults r = run_scene(scene);
+    REQUIRE(r.status_code[0] == int(Status::Ok));
+    const Snapshots snap(r);
+    for (std::size_t k = 0; k < 2; ++k) {
+      double momentum = 0;
+      for (int i = 0; i < 20; ++i) momentum += snap.v(0, k, i);
+      const double exact = v * std::exp(-gamma * snap.t(0, k)), error = std::abs(momentum / exact - 1);
+      INFO(method << " t = " << snap.t(0, k) << ": P = " << momentum << " against " << exact << " (" << error << ")");
+      CHECK(error < 1e-12);  // measured: gear4 5e-14, gear6 7e-15 (dt = 1e-4)
+    }
+  }
+}
+
+TEST_CASE("a dashpot contact between two grains is the damped oscillator until its force reaches zero",
+          "[losses][dashpot]") {
+  // Two unit masses, a linear contact (p = 1, eta) with a dashpot gamma_c, grain 1 kicked with v
+  // into grain 2, touching. The overlap x obeys mu x'' = -eta x - gamma_c x' (mu = 1/2) from
+  // x = 0, x' = v: x = (v / w) exp(-z w0 t) sin(w t). The grains part when eta x + gamma_c x'
+  // reaches zero (the contact never pulls), at t_s, with relative speed -x'(t_s) ever after.
+  const double eta = 100.0, gamma = 2.0, v = 1.0, mu = 0.5;
+  const double w0 = std::sqrt(eta / mu), z = gamma / (2 * std::sqrt(eta * mu)), w = w0 * std::sqrt(1 - z * z);
+  auto x = [&](double t) { return v / w * std::exp(-z * w0 * t) * std::sin(w * t); };
+  auto xdot = [&](double t) {
+    return v / w * std::exp(-z * w0 * t) * (w * std::cos(w * t) - z * w0 * std::sin(w * t));
+  };
+  auto force = [&](double t) { return eta * x(t) + gamma * xdot(t); };
+  double lo = 0.5 * M_PI / w, hi = M_PI / w;  // force > 0 at the overlap's maximum, < 0 at its zero
+  REQUIRE(force(lo) > 0);
+  REQUIRE(force(hi) < 0);
+  for (int k = 0; k < 200; ++k) (force(0.5 * (lo + hi)) > 0 ? lo : hi) = 0.5 * (lo + hi);
+  const double t_part = 0.5 * (lo + hi), parting = -xdot(t_part);  // > 0: they fly apart
+  REQUIRE(parting > 0);
+
+  Scene scene = horizontal_scene(2, "gear6", 1e-5, 1.0, "snapshots = [1.0]", v);
+  MemberSpec& m = scene.members[0];
+  m.p = 1.0;
+  m.eta = eta;
+  m.bottom = End::Free;
+  m.damping.contact = gamma;
+  const RunResults r = run_scene(scene);
+  REQUIRE(r.status_code[0] == int(Status::Ok));
+  const Snapshots snap(r);
+  const double relative = snap.v(0, 0, 1) - snap.v(0, 0, 0), error = std::abs(relative / parting - 1);
+  INFO("parting speed " << relative << " against " << parting << " (relative " << error << "), t_s = " << t_part);
+  CHECK(error < 1e-8);  // measured 3.7e-10 (gear6, dt = 1e-5)
+  // Momentum is the kick's: the dashpot is an internal force.
+  CHECK(std::abs(snap.v(0, 0, 0) + snap.v(0, 0, 1) - v) < 1e-12);
+}
+
+TEST_CASE("Kuwabara-Kono's restitution departs from 1 as v^(1/5)", "[losses][kuwabara_kono]") {
+  // Two Hertz spheres with the viscoelastic term gamma_kk overlap^(1/2) d(overlap)/dt: to first
+  // order in gamma_kk, 1 - e = C gamma_kk v^(1/5) (Brilliantov et al., PRE 53, 5382 (1996);
+  // Schwager & Poschel, PRE 57, 650 (1998)). Small losses (1 - e ~ 1e-3 .. 1e-2) keep the
+  // second-order term, relative size ~ 1 - e, out of the exponent's tolerance.
+  std::vector<double> speeds = {1e-3, 1e-2, 1e-1, 1.0}, log_v, log_loss;
+  for (double v : speeds) {
+    // The contact lasts 2.94 delta_max / v (delta_max ~ v^(4/5)): about 0.30 at 1e-3, 0.05 at 1.
+    const double delta_max = std::pow(5 * 0.5 * v * v / (4 * paper::hertz_eta), 0.4);
+    const double tau = 2.943 * delta_max / v, dt = tau / 4000, t_end = 1.5 * tau;
+    Scene scene = horizontal_scene(2, "gear6", dt, t_end, "snapshots = [" + chainsim::test::number(t_end) + "]", v);
+    MemberSpec& m = scene.members[0];
+    m.bottom = End::Free;
+    m.damping.kuwabara_kono = 0.5;
+    const RunResults r = run_scene(scene);
+    REQUIRE(r.status_code[0] == int(Status::Ok));
+    const Snapshots snap(r);
+    const double e = (snap.v(0, 0, 1) - snap.v(0, 0, 0)) / v;
+    INFO("v = " << v << ": e = " << e);
+    REQUIRE(e < 1);
+    REQUIRE(e > 0.9);
+    log_v.push_back(std::log(v));
+    log_loss.push_back(std::log(1 - e));
+  }
+  const LineFit fit = fit_line(log_v, log_loss);
+  INFO("1 - e ~ v^" << fit.slope << " +- " << fit.slope_error);
+  CHECK(std::abs(fit.slope - 0.2) < 0.002);  // measured 0.19984 +- 2e-5
+}
+
+TEST_CASE("what the losses take is booked: E(t) + D(t) = E(0) converges at second order in dt",
+          "[losses][balance]") {
+  // The paper's vertical chain, all three losses at once, kicked; /energy/drift is the balance
+  // (E + D - E(0)) / E(0) for such members. Half the kick's energy is lost by t_end.
+  const std::string text = R"(
+[chain]
+grains = 60
+[kick]
+v_i = 0.1
+[damping]
+onsite = 0.05
+contact = 0.05
+kuwabara_kono = 0.5
+[integrator]
+method = "gear4"
+dt = 4e-4
+[run]
+t_end = 6.0
+sample_every = 0.5
+[observe]
+energy = true
+)";
+  std::vector<double> residual;
+  for (const char* dt : {"4e-4", "2e-4"}) {
+    const RunResults r = run_scene(scene_from(text, {std::string("integrator.dt = ") + dt}));
+    REQUIRE(r.status_code[0] == int(Status::Ok));
+    REQUIRE(r.has_losses);
+    REQUIRE(r.has_energy);
+    const std::size_t last = r.losses_time.cols - 1;
+    const double e0 = r.energy_total(0, 0), lost = r.dissipated(0, last) / e0;
+    double worst = 0;
+    for (std::size_t k = 0; k <= last; ++k) worst = std::max(worst, std::abs(r.energy_drift(0, k)));
+    INFO("dt = " << dt << ": lost " << lost << " of E(0), balance residual at most " << worst);
+    CHECK(lost > 0.3);
+    CHECK(worst < 1e-6);  // measured 1.6e-7 and 2.3e-8
+    residual.push_back(worst);
+  }
+  INFO("residual ratio for dt / 2: " << residual[0] / residual[1]);
+  CHECK(residual[0] / residual[1] > 3);  // measured 7.1 (and 6.1 to dt = 1e-4)
+}
+
+TEST_CASE("a member without losses runs exactly as before beside one with them", "[losses][bitwise]") {
+  // The lossless kernels are untouched: in one batch with a damped member, an undamped one's
+  // leading peaks equal those of the same member run alone, bit for bit.
+  const std::string text = "[chain]\ngrains = 200\n[kick]\nv_i = 0.5\n[integrator]\ndt = 5e-4\n[run]\nt_end = 5.0\n";
+  Scene both = scene_from(text);
+  both.members.push_back(both.members[0]);
+  both.members[1].damping.onsite = 0.1;
+  const RunResults alone = run_scene(scene_from(text)), beside = run_scene(both);
+  REQUIRE(alone.status_code[0] == int(Status::Ok));
+  REQUIRE(beside.status_code[1] == int(Status::Ok));
+  for (std::size_t i = 0; i < alone.peak_value.cols; ++i) {
+    INFO("grain " << i);
+    REQUIRE(test::same_value(alone.peak_value(0, i), beside.peak_value(0, i)));
+  }
+  // And the damped one's peaks are lower at depth (measured 0.903 of the undamped at grain 100).
+  CHECK(beside.peak_value(1, 100) < 0.95 * beside.peak_value(0, 100));
+}

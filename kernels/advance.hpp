@@ -350,12 +350,11 @@ struct Advance {
         const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
         if constexpr (Contact::lossy) {
           const Real x = precompressed ? delta * inv_scale[i] : delta;
-          if constexpr (TrackPulse)
-            max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
+          if constexpr (TrackPulse) max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
           const Real rate = Method::velocity_predicted(here) - Method::velocity_predicted(below);
           Real power;
-          const Real f =
-              Contact::lossy_force(x, rate, coef[i], inv_scale[i], p, precompressed, gamma_c, gamma_kk, inverse_dt, power);
+          const Real f = Contact::lossy_force(x, rate, coef[i], inv_scale[i], p, precompressed, gamma_c, gamma_kk,
+                                              inverse_dt, power);
           dissipated[i] += half_dt * double(dissipation_rate[i]);  // the old rate's half (the corrector adds the new)
           dissipation_rate[i] = power;
           return f;

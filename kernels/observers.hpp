@@ -55,7 +55,7 @@ struct MemberProbe {
   int non_finite = 0;
   int front = 0;           // grains whose leading peak has passed (deepest index + 1)
   double striker_velocity = 0, striker_displacement = 0;  // members with a striker
-  double dissipated = 0;   // energy the losses took so far (members with [damping])
+  double dissipated = 0;                                  // energy the losses took so far (members with [damping])
 };
 
 // The quantities of a probe in one team reduction (one pass over the window, one set of

@@ -10,6 +10,8 @@ What each figure shows is chosen from the file's members (/model/summary):
   models-striker.png   the striker's velocity vs time for each M/m, and the chain's leading peak
   models-fput-beta.png energy of the lowest normal modes vs time (projections of the snapshots)
   models-toda.png      v(n) at each snapshot: the kick's train of solitons
+  models-kuwabara-kono.png  leading peak vs depth for each loss; the energy lost D(t) / E(0) and
+                       the balance (E + D - E(0)) / E(0)
 Program units as the scenes give them; depth n counts grains from the top (grain 1).
 """
 import os
@@ -102,7 +104,22 @@ def toda(f, ax):
         ax[m].legend(fontsize=7)
 
 
-KINDS = {"tapered": tapered, "dimer": dimer, "striker": striker, "fput-beta": fput, "toda": toda}
+def losses(f, ax):
+    for m, text in enumerate(summary(f)):
+        n, v = peaks(f, m)
+        label = text.replace("damping ", "") or "elastic"
+        (line,) = ax[0].loglog(n, v, label=label)
+        t, e0 = f["energy/time"][m], f["energy/total"][m, 0]
+        lost = f["losses/dissipated"][m] / e0 if "losses" in f else np.zeros_like(t)
+        ax[1].plot(t, np.nan_to_num(lost), color=line.get_color(), label=label)
+        ax[1].plot(t, f["energy/drift"][m] * 1e6, ":", color=line.get_color(), lw=1)
+    ax[0].set(xlabel="depth n", ylabel="leading peak velocity", title="Hertz chain under gravity with losses")
+    ax[1].set(xlabel="time", ylabel="fraction of E(0)", title="lost D / E(0) (solid), balance (E + D - E(0)) / E(0) x 1e6 (dotted)")
+    ax[0].legend(fontsize=7)
+    ax[1].legend(fontsize=6)
+
+
+KINDS = {"tapered": tapered, "dimer": dimer, "striker": striker, "fput-beta": fput, "toda": toda, "kuwabara-kono": losses}
 
 
 def main():

@@ -94,8 +94,8 @@ inline std::string number(double x) {
 
 // A horizontal chain at rest, one member, the given integrator; the chain models are set on the
 // returned scene's member afterwards. `observe` is appended to [observe] as it is.
-inline Scene horizontal_scene(int grains, const std::string& method, double dt, double t_end, const std::string& observe,
-                       double v_i = 0, const std::string& precision = "double") {
+inline Scene horizontal_scene(int grains, const std::string& method, double dt, double t_end,
+                              const std::string& observe, double v_i = 0, const std::string& precision = "double") {
   return scene_from("[chain]\ngrains = " + std::to_string(grains) + "\ngravity = 0.0\n[kick]\nv_i = " + number(v_i) +
                     "\n[integrator]\nmethod = \"" + method + "\"\nprecision = \"" + precision +
                     "\"\ndt = " + number(dt) + "\n[run]\nt_end = " + number(t_end) + "\n[observe]\n" + observe + "\n");

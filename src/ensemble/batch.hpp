@@ -235,12 +235,13 @@ class BatchOf final : public Batch {
       row_of.push_back(int(it - rows.begin()));
       if (it == rows.end()) rows.push_back(m);
     }
-    state_.onsite_damping = typename State::ContactTable("chainsim::losses::onsite", rows.size(),
-                                                         rows.empty() ? 0 : max_grains);
+    state_.onsite_damping =
+        typename State::ContactTable("chainsim::losses::onsite", rows.size(), rows.empty() ? 0 : max_grains);
     auto gamma = Kokkos::create_mirror_view(state_.onsite_damping);
     for (std::size_t r = 0; r < rows.size(); ++r) {
       const MemberSpec& s = all[rows[r]];
-      for (int i = 0; i < max_grains; ++i) gamma(r, i) = Real(i < s.grains && s.damping.onsite_at(i) ? s.damping.onsite : 0);
+      for (int i = 0; i < max_grains; ++i)
+        gamma(r, i) = Real(i < s.grains && s.damping.onsite_at(i) ? s.damping.onsite : 0);
     }
     Kokkos::deep_copy(state_.onsite_damping, gamma);
     return row_of;

@@ -27,7 +27,7 @@ constexpr Presence kGrains{"chain.profile (a grain profile)", [](const RunResult
 constexpr Presence kStriker{"[striker]", [](const RunResults& r) { return r.has_striker; },
                             [](RunResults& r) { r.has_striker = true; }, true, true};
 constexpr Presence kLosses{"[damping]", [](const RunResults& r) { return r.has_losses; },
-                            [](RunResults& r) { r.has_losses = true; }, true, true};
+                           [](RunResults& r) { r.has_losses = true; }, true, true};
 constexpr Presence kModel{"a chain model beyond the paper's", [](const RunResults& r) { return r.has_model; },
                           [](RunResults& r) { r.has_model = true; }, false, true};
 constexpr Presence kCheckpoint{"an unfinished run (periodic checkpoint, interrupt)",

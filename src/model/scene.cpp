@@ -1159,7 +1159,8 @@ void check_damping(MemberSpec& m, Models& md) {
          "velocity Verlet cannot take [damping]'s velocity-dependent forces (its second half kick would need the "
          "force at the new velocity, an implicit step): use \"gear4\" or \"gear6\"");
   if (m.lattice.potential != Potential::PowerLaw)
-    fail("damping", "", "damping is built for power-law contacts only (chain.potential = \"power_law\"), not yet for lattice bonds");
+    fail("damping", "",
+         "damping is built for power-law contacts only (chain.potential = \"power_law\"), not yet for lattice bonds");
   if (m.top != End::Free)
     fail("chain.top", m.top == End::Wall ? "\"wall\"" : "\"periodic\"",
          "[damping] is built for a free top (a wall's or a ring's closing contact would stay elastic)");
@@ -1522,8 +1523,8 @@ TimeScales model_time_scales(const MemberSpec& m) {
 }  // namespace
 
 TimeScales time_scales(const MemberSpec& m) {
-  if (m.profile || m.lattice.potential != Potential::PowerLaw || m.striker.present || m.precompression > 0 || m.initial ||
-      m.damping.any())
+  if (m.profile || m.lattice.potential != Potential::PowerLaw || m.striker.present || m.precompression > 0 ||
+      m.initial || m.damping.any())
     return model_time_scales(m);
   const double p = m.p, eta = m.eta, mass = m.mass;
   auto omega = [&](double overlap) { return overlap > 0 ? 2 * std::sqrt(p * eta * std::pow(overlap, p - 1) / mass) : 0.0; };

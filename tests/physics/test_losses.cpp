@@ -102,8 +102,7 @@ TEST_CASE("Kuwabara-Kono's restitution departs from 1 as v^(1/5)", "[losses][kuw
   CHECK(std::abs(fit.slope - 0.2) < 0.002);  // measured 0.19984 +- 2e-5
 }
 
-TEST_CASE("what the losses take is booked: E(t) + D(t) = E(0) converges at second order in dt",
-          "[losses][balance]") {
+TEST_CASE("what the losses take is booked: E(t) + D(t) = E(0) converges at second order in dt", "[losses][balance]") {
   // The paper's vertical chain, all three losses at once, kicked; /energy/drift is the balance
   // (E + D - E(0)) / E(0) for such members. Half the kick's energy is lost by t_end.
   const std::string text = R"(

@@ -64,7 +64,8 @@ TEST_CASE("damping is refused where the lossy kernel cannot take it", "[scene][d
   CHECK_THAT(error({"damping.contact=0.1", "integrator.method=\"verlet\""}),
              Contains("integrator.method = \"verlet\"") && Contains("implicit"));
   CHECK(error({"damping.contact=0", "integrator.method=\"verlet\""}).empty());  // no losses: Verlet is fine
-  CHECK_THAT(error({"damping.kuwabara_kono=1", "chain.p=2.0"}), Contains("damping.kuwabara_kono") && Contains("chain.p = 1.5"));
+  CHECK_THAT(error({"damping.kuwabara_kono=1", "chain.p=2.0"}),
+             Contains("damping.kuwabara_kono") && Contains("chain.p = 1.5"));
   CHECK_THAT(error({"damping.onsite_grains=[1]"}), Contains("damping.onsite_grains") && Contains("damping.onsite"));
   CHECK_THAT(error({"damping.onsite=0.1", "damping.onsite_grains=[51]"}),
              Contains("damping.onsite_grains = 51") && Contains("50 grains"));
@@ -79,8 +80,7 @@ TEST_CASE("dt = auto resolves the fastest decay of the losses", "[scene][damping
   // An on-site drag gamma / m far faster than the chain's modes sets the step: the explicit step
   // would otherwise overshoot the decay.
   const MemberSpec slow = scene_from(chain50, {"integrator.dt=\"auto\""}).members[0];
-  const MemberSpec fast =
-      scene_from(chain50, {"integrator.dt=\"auto\"", "damping.onsite=1e5"}).members[0];
+  const MemberSpec fast = scene_from(chain50, {"integrator.dt=\"auto\"", "damping.onsite=1e5"}).members[0];
   CHECK(fast.dt < slow.dt);
   CHECK(fast.dt * 1e5 < 1.0);  // dt gamma / m below 1
 }

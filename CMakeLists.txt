@@ -108,6 +108,14 @@ if(CHAINSIM_ENABLE_MPI)
   target_link_libraries(chainsim_core PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
 endif()
 target_include_directories(chainsim_core PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
+# The sanitizer build's host check (preset asan-host): the two kernel units uninstrumented, at the
+# build's -O1, so the kernels run at speed and build in a fraction of the time; the host code
+# (scene, HDF5, resume, CLI) is what that check is for. The asan preset instruments them too.
+option(CHAINSIM_SANITIZE_KERNELS "with -fsanitize in CMAKE_CXX_FLAGS: instrument the kernel units too" ON)
+if(NOT CHAINSIM_SANITIZE_KERNELS)
+  set_source_files_properties(src/ensemble/batches_double.cpp src/ensemble/batches_float.cpp
+                              PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
+endif()
 # nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); scene.cpp
 # has no device code, so nvcc_wrapper hands it to the host compiler alone.
 if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")

@@ -108,16 +108,23 @@ struct LossyContact {
   KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
     return coef * Law::power(x, p);
   }
-  // The force the kernel takes (the excess over the static one where precompressed) from the
-  // observed compression x (Delta / delta precompressed, else the overlap) and its rate (the
-  // overlap's d/dt times dt); `power`: the rate of dissipation, (f - f_elastic) d(overlap)/dt >= 0.
+  // The observed compression: Delta / delta precompressed (pre = 1), else the overlap (pre = 0).
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real inv_scale, Real p,
-                                                      bool precompressed, Real gamma_c, Real gamma_kk, Real inverse_dt,
-                                                      Real& power) {
-    const Real elastic = precompressed ? coef * Law::excess(x, p) : coef * Law::power(x, p);
-    const Real static_force = precompressed ? coef : Real(0);
-    const Real overlap = precompressed ? (x + Real(1)) / inv_scale : x;
+  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real inv_scale, Real pre) {
+    return delta * (pre * inv_scale + (Real(1) - pre));
+  }
+  // The force the kernel takes (the excess over the static one where precompressed) from the
+  // observed compression x and its rate (the overlap's d/dt times dt); `power`: the rate of
+  // dissipation, (f - f_elastic) d(overlap)/dt >= 0. pre is 1 or 0, blended arithmetically
+  // (both branches' terms, the other times 0, exactly): GCC 12 does not vectorise a select on a
+  // loop-invariant flag (measured: the lossy step ran 10x slower than the elastic one).
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real inv_scale, Real p, Real pre,
+                                                      Real gamma_c, Real gamma_kk, Real inverse_dt, Real& power) {
+    const Real free = Real(1) - pre;
+    const Real elastic = pre * (coef * Law::excess(x, p)) + free * (coef * Law::power(x, p));
+    const Real static_force = pre * coef;
+    const Real overlap = free * x + pre * ((x + Real(1)) / inv_scale);
     const Real speed = rate * inverse_dt;
     // coef 0: no contact (the free bottom's); at rest the speed is 0 and so is the dashpot. A
     // contact just touching and closing pushes already (a kick into a free chain, at t = 0).
@@ -307,12 +314,12 @@ struct Advance {
     Real* dissipation_rate = Masses::damped ? &s.dissipation_rate(m, 0) : nullptr;
     const Real inverse_dt = c.inverse_dt, gamma_c = c.contact_damping, gamma_kk = c.kuwabara_kono;
     const double half_dt = 0.5 * dt;
-    const bool precompressed = c.precompressed;
+    const Real precompressed = c.precompressed ? Real(1) : Real(0);
     if constexpr (Contact::lossy) {
       // The rate at t = 0, from the initial state itself: the first step's trapezoid needs it.
       if (first == 0) {
         for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
-          const Real x = precompressed ? (r_row[0][i] - r_row[0][i + 1]) * inv_scale[i] : r_row[0][i] - r_row[0][i + 1];
+          const Real x = Contact::observed_lossy(r_row[0][i] - r_row[0][i + 1], inv_scale[i], precompressed);
           Real power;
           Contact::lossy_force(x, r_row[1][i] - r_row[1][i + 1], coef[i], inv_scale[i], p, precompressed, gamma_c,
                                gamma_kk, inverse_dt, power);
@@ -349,7 +356,7 @@ struct Advance {
         for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
         const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
         if constexpr (Contact::lossy) {
-          const Real x = precompressed ? delta * inv_scale[i] : delta;
+          const Real x = Contact::observed_lossy(delta, inv_scale[i], precompressed);
           if constexpr (TrackPulse) max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
           const Real rate = Method::velocity_predicted(here) - Method::velocity_predicted(below);
           Real power;

@@ -397,10 +397,11 @@ class BatchOf final : public Batch {
       };
       if (c.lossy) {
         with_law(c.law, [&](auto law) {
+          using Contact = LossyContact<decltype(law)>;
           double power;
-          const double x = c.precompressed ? delta * inv : delta;
-          out = LossyContact<decltype(law)>::lossy_force(x, rate, coef, inv, s.p, c.precompressed, s.damping.contact,
-                                                         s.damping.kuwabara_kono, 1.0, power);
+          const double pre = c.precompressed ? 1.0 : 0.0;
+          out = Contact::lossy_force(Contact::observed_lossy(delta, inv, pre), rate, coef, inv, s.p, pre,
+                                     s.damping.contact, s.damping.kuwabara_kono, 1.0, power);
         });
       } else if (c.bond != BondKind::None) {
         with_bond(c.bond, [&](auto bond) { with(BondContact<decltype(bond)>{}); });

@@ -92,6 +92,7 @@ add_library(chainsim_core STATIC
   src/analysis/info.cpp
   src/analysis/fit.cpp
   src/analysis/asymptote.cpp
+  src/analysis/depth.cpp
   src/analysis/analysis.cpp
   ${CHAINSIM_REVISION_CPP}
 )

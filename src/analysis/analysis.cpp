@@ -145,6 +145,7 @@ void fit_leading_peak(const std::vector<double>& peak, MemberAnalysis& a) {
   const PowerLawFit lower = fit_depth(peak, a.n_min, mid), upper = fit_depth(peak, mid, a.n_max);
   if (lower.ok() && upper.ok()) a.systematic = 0.5 * std::abs(upper.exponent - lower.exponent);
   a.local = octaves(peak, a.n_min, a.usable_depth);
+  a.asymptote = depth_asymptote(a.local, a.p);
 }
 
 // Speed and pulse length grain by grain, then the four signal properties as laws in depth.
@@ -402,6 +403,7 @@ Analysis analyze(const RunResults& r, const AnalysisOptions& o) {
     c.fit = fit_power_law(x, y);
     (c.gravity > 0 ? out.crossover : out.solitary).push_back(c);
   }
+  out.kick_scaling = kick_scalings(r, out);
   return out;
 }
 
@@ -435,7 +437,7 @@ std::string analysis_json(const Analysis& an) {
         json_local(a.local), json_law(a.speed), json_law(a.pulse_length), json_law(a.displacement),
         json_law(a.peak_velocity), checks, solitary);
   }
-  s += "], \"crossover_scaling\": [";
+  s += "], \"depth\": " + depth_json(an) + ", \"crossover_scaling\": [";
   for (std::size_t i = 0; i < an.crossover.size(); ++i) s += (i ? ", " : "") + json_scaling(an.crossover[i]);
   s += "], \"solitary_scaling\": [";
   for (std::size_t i = 0; i < an.solitary.size(); ++i) s += (i ? ", " : "") + json_scaling(an.solitary[i]);
@@ -469,6 +471,7 @@ void print_analysis(const Analysis& an, std::ostream& os) {
     for (const auto& l : a.local) line += fmt::format(" {}-{}: {:.3f}", l.n_min, l.n_max, l.exponent);
     os << line << "\n";
   }
+  print_depth_asymptotes(an, os);
 
   os << "\nSignal properties as power laws in depth, exponent over the window (* = not a single power law: the local\n"
         "exponents span more than " << kPowerLawSpread << " or more than a third of |exponent|):\n";
@@ -502,6 +505,7 @@ void print_analysis(const Analysis& an, std::ostream& os) {
       os << fmt::format("  p = {:.3g}, eta = {:.5g}: n_c = {:.3g} * v_i^{:.3f} +- {:.3f} over {} members (r2 {:.4f})\n", c.p,
                         c.eta, c.fit.prefactor, c.fit.exponent, c.fit.exponent_error, c.members.size(), c.fit.r2);
   }
+  print_kick_scalings(an, os);
   bool any_horizontal = false;
   for (const auto& a : an.members) any_horizontal |= a.horizontal;
   if (any_horizontal) {

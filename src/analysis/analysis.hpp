@@ -39,6 +39,7 @@
 #include <string>
 #include <vector>
 
+#include "analysis/depth.hpp"
 #include "analysis/fit.hpp"
 #include "ensemble/results.hpp"
 
@@ -88,6 +89,7 @@ struct MemberAnalysis {
   PowerLawFit peak;
   double systematic = NAN;
   std::vector<LocalExponent> local;
+  DepthAsymptote asymptote;  // where the local exponents go (depth.hpp)
 
   std::string regime;
   double top_ratio = NAN, top_ratio_min = NAN, top_ratio_max = NAN;
@@ -125,6 +127,7 @@ struct Analysis {
   AnalysisOptions options;
   std::vector<MemberAnalysis> members;
   std::vector<ChainScaling> crossover, solitary;
+  std::vector<KickScaling> kick_scaling;  // properties at fixed depths against the kick (depth.hpp)
 };
 
 Analysis analyze(const RunResults& results, const AnalysisOptions& options = {});

@@ -66,10 +66,13 @@ AsymptoticFit fit_asymptote(const std::vector<double>& n, const std::vector<doub
                             double tolerance) {
   AsymptoticFit f;
   Points p;
+  bool weighted = false;
   for (std::size_t i = 0; i < n.size() && i < k.size(); ++i) {
     if (!(n[i] > 0) || !std::isfinite(n[i]) || !std::isfinite(k[i])) continue;
     const double e = i < error.size() ? error[i] : NAN;
-    p.n.push_back(n[i]), p.k.push_back(k[i]), p.weight.push_back(e > 0 && std::isfinite(e) ? 1 / (e * e) : 1.0);
+    const bool given = e > 0 && std::isfinite(e);
+    weighted |= given;
+    p.n.push_back(n[i]), p.k.push_back(k[i]), p.weight.push_back(given ? 1 / (e * e) : 1.0);
   }
   f.points = int(p.n.size());
   if (f.points < 5) {
@@ -102,7 +105,8 @@ AsymptoticFit fit_asymptote(const std::vector<double>& n, const std::vector<doub
   f.drift_chi2_dof = linear_fit(p, logn, a, b) / (f.points - 2);
 
   std::array<std::array<double, 3>, 3> cov{};
-  const double scale = std::max(1.0, f.chi2_dof);
+  // Given errors: inflated when the scatter exceeds them. None: the scatter is the error.
+  const double scale = weighted ? std::max(1.0, f.chi2_dof) : f.chi2_dof;
   if (covariance(p, f.c, f.w, cov)) {
     f.k_inf_error = std::sqrt(std::max(0.0, cov[0][0] * scale));
     f.w_error = std::sqrt(std::max(0.0, cov[2][2] * scale));
@@ -113,8 +117,8 @@ AsymptoticFit fit_asymptote(const std::vector<double>& n, const std::vector<doub
   // The data must show the approach, not just allow it.
   const double spread = *std::max_element(p.k.begin(), p.k.end()) - *std::min_element(p.k.begin(), p.k.end());
   if (f.w <= kWMin * 1.5 || f.w >= kWMax / 1.5) {
-    f.verdict = fmt::format("no limit: the best w = {:.3g} sits at the edge of [{}, {}] (the exponent keeps drifting)",
-                            f.w, kWMin, kWMax);
+    f.verdict = fmt::format("no limit: the best w = {:.3g} sits at the edge of [{}, {}] ({})", f.w, kWMin, kWMax,
+                            f.w <= kWMin * 1.5 ? "the exponent keeps drifting" : "a step, not a power-law approach");
   } else if (f.drift_chi2_dof <= f.chi2_dof) {
     f.verdict = fmt::format("no limit: a steady drift k = a + b ln n (b = {:.3g}) fits as well (chi2/dof {:.3g} against {:.3g})",
                             b, f.drift_chi2_dof, f.chi2_dof);

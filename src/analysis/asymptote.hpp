@@ -11,8 +11,9 @@ namespace chainsim {
 
 struct AsymptoticFit {
   double k_inf = NAN, k_inf_error = NAN;  // error: 1 sigma, scaled by sqrt(chi2/dof) when that exceeds 1
+                                          // (equal weights: by sqrt(chi2/dof), the scatter's estimate)
   double c = NAN, w = NAN, w_error = NAN;
-  double chi2_dof = NAN;                  // of the limit model, with the given errors
+  double chi2_dof = NAN;                  // of the limit model, with the given errors (none: mean square residual)
   double drift_chi2_dof = NAN;            // of the rival model k = a + b ln n (no limit)
   double settle_depth = NAN;              // |k(n) - k_inf| <= tolerance for n beyond this
   int points = 0;
@@ -21,7 +22,8 @@ struct AsymptoticFit {
 };
 
 // n: the depth of each local exponent (e.g. the octave's geometric middle), k: the exponents,
-// error: their 1-sigma errors (zero or NaN: equal weights). w is searched in [0.02, 4].
+// error: their 1-sigma errors (zero or NaN: equal weights, the error then estimated from the
+// scatter). w is searched in [0.02, 4].
 AsymptoticFit fit_asymptote(const std::vector<double>& n, const std::vector<double>& k,
                             const std::vector<double>& error, double tolerance = 0.002);
 

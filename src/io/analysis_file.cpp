@@ -182,6 +182,57 @@ void write_solitary(hid_t g, const Analysis& an) {
   doubles(sol, "width", {M}, column(an, [](const MemberAnalysis& a) { return a.solitary.width; }));
 }
 
+// /analysis/depth: each member's asymptotic exponent (one value per member), and the properties at
+// fixed depths against the kick (one row per law: chain, depth, property, regime).
+void write_depth(hid_t g, const Analysis& an) {
+  const hsize_t M = an.members.size();
+  Handle dg = analysis_group(g, "depth");
+  auto fit = [&](auto get) { return column(an, [&](const MemberAnalysis& a) { return get(a.asymptote.fit); }); };
+  doubles(dg, "k_inf", {M}, fit([](const AsymptoticFit& f) { return f.k_inf; }));
+  doubles(dg, "k_inf_error", {M}, column(an, [](const MemberAnalysis& a) { return a.asymptote.error; }));
+  doubles(dg, "k_inf_stat", {M}, fit([](const AsymptoticFit& f) { return f.k_inf_error; }));
+  doubles(dg, "k_inf_systematic", {M}, column(an, [](const MemberAnalysis& a) { return a.asymptote.systematic; }));
+  doubles(dg, "first_octave", {M}, column(an, [](const MemberAnalysis& a) { return a.asymptote.first_octave; }));
+  doubles(dg, "c", {M}, fit([](const AsymptoticFit& f) { return f.c; }));
+  doubles(dg, "w", {M}, fit([](const AsymptoticFit& f) { return f.w; }));
+  doubles(dg, "w_error", {M}, fit([](const AsymptoticFit& f) { return f.w_error; }));
+  doubles(dg, "chi2_dof", {M}, fit([](const AsymptoticFit& f) { return f.chi2_dof; }));
+  doubles(dg, "drift_chi2_dof", {M}, fit([](const AsymptoticFit& f) { return f.drift_chi2_dof; }));
+  doubles(dg, "settle_depth", {M}, fit([](const AsymptoticFit& f) { return f.settle_depth; }));
+  doubles(dg, "accepted", {M}, column(an, [](const MemberAnalysis& a) { return a.asymptote.accepted ? 1.0 : 0.0; }));
+  doubles(dg, "settled_from", {M}, column(an, [](const MemberAnalysis& a) { return a.asymptote.settled_from; }));
+  doubles(dg, "wkb", {M}, column(an, [](const MemberAnalysis& a) { return a.asymptote.wkb; }));
+  std::vector<std::string> verdict;
+  for (const auto& a : an.members) verdict.push_back(a.asymptote.verdict);
+  strings(dg, "verdict", verdict);
+  write_scalar_attribute(dg, "settle_tolerance", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, kSettleTolerance);
+
+  Handle kg = analysis_group(dg, "kick_scaling");
+  std::vector<double> p, depth, k, e, a, spread, last, pl, ex, cnt;
+  std::vector<std::string> property, regime;
+  for (const auto& c : an.kick_scaling)
+    for (const auto& l : c.laws) {
+      p.push_back(c.p), depth.push_back(l.depth), k.push_back(l.fit.exponent), e.push_back(l.fit.exponent_error);
+      a.push_back(l.fit.prefactor), spread.push_back(l.local_spread), last.push_back(l.last_slope);
+      pl.push_back(l.power_law ? 1 : 0);
+      ex.push_back(l.expected), cnt.push_back(double(l.members.size()));
+      property.push_back(l.property), regime.push_back(l.regime);
+    }
+  const hsize_t L = p.size();
+  doubles(kg, "p", {L}, p);
+  doubles(kg, "depth", {L}, depth);
+  strings(kg, "property", property);
+  strings(kg, "regime", regime);
+  doubles(kg, "exponent", {L}, k);
+  doubles(kg, "exponent_stderr", {L}, e);
+  doubles(kg, "prefactor", {L}, a);
+  doubles(kg, "local_spread", {L}, spread);
+  doubles(kg, "last_slope", {L}, last);
+  doubles(kg, "power_law", {L}, pl);
+  doubles(kg, "expected", {L}, ex);
+  doubles(kg, "members", {L}, cnt);
+}
+
 void write_scalings(hid_t g, const char* name, const std::vector<ChainScaling>& list) {
   Handle sg = analysis_group(g, name);
   std::vector<double> p, k, e, a, ex, cnt;
@@ -207,6 +258,7 @@ void write_analysis_group(const Analysis& an, hid_t file) {
                          "regime from /pulse/max_compression, signal properties as power laws in depth; see src/analysis/analysis.hpp");
   write_member_columns(g, an);
   write_properties(g, an);
+  write_depth(g, an);
   write_profiles(g, an);
   write_solitary(g, an);
   write_scalings(g, "crossover_scaling", an.crossover);

@@ -60,9 +60,9 @@ TEST_CASE("a 10^5-grain chain has the 2000-grain chain's leading peaks until the
     CHECK(worst_peak_difference(r, deep, longer, 1, 2000) <= 1e-12);
     // The 2000-grain chain itself, down to the analysis' usable depth (95%).
     CHECK(worst_peak_difference(r, deep, short_chain, 1, 1900) <= 1e-12);
-    // Its last grains do feel the floor (measured: from grain ~1945, 8% and 0.4% at grain 1990
-    // for the weak and the strong kick, 88% and 78% at grain 2000): the front's precursor
-    // reflects and comes back before the peak passes. So the comparison above can fail.
+    // Its last grains do feel the floor (measured: from grain 1941 and 1955 for the weak and the
+    // strong kick, up to 8% and 0.4% by grain 1990, 88% and 78% at grain 2000): the front's
+    // precursor reflects and comes back before the peak passes. So the comparison above can fail.
     CHECK(relative_difference(r.peak_value(deep, 1999), r.peak_value(short_chain, 1999)) > 0.1);
   }
 }

@@ -153,13 +153,15 @@ DepthAsymptote depth_asymptote(const std::vector<LocalExponent>& local, double p
     d.verdict = fmt::format("no limit: k(n) turns back at the octave from n = {} (not a monotonic approach)", turn);
   } else if (d.accepted && d.systematic > std::max(kSettleTolerance, 3 * d.fit.k_inf_error)) {
     d.accepted = false;
-    d.verdict = fmt::format("no stable limit: k_inf = {:.4f} moves by {:.2g} when the fit starts an octave or two deeper",
-                            d.fit.k_inf, d.systematic);
+    d.verdict =
+        fmt::format("no stable limit: k_inf = {:.4f} moves by {:.2g} when the fit starts an octave or two deeper",
+                    d.fit.k_inf, d.systematic);
   } else if (d.accepted && !(d.fit.settle_depth <= kReach * deepest)) {
     d.accepted = false;
-    d.verdict = fmt::format("no limit within reach: k(n) would come within {} of k_inf = {:.4f} only beyond n = {:.2g}, "
-                            "more than {}x the deepest octave",
-                            kSettleTolerance, d.fit.k_inf, d.fit.settle_depth, kReach);
+    d.verdict = fmt::format(
+        "no limit within reach: k(n) would come within {} of k_inf = {:.4f} only beyond n = {:.2g}, "
+        "more than {}x the deepest octave",
+        kSettleTolerance, d.fit.k_inf, d.fit.settle_depth, kReach);
   }
   // The data's settle depth: the last octave outside the tolerance ends where it starts.
   for (std::size_t j = L; j-- > 0;) {
@@ -214,11 +216,12 @@ std::string depth_json(const Analysis& an) {
 }
 
 void print_depth_asymptotes(const Analysis& an, std::ostream& os) {
-  os << fmt::format("\nAsymptotic exponent: k(n) = k_inf + c n^-w fitted to the deepest {} local exponents (each at its "
-                    "octave's middle, equal weights),\nerror: the fit's and the shift when it starts 1-2 octaves deeper "
-                    "(syst); settled: |k - k_inf| <= {} beyond n\n(model: |c| n^-w; data: every deeper octave); "
-                    "WKB: -1/3 + (1 - 1/p)/4\n",
-                    kAsymptoteOctaves, kSettleTolerance);
+  os << fmt::format(
+      "\nAsymptotic exponent: k(n) = k_inf + c n^-w fitted to the deepest {} local exponents (each at its "
+      "octave's middle, equal weights),\nerror: the fit's and the shift when it starts 1-2 octaves deeper "
+      "(syst); settled: |k - k_inf| <= {} beyond n\n(model: |c| n^-w; data: every deeper octave); "
+      "WKB: -1/3 + (1 - 1/p)/4\n",
+      kAsymptoteOctaves, kSettleTolerance);
   os << fmt::format("{:>3} {:>7} {:>4} {:>9} {:>7} {:>7} {:>6} {:>6} {:>9} {:>9} {:>8} {:>8}  {}\n", "#", "v_i", "p",
                     "k_inf", "+-", "syst", "w", "from", "rms", "drift rms", "settle n", "data", "verdict (WKB)");
   for (const auto& a : an.members) {

@@ -11,9 +11,10 @@
 //   quadrature. Rejected (no limit): fit_asymptote's verdict (a steady drift k = a + b ln n fits as
 //   well, w at the edge of its range, k_inf unpinned); local exponents that turn back (the model
 //   is monotonic); a systematic error above both 0.002 and three times the statistical one; or a
-//   limit the model reaches only beyond 10x the deepest octave. Two settle depths: the model's, where |c| n^(-w) falls to
-//   0.002, and the data's, the first octave from which every deeper local exponent lies within
-//   0.002 of k_inf. Beside it the one-line WKB estimate -1/3 + (1 - 1/p)/4.
+//   limit the model reaches only beyond 10x the deepest octave. Two settle depths: the model's,
+//   where |c| n^(-w) falls to 0.002, and the data's, the first octave from which every deeper
+//   local exponent lies within 0.002 of k_inf. Beside it the one-line WKB estimate
+//   -1/3 + (1 - 1/p)/4.
 // * The signal's properties at fixed depths n = 10, 30, 100, 300 against the kick. Across the
 //   members of one chain under gravity, each of speed, pulse length, displacement psi and the
 //   leading-peak velocity at grain n (analysis.hpp defines them) is fitted as A v_i^B, in two
@@ -47,13 +48,13 @@ constexpr int kFixedDepths[] = {10, 30, 100, 300};
 inline double wkb_exponent(double p) { return -1.0 / 3 + (1 - 1 / p) / 4; }
 
 struct DepthAsymptote {
-  AsymptoticFit fit;            // over the deepest kAsymptoteOctaves local exponents
-  int first_octave = 0;         // n_min of the fit's shallowest octave
-  double systematic = NAN;      // largest shift of k_inf with the fit started 1 or 2 octaves higher up
-  double error = NAN;           // fit.k_inf_error and systematic in quadrature
+  AsymptoticFit fit;        // over the deepest kAsymptoteOctaves local exponents
+  int first_octave = 0;     // n_min of the fit's shallowest octave
+  double systematic = NAN;  // largest shift of k_inf with the fit started 1 or 2 octaves higher up
+  double error = NAN;       // fit.k_inf_error and systematic in quadrature
   bool accepted = false;
   std::string verdict;
-  double settled_from = NAN;    // data: first octave start from which all deeper ones are within tolerance
+  double settled_from = NAN;  // data: first octave start from which all deeper ones are within tolerance
   double wkb = NAN;
 };
 
@@ -66,8 +67,8 @@ struct KickLaw {
   std::string property, regime;  // regime: "quasisolitary" or "oscillatory" at this depth
   int depth = 0;
   PowerLawFit fit;
-  double local_spread = NAN;     // max - min of the slopes between neighbouring kicks
-  double last_slope = NAN;       // the slope between the two largest kicks (the most solitary)
+  double local_spread = NAN;  // max - min of the slopes between neighbouring kicks
+  double last_slope = NAN;    // the slope between the two largest kicks (the most solitary)
   bool power_law = false;
   double expected = NAN;
   std::vector<int> members;

@@ -50,8 +50,8 @@ double worst_peak_difference(const RunResults& r, std::size_t a, std::size_t b, 
 TEST_CASE("a 10^5-grain chain has the 2000-grain chain's leading peaks until the floor is felt", "[analysis][depth]") {
   // t = 25 takes the leading peak past grain 2000 (t = 22.8). The active window integrates only
   // the grains the signal has reached, so the 10^5-grain members cost what the short ones do.
-  const RunResults r = run_scene(scene_from(kChain, {"chain.grains=[2000, 2100, 100000]", "kick.v_i=[0.01, 4.0]",
-                                                     "run.t_end=25.0"}));
+  const RunResults r =
+      run_scene(scene_from(kChain, {"chain.grains=[2000, 2100, 100000]", "kick.v_i=[0.01, 4.0]", "run.t_end=25.0"}));
   REQUIRE(r.member_count() == 6);  // grains vary slowest: member = 2 * chain + kick
   for (std::size_t kick = 0; kick < 2; ++kick) {
     const std::size_t short_chain = kick, longer = 2 + kick, deep = 4 + kick;
@@ -72,9 +72,9 @@ TEST_CASE("float and double give the same asymptotic exponent on a 20000-grain m
   // gear4 at dt = 1e-3 (README "Speed against accuracy": the answer for peak errors of 1e-4).
   // Float's energy drifts by 1.8% by then (the health check would stop it at 1% near t = 85)
   // while its peaks stay within 2e-4 of double's: the drift limit is raised, as in runs/depth.
-  const RunResults r = run_scene(scene_from(kChain, {"chain.grains=20000", "integrator.dt=1e-3", "run.t_end=150.0",
-                                                     "integrator.precision=[\"double\", \"float\"]",
-                                                     "run.max_energy_drift=100.0"}));
+  const RunResults r =
+      run_scene(scene_from(kChain, {"chain.grains=20000", "integrator.dt=1e-3", "run.t_end=150.0",
+                                    "integrator.precision=[\"double\", \"float\"]", "run.max_energy_drift=100.0"}));
   const Analysis a = analyze(r);
   REQUIRE(a.members.size() == 2);
   const DepthAsymptote &dbl = a.members[0].asymptote, &flt = a.members[1].asymptote;

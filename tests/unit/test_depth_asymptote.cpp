@@ -78,7 +78,8 @@ TEST_CASE("depth_asymptote refuses a series that keeps drifting linearly in log 
 
 TEST_CASE("depth_asymptote refuses local exponents that turn back", "[analysis][depth]") {
   // A strong kick's shape: down past the weak value, then back up (Hertz, v_i = 10, measured).
-  const auto local = octaves(12, 1e-5, [](double n) { return -0.25 - 0.02 * std::exp(-std::pow(std::log(n / 8000), 2)); });
+  const auto local =
+      octaves(12, 1e-5, [](double n) { return -0.25 - 0.02 * std::exp(-std::pow(std::log(n / 8000), 2)); });
   const DepthAsymptote d = depth_asymptote(local, 1.5);
   INFO(d.verdict);
   CHECK_FALSE(d.accepted);

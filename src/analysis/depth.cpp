@@ -104,7 +104,7 @@ void laws_at_depth(const RunResults& r, const Analysis& an, const std::vector<in
 }
 
 // A limit model is monotonic: the n_min of the octave where the local exponents, from `first` on,
-// turn (their step changes sign by more than round-off of the fits), or 0.
+// turn (a step of more than 2e-4 against the direction so far; smaller ones are a flat series' scatter), or 0.
 int turning_octave(const std::vector<LocalExponent>& local, std::size_t first) {
   constexpr double kNoise = 2e-4;
   int sign = 0;
@@ -137,7 +137,7 @@ DepthAsymptote depth_asymptote(const std::vector<LocalExponent>& local, double p
   d.verdict = d.fit.verdict;
   if (L == 0 || !std::isfinite(d.fit.k_inf)) return d;
   d.first_octave = local[first].n_min;
-  // Started higher up (fewer points, but five at least): how far k_inf moves.
+  // Started deeper (fewer points, but five at least): how far k_inf moves.
   double shift = 0;
   for (std::size_t j = first + 1; j <= first + 2 && L - j >= 5; ++j) {
     const AsymptoticFit higher = fit_from(j);

@@ -7,7 +7,7 @@
 //   would trust the deepest octave alone; the error is estimated from the scatter. The model is
 //   a leading-order law, and shallower octaves bend it (on the paper's chain, starting the fit at
 //   grain 20 instead of 1280 moves k_inf by 0.002), so the fit is repeated starting one and two
-//   octaves higher up, and the largest shift of k_inf is its `systematic` error, added in
+//   octaves deeper, and the largest shift of k_inf is its `systematic` error, added in
 //   quadrature. Rejected (no limit): fit_asymptote's verdict (a steady drift k = a + b ln n fits as
 //   well, w at the edge of its range, k_inf unpinned); local exponents that turn back (the model
 //   is monotonic); a systematic error above both 0.002 and three times the statistical one; or a
@@ -50,7 +50,7 @@ inline double wkb_exponent(double p) { return -1.0 / 3 + (1 - 1 / p) / 4; }
 struct DepthAsymptote {
   AsymptoticFit fit;        // over the deepest kAsymptoteOctaves local exponents
   int first_octave = 0;     // n_min of the fit's shallowest octave
-  double systematic = NAN;  // largest shift of k_inf with the fit started 1 or 2 octaves higher up
+  double systematic = NAN;  // largest shift of k_inf with the fit started 1 or 2 octaves deeper
   double error = NAN;       // fit.k_inf_error and systematic in quadrature
   bool accepted = false;
   std::string verdict;

@@ -1,5 +1,5 @@
 // `chainsim analyze FILE.h5 [--json] [--window A:B] [--no-write]`: the power-law analysis of a run
-// (src/analysis/analysis.hpp), printed as tables or JSON and stored in the file under /analysis.
+// (src/analysis/analysis.hpp, depth.hpp), printed as tables or JSON and stored in the file under /analysis.
 #include <iostream>
 #include <memory>
 
@@ -17,7 +17,9 @@ void register_analyze_command(CLI::App& app, std::function<int()>& action) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
-      "analyze", "power laws of the leading peak and the signal properties in depth, regimes; writes /analysis");
+      "analyze",
+      "power laws of the leading peak and the signal properties in depth, regimes, the asymptotic exponent, the "
+      "properties at fixed depths against the kick; writes /analysis");
   cmd->add_option("file", args->file, "HDF5 file written by chainsim run")->required();
   cmd->add_flag("--json", args->json, "print JSON instead of tables");
   cmd->add_option("--window", args->window,

@@ -93,3 +93,19 @@ TEST_CASE("float and double give the same asymptotic exponent on a 20000-grain m
   // below it, -0.2665 +- 0.0001 from the 10^5-grain run; nine octaves give it to within 0.003.
   CHECK(std::abs(dbl.fit.k_inf + 0.2665) < 3e-3);
 }
+
+TEST_CASE("the linear chain (p = 1) has the harmonic chain's asymptotic exponent -1/3", "[analysis][depth]") {
+  // A known answer for the whole pipeline: with p = 1 every contact has the same stiffness, so the
+  // weak kick's front is the harmonic chain's Airy front, whose leading peak decays as n^(-1/3)
+  // (the WKB estimate -1/3 + (1 - 1/p)/4 is exact here). 6000 grains to t = 60: octaves to
+  // 2560-5120, the fit over the deepest six. Measured: -0.3335 +- 0.0001 (10^5 grains: -0.33333).
+  const RunResults r = run_scene(scene_from(kChain, {"chain.p=1.0", "chain.grains=6000", "run.t_end=60.0"}));
+  const Analysis a = analyze(r);
+  REQUIRE(a.members.size() == 1);
+  const DepthAsymptote& d = a.members[0].asymptote;
+  INFO(d.verdict << "; k_inf " << d.fit.k_inf << " +- " << d.error);
+  REQUIRE(a.members[0].local.size() == 8);
+  CHECK(d.accepted);
+  CHECK(std::abs(d.fit.k_inf + 1.0 / 3) < 1e-3);
+  CHECK(d.wkb == Approx(-1.0 / 3));
+}

@@ -6,11 +6,12 @@
 #   /usr/bin/python3 runs/plot_depth.py out/depth docs/figures
 # Usage, from the repository root: runs/depth/run.sh [BINARY [STEP...]]
 #   BINARY default build/openmp/chainsim; STEP: kicks hertz p1 shallow deep float dt general
+#   general-strong
 #   (default: all, in that order).
 set -euo pipefail
 bin=${1:-build/openmp/chainsim}
 shift || true
-steps=${*:-kicks hertz p1 shallow deep float dt general}
+steps=${*:-kicks hertz p1 shallow deep float dt general general-strong}
 out=out/depth
 mkdir -p "$out"
 export OMP_WAIT_POLICY=passive OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
@@ -50,6 +51,9 @@ for step in $steps; do
     general)  # p = 3 and 5/4 take the general law, 4x slower in double: the weak kick at 5 x 10^4
       run p3-deep runs/depth/p3.toml --set kick.v_i=0.01 --set chain.grains=50000 --set run.t_end=222.0
       run p1.25-deep runs/depth/p1.25.toml --set kick.v_i=0.01 --set chain.grains=50000 --set run.t_end=382.0 ;;
+    general-strong)  # and their strong kick at 5 x 10^4 (run last, with the time left)
+      run p3-deep-strong runs/depth/p3.toml --set kick.v_i=10.0 --set chain.grains=50000 --set run.t_end=222.0
+      run p1.25-deep-strong runs/depth/p1.25.toml --set kick.v_i=10.0 --set chain.grains=50000 --set run.t_end=382.0 ;;
     *) echo "unknown step $step" >&2; exit 2 ;;
   esac
 done

@@ -69,6 +69,23 @@ configure_file(cmake/chainsim_config.hpp.in ${PROJECT_BINARY_DIR}/generated/chai
 # nothing reaches a project that links chainsim::core (cmake/flags.cmake).
 include(cmake/flags.cmake)
 
+# The kernels: every method's steps for every execution space, in two units (most of the build's
+# time). CHAINSIM_KERNEL_OBJECTS names a build directory of the same sources, compiler and Kokkos
+# whose two objects this build links instead (the sanitizer check, preset asan-host, takes
+# build/openmp's: its host code is instrumented, the kernels run as the tested build's).
+set(CHAINSIM_KERNEL_OBJECTS "" CACHE PATH "a build directory whose kernel objects to link instead of compiling them")
+set(CHAINSIM_KERNEL_SOURCES src/ensemble/batches_double.cpp src/ensemble/batches_float.cpp)
+if(CHAINSIM_KERNEL_OBJECTS)
+  set(CHAINSIM_KERNEL_SOURCES)
+  foreach(_unit batches_double batches_float)
+    set(_object ${CHAINSIM_KERNEL_OBJECTS}/CMakeFiles/chainsim_core.dir/src/ensemble/${_unit}.cpp.o)
+    if(NOT EXISTS ${_object})
+      message(FATAL_ERROR "CHAINSIM_KERNEL_OBJECTS: no ${_object} (build that directory first)")
+    endif()
+    list(APPEND CHAINSIM_KERNEL_SOURCES ${_object})
+  endforeach()
+endif()
+
 # The library: scene -> ensemble -> kernels -> results -> HDF5 -> analysis (see README "Layout").
 add_library(chainsim_core STATIC
   src/model/scene.cpp
@@ -76,8 +93,7 @@ add_library(chainsim_core STATIC
   src/model/profile.cpp
   src/ensemble/run.cpp
   src/ensemble/footprint.cpp
-  src/ensemble/batches_double.cpp
-  src/ensemble/batches_float.cpp
+  ${CHAINSIM_KERNEL_SOURCES}
   src/io/hdf5_handles.cpp
   src/io/profile_file.cpp
   src/io/results_schema.cpp
@@ -109,14 +125,6 @@ if(CHAINSIM_ENABLE_MPI)
   target_link_libraries(chainsim_core PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
 endif()
 target_include_directories(chainsim_core PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
-# The sanitizer build's host check (preset asan-host): the two kernel units uninstrumented, at the
-# build's -O1, so the kernels run at speed and build in a fraction of the time; the host code
-# (scene, HDF5, resume, CLI) is what that check is for. The asan preset instruments them too.
-option(CHAINSIM_SANITIZE_KERNELS "with -fsanitize in CMAKE_CXX_FLAGS: instrument the kernel units too" ON)
-if(NOT CHAINSIM_SANITIZE_KERNELS)
-  set_source_files_properties(src/ensemble/batches_double.cpp src/ensemble/batches_float.cpp
-                              PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
-endif()
 # nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); scene.cpp
 # has no device code, so nvcc_wrapper hands it to the host compiler alone.
 if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")

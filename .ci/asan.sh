@@ -4,9 +4,10 @@
 # output. Kokkos (the openmp preset's, shared) is not instrumented.
 #   .ci/asan.sh [ctest args...]          preset asan (build/asan): everything instrumented, the
 #                                        kernels at -O1 too (the whole suite: about an hour here)
-#   .ci/asan.sh --host [ctest args...]   preset asan-host (build/asan-host): the two kernel units
-#                                        uninstrumented, so they build and run at -O1 speed; CI's
-#                                        stage, with the host-code labels (unit, io, cli)
+#   .ci/asan.sh --host [ctest args...]   preset asan-host (build/asan-host): the host code
+#                                        instrumented, linked with build/openmp's two kernel
+#                                        objects (built first; nothing to compile there, the
+#                                        kernels run at full speed); CI's stage, host-code labels
 # e.g. .ci/asan.sh -L kernels, .ci/asan.sh --host -L 'unit|io|cli'
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -14,6 +15,8 @@ preset=asan
 if [ "${1:-}" = --host ]; then
   preset=asan-host
   shift
+  [ -f build/openmp/build.ninja ] || { echo "asan: --host links build/openmp's kernels: build the openmp preset first (cmake/workflow.sh build)" >&2; exit 1; }
+  cmake --build build/openmp --target chainsim_core
 fi
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 cmake/setup-deps.sh openmp

@@ -355,11 +355,16 @@ TEST_CASE("one timeout expiry is one request: 20 runs each leave a file that res
   const Outcome whole = run("run " + scene.string() + " -q -o " + ref.string() + " --set run.t_end=5.0");
   REQUIRE(whole.status == 0);
   const RunResults reference = read_results(ref.string());
+  // The signal lands while the run steps: after the start-up (the scene, Kokkos, the output's
+  // creation), as long as a run of one sample takes; the sanitizer build starts slower than 0.1 s.
+  const Outcome start = run("run " + scene.string() + " -q -o " + scratch("start.h5").string() + " --set run.t_end=0.1");
+  REQUIRE(start.status == 0);
   std::mt19937 rng(20261216);
   for (int trial = 0; trial < 20; ++trial) {
     const fs::path out = scratch("timeout-" + std::to_string(trial) + ".h5");
     // coreutils' timeout signals the child, then its process group: two SIGTERMs at once.
-    const double at = 0.1 + std::uniform_real_distribution<double>(0, 0.9)(rng) * whole.seconds;
+    const double at =
+        start.seconds + std::uniform_real_distribution<double>(0, 0.9)(rng) * (whole.seconds - start.seconds);
     const Outcome o = run("run " + scene.string() + " -q -o " + out.string() + " --set run.t_end=5.0",
                           "exec timeout -s TERM " + std::to_string(at));
     INFO("trial " << trial << " at " << at << " s: " << o.err);

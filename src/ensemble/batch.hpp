@@ -347,12 +347,7 @@ class BatchOf final : public Batch {
           }
         }
         if (options_.advance.active_window) window(b) = std::max(window(b), std::min(s.grains, stirred + margin));
-      } else if (s.striker.present) {
-        // Just touching grain 0, which is at rest: no contact force yet, only the striker's weight.
-        striker(b, 0) = Real(0);
-        striker(b, 1) = Real(s.striker.velocity * s.dt);
-        striker(b, 2) = constants(b).striker_gravity;
-      } else {
+      } else if (!s.striker.present) {
         // The kick, with the exact initial derivatives (a zero-jerk start leaves an energy
         // offset ~ dt^2): only the kicked grain and its two neighbours below have any.
         const auto d = initial_derivatives(s, t.coef(profile, 0), t.inv(profile, 0),
@@ -363,6 +358,14 @@ class BatchOf final : public Batch {
           const double scale = std::pow(s.dt, k) / factorial[k];
           for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
         }
+      }
+      if (s.striker.present) {
+        // Just touching grain 0 where it starts (at rest, or as [initial] puts it): no contact
+        // force yet, only the striker's weight. (Beside an [initial] state it used to keep no
+        // velocity at all.)
+        striker(b, 0) = r[0](b, 0);
+        striker(b, 1) = Real(s.striker.velocity * s.dt);
+        striker(b, 2) = constants(b).striker_gravity;
       }
       if (constants(b).periodic)  // the ghost column mirrors grain 0 from the start (the probe reads it)
         for (int k = 0; k < Method::values; ++k) r[k](b, s.grains) = r[k](b, 0);

@@ -88,11 +88,13 @@ add_library(chainsim_core STATIC
   src/io/posix_files.cpp
   src/io/isolated_reader.cpp
   src/io/analysis_file.cpp
+  src/io/model_analysis_file.cpp
   src/io/output_files.cpp
   src/analysis/info.cpp
   src/analysis/fit.cpp
   src/analysis/asymptote.cpp
   src/analysis/analysis.cpp
+  src/analysis/model_analysis.cpp
   ${CHAINSIM_REVISION_CPP}
 )
 add_library(chainsim::core ALIAS chainsim_core)

@@ -267,6 +267,7 @@ void classify_regime(const RunResults& r, std::size_t m, const AnalysisOptions& 
 
 void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o, MemberAnalysis& a) {
   describe_member(r.members, m, a);
+  describe_model(r, m, a);
   if (!r.has_peaks) {
     a.status = "no /peaks in the file (run with observe.leading_peak = true)";
     a.regime = "unknown";
@@ -290,7 +291,7 @@ void analyze_member(const RunResults& r, std::size_t m, const AnalysisOptions& o
   classify_regime(r, m, o, a);
 }
 
-using ChainKey = std::tuple<double, double, double, double>;  // p, eta, mass, gravity
+using ChainKey = std::tuple<double, double, double, double, std::string>;  // p, eta, mass, gravity, model
 
 // ---------------------------------------------------------------------------------------------
 // JSON
@@ -367,14 +368,17 @@ Analysis analyze(const RunResults& r, const AnalysisOptions& o) {
   out.options = o;
   const std::size_t M = r.member_count();
   out.members.resize(M);
-  for (std::size_t m = 0; m < M; ++m) analyze_member(r, m, o, out.members[m]);
+  for (std::size_t m = 0; m < M; ++m) {
+    analyze_member(r, m, o, out.members[m]);
+    analyze_model(r, m, out.members[m]);
+  }
 
   // Scaling across members of one chain.
   std::map<ChainKey, std::vector<int>> chains;
-  for (const auto& a : out.members) chains[{a.p, a.eta, a.mass, a.gravity}].push_back(a.index);
+  for (const auto& a : out.members) chains[{a.p, a.eta, a.mass, a.gravity, a.model.chain}].push_back(a.index);
   for (const auto& [key, idx] : chains) {
     ChainScaling c;
-    std::tie(c.p, c.eta, c.mass, c.gravity) = key;
+    std::tie(c.p, c.eta, c.mass, c.gravity, std::ignore) = key;
     std::vector<double> x, y;
     if (c.gravity > 0) {
       c.relation = "crossover_depth ~ v_i^B";
@@ -391,7 +395,7 @@ Analysis analyze(const RunResults& r, const AnalysisOptions& o) {
       c.expected = (c.p - 1) / (c.p + 1);
       for (int i : idx) {
         const auto& s = out.members[i].solitary;
-        if (std::isfinite(s.speed) && std::isfinite(s.peak_velocity)) {
+        if (std::isfinite(s.speed) && std::isfinite(s.peak_velocity) && out.members[i].model.speed_law) {
           x.push_back(s.peak_velocity);
           y.push_back(s.speed);
           c.members.push_back(i);
@@ -439,7 +443,7 @@ std::string analysis_json(const Analysis& an) {
   for (std::size_t i = 0; i < an.crossover.size(); ++i) s += (i ? ", " : "") + json_scaling(an.crossover[i]);
   s += "], \"solitary_scaling\": [";
   for (std::size_t i = 0; i < an.solitary.size(); ++i) s += (i ? ", " : "") + json_scaling(an.solitary[i]);
-  return s + "]}";
+  return s + "], \"models\": " + models_json(an) + "}";
 }
 
 void print_analysis(const Analysis& an, std::ostream& os) {
@@ -522,6 +526,7 @@ void print_analysis(const Analysis& an, std::ostream& os) {
                         c.fit.exponent, std::isfinite(c.fit.exponent_error) ? fmt::format(" +- {:.1e}", c.fit.exponent_error) : "",
                         c.members.size(), c.expected);
   }
+  print_models(an, os);
 }
 
 }  // namespace chainsim

@@ -40,6 +40,7 @@
 #include <vector>
 
 #include "analysis/fit.hpp"
+#include "analysis/model_analysis.hpp"
 #include "ensemble/results.hpp"
 
 namespace chainsim {
@@ -101,6 +102,8 @@ struct MemberAnalysis {
 
   bool horizontal = false;
   SolitaryWave solitary;
+
+  MemberModel model;  // the chain models (model_analysis.hpp)
 };
 
 // A power law across the members of one chain (same p, eta, mass, gravity).

@@ -8,6 +8,7 @@
 #include "chainsim_config.hpp"
 #include "io/hdf5_file.hpp"
 #include "io/hdf5_handles.hpp"
+#include "io/model_analysis_file.hpp"
 #include "io/output_files.hpp"
 
 namespace chainsim {
@@ -211,6 +212,7 @@ void write_analysis_group(const Analysis& an, hid_t file) {
   write_solitary(g, an);
   write_scalings(g, "crossover_scaling", an.crossover);
   write_scalings(g, "solitary_scaling", an.solitary);
+  write_model_analysis(g, an);
 }
 
 // A copy of the results file without its /analysis, built in memory (core driver): every root

@@ -343,6 +343,11 @@ void describe_model(const RunResults& r, std::size_t m, MemberAnalysis& a) {
   skip_laws(mm);
   mm.has_striker = r.has_striker && m < r.striker_speed.size() && std::isfinite(r.striker_speed[m]);
   if (mm.has_striker && !(a.v_i > 0)) a.v_i = r.striker_speed[m];  // the drive of a struck chain
+  if (mm.spec.initial && !(a.v_i > 0) && r.has_peaks) {                // launched by [initial] alone
+    double largest = kNaN;
+    for (std::size_t i = 0; i < r.peak_value.cols; ++i) largest = std::fmax(largest, r.peak_value(m, i));
+    if (largest > 0) a.v_i = largest;
+  }
 }
 
 void analyze_model(const RunResults& r, std::size_t m, MemberAnalysis& a) {

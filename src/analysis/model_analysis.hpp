@@ -24,8 +24,9 @@
 //   puts the first separation in (t_(s-1), t_s]; restitution = v_after / v_before at it (< 0:
 //   it bounced back; under gravity v_after = v(t_s) - g (t_s - t_sep), t_sep the interval's
 //   midpoint). The energy it handed to the chain is its own mechanical energy lost,
-//   M v^2 / 2 - (M v(t_s)^2 / 2 - M g psi(t_s)), exact (free flight keeps it). `contacts`
-//   counts the contact episodes in the record (a heavy striker comes back).
+//   M v^2 / 2 - (M v(t_s)^2 / 2 - M g psi(t_s)), exact (free flight keeps it); its fraction is
+//   of M v^2 / 2, so under gravity, where the striker's weight works on the chain too, it can
+//   exceed 1. `contacts` counts the contact episodes in the record (a heavy striker comes back).
 // * Far end (the floor or bottom wall): the largest force on it, from /pulse/max_compression of
 //   the last contact (the kernel's per-step maximum, stored as float): under gravity or
 //   precompression F = F_static (1 + x)^p, x = Delta / delta, F_static the chain's weight
@@ -114,7 +115,8 @@ struct MemberModel {
 
 constexpr int kFarEndGrains = 10;
 
-// Before a member is fitted: its model, and a striker's speed as the member's v_i (the drive).
+// Before a member is fitted: its model, and the member's v_i (the drive) where it has no kick: a
+// striker's speed, or for a chain launched by [initial] alone its largest leading peak.
 void describe_model(const RunResults& r, std::size_t m, MemberAnalysis& a);
 // After: restitution, far end, the Toda soliton.
 void analyze_model(const RunResults& r, std::size_t m, MemberAnalysis& a);

@@ -10,6 +10,9 @@ What each figure shows is chosen from the file's members (/model/summary):
   models-striker.png   the striker's velocity vs time for each M/m, and the chain's leading peak
   models-fput-beta.png energy of the lowest normal modes vs time (projections of the snapshots)
   models-toda.png      v(n) at each snapshot: the kick's train of solitons
+  models-taper-sweep.png  peak force on the wall, the pulse's arrival and the energy reaching the
+                       last grains against the taper ratio q (from /analysis/models: run
+                       `chainsim analyze` on the file first)
 Program units as the scenes give them; depth n counts grains from the top (grain 1).
 """
 import os
@@ -102,7 +105,26 @@ def toda(f, ax):
         ax[m].legend(fontsize=7)
 
 
-KINDS = {"tapered": tapered, "dimer": dimer, "striker": striker, "fput-beta": fput, "toda": toda}
+def taper_sweep(f, ax):
+    if "analysis/models" not in f:
+        sys.exit("taper-sweep: no /analysis/models (run chainsim analyze on the file first)")
+    a = f["analysis/models"]
+    radius = f["grains/radius"]
+    q = radius[:, 1] / radius[:, 0]
+    order = np.argsort(q)
+    q = q[order]
+    ax[0].plot(q, a["far_peak_force"][:][order], "o-")
+    ax[0].set(xlabel="taper ratio q (R_(n+1) / R_n)", ylabel="peak force on the wall", title="force reaching the wall")
+    ax[1].plot(q, a["far_energy_fraction"][:][order], "o-", label="energy share in the last 10 grains")
+    ax[1].set(xlabel="taper ratio q", ylabel="max m_n v_peak^2 / 2 over the kick's energy", title="energy reaching the end")
+    twin = ax[1].twinx()
+    twin.plot(q, a["far_arrival_time"][:][order], "s--", color="C1", label="arrival time")
+    twin.set_ylabel("arrival time at the last grain")
+    ax[1].legend(loc="upper left", fontsize=7)
+    twin.legend(loc="lower right", fontsize=7)
+
+
+KINDS = {"tapered": tapered, "dimer": dimer, "striker": striker, "fput-beta": fput, "toda": toda, "taper-sweep": taper_sweep}
 
 
 def main():

@@ -53,7 +53,8 @@ std::string word_after(const std::string& part, const std::string& key) {
 }
 
 double mass_of(const RunResults& r, std::size_t m, int grain) {
-  if (r.has_grains && grain < int(r.grain_mass.cols) && std::isfinite(r.grain_mass(m, grain))) return r.grain_mass(m, grain);
+  if (r.has_grains && grain < int(r.grain_mass.cols) && std::isfinite(r.grain_mass(m, grain)))
+    return r.grain_mass(m, grain);
   return r.members.mass[m];
 }
 
@@ -85,9 +86,9 @@ void skip_laws(MemberModel& model) {
   const ModelSpec& s = model.spec;
   if (s.lattice()) {
     model.speed_law = false;
-    model.skipped.push_back({"speed ~ v_peak^((p-1)/(p+1))",
-                             "the amplitude scaling of a one-sided power-law contact; a " + s.potential +
-                                 " bond has length and energy scales of its own"});
+    model.skipped.push_back(
+        {"speed ~ v_peak^((p-1)/(p+1))", "the amplitude scaling of a one-sided power-law contact; a " + s.potential +
+                                             " bond has length and energy scales of its own"});
     model.skipped.push_back({"regime and crossover depth (paper Eq. 7/9)",
                              "Delta/delta of one-sided contacts under gravity; a lattice chain has no gravity and "
                              "/pulse/max_compression holds bond compressions"});
@@ -274,9 +275,10 @@ std::string json_member(const MemberAnalysis& a) {
   }
   if (mm.toda) {
     const TodaSolitonCheck& c = mm.soliton;
-    soliton = fmt::format(R"({{"grains": [{}, {}], "peak_velocity": {}, "kappa": {}, "exact_speed": {}, "measured_speed": {}, "relative_error": {}, "note": {}}})",
-                          c.grains[0], c.grains[1], json::number(c.peak_velocity), json::number(c.kappa), json::number(c.exact_speed), json::number(c.measured_speed),
-                          json::number(c.relative_error), json::string(c.note));
+    soliton = fmt::format(
+        R"({{"grains": [{}, {}], "peak_velocity": {}, "kappa": {}, "exact_speed": {}, "measured_speed": {}, "relative_error": {}, "note": {}}})",
+        c.grains[0], c.grains[1], json::number(c.peak_velocity), json::number(c.kappa), json::number(c.exact_speed),
+        json::number(c.measured_speed), json::number(c.relative_error), json::string(c.note));
   }
   const FarEnd& f = mm.far_end;
   const std::string far = fmt::format(
@@ -312,7 +314,8 @@ ModelSpec parse_model(const std::string& law, const std::string& summary) {
       s.precompression = value_after(part, "F0");
     } else if (starts_with(part, "striker ")) {
       s.striker = true;
-      s.striker_mass = value_after(part, "M"), s.striker_speed = value_after(part, "v"), s.striker_radius = value_after(part, "R");
+      s.striker_mass = value_after(part, "M"), s.striker_speed = value_after(part, "v"),
+      s.striker_radius = value_after(part, "R");
     } else if (starts_with(part, "grains: ")) {
       s.profile = true;
     } else if (starts_with(part, "initial: ")) {
@@ -322,7 +325,9 @@ ModelSpec parse_model(const std::string& law, const std::string& summary) {
   return s;
 }
 
-double toda_speed(double kappa, double a, double b, double mass) { return std::sqrt(a * b / mass) * std::sinh(kappa) / kappa; }
+double toda_speed(double kappa, double a, double b, double mass) {
+  return std::sqrt(a * b / mass) * std::sinh(kappa) / kappa;
+}
 
 double toda_kappa(double v_max, double a, double b, double mass) {
   auto peak = [&](double k) { return 2 / b * std::sqrt(a * b / mass) * std::sinh(k) * std::tanh(k / 2); };
@@ -343,7 +348,7 @@ void describe_model(const RunResults& r, std::size_t m, MemberAnalysis& a) {
   skip_laws(mm);
   mm.has_striker = r.has_striker && m < r.striker_speed.size() && std::isfinite(r.striker_speed[m]);
   if (mm.has_striker && !(a.v_i > 0)) a.v_i = r.striker_speed[m];  // the drive of a struck chain
-  if (mm.spec.initial && !(a.v_i > 0) && r.has_peaks) {                // launched by [initial] alone
+  if (mm.spec.initial && !(a.v_i > 0) && r.has_peaks) {            // launched by [initial] alone
     double largest = kNaN;
     for (std::size_t i = 0; i < r.peak_value.cols; ++i) largest = std::fmax(largest, r.peak_value(m, i));
     if (largest > 0) a.v_i = largest;
@@ -374,9 +379,10 @@ void print_models(const Analysis& an, std::ostream& os) {
     os << fmt::format("{:>3} {}\n", a.index, mm.summary.empty() ? "the paper's chain" : mm.summary);
     for (const auto& k : mm.skipped) os << fmt::format("      skipped: {}: {}\n", k.law, k.reason);
   }
-  os << fmt::format("\nFar end (bottom): peak force on the wall (from /pulse), the bottom grain's leading-peak time, and the\n"
-                    "largest m_n v_peak(n)^2 / 2 over the last {} grains against the energy put in:\n",
-                    kFarEndGrains);
+  os << fmt::format(
+      "\nFar end (bottom): peak force on the wall (from /pulse), the bottom grain's leading-peak time, and the\n"
+      "largest m_n v_peak(n)^2 / 2 over the last {} grains against the energy put in:\n",
+      kFarEndGrains);
   os << fmt::format("{:>3} {:>8} {:>12} {:>12} {:>10} {:>12} {:>12} {:>10}\n", "#", "bottom", "peak force", "at rest",
                     "arrival", "E_far", "E_in", "E_far/E_in");
   for (const auto& a : an.members) {
@@ -398,8 +404,9 @@ void print_models(const Analysis& an, std::ostream& os) {
       const StrikerImpact& s = a.model.striker;
       os << fmt::format("{:>3} {:>8.4g} {:>8.4g} {:>12} {:>18} {:>12} {:>9} {:>9} {:>10}\n", a.index, s.mass, s.speed,
                         cell(s.restitution, "{:+.5f}"),
-                        std::isfinite(s.separated_by) ? fmt::format("({:.4g}, {:.4g}]", s.separated_after, s.separated_by)
-                                                      : std::string("-"),
+                        std::isfinite(s.separated_by)
+                            ? fmt::format("({:.4g}, {:.4g}]", s.separated_after, s.separated_by)
+                            : std::string("-"),
                         cell(s.handed_energy, "{:.5g}"), cell(s.handed_fraction, "{:.5f}"), s.contacts,
                         cell(s.final_ratio, "{:+.4f}"));
       if (!s.note.empty()) os << "      " << s.note << "\n";
@@ -414,9 +421,10 @@ void print_models(const Analysis& an, std::ostream& os) {
         os << fmt::format("{:>3} {}\n", a.index, c.note);
         continue;
       }
-      os << fmt::format("{:>3} grains {}-{}: v_peak {:.6g}, kappa {:.6g}, exact speed {:.6g}, measured {:.6g} (relative {:+.2e})\n",
-                        a.index, c.grains[0], c.grains[1], c.peak_velocity, c.kappa, c.exact_speed, c.measured_speed,
-                        c.relative_error);
+      os << fmt::format(
+          "{:>3} grains {}-{}: v_peak {:.6g}, kappa {:.6g}, exact speed {:.6g}, measured {:.6g} (relative {:+.2e})\n",
+          a.index, c.grains[0], c.grains[1], c.peak_velocity, c.kappa, c.exact_speed, c.measured_speed,
+          c.relative_error);
     }
   }
 }

@@ -69,25 +69,25 @@ struct SkippedLaw {
 };
 
 struct StrikerImpact {
-  double mass = NAN, speed = NAN;       // M and v before the impact
-  double restitution = NAN;             // v_after / v_before at the first separation; < 0: bounced back
-  double separated_after = NAN;         // the first separation lies in (separated_after, separated_by]
+  double mass = NAN, speed = NAN;  // M and v before the impact
+  double restitution = NAN;        // v_after / v_before at the first separation; < 0: bounced back
+  double separated_after = NAN;    // the first separation lies in (separated_after, separated_by]
   double separated_by = NAN;
-  double separation_time = NAN;         // the interval's midpoint
-  double handed_energy = NAN;           // the striker's mechanical energy given to the chain
-  double handed_fraction = NAN;         // of M v^2 / 2
-  double final_ratio = NAN;             // v / v_before at the last sample
-  int contacts = 0;                     // contact episodes seen in the record
-  std::string note;                     // why a number is missing
+  double separation_time = NAN;  // the interval's midpoint
+  double handed_energy = NAN;    // the striker's mechanical energy given to the chain
+  double handed_fraction = NAN;  // of M v^2 / 2
+  double final_ratio = NAN;      // v / v_before at the last sample
+  int contacts = 0;              // contact episodes seen in the record
+  std::string note;              // why a number is missing
 };
 
 struct FarEnd {
-  std::string boundary;              // the bottom end: "wall" (the floor), "free", "periodic"
-  double arrival_time = NAN;         // leading-peak time of the bottom grain
-  double peak_force = NAN;           // largest force on the bottom wall
-  double static_force = NAN;         // its force at rest (weight, F0, or 0)
-  double input_energy = NAN;         // energy put in above equilibrium
-  double transmitted_energy = NAN;   // largest m_n v_peak(n)^2 / 2 over the last `last_grains`
+  std::string boundary;             // the bottom end: "wall" (the floor), "free", "periodic"
+  double arrival_time = NAN;        // leading-peak time of the bottom grain
+  double peak_force = NAN;          // largest force on the bottom wall
+  double static_force = NAN;        // its force at rest (weight, F0, or 0)
+  double input_energy = NAN;        // energy put in above equilibrium
+  double transmitted_energy = NAN;  // largest m_n v_peak(n)^2 / 2 over the last `last_grains`
   double transmitted_fraction = NAN;
   int last_grains = 0;
   std::string note;
@@ -102,9 +102,9 @@ struct TodaSolitonCheck {
 
 struct MemberModel {
   ModelSpec spec;
-  std::string summary;             // /model/summary, "" for the paper's chain
-  std::string chain;               // what besides p, eta, mass, gravity makes the chain (scalings group by it)
-  bool speed_law = true;           // c ~ v_peak^((p-1)/(p+1)) applies
+  std::string summary;    // /model/summary, "" for the paper's chain
+  std::string chain;      // what besides p, eta, mass, gravity makes the chain (scalings group by it)
+  bool speed_law = true;  // c ~ v_peak^((p-1)/(p+1)) applies
   std::vector<SkippedLaw> skipped;
   bool has_striker = false;
   StrikerImpact striker;

@@ -18,7 +18,9 @@ void doubles(hid_t loc, const char* name, const std::vector<double>& v) {
   Handle space = space_handle(H5Screate_simple(1, &n, nullptr), "cannot create dataspace");
   Handle dset = dataset_handle(H5Dcreate2(loc, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                                std::string("cannot create ") + name);
-  if (n > 0) check(H5Dwrite(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("cannot write ") + name);
+  if (n > 0)
+    check(H5Dwrite(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()),
+          std::string("cannot write ") + name);
 }
 
 // Fixed-length UTF-8, NUL-padded to the longest, as the rest of /analysis (no global heap).
@@ -32,7 +34,8 @@ void strings(hid_t loc, const char* name, const std::vector<std::string>& v) {
                                std::string("cannot create ") + name);
   std::string packed(width * v.size(), '\0');
   for (std::size_t i = 0; i < v.size(); ++i) packed.replace(i * width, v[i].size(), v[i]);
-  if (n > 0) check(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, packed.data()), std::string("cannot write ") + name);
+  if (n > 0)
+    check(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, packed.data()), std::string("cannot write ") + name);
 }
 
 template <class Get>
@@ -65,11 +68,14 @@ void write_model_analysis(hid_t analysis_group, const Analysis& an) {
   doubles(g, "input_energy", column(an, [](M m) { return m.far_end.input_energy; }));
   doubles(g, "far_energy_fraction", column(an, [](M m) { return m.far_end.transmitted_fraction; }));
   doubles(g, "striker_restitution", column(an, [](M m) { return m.has_striker ? m.striker.restitution : NAN; }));
-  doubles(g, "striker_separation_time", column(an, [](M m) { return m.has_striker ? m.striker.separation_time : NAN; }));
-  doubles(g, "striker_separated_after", column(an, [](M m) { return m.has_striker ? m.striker.separated_after : NAN; }));
+  doubles(g, "striker_separation_time",
+          column(an, [](M m) { return m.has_striker ? m.striker.separation_time : NAN; }));
+  doubles(g, "striker_separated_after",
+          column(an, [](M m) { return m.has_striker ? m.striker.separated_after : NAN; }));
   doubles(g, "striker_separated_by", column(an, [](M m) { return m.has_striker ? m.striker.separated_by : NAN; }));
   doubles(g, "striker_handed_energy", column(an, [](M m) { return m.has_striker ? m.striker.handed_energy : NAN; }));
-  doubles(g, "striker_handed_fraction", column(an, [](M m) { return m.has_striker ? m.striker.handed_fraction : NAN; }));
+  doubles(g, "striker_handed_fraction",
+          column(an, [](M m) { return m.has_striker ? m.striker.handed_fraction : NAN; }));
   doubles(g, "striker_contacts", column(an, [](M m) { return m.has_striker ? double(m.striker.contacts) : NAN; }));
   doubles(g, "toda_exact_speed", column(an, [](M m) { return m.toda ? m.soliton.exact_speed : NAN; }));
   doubles(g, "toda_speed_error", column(an, [](M m) { return m.toda ? m.soliton.relative_error : NAN; }));

@@ -39,7 +39,8 @@ Analysis run_and_analyze(const std::string& toml) {
 
 }  // namespace
 
-TEST_CASE("a striker on a free grain: restitution (M - m)/(M + m) and Hertz's contact time", "[model_analysis][striker]") {
+TEST_CASE("a striker on a free grain: restitution (M - m)/(M + m) and Hertz's contact time",
+          "[model_analysis][striker]") {
   // Striker (M = m and M = 3m, v = 1) onto grain 1; grain 2 waits 50 below, out of reach
   // during the contact: an isolated elastic Hertz collision. The striker leaves with
   // (M - m)/(M + m) v: 0 (it stops) and 0.5, handing over 1 - e^2 of its energy.
@@ -81,8 +82,9 @@ energy = true
   }
 }
 
-TEST_CASE("a striker of the grains' mass hands a Hertz chain nearly all it has and a heavy one bounces on a vertical chain",
-          "[model_analysis][striker]") {
+TEST_CASE(
+    "a striker of the grains' mass hands a Hertz chain nearly all it has and a heavy one bounces on a vertical chain",
+    "[model_analysis][striker]") {
   // Horizontal chain of 100 touching grains: M = m hands over all but the small rebound a kicked
   // grain keeps (-0.071 v, test_chain_models.cpp); M = m / 2 bounces back, faster than off a
   // free grain (-1/3 v): grain 1 is backed by the chain.
@@ -103,8 +105,8 @@ energy = true
 )");
   const StrikerImpact& equal = horizontal.members[0].model.striker;
   const StrikerImpact& light = horizontal.members[1].model.striker;
-  INFO("M = m: restitution " << equal.restitution << ", handed " << equal.handed_fraction << "; M = m/2: "
-                             << light.restitution << ", handed " << light.handed_fraction);
+  INFO("M = m: restitution " << equal.restitution << ", handed " << equal.handed_fraction
+                             << "; M = m/2: " << light.restitution << ", handed " << light.handed_fraction);
   // Measured: -0.0711 (handing over 0.9949 of the energy) and -0.3634.
   CHECK(std::abs(equal.restitution) < 0.1);
   CHECK(equal.handed_fraction > 0.99);
@@ -211,7 +213,8 @@ energy = true
   REQUIRE(an.members.size() == 4);
   std::string table;
   for (const auto& a : an.members)
-    table += " " + std::to_string(a.model.far_end.peak_force) + " / " + std::to_string(a.model.far_end.transmitted_fraction);
+    table +=
+        " " + std::to_string(a.model.far_end.peak_force) + " / " + std::to_string(a.model.far_end.transmitted_fraction);
   INFO("q = 0.9, 0.94, 0.97, 1: peak force / energy fraction" << table);
   // Measured: peak force 8.45, 19.8, 36.7, 51.2 and energy fraction 0.047, 0.22, 0.39, 0.46.
   for (std::size_t i = 0; i + 1 < an.members.size(); ++i) {

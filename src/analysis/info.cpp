@@ -178,6 +178,17 @@ const Summary kSummaries[] = {
            return fmt::format("{:+.4f}", t(i, s) / r.striker_speed[i]);
        return std::string("-");
      }},
+    {"/losses/dissipated", "dissipated",  // what the losses took by the end, of E(0) where /energy has it
+     [](const RunResults& r, const Table& t, std::size_t i) {
+       for (std::size_t s = t.cols; s-- > 0;) {
+         if (std::isnan(t(i, s))) continue;
+         const bool share =
+             r.has_energy && r.energy_total.rows == t.rows && r.energy_total.cols > 0 && r.energy_total(i, 0) > 0;
+         return share ? fmt::format("{:.4g} ({:.1f}%)", t(i, s), 100 * t(i, s) / r.energy_total(i, 0))
+                      : fmt::format("{:.4g}", t(i, s));
+       }
+       return std::string("-");
+     }},
     {"/front/grain", "front",
      [](const RunResults&, const Table& t, std::size_t i) {
        for (std::size_t s = t.cols; s-- > 0;)  // the last sample with a value

@@ -92,6 +92,10 @@ void skip_laws(MemberModel& model) {
     model.skipped.push_back({"regime and crossover depth (paper Eq. 7/9)",
                              "Delta/delta of one-sided contacts under gravity; a lattice chain has no gravity and "
                              "/pulse/max_compression holds bond compressions"});
+  } else if (s.damping) {
+    model.speed_law = false;
+    model.skipped.push_back({"speed ~ v_peak^((p-1)/(p+1))",
+                             "the losses' rate is a time scale of its own: the pulse decays, no amplitude scaling"});
   } else if (s.precompression > 0) {
     model.speed_law = false;
     model.skipped.push_back({"speed ~ v_peak^((p-1)/(p+1))",
@@ -253,6 +257,20 @@ TodaSolitonCheck toda_check(const RunResults& r, std::size_t m, const MemberAnal
   return c;
 }
 
+Losses losses_of(const RunResults& r, std::size_t m, double input) {
+  Losses l;
+  for (std::size_t i = r.dissipated.cols; i-- > 0;)
+    if (std::isfinite(r.dissipated(m, i))) {
+      l.time = r.losses_time(m, i), l.dissipated = r.dissipated(m, i);
+      break;
+    }
+  l.fraction = l.dissipated / input;
+  if (r.has_energy)
+    for (std::size_t i = 0; i < r.energy_drift.cols; ++i)
+      l.worst_balance = std::fmax(l.worst_balance, std::abs(r.energy_drift(m, i)));
+  return l;
+}
+
 std::string json_skipped(const std::vector<SkippedLaw>& list) {
   std::string s = "[";
   for (std::size_t i = 0; i < list.size(); ++i)
@@ -280,6 +298,11 @@ std::string json_member(const MemberAnalysis& a) {
         c.grains[0], c.grains[1], json::number(c.peak_velocity), json::number(c.kappa), json::number(c.exact_speed),
         json::number(c.measured_speed), json::number(c.relative_error), json::string(c.note));
   }
+  std::string loss_json = "null";
+  if (mm.has_losses)
+    loss_json = fmt::format(R"({{"time": {}, "dissipated": {}, "fraction": {}, "worst_balance": {}}})",
+                            json::number(mm.losses.time), json::number(mm.losses.dissipated),
+                            json::number(mm.losses.fraction), json::number(mm.losses.worst_balance));
   const FarEnd& f = mm.far_end;
   const std::string far = fmt::format(
       R"({{"boundary": {}, "arrival_time": {}, "peak_force": {}, "static_force": {}, "input_energy": {}, "transmitted_energy": {}, "transmitted_fraction": {}, "last_grains": {}, "note": {}}})",
@@ -287,9 +310,10 @@ std::string json_member(const MemberAnalysis& a) {
       json::number(f.input_energy), json::number(f.transmitted_energy), json::number(f.transmitted_fraction),
       f.last_grains, json::string(f.note));
   return fmt::format(
-      R"({{"index": {}, "summary": {}, "potential": {}, "top": {}, "bottom": {}, "precompression": {}, "speed_law": {}, "skipped": {}, "striker": {}, "far_end": {}, "toda_soliton": {}}})",
+      R"({{"index": {}, "summary": {}, "potential": {}, "top": {}, "bottom": {}, "precompression": {}, "speed_law": {}, "skipped": {}, "striker": {}, "far_end": {}, "toda_soliton": {}, "losses": {}}})",
       a.index, json::string(mm.summary), json::string(s.potential), json::string(s.top), json::string(s.bottom),
-      json::number(s.precompression), mm.speed_law ? "true" : "false", json_skipped(mm.skipped), striker, far, soliton);
+      json::number(s.precompression), mm.speed_law ? "true" : "false", json_skipped(mm.skipped), striker, far, soliton,
+      loss_json);
 }
 
 std::string cell(double x, const char* spec) { return std::isfinite(x) ? fmt::format(spec, x) : std::string("-"); }
@@ -320,6 +344,8 @@ ModelSpec parse_model(const std::string& law, const std::string& summary) {
       s.profile = true;
     } else if (starts_with(part, "initial: ")) {
       s.initial = true;
+    } else if (starts_with(part, "damping")) {
+      s.damping = true;
     }
   }
   return s;
@@ -359,6 +385,8 @@ void analyze_model(const RunResults& r, std::size_t m, MemberAnalysis& a) {
   MemberModel& mm = a.model;
   if (mm.has_striker) mm.striker = striker_impact(r, m);
   mm.far_end = far_end(r, m, mm);
+  mm.has_losses = r.has_losses && m < r.dissipated.rows && r.dissipated.cols > 0 && std::isfinite(r.dissipated(m, 0));
+  if (mm.has_losses) mm.losses = losses_of(r, m, mm.far_end.input_energy);
   mm.toda = mm.spec.potential == "toda";
   if (mm.toda) mm.soliton = toda_check(r, m, a, mm);
 }
@@ -393,8 +421,19 @@ void print_models(const Analysis& an, std::ostream& os) {
                       cell(f.transmitted_fraction, "{:.4f}"));
     if (!f.note.empty()) os << "      " << f.note << "\n";
   }
-  bool any_striker = false, any_toda = false;
-  for (const auto& a : an.members) any_striker |= a.model.has_striker, any_toda |= a.model.toda;
+  bool any_striker = false, any_toda = false, any_losses = false;
+  for (const auto& a : an.members)
+    any_striker |= a.model.has_striker, any_toda |= a.model.toda, any_losses |= a.model.has_losses;
+  if (any_losses) {
+    os << "\nLosses ([damping]): energy dissipated by the end of the record, and the balance (E + D - E(0)) / E(0):\n";
+    os << fmt::format("{:>3} {:>10} {:>12} {:>10} {:>12}\n", "#", "t", "dissipated", "of E_in", "worst balance");
+    for (const auto& a : an.members) {
+      if (!a.model.has_losses) continue;
+      const Losses& l = a.model.losses;
+      os << fmt::format("{:>3} {:>10} {:>12} {:>10} {:>12}\n", a.index, cell(l.time, "{:.4g}"),
+                        cell(l.dissipated, "{:.5g}"), cell(l.fraction, "{:.4f}"), cell(l.worst_balance, "{:.1e}"));
+    }
+  }
   if (any_striker) {
     os << "\nStriker at its first separation from the chain (restitution v_after / v_before, < 0: it bounced back):\n";
     os << fmt::format("{:>3} {:>8} {:>8} {:>12} {:>18} {:>12} {:>9} {:>9} {:>10}\n", "#", "M", "v", "restitution",

@@ -36,6 +36,10 @@
 //   largest leading-peak kinetic energy m_n v_peak(n)^2 / 2 over the last k = 10 grains, and
 //   its fraction of the energy put in (E(0) above equilibrium from /energy/total, or the
 //   kick's m_1 v_i^2 / 2 or the striker's M v^2 / 2 without /energy).
+// * Losses ([damping]): the energy dissipated by the end of the record (/losses/dissipated), its
+//   share of the energy put in, and the worst of the balance (E + D - E(0)) / E(0) that
+//   /energy/drift holds for such members. A damped member skips the speed law too (the
+//   damping's rate is a time scale of its own).
 #pragma once
 
 #include <cmath>
@@ -58,6 +62,7 @@ struct ModelSpec {
   std::string top = "free", bottom = "wall";
   double precompression = 0;
   bool striker = false, profile = false, initial = false;
+  bool damping = false;  // [damping]: on-site, contact or Kuwabara-Kono losses
   double striker_mass = NAN, striker_speed = NAN, striker_radius = NAN;
   bool lattice() const { return potential != "power_law"; }
 };
@@ -93,6 +98,14 @@ struct FarEnd {
   std::string note;
 };
 
+// A member with [damping]: the energy its losses took, from /losses/dissipated.
+struct Losses {
+  double time = NAN;           // the last sample
+  double dissipated = NAN;     // D there
+  double fraction = NAN;       // of the energy put in
+  double worst_balance = NAN;  // max |(E + D - E(0)) / E(0)| over the samples (/energy/drift)
+};
+
 struct TodaSolitonCheck {
   int grains[2] = {0, 0};  // the deepest quarter of the window, where it is measured
   double peak_velocity = NAN;
@@ -111,6 +124,8 @@ struct MemberModel {
   FarEnd far_end;
   bool toda = false;
   TodaSolitonCheck soliton;
+  bool has_losses = false;
+  Losses losses;
 };
 
 constexpr int kFarEndGrains = 10;

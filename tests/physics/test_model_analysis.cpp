@@ -294,3 +294,37 @@ energy = true
   CHECK(std::abs(c.relative_error) < 1e-6);
   CHECK(c.grains[1] > 150);
 }
+
+TEST_CASE("a damped member books the energy its drag took and skips the speed law", "[model_analysis][losses]") {
+  // Grain 1 kicked with v, grain 2 far below: a free grain under on-site drag gamma v slows as
+  // v exp(-gamma t / m), so by t the drag has taken 1 - exp(-2 gamma t / m) of m v^2 / 2.
+  const double gamma = 0.5, t_end = 1.0;
+  const Analysis an = run_and_analyze(R"(
+[chain]
+grains = 2
+gravity = 0.0
+bottom = "free"
+[kick]
+v_i = 1.0
+[initial]
+displacement = { grains = [2], values = [50.0] }
+[damping]
+onsite = 0.5
+[integrator]
+method = "gear6"
+dt = 1e-4
+[run]
+t_end = 1.0
+[observe]
+energy = true
+)");
+  const MemberModel& model = an.members[0].model;
+  REQUIRE(model.has_losses);
+  const double exact = 1 - std::exp(-2 * gamma * t_end);
+  INFO("dissipated " << model.losses.dissipated << " by t = " << model.losses.time << ": " << model.losses.fraction
+                     << " of the kick, exact " << exact << "; worst balance " << model.losses.worst_balance);
+  CHECK(model.losses.time == Approx(t_end));
+  CHECK(std::abs(model.losses.fraction / exact - 1) < 1e-6);
+  CHECK(model.losses.worst_balance < 1e-8);
+  CHECK_FALSE(model.speed_law);
+}

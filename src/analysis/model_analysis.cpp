@@ -404,7 +404,7 @@ void print_models(const Analysis& an, std::ostream& os) {
   os << "\nChain models (what each member is; the laws above that do not apply to it):\n";
   for (const auto& a : an.members) {
     const MemberModel& mm = a.model;
-    os << fmt::format("{:>3} {}\n", a.index, mm.summary.empty() ? "the paper's chain" : mm.summary);
+    os << fmt::format("{:>3} {}\n", a.index, mm.summary.empty() ? "no model beyond the paper's chain" : mm.summary);
     for (const auto& k : mm.skipped) os << fmt::format("      skipped: {}: {}\n", k.law, k.reason);
   }
   os << fmt::format(

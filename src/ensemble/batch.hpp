@@ -235,12 +235,13 @@ class BatchOf final : public Batch {
       row_of.push_back(int(it - rows.begin()));
       if (it == rows.end()) rows.push_back(m);
     }
-    state_.onsite_damping = typename State::ContactTable("chainsim::losses::onsite", rows.size(),
-                                                         rows.empty() ? 0 : max_grains);
+    state_.onsite_damping =
+        typename State::ContactTable("chainsim::losses::onsite", rows.size(), rows.empty() ? 0 : max_grains);
     auto gamma = Kokkos::create_mirror_view(state_.onsite_damping);
     for (std::size_t r = 0; r < rows.size(); ++r) {
       const MemberSpec& s = all[rows[r]];
-      for (int i = 0; i < max_grains; ++i) gamma(r, i) = Real(i < s.grains && s.damping.onsite_at(i) ? s.damping.onsite : 0);
+      for (int i = 0; i < max_grains; ++i)
+        gamma(r, i) = Real(i < s.grains && s.damping.onsite_at(i) ? s.damping.onsite : 0);
     }
     Kokkos::deep_copy(state_.onsite_damping, gamma);
     return row_of;
@@ -399,10 +400,11 @@ class BatchOf final : public Batch {
       };
       if (c.lossy) {
         with_law(c.law, [&](auto law) {
+          using Contact = LossyContact<decltype(law)>;
           double power;
-          const double x = c.precompressed ? delta * inv : delta;
-          out = LossyContact<decltype(law)>::lossy_force(x, rate, coef, inv, s.p, c.precompressed, s.damping.contact,
-                                                         s.damping.kuwabara_kono, 1.0, power);
+          const double pre = c.precompressed ? 1.0 : 0.0;
+          out = Contact::lossy_force(Contact::observed_lossy(delta, inv, pre), rate, coef, inv, s.p, pre,
+                                     s.damping.contact, s.damping.kuwabara_kono, 1.0, power);
         });
       } else if (c.bond != BondKind::None) {
         with_bond(c.bond, [&](auto bond) { with(BondContact<decltype(bond)>{}); });

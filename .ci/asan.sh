@@ -12,8 +12,10 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 preset=asan
+targets=()
 if [ "${1:-}" = --host ]; then
   preset=asan-host
+  targets=(--target chainsim chainsim_tests)  # what the host-code labels run (not the bench)
   shift
   [ -f build/openmp/build.ninja ] || { echo "asan: --host links build/openmp's kernels: build the openmp preset first (cmake/workflow.sh build)" >&2; exit 1; }
   cmake --build build/openmp --target chainsim_core
@@ -23,7 +25,7 @@ cmake/setup-deps.sh openmp
 mkdir -p build
 cmake --preset "$preset" > "build/$preset.configure.log" 2>&1 || { cat "build/$preset.configure.log"; exit 1; }
 t0=$SECONDS
-cmake --build --preset "$preset"
+cmake --build --preset "$preset" "${targets[@]}"
 t1=$SECONDS
 ctest --preset "$preset" -j1 "$@"
 echo "asan ($preset): build $((t1 - t0)) s, suite $((SECONDS - t1)) s"

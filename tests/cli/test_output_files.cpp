@@ -357,7 +357,8 @@ TEST_CASE("one timeout expiry is one request: 20 runs each leave a file that res
   const RunResults reference = read_results(ref.string());
   // The signal lands while the run steps: after the start-up (the scene, Kokkos, the output's
   // creation), as long as a run of one sample takes; the sanitizer build starts slower than 0.1 s.
-  const Outcome start = run("run " + scene.string() + " -q -o " + scratch("start.h5").string() + " --set run.t_end=0.1");
+  const Outcome start =
+      run("run " + scene.string() + " -q -o " + scratch("start.h5").string() + " --set run.t_end=0.1");
   REQUIRE(start.status == 0);
   std::mt19937 rng(20261216);
   for (int trial = 0; trial < 20; ++trial) {

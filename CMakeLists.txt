@@ -71,8 +71,10 @@ include(cmake/flags.cmake)
 
 # The kernels: every method's steps for every execution space, in two units (most of the build's
 # time). CHAINSIM_KERNEL_OBJECTS names a build directory of the same sources, compiler and Kokkos
-# whose two objects this build links instead (the sanitizer check, preset asan-host, takes
-# build/openmp's: its host code is instrumented, the kernels run as the tested build's).
+# whose two objects this build links instead: the sanitizer check (preset asan-host: its host
+# code instrumented, the kernels as the tested build's) and the MPI check take build/openmp's.
+# The units include no configured header, HDF5 or MPI (only kernels/, ensemble/batch.hpp and
+# laws.hpp, model/scene.hpp and chain.hpp): the same objects serve any of these builds.
 set(CHAINSIM_KERNEL_OBJECTS "" CACHE PATH "a build directory whose kernel objects to link instead of compiling them")
 set(CHAINSIM_KERNEL_SOURCES src/ensemble/batches_double.cpp src/ensemble/batches_float.cpp)
 if(CHAINSIM_KERNEL_OBJECTS)
@@ -84,6 +86,15 @@ if(CHAINSIM_KERNEL_OBJECTS)
     endif()
     list(APPEND CHAINSIM_KERNEL_SOURCES ${_object})
   endforeach()
+endif()
+
+if(CHAINSIM_KERNEL_OBJECTS)  # the objects must come from this compiler and this Kokkos
+  load_cache(${CHAINSIM_KERNEL_OBJECTS} READ_WITH_PREFIX _kernels_ CMAKE_CXX_COMPILER Kokkos_DIR)
+  if(NOT _kernels_CMAKE_CXX_COMPILER STREQUAL CMAKE_CXX_COMPILER OR NOT _kernels_Kokkos_DIR STREQUAL Kokkos_DIR)
+    message(FATAL_ERROR "CHAINSIM_KERNEL_OBJECTS: ${CHAINSIM_KERNEL_OBJECTS} was built by "
+                        "${_kernels_CMAKE_CXX_COMPILER} with the Kokkos of ${_kernels_Kokkos_DIR}, this build uses "
+                        "${CMAKE_CXX_COMPILER} and ${Kokkos_DIR}")
+  endif()
 endif()
 
 # The library: scene -> ensemble -> kernels -> results -> HDF5 -> analysis (see README "Layout").
@@ -163,7 +174,8 @@ if(CHAINSIM_BUILD_TESTS)
   include(Catch)
   # tests/ is grouped like src/: unit, kernels, physics, io, cli (each a ctest label), plus mpi and
   # fuzz (their own scripts). One binary; each file's cases are found by their filename tag.
-  set(CHAINSIM_TEST_FOLDERS unit kernels physics io cli)
+  set(CHAINSIM_TEST_FOLDERS "unit;kernels;physics;io;cli" CACHE STRING
+      "the test folders built into chainsim_tests (asan-host: the host code's, unit;io;cli)")
   set(CHAINSIM_TEST_SOURCES)
   foreach(_folder ${CHAINSIM_TEST_FOLDERS})
     file(GLOB _sources CONFIGURE_DEPENDS tests/${_folder}/test_*.cpp)

@@ -12,10 +12,11 @@
 #   2. cmake --preset cuda-compile: the cuda preset, but Kokkos is configured from those sources
 #      as a subproject (CHAINSIM_KOKKOS_SOURCE), which gives its configured headers in seconds;
 #   3. the object files of chainsim_core, chainsim, chainsim-bench and chainsim_tests that include
-#      a Kokkos header, compiled by nvcc_wrapper for sm_90 with the cuda preset's flags. Which
-#      objects those are comes from the openmp build's dependency log (build/openmp, which CI's
-#      test stage made; without it, every object): the others are host code that holds no
-#      kernel, and compiling them with nvcc was about a quarter of this check's time. The
+#      a Kokkos header, compiled by nvcc_wrapper for sm_90 with the cuda preset's flags; of the
+#      tests, those of tests/kernels (the others run scenes through the library and hold no device
+#      code of their own). Which objects include Kokkos comes from the openmp build's dependency
+#      log (build/openmp, which CI's test stage made; without it, every object): the others are
+#      host code, and compiling them with nvcc was about half of this check's time. The
 #      Kokkos library is not built: the objects need only its headers (Ninja orders them after
 #      no library), and nothing links. `full` compiles and links everything.
 # `full` does what this script did before: cmake/setup-deps.sh cuda (the Kokkos CUDA library,
@@ -81,7 +82,8 @@ else
   if [ -f build/openmp/build.ninja ]; then
     mapfile -t objects < <(ninja -C build/openmp -t deps |
                            awk '/^[^ ].*\.o: /{o=$1; sub(":$", "", o)} /\/Kokkos_Core\.hpp$/{print o}' |
-                           sort -u | comm -12 - <(printf '%s\n' "${objects[@]}" | sort))
+                           sort -u | comm -12 - <(printf '%s\n' "${objects[@]}" | sort) |
+                           grep -v -E '^CMakeFiles/chainsim_tests\.dir/tests/(unit|physics|io|cli|main)')
   fi
   for t in chainsim_core chainsim chainsim-bench chainsim_tests; do
     printf '%s\n' "${objects[@]}" | grep -q "CMakeFiles/$t\.dir/" ||

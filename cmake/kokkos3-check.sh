@@ -13,7 +13,7 @@ cmake/setup-deps.sh --install --kokkos 3.4.01 openmp
 cmake --preset openmp-kokkos3 > build.kokkos3.log 2>&1 || { cat build.kokkos3.log; exit 1; }
 grep -E '^--   Kokkos ' build.kokkos3.log
 rm -f build.kokkos3.log
-cmake --build --preset openmp-kokkos3
+cmake --build --preset openmp-kokkos3 --target chainsim chainsim_tests  # (the bench: the test stage's)
 OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} ctest --preset openmp-kokkos3 -j1 -L 'kernels|physics' "$@"
 
 out=build/kokkos3-fig2

@@ -9,6 +9,14 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 cmake/setup-deps.sh --install openmp mpi
-cmake --preset openmp-mpi -DCHAINSIM_BUILD_TESTS=OFF > /dev/null
+# The kernels hold no MPI: where build/openmp exists (CI's test stage made it), its two kernel
+# objects are linked instead of compiled again (CHAINSIM_KERNEL_OBJECTS; CMake checks that
+# compiler and Kokkos agree). Without it, the MPI build compiles its own.
+kernels=()
+if [ -f build/openmp/build.ninja ]; then
+  cmake --build build/openmp --target chainsim_core
+  kernels=(-DCHAINSIM_KERNEL_OBJECTS="$PWD/build/openmp")
+fi
+cmake --preset openmp-mpi -DCHAINSIM_BUILD_TESTS=OFF "${kernels[@]}" > /dev/null
 cmake --build build/openmp-mpi --parallel "${CHAINSIM_JOBS:-$(nproc)}" --target chainsim
 ctest --test-dir build/openmp-mpi --output-on-failure

@@ -4,8 +4,9 @@
 # openmp build's), and runs the mpirun tests (tests/mpi/compare.sh: -np 2 and -np 3 bitwise the
 # single-process run, more ranks than members, an unstable member; resume.sh: SIGTERM + --resume
 # with simulated-time and wall-clock checkpoints; write_error.sh: a failed write ends every rank
-# alike). Written collectively (parallel HDF5). From a clean clone on 2 cores: about 2.5 min for
-# the build (more when the cores are shared), 40 s of tests.
+# alike). Written collectively (parallel HDF5). From a clean clone on 2 cores, with build/openmp's
+# kernel objects: about 1 min for the build, 40 s of tests (1.7 min in all; 4.5 min compiling its
+# own kernels).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 cmake/setup-deps.sh --install openmp mpi

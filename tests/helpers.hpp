@@ -114,6 +114,27 @@ struct Snapshots {
   double t(int m, std::size_t k) const { return r.snapshot_time(m, k); }
 };
 
+// The paper's chain (runs/paper-fig2.toml): N = 2000, t_end = 20 takes the leading peak past
+// grain 1700, so the default window [20, 1500] is fully used. An explicit dt, so that chains of
+// any length (--set chain.grains) take the same steps (dt = "auto" depends on the deepest contact).
+inline constexpr const char* paper_chain = R"(
+  [chain]
+  grains = 2000
+  diameter = 100.0
+  mass = 1.0
+  b = 5657.0
+  p = 1.5
+  gravity = 1.0
+  [kick]
+  v_i = 0.01
+  [integrator]
+  method = "gear4"
+  dt = 5e-4
+  [run]
+  t_end = 20.0
+  [observe]
+  leading_peak = true)";
+
 // Host backends compiled into this Kokkos, by run_scene_on's names.
 inline std::vector<std::string> host_backends() {
   std::vector<std::string> b;

@@ -25,27 +25,9 @@ using chainsim::test::scene_from;
 
 namespace {
 
-// The paper's chain (runs/paper-fig2.toml): N = 2000, t_end = 20 takes the leading peak past
-// grain 1700, so the default window [20, 1500] is fully used.
-const char* kPaperChain = R"(
-  [chain]
-  grains = 2000
-  diameter = 100.0
-  mass = 1.0
-  b = 5657.0
-  p = 1.5
-  gravity = 1.0
-  [kick]
-  v_i = 0.01
-  [integrator]
-  method = "gear4"
-  dt = 5e-4
-  [run]
-  t_end = 20.0
-  [observe]
-  leading_peak = true)";
-
-Analysis analyze_paper(const std::vector<std::string>& sets) { return analyze(run_scene(scene_from(kPaperChain, sets))); }
+Analysis analyze_paper(const std::vector<std::string>& sets) {
+  return analyze(run_scene(scene_from(chainsim::test::paper_chain, sets)));
+}
 
 }  // namespace
 
@@ -263,8 +245,8 @@ TEST_CASE("analyze writes /analysis into the file, replaces it, and the CLI maps
   REQUIRE(mkdtemp(tmpl.data()) != nullptr);
   const fs::path dir = tmpl;
   const std::string file = (dir / "run.h5").string();
-  const RunResults r =
-      run_scene(scene_from(kPaperChain, {"kick.v_i=[0.01, 4.0]", "chain.grains=400", "run.t_end=6.0", "observe.pulse=true"}));
+  const RunResults r = run_scene(scene_from(chainsim::test::paper_chain, {"kick.v_i=[0.01, 4.0]", "chain.grains=400",
+                                                                          "run.t_end=6.0", "observe.pulse=true"}));
   write_results(r, file);
   const Analysis a = analyze(r);
   write_analysis(a, file);

@@ -15,24 +15,6 @@ using chainsim::test::scene_from;
 
 namespace {
 
-// The paper's chain (runs/paper-fig2.toml) with an explicit dt, so chains of any length take the
-// same steps (dt = "auto" would depend on the deepest contact).
-const char* kChain = R"(
-  [chain]
-  grains = 2000
-  diameter = 100.0
-  mass = 1.0
-  b = 5657.0
-  p = 1.5
-  gravity = 1.0
-  [kick]
-  v_i = 0.01
-  [integrator]
-  method = "gear4"
-  dt = 5e-4
-  [observe]
-  leading_peak = true)";
-
 // The largest relative difference of two members' leading peaks over grains first..last.
 double worst_peak_difference(const RunResults& r, std::size_t a, std::size_t b, int first, int last) {
   double worst = 0;
@@ -50,8 +32,8 @@ double worst_peak_difference(const RunResults& r, std::size_t a, std::size_t b, 
 TEST_CASE("a 10^5-grain chain has the 2000-grain chain's leading peaks until the floor is felt", "[analysis][depth]") {
   // t = 25 takes the leading peak past grain 2000 (t = 22.8). The active window integrates only
   // the grains the signal has reached, so the 10^5-grain members cost what the short ones do.
-  const RunResults r =
-      run_scene(scene_from(kChain, {"chain.grains=[2000, 2100, 100000]", "kick.v_i=[0.01, 4.0]", "run.t_end=25.0"}));
+  const RunResults r = run_scene(scene_from(
+      chainsim::test::paper_chain, {"chain.grains=[2000, 2100, 100000]", "kick.v_i=[0.01, 4.0]", "run.t_end=25.0"}));
   REQUIRE(r.member_count() == 6);  // grains vary slowest: member = 2 * chain + kick
   for (std::size_t kick = 0; kick < 2; ++kick) {
     const std::size_t short_chain = kick, longer = 2 + kick, deep = 4 + kick;
@@ -72,8 +54,8 @@ TEST_CASE("float and double give the same asymptotic exponent on a 20000-grain m
   // gear4 at dt = 1e-3 (README "Speed against accuracy": the answer for peak errors of 1e-4).
   // Float's energy drifts by 1.8% by then (the health check would stop it at 1% near t = 85)
   // while its peaks stay within 2e-4 of double's: the drift limit is raised, as in runs/depth.
-  const RunResults r =
-      run_scene(scene_from(kChain, {"chain.grains=20000", "integrator.dt=1e-3", "run.t_end=150.0",
+  const RunResults r = run_scene(scene_from(
+      chainsim::test::paper_chain, {"chain.grains=20000", "integrator.dt=1e-3", "run.t_end=150.0",
                                     "integrator.precision=[\"double\", \"float\"]", "run.max_energy_drift=100.0"}));
   const Analysis a = analyze(r);
   REQUIRE(a.members.size() == 2);
@@ -99,7 +81,8 @@ TEST_CASE("the linear chain (p = 1) has the harmonic chain's asymptotic exponent
   // weak kick's front is the harmonic chain's Airy front, whose leading peak decays as n^(-1/3)
   // (the WKB estimate -1/3 + (1 - 1/p)/4 is exact here). 6000 grains to t = 60: octaves to
   // 2560-5120, the fit over the deepest six. Measured: -0.3335 +- 0.0001 (10^5 grains: -0.33333).
-  const RunResults r = run_scene(scene_from(kChain, {"chain.p=1.0", "chain.grains=6000", "run.t_end=60.0"}));
+  const RunResults r =
+      run_scene(scene_from(chainsim::test::paper_chain, {"chain.p=1.0", "chain.grains=6000", "run.t_end=60.0"}));
   const Analysis a = analyze(r);
   REQUIRE(a.members.size() == 1);
   const DepthAsymptote& d = a.members[0].asymptote;

@@ -88,6 +88,15 @@ if(CHAINSIM_KERNEL_OBJECTS)
   endforeach()
 endif()
 
+# The CUDA compile check (cmake/cuda-compile-check.sh) compiles the kernel units for the device's
+# space only: their host spaces' kernels are the host builds' code, compiled and tested there, and
+# the check links nothing.
+option(CHAINSIM_DEVICE_KERNELS_ONLY "kernel units: the device space's instantiations only (compile checks; does not link)" OFF)
+if(CHAINSIM_DEVICE_KERNELS_ONLY)
+  set_source_files_properties(src/ensemble/batches_double.cpp src/ensemble/batches_float.cpp
+                              PROPERTIES COMPILE_DEFINITIONS CHAINSIM_DEVICE_KERNELS_ONLY)
+endif()
+
 if(CHAINSIM_KERNEL_OBJECTS)  # the objects must come from this compiler and this Kokkos
   load_cache(${CHAINSIM_KERNEL_OBJECTS} READ_WITH_PREFIX _kernels_ CMAKE_CXX_COMPILER Kokkos_DIR)
   if(NOT _kernels_CMAKE_CXX_COMPILER STREQUAL CMAKE_CXX_COMPILER OR NOT _kernels_Kokkos_DIR STREQUAL Kokkos_DIR)

@@ -4,6 +4,10 @@
 
 namespace chainsim {
 
+#ifdef CHAINSIM_DEVICE_KERNELS_ONLY  // the CUDA compile check (CMakeLists.txt)
+CHAINSIM_ON_CUDA(CHAINSIM_MAKE_BATCH, float)
+#else
 CHAINSIM_ON_EACH_SPACE(CHAINSIM_MAKE_BATCH, float)
+#endif
 
 }  // namespace chainsim

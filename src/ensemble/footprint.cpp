@@ -2,15 +2,15 @@
 
 #include <algorithm>
 
-#include "kernels/integrators.hpp"
-
 namespace chainsim {
 
-// How many scaled derivatives r_k a method keeps per grain (its state), by scene name.
+// How many scaled derivatives r_k a method keeps per grain (its state), by scene name: the
+// integrators' `values` (kernels/integrators.hpp, checked against them in test_kernels.cpp),
+// written out so that this host-only unit includes no Kokkos header.
 int state_values(const std::string& method) {
-  if (method == method::Gear6::name) return method::Gear6::values;
-  if (method == method::Verlet::name) return method::Verlet::values;
-  return method::Gear4::values;
+  if (method == "gear6") return 6;
+  if (method == "verlet") return 3;
+  return 4;
 }
 
 // At the final write: the device state and observers, the host's result tables, the file built in memory

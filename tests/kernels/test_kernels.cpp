@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "ensemble/batch.hpp"
+#include "ensemble/footprint.hpp"
 #include "execution_spaces.hpp"
 #include "helpers.hpp"
 
@@ -95,6 +96,14 @@ RunResults run_against_serial(const Scene& scene) {
 }
 
 }  // namespace
+
+// The memory estimate's state sizes (footprint.cpp, which includes no Kokkos header) are the
+// integrators' own.
+TEST_CASE("the memory estimate counts each method's state values", "[kernels][footprint]") {
+  CHECK(state_values(method::Gear4::name) == method::Gear4::values);
+  CHECK(state_values(method::Gear6::name) == method::Gear6::values);
+  CHECK(state_values(method::Verlet::name) == method::Verlet::values);
+}
 
 TEMPLATE_LIST_TEST_CASE("active window on and off give the same peaks, energies and pulses", "[kernels][window]",
                         ExecutionSpaces) {

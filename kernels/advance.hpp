@@ -262,8 +262,9 @@ struct Advance {
 
     if (scratch_cols > 0) {
       team.team_barrier();
-      // A ring's ghost column goes back too: the probe reads it between launches.
-      for_each_grain<ExecSpace>(team, 0, c.grains + c.periodic, [&](int i) {
+      // A ring's ghost column goes back too, and a moving floor: the probe reads them between launches.
+      const int floor_moves = c.drive.kind == SineDrive::BottomWall;
+      for_each_grain<ExecSpace>(team, 0, c.grains + (c.periodic | floor_moves), [&](int i) {
         for (int k = 0; k < NV; ++k) s.r[k](m, i) = local(k, i);
       });
     }
@@ -315,8 +316,71 @@ struct Advance {
     const Real inverse_dt = c.inverse_dt, gamma_c = c.contact_damping, gamma_kk = c.kuwabara_kono;
     const double half_dt = 0.5 * dt;
     const Real precompressed = c.precompressed ? Real(1) : Real(0);
+    (void)onsite, (void)dissipated, (void)dissipation_rate, (void)inverse_dt, (void)gamma_c, (void)gamma_kk,
+        (void)half_dt, (void)precompressed;
+    // [drive], outside the vector loops: a driven grain's force term is added after the corrector
+    // (correct_more), its observers run after that; a moving wall's place enters its contact.
+    const SineDrive drive = c.drive;
+    const bool driven_grains = drive.kind == SineDrive::Force;
+    const int* drive_list = driven_grains ? &s.drive_grains(c.drive_row, 0) : nullptr;
+    const unsigned char* drive_flag = driven_grains ? &s.drive_flags(c.drive_row, 0) : nullptr;
+    Real* drive_old = driven_grains ? &s.drive_old(m, 0) : nullptr;
+    double* drive_work = drive.kind != SineDrive::None ? &s.drive_work(m, 0) : nullptr;
+    double* drive_power = drive.kind != SineDrive::None ? &s.drive_power(m, 0) : nullptr;
+    // The force of a driven wall's contact (>= 0: compressed) from the member's present rows, the
+    // wall at X moving at V dt. Its power is f V on the top grain, -f V on the bottom one.
+    const double wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
+    auto wall_force = [&](double X, double V_dt) -> double {
+      if (drive.kind == SineDrive::TopWall)
+        return Contact::force(Contact::observed(Real(X) - r_row[0][0], c.top_inverse_scale), c.top_coef, p, bond_k);
+      const int last = c.grains - 1;
+      const Real delta = r_row[0][last] - Real(X);
+      if constexpr (Contact::lossy) {
+        Real power;
+        return Contact::lossy_force(Contact::observed_lossy(delta, inv_scale[last], precompressed),
+                                    r_row[1][last] - Real(V_dt), coef[last], inv_scale[last], p, precompressed, gamma_c,
+                                    gamma_kk, inverse_dt, power);
+      } else {
+        return Contact::force(Contact::observed(delta, inv_scale[last]), coef[last], p, bond_k);
+      }
+    };
+    // A moving floor's column: its place and velocity at t (after a step, and for the probe), or
+    // the values whose prediction is its place and velocity at t (before the step).
+    auto place_floor = [&](double t, bool for_prediction) {
+      Kokkos::single(Kokkos::PerTeam(team), [&]() {
+        const Real V = Real(drive.rate(t) * dt), X = Real(drive.value(t));
+        w_row[0][c.grains] = for_prediction ? X - V : X;
+        w_row[1][c.grains] = V;
+        for (int k = 2; k < NV; ++k) w_row[k][c.grains] = Real(0);
+      });
+      team.team_barrier();
+    };
+    // The work over a step by the corrected trapezoid (Hermite's two-point rule, fourth order):
+    // h (P0 + P1) / 2 + h^2 (P0' - P1') / 12, with P and P' one-sided where the drive switches.
+    const double h2_12 = dt * dt / 12;
+    if (drive.kind != SineDrive::None && first == 0) {  // P and P' at t = 0, from after it
+      if (drive.kind == SineDrive::BottomWall) place_floor(0.0, false);
+      if (driven_grains) {
+        const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
+        for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+          const int i = drive_list[k];
+          const double v = double(r_row[1][i]) / dt, a = 2 * double(r_row[2][i]) / (dt * dt);
+          drive_power[2 * k] = F * v;
+          drive_power[2 * k + 1] = dF * v + F * a;
+        });
+      } else {
+        Kokkos::single(Kokkos::PerTeam(team), [&]() {
+          const double f = wall_force(drive.value(0.0), drive.rate(0.0) * dt);
+          drive_power[0] = wall_sign * f * drive.sine(0.0, 1, 1);
+          drive_power[1] = wall_sign * f * drive.sine(0.0, 1, 2);  // df/dt taken as 0 here: corrected at step 2
+          drive_power[2] = drive_power[3] = f;
+        });
+      }
+      team.team_barrier();
+    }
     if constexpr (Contact::lossy) {
-      // The rate at t = 0, from the initial state itself: the first step's trapezoid needs it.
+      // The rate at t = 0, from the initial state itself (a moving floor placed): the first
+      // step's trapezoid needs it.
       if (first == 0) {
         for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
           const Real x = Contact::observed_lossy(r_row[0][i] - r_row[0][i + 1], inv_scale[i], precompressed);
@@ -329,8 +393,7 @@ struct Advance {
         team.team_barrier();
       }
     }
-    (void)onsite, (void)dissipated, (void)dissipation_rate, (void)inverse_dt, (void)gamma_c, (void)gamma_kk,
-        (void)half_dt, (void)precompressed;
+    (void)drive_flag, (void)drive_old, (void)drive_work, (void)drive_power;
     // Something acts on grain 0 from above (a striker, a wall, the ring's last bond): computed
     // once per step, outside the vector loops.
     const bool top_acts = c.top != MemberConstants<Real>::Free || c.periodic;
@@ -349,6 +412,16 @@ struct Advance {
       while (settled < window && done_observing(settled)) ++settled;
 
     for (std::int64_t step = first; step < last; ++step) {
+      const double t_next = double(step + 1) * dt;
+      if (drive.kind == SineDrive::BottomWall) place_floor(t_next, true);
+      if constexpr (TrackPeaks) {  // the driven grains' state before the step, for their observers
+        if (driven_grains) {
+          for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+            for (int j = 0; j < 3; ++j) drive_old[3 * k + j] = r_row[j][drive_list[k]];
+          });
+          team.team_barrier();
+        }
+      }
       // Excess force of contact i (grains i, i + 1) from the predicted positions; grain i + 1 is
       // re-predicted on the fly, which keeps the loop free of loop-carried dependencies.
       auto contact = [&](int i) CHAINSIM_INLINE_LAMBDA {
@@ -372,7 +445,8 @@ struct Advance {
           return Contact::force(x, coef[i], p, bond_k);
         }
       };
-      const Real f_top = top_acts ? top_force<Contact>(c, r_row, coef, inv_scale, striker) : Real(0);
+      const Real top_wall = drive.kind == SineDrive::TopWall ? Real(drive.value(t_next)) : Real(0);
+      const Real f_top = top_acts ? top_force<Contact>(c, r_row, coef, inv_scale, striker, top_wall) : Real(0);
 
       // The observers look at each grain's state before (psi_old, v_old, a_old) and after the step.
       const double step_start = double(step);
@@ -415,17 +489,67 @@ struct Advance {
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
       };
 
+      // A driven grain is observed after its drive's term (drive_step), not in the passes.
+      auto observe_undriven = [&](int i, Real psi_old, Real v_old, Real a_old) {
+        if (drive_flag != nullptr && drive_flag[i]) return;
+        observe(i, psi_old, v_old, a_old);
+      };
+
       // Compiled for host spaces only: the fused step's tile arrays would sit in a GPU thread's
       // local memory (and its branches in every device kernel's code).
       if constexpr (on_host) {
         if (fused)
-          fused_tiles(contact, corrector, observe, done_observing, w_row, window, settled, f_top);
+          fused_tiles(contact, corrector, observe_undriven, done_observing, w_row, window, settled, f_top);
         else
-          two_passes(team, contact, corrector, observe, force, window, top_acts, f_top);
+          two_passes(team, contact, corrector, observe_undriven, force, window, top_acts, f_top);
       } else {
-        two_passes(team, contact, corrector, observe, force, window, top_acts, f_top);
+        two_passes(team, contact, corrector, observe_undriven, force, window, top_acts, f_top);
       }
       team.team_barrier();
+      if (drive.kind != SineDrive::None) {
+        // The drive's step: a force's term on each driven grain, then its power and observers; a
+        // wall's power at its new place. The work is the trapezoid of the power, as the losses'.
+        if (driven_grains) {
+          const double F = drive.value(t_next);
+          const double F_before = drive.sine(t_next, -1, 0), dF_before = drive.sine(t_next, -1, 1);
+          const double F_after = drive.sine(t_next, 1, 0), dF_after = drive.sine(t_next, 1, 1);
+          for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+            const int i = drive_list[k];
+            Real r[NV];
+            for (int j = 0; j < NV; ++j) r[j] = w_row[j][i];
+            const Real scale = Masses::per_grain ? accel_row[i] : accel_scale;
+            Method::template correct_more<Masses::damped>(r, Real(F) * scale);
+            for (int j = 0; j < NV; ++j) w_row[j][i] = r[j];
+            // P = F v, P' = F' v + F a
+            const double v = double(r[1]) / dt, a = 2 * double(r[2]) / (dt * dt);
+            drive_work[k] += half_dt * (drive_power[2 * k] + F_before * v) +
+                             h2_12 * (drive_power[2 * k + 1] - (dF_before * v + F_before * a));
+            drive_power[2 * k] = F_after * v;
+            drive_power[2 * k + 1] = dF_after * v + F_after * a;
+            if constexpr (TrackPeaks) observe(i, drive_old[3 * k], drive_old[3 * k + 1], drive_old[3 * k + 2]);
+          });
+        } else {
+          if (drive.kind == SineDrive::BottomWall) place_floor(t_next, false);
+          Kokkos::single(Kokkos::PerTeam(team), [&]() {
+            // P = +-f V, P' = +-(f' V + f V'); f' from the contact force's last three values (it
+            // is continuous where the wall's velocity jumps).
+            const double f = wall_force(drive.value(t_next), drive.rate(t_next) * dt);
+            const double f1 = drive_power[2], f2 = drive_power[3];
+            const double df = step == 0 ? (f - f1) / dt : (3 * f - 4 * f1 + f2) / (2 * dt);
+            const double V_before = drive.sine(t_next, -1, 1), A_before = drive.sine(t_next, -1, 2);
+            const double V_after = drive.sine(t_next, 1, 1), A_after = drive.sine(t_next, 1, 2);
+            drive_work[0] += half_dt * (drive_power[0] + wall_sign * f * V_before) +
+                             h2_12 * (drive_power[1] - wall_sign * (df * V_before + f * A_before));
+            if (step == 1)  // P'(0) now that f(0), f(h), f(2h) are known: the one-sided difference
+              drive_work[0] += h2_12 * wall_sign * (-3 * f2 + 4 * f1 - f) / (2 * dt) * drive.sine(0.0, 1, 1);
+            drive_power[0] = wall_sign * f * V_after;
+            drive_power[1] = wall_sign * (df * V_after + f * A_after);
+            drive_power[3] = f1;
+            drive_power[2] = f;
+          });
+        }
+        team.team_barrier();
+      }
       window = grown_window(c, r_row, window);
       if (c.top == MemberConstants<Real>::Striker) {  // M psi_s'' = M g - f_top
         Method::predict(striker);
@@ -441,7 +565,7 @@ struct Advance {
   // lattice bond), or the ring's bond from the last grain to grain 0 (through the ghost column).
   template <class Contact>
   KOKKOS_FORCEINLINE_FUNCTION Real top_force(const MemberConstants<Real>& c, const Real* const* r_row, const Real* coef,
-                                             const Real* inv_scale, const Real* striker) const {
+                                             const Real* inv_scale, const Real* striker, Real top_wall) const {
     const Real bond_k[3] = {c.bond_k[0], c.bond_k[1], c.bond_k[2]};
     Real here[NV];
     for (int k = 0; k < NV; ++k) here[k] = r_row[k][0];
@@ -455,7 +579,9 @@ struct Advance {
     const Real delta = -Method::position_predicted(here);  // the wall (or the striker's touch) at 0
     if (c.top == MemberConstants<Real>::Striker)
       return c.striker_coef * Contact::striker_law::power(Method::position_predicted(striker) + delta, c.p);
-    return Contact::force(Contact::observed(delta, c.top_inverse_scale), c.top_coef, c.p, bond_k);
+    // A driven wall at top_wall (a plain one at 0: delta as it was, bitwise).
+    const Real wall_delta = c.drive.kind == SineDrive::TopWall ? top_wall + delta : delta;
+    return Contact::force(Contact::observed(wall_delta, c.top_inverse_scale), c.top_coef, c.p, bond_k);
   }
 
   // Host (a team is one thread): forces and corrector fused over tiles of grains that stay in L1,

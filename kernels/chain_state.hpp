@@ -10,6 +10,40 @@
 
 namespace chainsim {
 
+// A member's [drive] (model/scene.hpp's DriveSpec) as the kernel evaluates it, once per step, in
+// double: a sinusoid of angular frequency omega + chirp (t - start), switched on at `start`; a
+// force on listed grains (off after `end`) or a wall's displacement (held after `end`).
+struct SineDrive {
+  enum Kind : int { None = 0, Force = 1, TopWall = 2, BottomWall = 3 };  // = DriveKind
+  int kind = None;
+  double amplitude = 0, omega = 0, chirp = 0, phase0 = 0, start = 0, end = 0;
+
+  KOKKOS_INLINE_FUNCTION double phase(double t) const {
+    const double tau = t - start;
+    return phase0 + tau * (omega + 0.5 * chirp * tau);
+  }
+  // The force, or the wall's displacement (positive: towards the floor, as psi), at time t.
+  KOKKOS_INLINE_FUNCTION double value(double t) const {
+    if (!(t >= start)) return 0;
+    if (t > end) return kind == Force ? 0.0 : amplitude * math::sin(phase(end));
+    return amplitude * math::sin(phase(t));
+  }
+  // d value / dt (a wall's velocity).
+  KOKKOS_INLINE_FUNCTION double rate(double t) const {
+    if (!(t >= start) || t > end) return 0;
+    return amplitude * math::cos(phase(t)) * (omega + chirp * (t - start));
+  }
+  // The sinusoid's derivative of order 0, 1 or 2 at t as a one-sided limit (side < 0: from before
+  // t, > 0: from after), 0 outside [start, end]: the work's quadrature needs it at the switches.
+  KOKKOS_INLINE_FUNCTION double sine(double t, int side, int order) const {
+    if (!(side < 0 ? (t > start && t <= end) : (t >= start && t < end))) return 0;
+    const double x = phase(t), w = omega + chirp * (t - start);
+    if (order == 0) return amplitude * math::sin(x);
+    if (order == 1) return amplitude * math::cos(x) * w;
+    return amplitude * (math::cos(x) * chirp - math::sin(x) * w * w);
+  }
+};
+
 // Per-member constants the kernels read; plain data, copied to the device once.
 template <class Real>
 struct MemberConstants {
@@ -42,6 +76,10 @@ struct MemberConstants {
   int damping_row = 0;                          // row of the on-site damping table
   Real contact_damping = 0, kuwabara_kono = 0;  // gamma_c, gamma_kk
   Real inverse_dt = 0;                          // 1 / dt: r1 / dt is the velocity
+  // [drive]: a force on the grains of row `drive_row` of the drive tables (drive_count of them),
+  // or a moving wall; outside the vector loops (Advance::steps).
+  SineDrive drive = {};
+  int drive_row = 0, drive_count = 0;
 };
 
 template <class Real, class MemorySpace>
@@ -73,6 +111,16 @@ struct ChainState {
   ContactTable onsite_damping;
   Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> dissipated;
   Grid dissipation_rate;
+
+  // Driving, where a member of the batch has a [drive]: the driven grains (drive row, k) and a
+  // flag per grain (drive row, grain: their observers run after the drive's term), and per
+  // member the work done so far on driven grain k (a wall: k = 0); the power P and dP/dt at the
+  // last step (2k, 2k + 1: the work's quadrature; a wall's contact force there and one step
+  // before, 2 and 3); and each driven grain's psi, v dt, a dt^2/2 before the step (3k + j).
+  Kokkos::View<int**, Kokkos::LayoutRight, MemorySpace> drive_grains;
+  Kokkos::View<unsigned char**, Kokkos::LayoutRight, MemorySpace> drive_flags;
+  Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> drive_work, drive_power;
+  Grid drive_old;
 
   Kokkos::View<MemberConstants<Real>*, MemorySpace> constants;
   Kokkos::View<std::int64_t*, MemorySpace> step;         // steps done

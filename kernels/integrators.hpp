@@ -5,6 +5,8 @@
 //   predict(r)             advance the stored values before the force evaluation
 //   correct(r, A)          fold in the new acceleration term A = a dt^2 / 2
 //   correct<true>(r, A)    the same where the force depends on velocity (Gear's coefficients)
+//   correct_more(r, dA)    a further term dA after correct(r, A): exactly correct(r, A + dA) in
+//                          exact arithmetic (the corrector is linear in A), for a drive's force
 #pragma once
 
 #include "portability.hpp"
@@ -41,6 +43,13 @@ struct Gear4 {
     r[2] = accel_term;
     r[3] += Real(1.0 / 3.0) * c;
   }
+  template <bool VelocityDependent = false, class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static void correct_more(Real* r, Real d) {
+    r[0] += Real(1.0 / 6.0) * d;
+    r[1] += Real(5.0 / 6.0) * d;
+    r[2] += d;
+    r[3] += Real(1.0 / 3.0) * d;
+  }
 };
 
 // Gear 6-value, fifth order.
@@ -76,6 +85,15 @@ struct Gear6 {
     r[4] += Real(1.0 / 6.0) * c;
     r[5] += Real(1.0 / 60.0) * c;
   }
+  template <bool VelocityDependent = false, class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static void correct_more(Real* r, Real d) {
+    r[0] += (VelocityDependent ? Real(3.0 / 20.0) : Real(3.0 / 16.0)) * d;
+    r[1] += Real(251.0 / 360.0) * d;
+    r[2] += d;
+    r[3] += Real(11.0 / 18.0) * d;
+    r[4] += Real(1.0 / 6.0) * d;
+    r[5] += Real(1.0 / 60.0) * d;
+  }
 };
 
 // Velocity Verlet (symplectic, second order) in the same scaled variables: r1 = v dt, r2 = a dt^2/2.
@@ -98,6 +116,12 @@ struct Verlet {
     static_assert(!VelocityDependent, "velocity Verlet has no explicit step for velocity-dependent forces");
     r[2] = accel_term;
     r[1] += accel_term;  // second half kick
+  }
+  template <bool VelocityDependent = false, class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static void correct_more(Real* r, Real d) {
+    static_assert(!VelocityDependent, "velocity Verlet has no explicit step for velocity-dependent forces");
+    r[2] += d;
+    r[1] += d;
   }
 };
 

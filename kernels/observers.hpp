@@ -56,6 +56,7 @@ struct MemberProbe {
   int front = 0;           // grains whose leading peak has passed (deepest index + 1)
   double striker_velocity = 0, striker_displacement = 0;  // members with a striker
   double dissipated = 0;                                  // energy the losses took so far (members with [damping])
+  double work = 0;                                        // work the drive did so far (members with [drive])
 };
 
 // The quantities of a probe in one team reduction (one pass over the window, one set of
@@ -148,7 +149,14 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
               if (with_front && s.peak_time(m, i) >= 0 && i + 1 > q.front) q.front = i + 1;
             },
             ProbeReducer(result));
+        // The drive's work, summed over its driven grains (a wall's is one value).
+        const int driven = c.drive.kind == SineDrive::Force ? c.drive_count : c.drive.kind != SineDrive::None ? 1 : 0;
+        double work = 0;
+        if (driven > 0)
+          Kokkos::parallel_reduce(
+              Kokkos::TeamVectorRange(team, driven), [&](int k, double& w) { w += s.drive_work(m, k); }, work);
         Kokkos::single(Kokkos::PerTeam(team), [&]() {
+          result.work = work;
           // What acts on grain 0 from above, outside the grains' sum (a ring's last bond is in it).
           const double psi0 = s.r[0](m, 0);
           if (c.top == MemberConstants<Real>::Striker) {
@@ -162,7 +170,9 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
             }
           } else if (c.top == MemberConstants<Real>::Wall && with_energy) {
             const double delta = c.precompressed ? 1.0 / double(c.top_inverse_scale) : 0.0;
-            result.energy += contact_energy(-psi0, double(c.top_coef), delta);
+            // A driven wall stands at its place at this step's time (a plain one at 0).
+            const double d = c.drive.kind == SineDrive::TopWall ? c.drive.value(double(s.step(m)) * dt) - psi0 : -psi0;
+            result.energy += contact_energy(d, double(c.top_coef), delta);
           }
           out(m) = result;
         });

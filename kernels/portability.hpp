@@ -26,18 +26,22 @@ namespace chainsim::math {
 
 // Kokkos 3.7 moved the math functions from Kokkos::Experimental:: to Kokkos::.
 #if KOKKOS_VERSION >= 30700
+using Kokkos::cos;
 using Kokkos::fabs;
 using Kokkos::expm1;
 using Kokkos::isfinite;
 using Kokkos::log1p;
 using Kokkos::pow;
+using Kokkos::sin;
 using Kokkos::sqrt;
 #else
+using Kokkos::Experimental::cos;
 using Kokkos::Experimental::fabs;
 using Kokkos::Experimental::expm1;
 using Kokkos::Experimental::isfinite;
 using Kokkos::Experimental::log1p;
 using Kokkos::Experimental::pow;
+using Kokkos::Experimental::sin;
 using Kokkos::Experimental::sqrt;
 #endif
 

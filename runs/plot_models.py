@@ -12,6 +12,8 @@ What each figure shows is chosen from the file's members (/model/summary):
   models-toda.png      v(n) at each snapshot: the kick's train of solitons
   models-kuwabara-kono.png  leading peak vs depth for each loss; the energy lost D(t) / E(0) and
                        the balance (E + D - E(0)) / E(0)
+  models-driven.png    |v(n)| at the snapshots of a drive inside and above a harmonic chain's
+                       band, beside the dispersion relation's decay; the work W(t) and energy E(t)
   models-taper-sweep.png  peak force on the wall, the pulse's arrival and the energy reaching the
                        last grains against the taper ratio q (from /analysis/models: run
                        `chainsim analyze` on the file first)
@@ -122,6 +124,33 @@ def losses(f, ax):
     ax[1].legend(fontsize=6)
 
 
+def driven(f, ax):
+    for m, text in enumerate(summary(f)):
+        n = int(f["members/grains"][m])
+        period = float(text.split("/ ")[1].split(")")[0]) if "/ " in text else np.nan
+        omega = 2 * np.pi / period
+        label = f"omega = {omega:.3g} ({'inside' if omega < 2 else 'above'} the band)"
+        t = f["snapshots/time"][m]
+        (line,) = ax[0].semilogy(np.arange(1, n + 1), np.abs(f["snapshots/velocity"][m, -1, :n]) + 1e-30, lw=0.8,
+                                 label=f"{label}, t = {t[-1]:g}")
+        if omega > 2:  # the evanescent profile: |z|^n with z + 1/z = 2 - omega^2
+            b = 2 - omega**2
+            z = abs((b + np.sqrt(b * b - 4)) / 2)
+            k = np.arange(1, 16)
+            ax[0].semilogy(k, np.abs(f["snapshots/velocity"][m, -1, 0]) * z ** (k - 1), "k--", lw=1,
+                           label=f"|z|^n, |z| = {z:.4f}")
+        else:  # the front at the group velocity
+            front = np.cos(np.arcsin(omega / 2)) * t[-1]
+            ax[0].axvline(front, color=line.get_color(), ls=":", lw=1, label=f"v_g t = {front:.0f}")
+        tw = f["drive/time"][m]
+        ax[1].plot(tw, f["drive/work"][m], color=line.get_color(), label=f"W, {label}")
+        ax[1].plot(f["energy/time"][m], f["energy/total"][m], "--", color=line.get_color(), lw=1, label="E")
+    ax[0].set(xlabel="grain n", ylabel="|v|", title="harmonic chain driven at grain 1", ylim=(1e-12, 1))
+    ax[1].set(xlabel="time", ylabel="energy", title="work of the drive W (solid) and energy E (dashed)")
+    ax[0].legend(fontsize=6)
+    ax[1].legend(fontsize=6)
+
+
 def taper_sweep(f, ax):
     if "analysis/models" not in f:
         sys.exit("taper-sweep: no /analysis/models (run chainsim analyze on the file first)")
@@ -142,7 +171,7 @@ def taper_sweep(f, ax):
 
 
 KINDS = {"tapered": tapered, "dimer": dimer, "striker": striker, "fput-beta": fput, "toda": toda, "kuwabara-kono": losses,
-         "taper-sweep": taper_sweep}
+         "taper-sweep": taper_sweep, "driven": driven}
 
 
 def main():

@@ -69,6 +69,7 @@ class BatchOf final : public Batch {
     const Contacts contacts = contact_tables(all);
     const std::vector<int> mass_rows = mass_tables(all);
     damping_rows_ = damping_tables(all);
+    drive_rows_ = drive_tables(all);
     initial_state(all, contacts, mass_rows);
     probe_ = decltype(probe_)("chainsim::probe", chosen.size());
     snap_v_ = decltype(snap_v_)("chainsim::snapshot::velocity", chosen.size(), max_grains);
@@ -101,6 +102,13 @@ class BatchOf final : public Batch {
     for (int m : members) losses |= all[m].damping.any();
     state_.dissipated = decltype(state_.dissipated)("chainsim::losses::dissipated", losses ? count : 0, cols);
     state_.dissipation_rate = typename State::Grid("chainsim::losses::rate", losses ? count : 0, cols);
+    // Driving: per member a slot per driven grain (a wall's: one), sized for the most driven.
+    int driven = 0;
+    bool drives = false;
+    for (int m : members) drives |= all[m].drive.any(), driven = std::max(driven, driven_count(all[m]));
+    state_.drive_work = decltype(state_.drive_work)("chainsim::drive::work", drives ? count : 0, driven);
+    state_.drive_power = decltype(state_.drive_power)("chainsim::drive::power", drives ? count : 0, 2 * driven + 2);
+    state_.drive_old = typename State::Grid("chainsim::drive::old", drives ? count : 0, 3 * driven);
     state_.constants = decltype(state_.constants)("chainsim::state::constants", count);
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
@@ -247,6 +255,47 @@ class BatchOf final : public Batch {
     return row_of;
   }
 
+  // How many slots a member's drive keeps: one per driven grain, one for a wall.
+  static int driven_count(const MemberSpec& s) {
+    if (s.drive.kind == DriveKind::Force) return s.drive.grains ? int(s.drive.grains->size()) : s.grains;
+    return s.drive.any() ? 1 : 0;
+  }
+
+  // The driven grains of the members whose drive is a force, one row per distinct (list, chain
+  // length), and a flag per grain. Returns each batch member's row (0 where none).
+  std::vector<int> drive_tables(const std::vector<MemberSpec>& all) {
+    std::vector<int> rows, row_of;  // rows: the member each row is made from
+    int widest = 0;
+    for (int m : members) {
+      const MemberSpec& s = all[m];
+      if (s.drive.kind != DriveKind::Force) {
+        row_of.push_back(0);
+        continue;
+      }
+      auto same = [&](int r) { return all[r].drive.grains == s.drive.grains && all[r].grains == s.grains; };
+      auto it = std::find_if(rows.begin(), rows.end(), same);
+      row_of.push_back(int(it - rows.begin()));
+      if (it == rows.end()) rows.push_back(m), widest = std::max(widest, driven_count(s));
+    }
+    state_.drive_grains = decltype(state_.drive_grains)("chainsim::drive::grains", rows.size(), widest);
+    state_.drive_flags =
+        decltype(state_.drive_flags)("chainsim::drive::flags", rows.size(), rows.empty() ? 0 : max_grains);
+    auto list = Kokkos::create_mirror_view(state_.drive_grains);
+    auto flags = Kokkos::create_mirror_view(state_.drive_flags);
+    Kokkos::deep_copy(flags, 0);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      const MemberSpec& s = all[rows[r]];
+      for (int k = 0; k < driven_count(s); ++k) {
+        const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
+        list(r, k) = g;
+        flags(r, g) = 1;
+      }
+    }
+    Kokkos::deep_copy(state_.drive_grains, list);
+    Kokkos::deep_copy(state_.drive_flags, flags);
+    return row_of;
+  }
+
   // The speed that scales a member's thresholds: the kick's or the striker's, else the fastest
   // grain of its initial state.
   static double signal_scale(const MemberSpec& s) {
@@ -284,6 +333,17 @@ class BatchOf final : public Batch {
       c.kuwabara_kono = Real(s.damping.kuwabara_kono);
     }
     c.periodic = s.top == End::Periodic && s.bottom == End::Periodic;
+    if (s.drive.any()) {
+      const DriveSpec& d = s.drive;
+      c.drive.kind = int(d.kind);
+      c.drive.amplitude = d.amplitude;
+      c.drive.omega = 2 * M_PI / d.period;
+      c.drive.chirp = 2 * M_PI * d.ramp;
+      c.drive.phase0 = d.cosine ? M_PI / 2 : 0.0;
+      c.drive.start = d.start;
+      c.drive.end = d.end;
+      c.drive_count = driven_count(s);
+    }
     if (s.striker.present) {
       c.top = C::Striker;
       c.striker_coef = Real(striker_eta(s));
@@ -330,6 +390,7 @@ class BatchOf final : public Batch {
       const MemberSpec& s = all[members[b]];
       const int profile = t.profile_of[b];
       constants(b) = constants_of(s, profile, mass_rows[b], damping_rows_[b]);
+      constants(b).drive_row = drive_rows_[b];
       const int margin = options_.advance.window_margin;
       window(b) = options_.advance.active_window ? std::min(s.grains, 1 + margin) : s.grains;
       if (constants(b).periodic) window(b) = s.grains;  // a ring has no undisturbed end
@@ -360,6 +421,24 @@ class BatchOf final : public Batch {
           for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
         }
       }
+      if (s.drive.kind == DriveKind::Force) {
+        // The driven grains inside the window from the start, and the drive's own derivatives at
+        // t = 0 in their state (the force, its rate and curvature: F = A sin(phase)).
+        const SineDrive& d = constants(b).drive;
+        const int deepest = s.drive.grains ? s.drive.grains->back() : s.grains - 1;
+        if (options_.advance.active_window) window(b) = std::max(window(b), std::min(s.grains, deepest + 1 + margin));
+        if (d.start == 0) {
+          const double w = d.omega, sin0 = std::sin(d.phase0), cos0 = std::cos(d.phase0);
+          const double force[3] = {d.amplitude * sin0, d.amplitude * cos0 * w,
+                                   d.amplitude * (cos0 * d.chirp - sin0 * w * w)};
+          for (int k = 0; k < driven_count(s); ++k) {
+            const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
+            for (int j = 0; j < 3 && j + 2 < Method::values; ++j)
+              r[j + 2](b, g) += Real(force[j] / s.mass_of(g) * std::pow(s.dt, j + 2) / factorial[j + 2]);
+          }
+        }
+      }
+      if (s.drive.kind == DriveKind::BottomWall) window(b) = s.grains;  // the whole chain feels the floor
       if (s.striker.present) {
         // Just touching grain 0 where it starts (at rest, or as [initial] puts it): no contact
         // force yet, only the striker's weight. (Beside an [initial] state it used to keep no
@@ -601,12 +680,17 @@ class BatchOf final : public Batch {
       f("dissipated", state_.dissipated);
       f("dissipation_rate", state_.dissipation_rate);
     }
+    if (state_.drive_work.extent(0) > 0) {
+      f("drive_work", state_.drive_work);
+      f("drive_power", state_.drive_power);
+    }
   }
 
   ExecSpace space_;
   BatchOptions options_;
   State state_;
   std::vector<int> damping_rows_;  // per batch member (damping_tables)
+  std::vector<int> drive_rows_;    // per batch member (drive_tables)
   Kokkos::View<MemberProbe*, memory_space> probe_;
   Kokkos::View<double**, Kokkos::LayoutRight, memory_space> snap_v_, snap_d_;
 };

@@ -70,6 +70,11 @@ struct RunResults {
   bool has_losses = false;
   Table losses_time, dissipated;
 
+  // /drive: the work W(t) the drive did on each member so far (M x samples), where a member has
+  // a [drive] (NaN for those without); the energy balance is then E + D - W = E(0).
+  bool has_drive = false;
+  Table drive_time, drive_work;
+
   // /front: deepest grain whose leading peak has passed, and the active window (M x samples).
   bool has_front = false;
   Table front_time, front_grain, window_grains;

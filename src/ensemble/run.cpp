@@ -116,6 +116,7 @@ RunResults empty_results(const Scene& scene, std::size_t samples) {
     res.has_grains |= bool(spec.profile);
     res.has_striker |= spec.striker.present;
     res.has_losses |= spec.damping.any();
+    res.has_drive |= spec.drive.any();
     res.has_model |= !model_summary(spec).empty();
   }
   if (res.has_grains) {
@@ -127,6 +128,7 @@ RunResults empty_results(const Scene& scene, std::size_t samples) {
       }
   }
   if (res.has_losses) res.losses_time = res.dissipated = Table(M, samples, NAN);
+  if (res.has_drive) res.drive_time = res.drive_work = Table(M, samples, NAN);
   if (res.has_striker) {
     res.striker_time = res.striker_velocity = res.striker_displacement = Table(M, samples, NAN);
     for (const MemberSpec& spec : scene.members) {
@@ -278,9 +280,12 @@ void EnsembleRun::observe(std::size_t sample) {
         continue;
       }
       if (sample == 0) energy0_[m] = pr.energy;
-      // With losses, the balance: what the chain holds plus what it lost is what it started with.
-      const double held = pr.energy + pr.dissipated;
-      const double drift = energy0_[m] > 0 ? (held - energy0_[m]) / energy0_[m] : held - energy0_[m];
+      // With losses and a drive, the balance: what the chain holds plus what it lost, less the
+      // work done on it, is what it started with. A driven chain's scale is what it has held (it
+      // may start at rest): E + D = E(0) + W.
+      const double held = pr.energy + pr.dissipated - pr.work;
+      const double scale = spec.drive.any() ? std::max(energy0_[m], pr.energy + pr.dissipated) : energy0_[m];
+      const double drift = scale > 0 ? (held - energy0_[m]) / scale : held - energy0_[m];
       if (!(std::abs(drift) <= scene_.run.max_energy_drift)) {
         stop(Status::EnergyDrift, fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})",
                                               drift, scene_.run.max_energy_drift, steps_[m], t));
@@ -294,6 +299,10 @@ void EnsembleRun::observe(std::size_t sample) {
       if (spec.damping.any()) {
         res_.losses_time(m, sample) = t;
         res_.dissipated(m, sample) = pr.dissipated;
+      }
+      if (spec.drive.any()) {
+        res_.drive_time(m, sample) = t;
+        res_.drive_work(m, sample) = pr.work;
       }
       if (spec.striker.present) {
         res_.striker_time(m, sample) = t;

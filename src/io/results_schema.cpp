@@ -28,6 +28,8 @@ constexpr Presence kStriker{"[striker]", [](const RunResults& r) { return r.has_
                             [](RunResults& r) { r.has_striker = true; }, true, true};
 constexpr Presence kLosses{"[damping]", [](const RunResults& r) { return r.has_losses; },
                            [](RunResults& r) { r.has_losses = true; }, true, true};
+constexpr Presence kDrive{"[drive]", [](const RunResults& r) { return r.has_drive; },
+                          [](RunResults& r) { r.has_drive = true; }, true, true};
 constexpr Presence kModel{"a chain model beyond the paper's", [](const RunResults& r) { return r.has_model; },
                           [](RunResults& r) { r.has_model = true; }, false, true};
 constexpr Presence kCheckpoint{"an unfinished run (periodic checkpoint, interrupt)",
@@ -65,6 +67,8 @@ const std::vector<Dataset> kDatasets = {
   {"/energy/drift",                  S::MxS,    E::F64,    &kEnergy,     P::Rows,      CHAINSIM_FIELD(energy_drift)},
   {"/losses/time",                   S::MxS,    E::F64,    &kLosses,     P::Rows,      CHAINSIM_FIELD(losses_time)},
   {"/losses/dissipated",             S::MxS,    E::F64,    &kLosses,     P::Rows,      CHAINSIM_FIELD(dissipated)},
+  {"/drive/time",                    S::MxS,    E::F64,    &kDrive,      P::Rows,      CHAINSIM_FIELD(drive_time)},
+  {"/drive/work",                    S::MxS,    E::F64,    &kDrive,      P::Rows,      CHAINSIM_FIELD(drive_work)},
   {"/front/time",                    S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(front_time)},
   {"/front/grain",                   S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(front_grain)},
   {"/front/window",                  S::MxS,    E::F64,    &kFront,      P::Rows,      CHAINSIM_FIELD(window_grains)},

@@ -94,6 +94,18 @@ std::string model_summary(const MemberSpec& m) {
     if (d.kuwabara_kono > 0) losses += fmt::format(" kuwabara_kono {}", d.kuwabara_kono);
     parts.push_back("damping" + losses);
   }
+  if (m.drive.any()) {
+    const DriveSpec& d = m.drive;
+    const std::string target =
+        d.kind == DriveKind::Force
+            ? (d.grains ? fmt::format("force on {} grains", d.grains->size()) : "force on every grain")
+        : d.kind == DriveKind::TopWall ? "top wall"
+                                       : "bottom wall";
+    std::string window = fmt::format(" from t = {}", d.start);
+    if (std::isfinite(d.end)) window += fmt::format(" to {}", d.end);
+    parts.push_back(fmt::format("drive: {} {} {}(2 pi t / {}){}{}", target, d.amplitude, d.cosine ? "cos" : "sin",
+                                d.period, d.ramp != 0 ? fmt::format(", frequency ramp {}", d.ramp) : "", window));
+  }
   std::string out;
   for (const std::string& p : parts) out += (out.empty() ? "" : "; ") + p;
   return out;

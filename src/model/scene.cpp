@@ -313,7 +313,7 @@ class Reader {
 // The keys each section admits; anything else is an error naming the key.
 const std::map<std::string, std::set<std::string>>& known_keys() {
   static const std::map<std::string, std::set<std::string>> keys = {
-      {"", {"chain", "kick", "striker", "initial", "damping", "integrator", "run", "observe", "output"}},
+      {"", {"chain", "kick", "striker", "initial", "damping", "drive", "integrator", "run", "observe", "output"}},
       {"chain",
        {"grains", "diameter", "mass", "b", "eta", "p", "gravity", "material", "potential", "top", "bottom",
         "precompression", "fput", "toda", "morse", "lennard_jones", "profile"}},
@@ -330,6 +330,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"kick", {"v_i"}},
       {"striker", {"mass", "velocity", "radius"}},
       {"damping", {"onsite", "onsite_grains", "contact", "kuwabara_kono"}},
+      {"drive", {"grains", "wall", "amplitude", "period", "shape", "start", "end", "ramp"}},
       {"initial", {"velocity", "displacement", "random", "file"}},
       {"initial.velocity", {"grains", "values"}},
       {"initial.displacement", {"grains", "values"}},
@@ -503,6 +504,13 @@ const std::vector<Axis>& axes() {
        [](MemberSpec& m, const std::string& n, const Value& v) { m.damping.contact = non_negative(n, v); }},
       {"damping", "kuwabara_kono",
        [](MemberSpec& m, const std::string& n, const Value& v) { m.damping.kuwabara_kono = non_negative(n, v); }},
+      {"drive", "amplitude",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.amplitude = positive(n, v); }},
+      {"drive", "period", [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.period = positive(n, v); }},
+      {"drive", "start",
+       [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.start = non_negative(n, v); }},
+      {"drive", "end", [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.end = positive(n, v); }},
+      {"drive", "ramp", [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.ramp = finite(n, v); }},
       {"integrator", "method",
        [](MemberSpec& m, const std::string& n, const Value& v) {
          const std::string* s = string_of(v);
@@ -1046,6 +1054,11 @@ struct Models {
   bool has_profile = false, has_initial = false, has_striker = false;
   std::vector<long long> onsite_grains;  // damping.onsite_grains, 1-based; empty: every grain
   std::map<int, std::shared_ptr<const std::vector<int>>> onsite_lists;  // per chain length
+  DriveKind drive = DriveKind::None;
+  bool drive_cosine = false;
+  std::vector<long long> drive_grains;                                 // drive.grains, 1-based; empty: every grain
+  std::map<int, std::shared_ptr<const std::vector<int>>> drive_lists;  // per chain length
+  double t_end = 0;  // run.t_end (the drive's fastest frequency needs it)
   ProfileRecipe profile;
   InitialRecipe initial;
   // The members that agree on these share one profile / one initial state.
@@ -1076,6 +1089,36 @@ void check_stored_grains(const std::vector<std::pair<const Axis*, std::vector<Va
          fmt::format("the sweeps make per-grain arrays of {:.3g} grains in all; at most {:.0e} are kept: sweep fewer "
                      "chain lengths (or masses, diameters, taper ratios) with a profile or an initial state",
                      stored, kMaxStoredGrains));
+}
+
+// [drive]: what it drives (drive.grains: a force; drive.wall: a wall's displacement) and its
+// shape; its numbers are sweep axes, checked per member in check_drive.
+void read_drive(const Reader& read, Models& md) {
+  if (!read.table("drive")) return;
+  const toml::node* grains = read.find("drive", "grains");
+  const toml::node* wall = read.find("drive", "wall");
+  if (bool(grains) == bool(wall))
+    fail("drive", "",
+         "give drive.grains (a force on those grains, or \"all\") or drive.wall (\"top\" or \"bottom\": a "
+         "moving wall), one of the two");
+  for (const char* key : {"amplitude", "period"})
+    if (!read.find("drive", key)) fail(std::string("drive.") + key, "", "missing: [drive] needs it");
+  if (grains) {
+    md.drive = DriveKind::Force;
+    if (!(grains->is_string() && grains->as_string()->get() == "all"))
+      md.drive_grains = grain_list("drive.grains", *grains);
+  } else {
+    const std::string w = read.string("drive", "wall", "");
+    if (w != "top" && w != "bottom") fail("drive.wall", repr(*wall), "must be \"top\" or \"bottom\"");
+    md.drive = w == "top" ? DriveKind::TopWall : DriveKind::BottomWall;
+  }
+  const std::string shape = read.string("drive", "shape", "sine");
+  if (shape != "sine" && shape != "cosine") fail("drive.shape", "\"" + shape + "\"", "must be \"sine\" or \"cosine\"");
+  md.drive_cosine = shape == "cosine";
+  if (md.drive_cosine && md.drive != DriveKind::Force)
+    fail("drive.shape", "\"cosine\"",
+         "a wall driven by a cosine would jump by its amplitude at drive.start: walls take \"sine\"");
+  md.t_end = read.number("run", "t_end", 0);
 }
 
 Models read_models(const Reader& read, bool kick_given) {
@@ -1120,12 +1163,14 @@ Models read_models(const Reader& read, bool kick_given) {
     if (!read.find("damping", "onsite"))
       fail("damping.onsite_grains", repr(*g), "names the grains of damping.onsite, which is missing");
   }
+  read_drive(read, md);
   md.has_striker = read.table("striker") != nullptr;
   if (md.has_striker && read.table("kick"))
     fail("striker", "", "give [kick] or [striker], not both: the striker replaces the kick");
   if (md.has_striker && !read.find("striker", "velocity")) fail("striker.velocity", "", "missing: the striker's speed");
-  if (!md.has_striker && !md.has_initial && !kick_given)
-    fail("kick.v_i", "", "missing: the kick velocity of the top grain (or a [striker], or an [initial] state)");
+  if (!md.has_striker && !md.has_initial && !kick_given && md.drive == DriveKind::None)
+    fail("kick.v_i", "",
+         "missing: the kick velocity of the top grain (or a [striker], an [initial] state or a [drive])");
   return md;
 }
 
@@ -1183,6 +1228,38 @@ void check_damping(MemberSpec& m, Models& md) {
   m.damping.onsite_grains = slot;
 }
 
+// [drive] against the rest of the member: its window, the wall it moves, its grains in this chain.
+void check_drive(MemberSpec& m, Models& md) {
+  if (md.drive == DriveKind::None) return;
+  DriveSpec& d = m.drive;
+  d.kind = md.drive;
+  d.cosine = md.drive_cosine;
+  if (!(d.end > d.start))
+    fail("drive.end", fmt::format("{}", d.end), fmt::format("must be after drive.start = {}", d.start));
+  if (d.kind == DriveKind::TopWall && m.top != End::Wall)
+    fail("drive.wall", "\"top\"", "moves the top wall: it needs chain.top = \"wall\"");
+  if (d.kind == DriveKind::BottomWall && m.bottom != End::Wall)
+    fail("drive.wall", "\"bottom\"", "moves the bottom wall: it needs chain.bottom = \"wall\"");
+  // The fastest angular frequency before run.t_end (or the drive's end).
+  const double until = std::max(0.0, std::min(d.end, md.t_end > 0 ? md.t_end : d.end) - d.start);
+  const double f0 = 1 / d.period;
+  d.omega_max = 2 * M_PI * std::max(std::fabs(f0), std::isfinite(until) ? std::fabs(f0 + d.ramp * until) : 0.0);
+  if (md.drive_grains.empty()) return;
+  auto& slot = md.drive_lists[m.grains];
+  if (!slot) {
+    auto list = std::make_shared<std::vector<int>>();
+    for (long long g : md.drive_grains) {
+      if (g > m.grains)
+        fail("drive.grains", fmt::format("{}", g), fmt::format("is beyond the chain's {} grains", m.grains));
+      list->push_back(int(g - 1));
+    }
+    std::sort(list->begin(), list->end());
+    list->erase(std::unique(list->begin(), list->end()), list->end());
+    slot = list;
+  }
+  d.grains = slot;
+}
+
 // The model fields of one member after its sweep values: defaults that depend on the chain, the
 // shared profile and initial state, and the rules that join keys. `text` quotes a key's value.
 void finish_member(Draft& m, Models& md, const std::function<std::string(const std::string&, double)>& text) {
@@ -1229,6 +1306,7 @@ void finish_member(Draft& m, Models& md, const std::function<std::string(const s
   }
   check_lennard_jones_start(m);
   check_damping(m, md);
+  check_drive(m, md);
 }
 
 // The members: the Cartesian product of the sweep axes (last axis fastest), each with its eta,
@@ -1524,8 +1602,11 @@ TimeScales model_time_scales(const MemberSpec& m) {
 
 TimeScales time_scales(const MemberSpec& m) {
   if (m.profile || m.lattice.potential != Potential::PowerLaw || m.striker.present || m.precompression > 0 ||
-      m.initial || m.damping.any())
-    return model_time_scales(m);
+      m.initial || m.damping.any() || m.drive.any()) {
+    TimeScales t = model_time_scales(m);
+    t.linear = std::max(t.linear, m.drive.omega_max);  // the drive's own period, resolved as a mode's
+    return t;
+  }
   const double p = m.p, eta = m.eta, mass = m.mass;
   auto omega = [&](double overlap) { return overlap > 0 ? 2 * std::sqrt(p * eta * std::pow(overlap, p - 1) / mass) : 0.0; };
   TimeScales t;

@@ -1,6 +1,7 @@
 // A scene: what to simulate, read from TOML, validated, and expanded into ensemble members.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -72,6 +73,25 @@ struct DampingSpec {
   bool onsite_at(int grain) const;
 };
 
+// [drive]: a sinusoid switched on at `start` and off at `end`, its frequency ramped linearly,
+//   phase(t) = 2 pi ((t - start) / period + ramp (t - start)^2 / 2)   (+ pi/2 for "cosine")
+// either a force amplitude sin(phase) on `grains` (1-based in the scene, or every grain) or the
+// displacement amplitude sin(phase) of a wall, top or bottom (a wall holds its place after
+// `end`). PULSEDYN's forcing and its moving boundary. The work W it does is booked: the energy
+// observer's balance is E + D - W = E(0).
+enum class DriveKind : int { None = 0, Force = 1, TopWall = 2, BottomWall = 3 };
+struct DriveSpec {
+  DriveKind kind = DriveKind::None;
+  std::shared_ptr<const std::vector<int>> grains;  // Force: 0-based, sorted; null: every grain
+  double amplitude = 0, period = 1, start = 0, end = HUGE_VAL, ramp = 0;
+  bool cosine = false;
+  bool any() const { return kind != DriveKind::None; }
+  bool wall() const { return kind == DriveKind::TopWall || kind == DriveKind::BottomWall; }
+  // The fastest angular frequency it reaches before run.t_end: dt = "auto" resolves it. (Its
+  // value at time t is the kernels' SineDrive, kernels/chain_state.hpp: one formula.)
+  double omega_max = 0;
+};
+
 // [initial]: displacement and velocity of every grain at t = 0 (beside the kick), from lists,
 // seeded random perturbations or a file. Null: the chain starts at rest in its static state.
 struct InitialState {
@@ -99,6 +119,7 @@ struct MemberSpec {
   StrikerSpec striker;
   std::shared_ptr<const InitialState> initial;   // null: at rest, the top grain kicked with v_i
   DampingSpec damping;
+  DriveSpec drive;
 
   double mass_of(int grain) const { return profile ? profile->mass[grain] : mass; }
   double radius_of(int grain) const { return profile ? profile->radius[grain] : diameter / 2; }

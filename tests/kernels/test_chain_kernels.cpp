@@ -1,7 +1,8 @@
 // The chain models' kernel variants on every backend (issue 14): lattice bonds (each kind), per-
-// grain masses (Hertz and the general law, under gravity and horizontal), a striker, a top wall
-// and a ring, in both precisions and all three integrators, bitwise against Serial; and on each
-// backend the fused host step, the two-pass step and team scratch bitwise the same.
+// grain masses (Hertz and the general law, under gravity and horizontal), a striker, a top wall,
+// a ring and the drives (a force on grains, a moving top wall, a moving floor), in both precisions and all three
+// integrators, bitwise against Serial; and on each backend the fused host step, the two-pass step and team scratch
+// bitwise the same.
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <cmath>
@@ -89,12 +90,33 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
       m.v_i = 0, m.profile = dimer;
       m.striker.present = true, m.striker.mass = 2.0, m.striker.velocity = 0.2, m.striker.radius = 50.0;
     });
+    // Driven ([drive]): a force on two grains of a kicked Hertz chain (its observers after the
+    // drive's term), and the walls of FPUT chains moved, the top one and the floor.
+    auto drive = [](MemberSpec& m, DriveKind kind, double amplitude) {
+      m.drive.kind = kind, m.drive.amplitude = amplitude, m.drive.period = 0.8, m.drive.ramp = 0.3;
+    };
+    static const auto driven = std::make_shared<const std::vector<int>>(std::vector<int>{0, 49});
+    add("driven_grains", [&](MemberSpec& m) {
+      drive(m, DriveKind::Force, 2.0);
+      m.drive.grains = driven, m.drive.start = 0.5;
+    });
+    add("driven_top", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k2 = 50.0, m.lattice.k3 = 100.0;
+      m.top = End::Wall;
+      drive(m, DriveKind::TopWall, 0.01);
+    });
+    add("driven_floor", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k2 = 50.0, m.lattice.k3 = 100.0;
+      drive(m, DriveKind::BottomWall, 0.01);
+      m.drive.end = 3.0;
+    });
   }
   return scene;
 }
 
-const std::vector<std::string> all_but_the_ring = {
-    "toda", "fput", "morse", "lennard_jones", "dimer_gravity", "dimer_general", "striker_gravity", "striker_dimer"};
+const std::vector<std::string> all_but_the_ring = {"toda",          "fput",          "morse",           "lennard_jones",
+                                                   "dimer_gravity", "dimer_general", "striker_gravity", "striker_dimer",
+                                                   "driven_grains", "driven_top",    "driven_floor"};
 
 // The device's two passes (run on the host), team scratch, and both: each must equal the fused
 // host step on global rows, bitwise.
@@ -124,7 +146,7 @@ TEMPLATE_LIST_TEST_CASE(
   const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
   const Scene scene = chain_model_scene();
   const RunResults& serial = chainsim::test::cached_run(reference, scene);
-  REQUIRE(serial.member_count() == 54);
+  REQUIRE(serial.member_count() == 72);
   for (std::size_t m = 0; m < serial.member_count(); ++m) {
     int found = 0;
     for (std::size_t i = 0; i < serial.peak_value.cols; ++i) found += std::isfinite(serial.peak_value(m, i));

@@ -189,6 +189,12 @@ const Summary kSummaries[] = {
        }
        return std::string("-");
      }},
+    {"/drive/work", "work",  // what the drive put in by the end
+     [](const RunResults&, const Table& t, std::size_t i) {
+       for (std::size_t s = t.cols; s-- > 0;)
+         if (!std::isnan(t(i, s))) return fmt::format("{:.4g}", t(i, s));
+       return std::string("-");
+     }},
     {"/front/grain", "front",
      [](const RunResults&, const Table& t, std::size_t i) {
        for (std::size_t s = t.cols; s-- > 0;)  // the last sample with a value
@@ -227,7 +233,7 @@ void print_members(const RunResults& r, std::ostream& os) {
   cols.push_back(column("status", false, [&](std::size_t i) {
     std::string s = i < r.status_code.size() ? status_text(r.status_code[i]) : "?";
     const std::string msg = newlines_as_spaces(at(r.status_message, i));
-    return msg.empty() ? s : s + ": " + msg;
+    return msg.empty() || msg == s ? s : s + ": " + msg;  // a finished member's message is "ok" itself
   }));
   print_table(cols, os);
 }

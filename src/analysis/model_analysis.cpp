@@ -92,6 +92,10 @@ void skip_laws(MemberModel& model) {
     model.skipped.push_back({"regime and crossover depth (paper Eq. 7/9)",
                              "Delta/delta of one-sided contacts under gravity; a lattice chain has no gravity and "
                              "/pulse/max_compression holds bond compressions"});
+  } else if (s.drive) {
+    model.speed_law = false;
+    model.skipped.push_back({"speed ~ v_peak^((p-1)/(p+1))",
+                             "the drive feeds energy in at its own frequency: no single pulse, no amplitude scaling"});
   } else if (s.damping) {
     model.speed_law = false;
     model.skipped.push_back({"speed ~ v_peak^((p-1)/(p+1))",
@@ -271,6 +275,19 @@ Losses losses_of(const RunResults& r, std::size_t m, double input) {
   return l;
 }
 
+DriveWork drive_work_of(const RunResults& r, std::size_t m) {
+  DriveWork d;
+  for (std::size_t i = r.drive_work.cols; i-- > 0;)
+    if (std::isfinite(r.drive_work(m, i))) {
+      d.time = r.drive_time(m, i), d.work = r.drive_work(m, i);
+      break;
+    }
+  if (r.has_energy)
+    for (std::size_t i = 0; i < r.energy_drift.cols; ++i)
+      d.worst_balance = std::fmax(d.worst_balance, std::abs(r.energy_drift(m, i)));
+  return d;
+}
+
 std::string json_skipped(const std::vector<SkippedLaw>& list) {
   std::string s = "[";
   for (std::size_t i = 0; i < list.size(); ++i)
@@ -303,6 +320,10 @@ std::string json_member(const MemberAnalysis& a) {
     loss_json = fmt::format(R"({{"time": {}, "dissipated": {}, "fraction": {}, "worst_balance": {}}})",
                             json::number(mm.losses.time), json::number(mm.losses.dissipated),
                             json::number(mm.losses.fraction), json::number(mm.losses.worst_balance));
+  std::string drive_json = "null";
+  if (mm.has_drive)
+    drive_json = fmt::format(R"({{"time": {}, "work": {}, "worst_balance": {}}})", json::number(mm.drive.time),
+                             json::number(mm.drive.work), json::number(mm.drive.worst_balance));
   const FarEnd& f = mm.far_end;
   const std::string far = fmt::format(
       R"({{"boundary": {}, "arrival_time": {}, "peak_force": {}, "static_force": {}, "input_energy": {}, "transmitted_energy": {}, "transmitted_fraction": {}, "last_grains": {}, "note": {}}})",
@@ -310,10 +331,10 @@ std::string json_member(const MemberAnalysis& a) {
       json::number(f.input_energy), json::number(f.transmitted_energy), json::number(f.transmitted_fraction),
       f.last_grains, json::string(f.note));
   return fmt::format(
-      R"({{"index": {}, "summary": {}, "potential": {}, "top": {}, "bottom": {}, "precompression": {}, "speed_law": {}, "skipped": {}, "striker": {}, "far_end": {}, "toda_soliton": {}, "losses": {}}})",
+      R"({{"index": {}, "summary": {}, "potential": {}, "top": {}, "bottom": {}, "precompression": {}, "speed_law": {}, "skipped": {}, "striker": {}, "far_end": {}, "toda_soliton": {}, "losses": {}, "drive": {}}})",
       a.index, json::string(mm.summary), json::string(s.potential), json::string(s.top), json::string(s.bottom),
       json::number(s.precompression), mm.speed_law ? "true" : "false", json_skipped(mm.skipped), striker, far, soliton,
-      loss_json);
+      loss_json, drive_json);
 }
 
 std::string cell(double x, const char* spec) { return std::isfinite(x) ? fmt::format(spec, x) : std::string("-"); }
@@ -346,6 +367,8 @@ ModelSpec parse_model(const std::string& law, const std::string& summary) {
       s.initial = true;
     } else if (starts_with(part, "damping")) {
       s.damping = true;
+    } else if (starts_with(part, "drive: ")) {
+      s.drive = true;
     }
   }
   return s;
@@ -387,6 +410,8 @@ void analyze_model(const RunResults& r, std::size_t m, MemberAnalysis& a) {
   mm.far_end = far_end(r, m, mm);
   mm.has_losses = r.has_losses && m < r.dissipated.rows && r.dissipated.cols > 0 && std::isfinite(r.dissipated(m, 0));
   if (mm.has_losses) mm.losses = losses_of(r, m, mm.far_end.input_energy);
+  mm.has_drive = r.has_drive && m < r.drive_work.rows && r.drive_work.cols > 0 && std::isfinite(r.drive_work(m, 0));
+  if (mm.has_drive) mm.drive = drive_work_of(r, m);
   mm.toda = mm.spec.potential == "toda";
   if (mm.toda) mm.soliton = toda_check(r, m, a, mm);
 }
@@ -421,9 +446,21 @@ void print_models(const Analysis& an, std::ostream& os) {
                       cell(f.transmitted_fraction, "{:.4f}"));
     if (!f.note.empty()) os << "      " << f.note << "\n";
   }
-  bool any_striker = false, any_toda = false, any_losses = false;
+  bool any_striker = false, any_toda = false, any_losses = false, any_drive = false;
   for (const auto& a : an.members)
-    any_striker |= a.model.has_striker, any_toda |= a.model.toda, any_losses |= a.model.has_losses;
+    any_striker |= a.model.has_striker, any_toda |= a.model.toda, any_losses |= a.model.has_losses,
+        any_drive |= a.model.has_drive;
+  if (any_drive) {
+    os << "\nDrive ([drive]): its work by the end of the record, and the balance (E + D - W - E(0)) / max(E(0), E + "
+          "D):\n";
+    os << fmt::format("{:>3} {:>10} {:>12} {:>12}\n", "#", "t", "work", "worst balance");
+    for (const auto& a : an.members) {
+      if (!a.model.has_drive) continue;
+      const DriveWork& d = a.model.drive;
+      os << fmt::format("{:>3} {:>10} {:>12} {:>12}\n", a.index, cell(d.time, "{:.4g}"), cell(d.work, "{:.5g}"),
+                        cell(d.worst_balance, "{:.1e}"));
+    }
+  }
   if (any_losses) {
     os << "\nLosses ([damping]): energy dissipated by the end of the record, and the balance (E + D - E(0)) / E(0):\n";
     os << fmt::format("{:>3} {:>10} {:>12} {:>10} {:>12}\n", "#", "t", "dissipated", "of E_in", "worst balance");

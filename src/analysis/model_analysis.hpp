@@ -63,6 +63,7 @@ struct ModelSpec {
   double precompression = 0;
   bool striker = false, profile = false, initial = false;
   bool damping = false;  // [damping]: on-site, contact or Kuwabara-Kono losses
+  bool drive = false;    // [drive]: a sinusoidal force or a moving wall
   double striker_mass = NAN, striker_speed = NAN, striker_radius = NAN;
   bool lattice() const { return potential != "power_law"; }
 };
@@ -106,6 +107,13 @@ struct Losses {
   double worst_balance = NAN;  // max |(E + D - E(0)) / E(0)| over the samples (/energy/drift)
 };
 
+// A member with [drive]: the work it did, from /drive/work.
+struct DriveWork {
+  double time = NAN;           // the last sample
+  double work = NAN;           // W there
+  double worst_balance = NAN;  // max |E + D - W - E(0)| / max(E(0), E + D) over the samples (/energy/drift)
+};
+
 struct TodaSolitonCheck {
   int grains[2] = {0, 0};  // the deepest quarter of the window, where it is measured
   double peak_velocity = NAN;
@@ -126,6 +134,8 @@ struct MemberModel {
   TodaSolitonCheck soliton;
   bool has_losses = false;
   Losses losses;
+  bool has_drive = false;
+  DriveWork drive;
 };
 
 constexpr int kFarEndGrains = 10;

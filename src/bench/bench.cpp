@@ -534,6 +534,11 @@ void apply_model(const std::string& model, MemberSpec& spec) {
     spec.v_i = 0;
   } else if (model == "losses") {  // every loss at once: the lossy kernel (Kuwabara-Kono Hertz)
     spec.damping.onsite = 0.01, spec.damping.contact = 0.01, spec.damping.kuwabara_kono = 0.1;
+  } else if (model == "drive" || model == "drive_all" || model == "shaken") {  // [drive], outside the vector loop
+    DriveSpec& d = spec.drive;
+    d.kind = model == "shaken" ? DriveKind::BottomWall : DriveKind::Force;
+    d.amplitude = model == "shaken" ? 1e-4 : 0.01, d.period = 1.0;
+    if (model == "drive") d.grains = std::make_shared<const std::vector<int>>(std::vector<int>{0});  // grain 1
   } else if (model == "wall") {  // horizontal and precompressed between walls (F0 = m g N / 2)
     spec.gravity = 0, spec.precompression = spec.mass * spec.grains / 2, spec.top = End::Wall;
   } else if (model != "paper") {  // lattice bonds, stiffness at rest as the paper chain's bottom contact
@@ -554,7 +559,8 @@ void apply_model(const std::string& model, MemberSpec& spec) {
 // The kernel path a model's rows take, for the law column.
 std::string model_law(const std::string& model, const MemberSpec& spec) {
   if (model == "paper") return law_name(spec);
-  if (model == "masses" || model == "striker" || model == "wall" || model == "losses")
+  if (model == "masses" || model == "striker" || model == "wall" || model == "losses" || model == "drive" ||
+      model == "drive_all" || model == "shaken")
     return std::string(law_name(spec)) + "+" + model;
   return model == "ring" ? std::string(law_name(spec)) + "+ring" : law_name(spec);
 }

@@ -29,11 +29,14 @@ void add_bench_options(CLI::App* bench, BenchSettings* s) {
   bench->add_option("--methods", s->methods, "gear4, gear6, verlet")->delimiter(',');
   bench->add_option("--precisions", s->precisions, "double, float")->delimiter(',');
   bench
-      ->add_option("--models", s->models,
-                   "chain models beside the paper's (gear4, p 1.5): masses, striker, wall, losses, fput, toda, morse, "
-                   "lennard_jones, ring")
+      ->add_option(
+          "--models", s->models,
+          "chain models beside the paper's (gear4, p 1.5): masses, striker, wall, losses, drive (grain 1), drive_all, "
+          "shaken (the floor), fput, toda, morse, "
+          "lennard_jones, ring")
       ->delimiter(',')
-      ->check(CLI::IsMember({"masses", "striker", "wall", "losses", "fput", "toda", "morse", "lennard_jones", "ring"}));
+      ->check(CLI::IsMember({"masses", "striker", "wall", "losses", "drive", "drive_all", "shaken", "fput", "toda",
+                             "morse", "lennard_jones", "ring"}));
   bench->add_option("--watch", s->watch, "kernel observer: nothing, peaks (default), pulse")
       ->check(CLI::IsMember({"nothing", "peaks", "pulse"}));
   bench->add_flag("!--no-baseline", s->baseline, "skip the plain C++ loops");

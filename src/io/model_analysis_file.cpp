@@ -79,6 +79,7 @@ void write_model_analysis(hid_t analysis_group, const Analysis& an) {
   doubles(g, "striker_contacts", column(an, [](M m) { return m.has_striker ? double(m.striker.contacts) : NAN; }));
   doubles(g, "dissipated", column(an, [](M m) { return m.has_losses ? m.losses.dissipated : NAN; }));
   doubles(g, "dissipated_fraction", column(an, [](M m) { return m.has_losses ? m.losses.fraction : NAN; }));
+  doubles(g, "drive_work", column(an, [](M m) { return m.has_drive ? m.drive.work : NAN; }));
   doubles(g, "toda_exact_speed", column(an, [](M m) { return m.toda ? m.soliton.exact_speed : NAN; }));
   doubles(g, "toda_speed_error", column(an, [](M m) { return m.toda ? m.soliton.relative_error : NAN; }));
 }

@@ -329,3 +329,38 @@ energy = true
   CHECK(model.losses.worst_balance < 1e-8);
   CHECK_FALSE(model.speed_law);
 }
+
+TEST_CASE("a driven member books the drive's work and skips the speed law", "[model_analysis][drive]") {
+  // A free grain under F = A sin(omega t) from rest: v = A / (m omega) (1 - cos omega t), so by half
+  // a period the drive has put in m v^2 / 2 = 2 A^2 / (m omega^2). Grain 2 far below never touches it.
+  const double amplitude = 0.1, omega = 2 * M_PI, t_end = 0.5;
+  const Analysis an = run_and_analyze(R"(
+[chain]
+grains = 2
+gravity = 0.0
+bottom = "free"
+[initial]
+displacement = { grains = [2], values = [50.0] }
+[drive]
+grains = [1]
+amplitude = 0.1
+period = 1.0
+[integrator]
+method = "gear6"
+dt = 1e-4
+[run]
+t_end = 0.5
+[observe]
+energy = true
+)");
+  const MemberModel& model = an.members[0].model;
+  REQUIRE(model.has_drive);
+  const double exact = 2 * amplitude * amplitude / (omega * omega);
+  INFO("work " << model.drive.work << " by t = " << model.drive.time << ", exact " << exact << "; worst balance "
+               << model.drive.worst_balance);
+  CHECK(model.drive.time == Approx(t_end));
+  CHECK(std::abs(model.drive.work / exact - 1) < 1e-6);
+  CHECK(model.drive.worst_balance < 1e-8);
+  CHECK_FALSE(model.speed_law);
+  CHECK_FALSE(model.has_losses);
+}

@@ -143,10 +143,13 @@ def driven(f, ax):
             front = np.cos(np.arcsin(omega / 2)) * t[-1]
             ax[0].axvline(front, color=line.get_color(), ls=":", lw=1, label=f"v_g t = {front:.0f}")
         tw = f["drive/time"][m]
-        ax[1].plot(tw, f["drive/work"][m], color=line.get_color(), label=f"W, {label}")
-        ax[1].plot(f["energy/time"][m], f["energy/total"][m], "--", color=line.get_color(), lw=1, label="E")
+        worst = np.nanmax(np.abs(f["energy/drift"][m]))
+        ax[1].semilogy(tw, f["drive/work"][m], color=line.get_color(), label=f"W, {label}; max |balance| {worst:.1e}")
+        ax[1].semilogy(f["energy/time"][m], f["energy/total"][m], "--", color=line.get_color(), lw=1, label="E")
+    # Above the band the sudden start radiates a transient at the sound speed (grain 300 by t = 300).
     ax[0].set(xlabel="grain n", ylabel="|v|", title="harmonic chain driven at grain 1", ylim=(1e-12, 1))
-    ax[1].set(xlabel="time", ylabel="energy", title="work of the drive W (solid) and energy E (dashed)")
+    ax[1].set(xlabel="time", ylabel="energy", title="work of the drive W (solid) and energy E (dashed)",
+              ylim=(1e-7, None))
     ax[0].legend(fontsize=6)
     ax[1].legend(fontsize=6)
 

@@ -556,3 +556,19 @@ TEST_CASE("chain models: unknown keys in the new tables are refused", "[scene][m
   check_error("initial.velocity", minimal, {"initial.velocity.value=[1.0]"}, {"initial.velocity.value: unknown key"});
   check_error("profile not a table", minimal, {"chain.profile=3"}, {"chain.profile = 3: must be a table"});
 }
+
+TEST_CASE("every scene shipped in runs/ loads and writes under out/", "[scene]") {
+  // The README points users at these files: one that no longer parses (a key renamed, a value
+  // now refused) fails here, not in a user's hands.
+  int scenes = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(fs::path(CHAINSIM_SOURCE_DIR) / "runs")) {
+    if (entry.path().extension() != ".toml") continue;
+    INFO(entry.path().string());
+    Scene s;
+    REQUIRE_NOTHROW(s = load_scene(entry.path().string()));
+    CHECK_FALSE(s.members.empty());
+    CHECK(s.output_path.rfind("out/", 0) == 0);  // never beside the sources
+    ++scenes;
+  }
+  CHECK(scenes >= 18);
+}

@@ -10,6 +10,7 @@
 #include <variant>
 #include <vector>
 
+#include "analysis/model_analysis.hpp"
 #include "io/hdf5_file.hpp"
 #include "io/results_schema.hpp"
 
@@ -216,8 +217,10 @@ void print_members(const RunResults& r, std::ostream& os) {
   std::vector<Column> cols;
   cols.push_back(column("#", true, [](std::size_t i) { return std::to_string(i); }));
   cols.push_back(column("v_i", true, [&](std::size_t i) { return number(at(mt.v_i, i)); }));
-  cols.push_back(column("p", true, [&](std::size_t i) { return number(at(mt.p, i)); }));
-  cols.push_back(column("eta", true, [&](std::size_t i) { return number(at(mt.eta, i)); }));
+  // A lattice member's bond is in its model column: the power law's p and eta are not its own.
+  auto power_law = [&](std::size_t i) { return !parse_model(at(mt.law, i), "").lattice(); };
+  cols.push_back(column("p", true, [&](std::size_t i) { return power_law(i) ? number(at(mt.p, i)) : "-"; }));
+  cols.push_back(column("eta", true, [&](std::size_t i) { return power_law(i) ? number(at(mt.eta, i)) : "-"; }));
   cols.push_back(column("N", true, [&](std::size_t i) { return std::to_string(at(mt.grains, i)); }));
   cols.push_back(column("dt", true, [&](std::size_t i) { return number(at(mt.dt, i)); }));
   cols.push_back(column("method", false, [&](std::size_t i) { return at(mt.method, i); }));

@@ -8,6 +8,14 @@ namespace chainsim {
 
 namespace {
 double reduced_radius(double a, double b) { return a * b / (a + b); }
+
+// "grain 1", "grains 1, 5" (1-based) for a few; "12 grains" for more.
+std::string grain_list_text(const std::vector<int>& grains) {
+  if (grains.size() > 4) return fmt::format("{} grains", grains.size());
+  std::string listed;
+  for (const int g : grains) listed += fmt::format("{}{}", listed.empty() ? "" : ", ", g + 1);
+  return (grains.size() == 1 ? "grain " : "grains ") + listed;
+}
 }  // namespace
 
 double contact_eta(const MemberSpec& m, int contact) {
@@ -96,14 +104,13 @@ std::string model_summary(const MemberSpec& m) {
   }
   if (m.drive.any()) {
     const DriveSpec& d = m.drive;
-    const std::string target =
-        d.kind == DriveKind::Force
-            ? (d.grains ? fmt::format("force on {} grains", d.grains->size()) : "force on every grain")
-        : d.kind == DriveKind::TopWall ? "top wall"
-                                       : "bottom wall";
+    const std::string target = d.kind == DriveKind::Force
+                                   ? (d.grains ? "force on " + grain_list_text(*d.grains) : "force on every grain")
+                               : d.kind == DriveKind::TopWall ? "top wall"
+                                                              : "bottom wall";
     std::string window = fmt::format(" from t = {}", d.start);
     if (std::isfinite(d.end)) window += fmt::format(" to {}", d.end);
-    parts.push_back(fmt::format("drive: {} {} {}(2 pi t / {}){}{}", target, d.amplitude, d.cosine ? "cos" : "sin",
+    parts.push_back(fmt::format("drive: {}: {} {}(2 pi t / {}){}{}", target, d.amplitude, d.cosine ? "cos" : "sin",
                                 d.period, d.ramp != 0 ? fmt::format(", frequency ramp {}", d.ramp) : "", window));
   }
   std::string out;

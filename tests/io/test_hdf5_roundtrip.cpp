@@ -468,6 +468,14 @@ TEST_CASE("print_info summarises members, observers and status", "[hdf5][info]")
   CHECK_THAT(text, Contains("non-finite: velocity of grain 3 is NaN"));
   CHECK_THAT(text, Contains("4/5"));  // member 0: the peak of grain 3 was not found
   CHECK_THAT(text, Contains("3/3"));
+  CHECK_THAT(text, Contains(" 1.5 "));
+
+  // A lattice member's p and eta belong to no law of its own: shown as "-".
+  RunResults lattice = make_results();
+  lattice.members.law = {"toda", "fput", "lennard_jones"};
+  std::ostringstream lattice_text;
+  chainsim::print_info(lattice, lattice_text);
+  CHECK_THAT(lattice_text.str(), !Contains(" 1.5 "));
 
   RunResults r = make_plain_results();
   r.complete = false;

@@ -42,9 +42,9 @@ TEST_CASE("drive keys set the member's drive and sweep", "[scene][drive]") {
   CHECK(d.end == 4.0);
   CHECK(d.ramp == 0.5);
   CHECK(d.cosine);
-  CHECK_THAT(
-      model_summary(s.members[1]),
-      Catch::Matchers::Contains("drive: force on 2 grains 2 cos(2 pi t / 0.25), frequency ramp 0.5 from t = 1 to 4"));
+  CHECK_THAT(model_summary(s.members[1]),
+             Catch::Matchers::Contains(
+                 "drive: force on grains 1, 3: 2 cos(2 pi t / 0.25), frequency ramp 0.5 from t = 1 to 4"));
 
   const MemberSpec all =
       scene_from(chain50, {"drive.grains=\"all\"", "drive.amplitude=1", "drive.period=1"}).members[0];

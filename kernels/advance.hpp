@@ -449,13 +449,17 @@ struct Advance {
       const Real f_top = top_acts ? top_force<Contact>(c, r_row, coef, inv_scale, striker, top_wall) : Real(0);
 
       // The observers look at each grain's state before (psi_old, v_old, a_old) and after the step.
+      // A driven grain is observed after its drive's term (after_drive), not in the passes; its
+      // flag is read last, only where a detector fires (a load and a branch per observed grain
+      // cost float's scalar detector loop 8%, measured).
       const double step_start = double(step);
-      auto observe = [&](int i, Real psi_old, Real v_old, Real a_old) {
+      auto observe = [&](int i, Real psi_old, Real v_old, Real a_old, bool after_drive) {
         const Real psi = w_row[0][i], v = w_row[1][i], a = w_row[2][i];
+        auto mine = [&]() { return after_drive || drive_flag == nullptr || !drive_flag[i]; };
         if constexpr (TrackPeaks) {
           // Leading peak: the first maximum of v (a turns from > 0 to <= 0) above the
           // threshold, placed inside the step on the cubic through v and a at both ends.
-          if (peak_time[i] < 0 && a_old > Real(0) && a <= Real(0) && v > peak_threshold) {
+          if (peak_time[i] < 0 && a_old > Real(0) && a <= Real(0) && v > peak_threshold && mine()) {
             double frac;
             peak_value[i] = step_maximum(double(v_old), double(a_old), double(v), double(a), frac) / dt;
             peak_time[i] = (step_start + frac) * dt;
@@ -463,7 +467,8 @@ struct Advance {
         }
         if constexpr (TrackPulse) {
           // The pulse has passed when v turns negative after the peak: psi is at its maximum.
-          if (peak_time[i] >= 0 && pulse_displacement[i] != pulse_displacement[i] && v_old > Real(0) && v <= Real(0)) {
+          if (peak_time[i] >= 0 && pulse_displacement[i] != pulse_displacement[i] && v_old > Real(0) && v <= Real(0) &&
+              mine()) {
             const Real frac = v_old / (v_old - v);
             pulse_displacement[i] = float(psi_old + frac * (psi - psi_old));  // psi is flat here
           }
@@ -489,10 +494,8 @@ struct Advance {
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
       };
 
-      // A driven grain is observed after its drive's term (drive_step), not in the passes.
       auto observe_undriven = [&](int i, Real psi_old, Real v_old, Real a_old) {
-        if (drive_flag != nullptr && drive_flag[i]) return;
-        observe(i, psi_old, v_old, a_old);
+        observe(i, psi_old, v_old, a_old, false);
       };
 
       // Compiled for host spaces only: the fused step's tile arrays would sit in a GPU thread's
@@ -526,7 +529,7 @@ struct Advance {
                              h2_12 * (drive_power[2 * k + 1] - (dF_before * v + F_before * a));
             drive_power[2 * k] = F_after * v;
             drive_power[2 * k + 1] = dF_after * v + F_after * a;
-            if constexpr (TrackPeaks) observe(i, drive_old[3 * k], drive_old[3 * k + 1], drive_old[3 * k + 2]);
+            if constexpr (TrackPeaks) observe(i, drive_old[3 * k], drive_old[3 * k + 1], drive_old[3 * k + 2], true);
           });
         } else {
           if (drive.kind == SineDrive::BottomWall) place_floor(t_next, false);

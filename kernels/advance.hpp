@@ -120,7 +120,8 @@ struct LossyContact {
   // loop-invariant flag (measured: the lossy step ran 10x slower than the elastic one).
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real inv_scale, Real p, Real pre,
-                                                      Real gamma_c, Real gamma_kk, Real inverse_dt, Real& power) {
+                                                      Real gamma_c, Real gamma_kk, Real inverse_dt, Real& power,
+                                                      const Real*) {
     const Real free = Real(1) - pre;
     const Real elastic = pre * (coef * Law::excess(x, p)) + free * (coef * Law::power(x, p));
     const Real static_force = pre * coef;
@@ -134,6 +135,35 @@ struct LossyContact {
     if (static_force + f < Real(0)) f = -static_force;
     power = (f - elastic) * speed;
     return f;
+  }
+};
+
+// A lattice bond with a dashpot ([damping] contact): gamma_c times the bond's rate of
+// compression on the elastic force, two-sided as the bond is (no clamp); coef 0 (the bond to a
+// free end) takes both away. The same interface as LossyContact; gamma_kk is the Hertz
+// contact's (the scene refuses it here).
+template <class Bond>
+struct LossyBond {
+  static constexpr bool precompressed = false, power_law = false, lossy = true;
+  using striker_law = law::General;  // (the scene offers no striker on lattice chains)
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
+    return delta;
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real, const Real* k) {
+    return coef * Bond::force(x, k);
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real, Real) {
+    return delta;
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real, Real, Real, Real gamma_c,
+                                                      Real, Real inverse_dt, Real& power, const Real* k) {
+    const Real speed = rate * inverse_dt, dashpot = coef * gamma_c * speed;
+    power = dashpot * speed;
+    return coef * Bond::force(x, k) + dashpot;
   }
 };
 
@@ -228,7 +258,14 @@ struct Advance {
 
     if (c.bond != BondKind::None) {
       dispatch_bond(c.bond, [&](auto bond) {
-        window = steps<BondContact<decltype(bond)>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
+        using Bond = decltype(bond);
+        // Losses: Gear steps only, as for the contacts.
+        if (Method::velocity_forces && c.lossy) {
+          if constexpr (Method::velocity_forces)
+            window = steps<LossyBond<Bond>, DampedMasses>(team, m, c, rows, force, striker, first, last, window);
+        } else {
+          window = steps<BondContact<Bond>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
+        }
       });
     } else {
       dispatch_law(c.law, [&](auto law) {
@@ -339,7 +376,7 @@ struct Advance {
         Real power;
         return Contact::lossy_force(Contact::observed_lossy(delta, inv_scale[last], precompressed),
                                     r_row[1][last] - Real(V_dt), coef[last], inv_scale[last], p, precompressed, gamma_c,
-                                    gamma_kk, inverse_dt, power);
+                                    gamma_kk, inverse_dt, power, bond_k);
       } else {
         return Contact::force(Contact::observed(delta, inv_scale[last]), coef[last], p, bond_k);
       }
@@ -386,7 +423,7 @@ struct Advance {
           const Real x = Contact::observed_lossy(r_row[0][i] - r_row[0][i + 1], inv_scale[i], precompressed);
           Real power;
           Contact::lossy_force(x, r_row[1][i] - r_row[1][i + 1], coef[i], inv_scale[i], p, precompressed, gamma_c,
-                               gamma_kk, inverse_dt, power);
+                               gamma_kk, inverse_dt, power, bond_k);
           const Real v = r_row[1][i] * inverse_dt;
           dissipation_rate[i] = power + onsite[i] * v * v;
         });
@@ -434,7 +471,7 @@ struct Advance {
           const Real rate = Method::velocity_predicted(here) - Method::velocity_predicted(below);
           Real power;
           const Real f = Contact::lossy_force(x, rate, coef[i], inv_scale[i], p, precompressed, gamma_c, gamma_kk,
-                                              inverse_dt, power);
+                                              inverse_dt, power, bond_k);
           dissipated[i] += half_dt * double(dissipation_rate[i]);  // the old rate's half (the corrector adds the new)
           dissipation_rate[i] = power;
           return f;

@@ -521,6 +521,13 @@ Watch watch_of(const std::string& w) { return w == "nothing" ? Watch::Nothing : 
 // A member of a chain model beside the paper's (BenchSettings::models): the same chain, kick
 // sweep and dt, changed only where the model is.
 void apply_model(const std::string& model, MemberSpec& spec) {
+  const std::string lossy_suffix = "_losses";  // a lattice model with on-site drag and bond dashpots (LossyBond)
+  if (model.size() > lossy_suffix.size() &&
+      model.compare(model.size() - lossy_suffix.size(), std::string::npos, lossy_suffix) == 0) {
+    apply_model(model.substr(0, model.size() - lossy_suffix.size()), spec);
+    spec.damping.onsite = 0.01, spec.damping.contact = 0.01;
+    return;
+  }
   if (model == "masses") {  // a gentle taper: every grain's mass differs (the per-grain-mass kernel)
     auto profile = std::make_shared<GrainProfile>();
     for (int i = 0; i < spec.grains; ++i) {
@@ -562,6 +569,7 @@ std::string model_law(const std::string& model, const MemberSpec& spec) {
   if (model == "masses" || model == "striker" || model == "wall" || model == "losses" || model == "drive" ||
       model == "drive_all" || model == "shaken")
     return std::string(law_name(spec)) + "+" + model;
+  if (spec.damping.any()) return std::string(law_name(spec)) + "+losses";
   return model == "ring" ? std::string(law_name(spec)) + "+ring" : law_name(spec);
 }
 

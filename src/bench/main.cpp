@@ -33,10 +33,10 @@ void add_bench_options(CLI::App* bench, BenchSettings* s) {
           "--models", s->models,
           "chain models beside the paper's (gear4, p 1.5): masses, striker, wall, losses, drive (grain 1), drive_all, "
           "shaken (the floor), fput, toda, morse, "
-          "lennard_jones, ring")
+          "lennard_jones, ring; fput_losses, toda_losses (on-site drag and bond dashpots)")
       ->delimiter(',')
       ->check(CLI::IsMember({"masses", "striker", "wall", "losses", "drive", "drive_all", "shaken", "fput", "toda",
-                             "morse", "lennard_jones", "ring"}));
+                             "morse", "lennard_jones", "ring", "fput_losses", "toda_losses"}));
   bench->add_option("--watch", s->watch, "kernel observer: nothing, peaks (default), pulse")
       ->check(CLI::IsMember({"nothing", "peaks", "pulse"}));
   bench->add_flag("!--no-baseline", s->baseline, "skip the plain C++ loops");

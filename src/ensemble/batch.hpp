@@ -477,14 +477,17 @@ class BatchOf final : public Batch {
         using Contact = decltype(variant);
         out = Contact::force(Contact::observed(delta, inv), coef, s.p, k);
       };
-      if (c.lossy) {
-        with_law(c.law, [&](auto law) {
-          using Contact = LossyContact<decltype(law)>;
-          double power;
-          const double pre = c.precompressed ? 1.0 : 0.0;
-          out = Contact::lossy_force(Contact::observed_lossy(delta, inv, pre), rate, coef, inv, s.p, pre,
-                                     s.damping.contact, s.damping.kuwabara_kono, 1.0, power);
-        });
+      auto lossy = [&](auto variant) {
+        using Contact = decltype(variant);
+        double power;
+        const double pre = c.precompressed ? 1.0 : 0.0;
+        out = Contact::lossy_force(Contact::observed_lossy(delta, inv, pre), rate, coef, inv, s.p, pre,
+                                   s.damping.contact, s.damping.kuwabara_kono, 1.0, power, k);
+      };
+      if (c.lossy && c.bond != BondKind::None) {
+        with_bond(c.bond, [&](auto bond) { lossy(LossyBond<decltype(bond)>{}); });
+      } else if (c.lossy) {
+        with_law(c.law, [&](auto law) { lossy(LossyContact<decltype(law)>{}); });
       } else if (c.bond != BondKind::None) {
         with_bond(c.bond, [&](auto bond) { with(BondContact<decltype(bond)>{}); });
       } else {
@@ -520,7 +523,7 @@ class BatchOf final : public Batch {
   // path psi + v h + a h^2 / 2 (+ j h^3 / 6), h = dt: errors O(dt^2) in terms of order dt^3
   // and dt^4, below the integrators' own. Needs smooth forces (lattice bonds, contacts that
   // stay closed); a one-sided contact opening at t = 0 is not (strikers take the exact zeros).
-  // Members with losses take forward differences (errors O(dt)): a dashpot's force jumps at t = 0
+  // Members with losses on contacts take forward differences (errors O(dt)): a dashpot's force jumps at t = 0
   // where a kicked contact starts closing from zero overlap, and only t >= 0 is the motion's.
   std::array<std::vector<double>, 5> numeric_derivatives(const MemberSpec& s, const MemberConstants<Real>& c,
                                                          const Contacts& t, int profile) const {
@@ -533,7 +536,7 @@ class BatchOf final : public Batch {
     }
     d[1][0] += s.v_i;
     const double h = s.dt;
-    const bool forward = s.damping.any();
+    const bool forward = s.damping.any() && c.bond == BondKind::None;  // a bond's dashpot is smooth in t
     auto along = [&](double sign, bool with_jerk, double steps = 1) {
       const double hk = steps * h;
       std::vector<double> x(n), u(n);  // and the velocity, for the losses' drag

@@ -1194,8 +1194,8 @@ void check_lennard_jones_start(const MemberSpec& m) {
   if (m.bottom == End::Periodic) check(s - (psi[n - 1] - psi[0]), fmt::format("of grain {} and grain 1 (the ring)", n));
 }
 
-// [damping] against the rest of the member: what the lossy kernel (a Gear step, power-law
-// contacts) can take, and the grains of damping.onsite_grains in this chain.
+// [damping] against the rest of the member: what the lossy kernels (a Gear step; power-law
+// contacts or lattice bonds) can take, and the grains of damping.onsite_grains in this chain.
 void check_damping(MemberSpec& m, Models& md) {
   const DampingSpec& d = m.damping;
   if (!d.any()) return;
@@ -1203,13 +1203,17 @@ void check_damping(MemberSpec& m, Models& md) {
     fail("integrator.method", "\"verlet\"",
          "velocity Verlet cannot take [damping]'s velocity-dependent forces (its second half kick would need the "
          "force at the new velocity, an implicit step): use \"gear4\" or \"gear6\"");
-  if (m.lattice.potential != Potential::PowerLaw)
-    fail("damping", "",
-         "damping is built for power-law contacts only (chain.potential = \"power_law\"), not yet for lattice bonds");
-  if (m.top != End::Free)
+  const bool lattice = m.lattice.potential != Potential::PowerLaw;
+  if (lattice && d.kuwabara_kono > 0)
+    fail(
+        "damping.kuwabara_kono", fmt::format("{}", d.kuwabara_kono),
+        "the Kuwabara-Kono term belongs to Hertz contacts, not to lattice bonds (damping.contact is a bond's dashpot)");
+  // On-site drag acts on grains: any end takes it. The top's contact is computed apart (elastic).
+  if (m.top != End::Free && (d.contact > 0 || d.kuwabara_kono > 0))
     fail("chain.top", m.top == End::Wall ? "\"wall\"" : "\"periodic\"",
-         "[damping] is built for a free top (a wall's or a ring's closing contact would stay elastic)");
-  if (d.kuwabara_kono > 0 && m.p != 1.5)
+         "damping.contact and damping.kuwabara_kono are built for a free top (a wall's or a ring's closing contact "
+         "would stay elastic); damping.onsite takes any end");
+  if (!lattice && d.kuwabara_kono > 0 && m.p != 1.5)
     fail("damping.kuwabara_kono", fmt::format("{}", d.kuwabara_kono),
          fmt::format("the Kuwabara-Kono contact is viscoelastic Hertz: it needs chain.p = 1.5 (it is {})", m.p));
   if (md.onsite_grains.empty()) return;
@@ -1572,6 +1576,8 @@ TimeScales model_time_scales(const MemberSpec& m) {
       const double k = std::max(bond_stiffness(m.lattice, -r), bond_stiffness(m.lattice, r));
       if (k > k0) t.kick = 2 * std::sqrt(k / lightest);  // a kick only stiffer than the linear chain counts
     }
+    // The fastest decay, as below: gamma / m on its own, 4 gamma_c / m for a bond's dashpot.
+    if (m.damping.any()) t.linear = std::max(t.linear, (m.damping.onsite + 4 * m.damping.contact) / lightest);
     return t;
   }
   const double p = m.p;

@@ -1,8 +1,8 @@
 // The chain models' kernel variants on every backend (issue 14): lattice bonds (each kind), per-
 // grain masses (Hertz and the general law, under gravity and horizontal), a striker, a top wall,
-// a ring and the drives (a force on grains, a moving top wall, a moving floor), in both precisions and all three
-// integrators, bitwise against Serial; and on each backend the fused host step, the two-pass step and team scratch
-// bitwise the same.
+// a ring, the drives (a force on grains, a moving top wall, a moving floor) and the losses (lossy contacts and
+// bonds), in both precisions and all three integrators (the losses: both Gear steps), bitwise against Serial; and
+// on each backend the fused host step, the two-pass step and team scratch bitwise the same.
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <cmath>
@@ -110,13 +110,30 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
       drive(m, DriveKind::BottomWall, 0.01);
       m.drive.end = 3.0;
     });
+    // Losses ([damping]), Gear steps only (the scene refuses Verlet for them): the lossy Hertz
+    // and general-law contacts (LossyContact) and the lossy bonds (LossyBond), a ring's included.
+    if (base.method == "verlet") continue;
+    add("lossy_hertz", [&](MemberSpec& m) {
+      m.gravity = 1.0, m.damping.onsite = 0.05, m.damping.contact = 0.05, m.damping.kuwabara_kono = 0.5;
+    });
+    add("lossy_general", [&](MemberSpec& m) { m.profile = dimer, m.p = 1.37, m.damping.contact = 0.1; });
+    add("lossy_toda", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::Toda, m.lattice.a = 10.0, m.lattice.b = 10.0;
+      m.damping.onsite = 0.05, m.damping.contact = 0.1;
+    });
+    add("lossy_ring", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k3 = 200.0;
+      m.top = m.bottom = End::Periodic;
+      m.damping.onsite = 0.1;
+    });
   }
   return scene;
 }
 
 const std::vector<std::string> all_but_the_ring = {"toda",          "fput",          "morse",           "lennard_jones",
                                                    "dimer_gravity", "dimer_general", "striker_gravity", "striker_dimer",
-                                                   "driven_grains", "driven_top",    "driven_floor"};
+                                                   "driven_grains", "driven_top",    "driven_floor",    "lossy_hertz",
+                                                   "lossy_general", "lossy_toda"};
 
 // The device's two passes (run on the host), team scratch, and both: each must equal the fused
 // host step on global rows, bitwise.
@@ -146,7 +163,7 @@ TEMPLATE_LIST_TEST_CASE(
   const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
   const Scene scene = chain_model_scene();
   const RunResults& serial = chainsim::test::cached_run(reference, scene);
-  REQUIRE(serial.member_count() == 72);
+  REQUIRE(serial.member_count() == 72 + 16);  // 12 models x 6, 4 lossy x 4 (no Verlet)
   for (std::size_t m = 0; m < serial.member_count(); ++m) {
     int found = 0;
     for (std::size_t i = 0; i < serial.peak_value.cols; ++i) found += std::isfinite(serial.peak_value(m, i));
@@ -170,5 +187,5 @@ TEMPLATE_LIST_TEST_CASE("chain models: the fused step and the two passes and tea
 // launches (before 95428d6 it was stale, and every ring on a GPU was stopped as drifting).
 TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise with team scratch included",
                         "[kernels][chain_models]", ExecutionSpaces) {
-  require_step_paths_agree(chainsim::test::backend_name<TestType>(), {"ring"});
+  require_step_paths_agree(chainsim::test::backend_name<TestType>(), {"ring", "lossy_ring"});
 }

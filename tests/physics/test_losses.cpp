@@ -159,3 +159,130 @@ TEST_CASE("a member without losses runs exactly as before beside one with them",
   // And the damped one's peaks are lower at depth (measured 0.903 of the undamped at grain 100).
   CHECK(beside.peak_value(1, 100) < 0.95 * beside.peak_value(0, 100));
 }
+
+// Losses on lattice bonds (LossyBond): the dashpot is two-sided, as the bond is.
+
+TEST_CASE("a bond's dashpot between two grains is the damped oscillator at every time", "[losses][lattice]") {
+  // Two unit masses joined by a harmonic bond k with a dashpot gamma_c, free ends, grain 1 kicked
+  // with v: the compression x obeys mu x'' = -k x - gamma_c x' (mu = 1/2) from x = 0, x' = v, so
+  // x = (v / w) exp(-beta t) sin(w t) with beta = gamma_c / (2 mu), w^2 = k / mu - beta^2. Unlike a
+  // contact, a bond pulls: no parting, the oscillator throughout.
+  const double k = 1.0, gamma = 0.2, v = 1.0, mu = 0.5;
+  const double beta = gamma / (2 * mu), w = std::sqrt(k / mu - beta * beta);
+  const RunResults r = run_scene(scene_from(R"(
+[chain]
+grains = 2
+gravity = 0.0
+potential = "fput"
+bottom = "free"
+[chain.fput]
+k1 = 1.0
+[kick]
+v_i = 1.0
+[damping]
+contact = 0.2
+[integrator]
+method = "gear6"
+dt = 1e-3
+[run]
+t_end = 10.0
+[observe]
+snapshots = [2.5, 5.0, 7.5, 10.0]
+)"));
+  REQUIRE(r.status_code[0] == int(Status::Ok));
+  const Snapshots snap(r);
+  for (std::size_t s = 0; s < 4; ++s) {
+    const double t = snap.t(0, s), envelope = v / w * std::exp(-beta * t);
+    const double x = envelope * std::sin(w * t), xdot = envelope * (w * std::cos(w * t) - beta * std::sin(w * t));
+    const double ex = std::abs(snap.psi(0, s, 0) - snap.psi(0, s, 1) - x) / envelope;
+    const double ev = std::abs(snap.v(0, s, 0) - snap.v(0, s, 1) - xdot) / (w * envelope);
+    INFO("t = " << t << ": compression error " << ex << ", rate error " << ev << " (of the envelope)");
+    CHECK(ex < 1e-8);                                                // measured 2e-14 .. 1.0e-12 (gear6, dt = 1e-3)
+    CHECK(ev < 1e-8);                                                // measured 5e-14 .. 1.5e-13
+    CHECK(std::abs(snap.v(0, s, 0) + snap.v(0, s, 1) - v) < 1e-12);  // the dashpot is internal
+  }
+}
+
+TEST_CASE("on-site drag on a harmonic ring takes its momentum down as exp(-gamma t / m)", "[losses][lattice]") {
+  // A ring has no ends: the bonds are internal forces, dP/dt = -(gamma / m) P from P(0) = m v.
+  const double gamma = 0.3, v = 0.5;
+  const RunResults r = run_scene(scene_from(R"(
+[chain]
+grains = 16
+gravity = 0.0
+potential = "fput"
+top = "periodic"
+bottom = "periodic"
+[chain.fput]
+k1 = 1.0
+k3 = 0.5
+[kick]
+v_i = 0.5
+[damping]
+onsite = 0.3
+[integrator]
+method = "gear4"
+dt = 1e-3
+[run]
+t_end = 4.0
+[observe]
+snapshots = [2.0, 4.0]
+)"));
+  REQUIRE(r.status_code[0] == int(Status::Ok));
+  const Snapshots snap(r);
+  for (std::size_t s = 0; s < 2; ++s) {
+    double momentum = 0;
+    for (int i = 0; i < 16; ++i) momentum += snap.v(0, s, i);
+    const double exact = v * std::exp(-gamma * snap.t(0, s)), error = std::abs(momentum / exact - 1);
+    INFO("t = " << snap.t(0, s) << ": P = " << momentum << " against " << exact << " (" << error << ")");
+    CHECK(error < 1e-10);  // measured 7.2e-12, 1.3e-11 (gear4, dt = 1e-3)
+  }
+}
+
+TEST_CASE("a damped and driven Toda chain books both: E + D - W = E(0)", "[losses][lattice][balance]") {
+  // Toda bonds against a wall, on-site drag and bond dashpots, kicked and driven at grain 1:
+  // /energy/drift is (E + D - W - E(0)) / max(E(0), E + D); D's trapezoid makes it second order.
+  const std::string text = R"(
+[chain]
+grains = 40
+gravity = 0.0
+potential = "toda"
+bottom = "wall"
+[chain.toda]
+a = 1.0
+b = 1.0
+[kick]
+v_i = 0.5
+[damping]
+onsite = 0.02
+contact = 0.05
+[drive]
+grains = [1]
+amplitude = 0.05
+period = 5.0
+[integrator]
+method = "gear6"
+dt = 2e-3
+[run]
+t_end = 30.0
+sample_every = 1.0
+[observe]
+energy = true
+)";
+  std::vector<double> residual;
+  for (const char* dt : {"2e-3", "1e-3"}) {
+    const RunResults r = run_scene(scene_from(text, {std::string("integrator.dt = ") + dt}));
+    REQUIRE(r.status_code[0] == int(Status::Ok));
+    REQUIRE(r.has_losses);
+    const std::size_t last = r.losses_time.cols - 1;
+    const double e0 = r.energy_total(0, 0), lost = r.dissipated(0, last) / e0;
+    double worst = 0;
+    for (std::size_t k = 0; k <= last; ++k) worst = std::max(worst, std::abs(r.energy_drift(0, k)));
+    INFO("dt = " << dt << ": lost " << lost << " of E(0), balance residual at most " << worst);
+    CHECK(lost > 0.3);    // measured 0.95
+    CHECK(worst < 3e-8);  // measured 8.8e-9 and 2.2e-9
+    residual.push_back(worst);
+  }
+  INFO("residual ratio for dt / 2: " << residual[0] / residual[1]);
+  CHECK(residual[0] / residual[1] > 3);  // measured 4.0
+}

@@ -72,8 +72,30 @@ TEST_CASE("damping is refused where the lossy kernel cannot take it", "[scene][d
   CHECK_THAT(error({"damping.onsite=0.1", "damping.onsite_grains=[0]"}), Contains("damping.onsite_grains"));
   const std::string horizontal = "chain.gravity=0";
   CHECK_THAT(error({horizontal, "chain.top=\"wall\"", "damping.contact=0.1"}), Contains("chain.top = \"wall\""));
-  CHECK_THAT(error({horizontal, "chain.potential=\"toda\"", "chain.toda={ a = 1.0, b = 1.0 }", "damping.onsite=0.1"}),
-             Contains("damping") && Contains("lattice"));
+  // Lattice bonds take on-site drag and a bond dashpot, at any end where only the drag acts.
+  const std::string toda = "chain.potential=\"toda\"", toda_ab = "chain.toda={ a = 1.0, b = 1.0 }";
+  CHECK(error({horizontal, toda, toda_ab, "damping.onsite=0.1", "damping.contact=0.2"}).empty());
+  CHECK_THAT(error({horizontal, toda, toda_ab, "damping.kuwabara_kono=1"}),
+             Contains("damping.kuwabara_kono = 1") && Contains("lattice bonds"));
+  CHECK_THAT(error({horizontal, toda, toda_ab, "damping.contact=0.1", "integrator.method=\"verlet\""}),
+             Contains("integrator.method = \"verlet\""));
+  const std::string ring[] = {"chain.top=\"periodic\"", "chain.bottom=\"periodic\""};
+  CHECK(error({horizontal, toda, toda_ab, ring[0], ring[1], "damping.onsite=0.1"}).empty());
+  CHECK_THAT(error({horizontal, toda, toda_ab, ring[0], ring[1], "damping.contact=0.1"}),
+             Contains("chain.top = \"periodic\"") && Contains("damping.onsite takes any end"));
+  CHECK(error({horizontal, "chain.top=\"wall\"", "damping.onsite=0.1"}).empty());
+}
+
+TEST_CASE("a lattice member with damping takes the lossy bond kernel and resolves its decay", "[scene][damping]") {
+  const std::vector<std::string> toda = {"chain.gravity=0", "chain.potential=\"toda\"",
+                                         "chain.toda={ a = 1.0, b = 1.0 }", "integrator.dt=\"auto\"", "run.t_end=10"};
+  std::vector<std::string> damped = toda;
+  damped.push_back("damping.onsite=1e4");
+  const MemberSpec slow = scene_from(chain50, toda).members[0], fast = scene_from(chain50, damped).members[0];
+  CHECK(fast.damping.any());
+  CHECK(needs_grain_masses(fast));  // the lossy kernel's mass and damping rows
+  CHECK(fast.dt < slow.dt);
+  CHECK(fast.dt * 1e4 < 1.0);
 }
 
 TEST_CASE("dt = auto resolves the fastest decay of the losses", "[scene][damping]") {

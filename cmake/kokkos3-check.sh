@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The oldest supported Kokkos (CI): the Catch2 suite's kernels and physics labels on Kokkos 3.4.01
-# (the openmp-kokkos3 preset, build/openmp-kokkos3; the other labels test host code, which the
-# test stage runs, and would cost CI minutes for nothing here), then the paper's fig-2 scene run
+# (the openmp-kokkos3 preset, build/openmp-kokkos3, which compiles only those two test folders;
+# the others test host code, which the test stage runs, and would cost CI minutes for nothing
+# here), then the paper's fig-2 scene run
 # by it and by the default build (build/openmp, Kokkos 4.6.01: cmake/workflow.sh test made it),
 # /peaks/value and /energy/drift compared bitwise (cmake/compare-h5.py). Kokkos 3.4.01 comes from Debian's trilinos source
 # (cmake/setup-deps.sh --kokkos 3.4.01), or the prefix an earlier set-up left.

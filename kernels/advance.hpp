@@ -394,7 +394,7 @@ struct Advance {
     };
     // The work over a step by the corrected trapezoid (Hermite's two-point rule, fourth order):
     // h (P0 + P1) / 2 + h^2 (P0' - P1') / 12, with P and P' one-sided where the drive switches.
-    const double h2_12 = dt * dt / 12;
+    const double h2_12 = dt * dt / 12, inverse_dt_d = 1 / dt, two_inverse_dt2 = 2 / (dt * dt);
     if (drive.kind != SineDrive::None && first == 0) {  // P and P' at t = 0, from after it
       if (drive.kind == SineDrive::BottomWall) place_floor(0.0, false);
       if (driven_grains) {
@@ -550,9 +550,13 @@ struct Advance {
         // The drive's step: a force's term on each driven grain, then its power and observers; a
         // wall's power at its new place. The work is the trapezoid of the power, as the losses'.
         if (driven_grains) {
-          const double F = drive.value(t_next);
-          const double F_before = drive.sine(t_next, -1, 0), dF_before = drive.sine(t_next, -1, 1);
-          const double F_after = drive.sine(t_next, 1, 0), dF_after = drive.sine(t_next, 1, 1);
+          // F at t_next is the force of [start, end] (at a switch, the side that holds there).
+          double before[3], after[3];
+          drive.sides(t_next, before, after);
+          const double F =
+              t_next >= drive.start && t_next <= drive.end ? (t_next < drive.end ? after[0] : before[0]) : 0.0;
+          const double F_before = before[0], dF_before = before[1], F_after = after[0], dF_after = after[1];
+          // The term and the work in one pass the host vectorises, the observers in another.
           for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
             const int i = drive_list[k];
             Real r[NV];
@@ -561,13 +565,18 @@ struct Advance {
             Method::template correct_more<Masses::damped>(r, Real(F) * scale);
             for (int j = 0; j < NV; ++j) w_row[j][i] = r[j];
             // P = F v, P' = F' v + F a
-            const double v = double(r[1]) / dt, a = 2 * double(r[2]) / (dt * dt);
+            const double v = double(r[1]) * inverse_dt_d, a = double(r[2]) * two_inverse_dt2;
             drive_work[k] += half_dt * (drive_power[2 * k] + F_before * v) +
                              h2_12 * (drive_power[2 * k + 1] - (dF_before * v + F_before * a));
             drive_power[2 * k] = F_after * v;
             drive_power[2 * k + 1] = dF_after * v + F_after * a;
-            if constexpr (TrackPeaks) observe(i, drive_old[3 * k], drive_old[3 * k + 1], drive_old[3 * k + 2], true);
           });
+          if constexpr (TrackPeaks) {
+            team.team_barrier();
+            for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+              observe(drive_list[k], drive_old[3 * k], drive_old[3 * k + 1], drive_old[3 * k + 2], true);
+            });
+          }
         } else {
           if (drive.kind == SineDrive::BottomWall) place_floor(t_next, false);
           Kokkos::single(Kokkos::PerTeam(team), [&]() {
@@ -576,8 +585,9 @@ struct Advance {
             const double f = wall_force(drive.value(t_next), drive.rate(t_next) * dt);
             const double f1 = drive_power[2], f2 = drive_power[3];
             const double df = step == 0 ? (f - f1) / dt : (3 * f - 4 * f1 + f2) / (2 * dt);
-            const double V_before = drive.sine(t_next, -1, 1), A_before = drive.sine(t_next, -1, 2);
-            const double V_after = drive.sine(t_next, 1, 1), A_after = drive.sine(t_next, 1, 2);
+            double before[3], after[3];
+            drive.sides(t_next, before, after);
+            const double V_before = before[1], A_before = before[2], V_after = after[1], A_after = after[2];
             drive_work[0] += half_dt * (drive_power[0] + wall_sign * f * V_before) +
                              h2_12 * (drive_power[1] - wall_sign * (df * V_before + f * A_before));
             if (step == 1)  // P'(0) now that f(0), f(h), f(2h) are known: the one-sided difference

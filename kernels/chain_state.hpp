@@ -23,24 +23,37 @@ struct SineDrive {
     return phase0 + tau * (omega + 0.5 * chirp * tau);
   }
   // The force, or the wall's displacement (positive: towards the floor, as psi), at time t.
-  KOKKOS_INLINE_FUNCTION double value(double t) const {
+  KOKKOS_INLINE_FUNCTION CHAINSIM_OUT_OF_LINE double value(double t) const {
     if (!(t >= start)) return 0;
     if (t > end) return kind == Force ? 0.0 : amplitude * math::sin(phase(end));
     return amplitude * math::sin(phase(t));
   }
   // d value / dt (a wall's velocity).
-  KOKKOS_INLINE_FUNCTION double rate(double t) const {
+  KOKKOS_INLINE_FUNCTION CHAINSIM_OUT_OF_LINE double rate(double t) const {
     if (!(t >= start) || t > end) return 0;
     return amplitude * math::cos(phase(t)) * (omega + chirp * (t - start));
   }
   // The sinusoid's derivative of order 0, 1 or 2 at t as a one-sided limit (side < 0: from before
   // t, > 0: from after), 0 outside [start, end]: the work's quadrature needs it at the switches.
-  KOKKOS_INLINE_FUNCTION double sine(double t, int side, int order) const {
+  KOKKOS_INLINE_FUNCTION CHAINSIM_OUT_OF_LINE double sine(double t, int side, int order) const {
     if (!(side < 0 ? (t > start && t <= end) : (t >= start && t < end))) return 0;
     const double x = phase(t), w = omega + chirp * (t - start);
     if (order == 0) return amplitude * math::sin(x);
     if (order == 1) return amplitude * math::cos(x) * w;
     return amplitude * (math::cos(x) * chirp - math::sin(x) * w * w);
+  }
+  // All six of sine(t, side, order) at once, before[order] and after[order], from one sine and one
+  // cosine (the same values: the kernel takes them every step).
+  KOKKOS_INLINE_FUNCTION CHAINSIM_OUT_OF_LINE void sides(double t, double* before, double* after) const {
+    const bool from_before = t > start && t <= end, from_after = t >= start && t < end;
+    double d[3] = {0, 0, 0};
+    if (from_before || from_after) {
+      const double x = phase(t), w = omega + chirp * (t - start), sin_x = math::sin(x), cos_x = math::cos(x);
+      d[0] = amplitude * sin_x;
+      d[1] = amplitude * cos_x * w;
+      d[2] = amplitude * (cos_x * chirp - sin_x * w * w);
+    }
+    for (int k = 0; k < 3; ++k) before[k] = from_before ? d[k] : 0.0, after[k] = from_after ? d[k] : 0.0;
   }
 };
 

@@ -22,6 +22,16 @@
 #define CHAINSIM_INLINE_LAMBDA
 #endif
 
+// A function the kernel calls once per step, kept out of line by GPU compilers: the drive's
+// double-precision sines and cosines, inlined into every step variant of a kernel, made nvcc take
+// 5x as long on the kernel units (63 s before [drive], 322 s after, measured). Host compilers
+// inline as before (bitwise the same code).
+#if defined(__CUDACC__) || defined(__HIPCC__)
+#define CHAINSIM_OUT_OF_LINE __noinline__
+#else
+#define CHAINSIM_OUT_OF_LINE
+#endif
+
 namespace chainsim::math {
 
 // Kokkos 3.7 moved the math functions from Kokkos::Experimental:: to Kokkos::.

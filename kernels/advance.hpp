@@ -556,7 +556,7 @@ struct Advance {
           const double F =
               t_next >= drive.start && t_next <= drive.end ? (t_next < drive.end ? after[0] : before[0]) : 0.0;
           const double F_before = before[0], dF_before = before[1], F_after = after[0], dF_after = after[1];
-          // The term and the work in one pass the host vectorises, the observers in another.
+          // The term and the work in one pass, the observers (branches, scalar) in another.
           for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
             const int i = drive_list[k];
             Real r[NV];

@@ -140,20 +140,11 @@ struct LossyContact {
 
 // A lattice bond with a dashpot ([damping] contact): gamma_c times the bond's rate of
 // compression on the elastic force, two-sided as the bond is (no clamp); coef 0 (the bond to a
-// free end) takes both away. The same interface as LossyContact; gamma_kk is the Hertz
-// contact's (the scene refuses it here).
+// free end) takes both away. BondContact's elastic force and observed compression, and the
+// lossy interface of LossyContact; gamma_kk is the Hertz contact's (the scene refuses it here).
 template <class Bond>
-struct LossyBond {
-  static constexpr bool precompressed = false, power_law = false, lossy = true;
-  using striker_law = law::General;  // (the scene offers no striker on lattice chains)
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
-    return delta;
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real, const Real* k) {
-    return coef * Bond::force(x, k);
-  }
+struct LossyBond : BondContact<Bond> {
+  static constexpr bool lossy = true;
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real, Real) {
     return delta;
@@ -550,11 +541,10 @@ struct Advance {
         // The drive's step: a force's term on each driven grain, then its power and observers; a
         // wall's power at its new place. The work is the trapezoid of the power, as the losses'.
         if (driven_grains) {
-          // F at t_next is the force of [start, end] (at a switch, the side that holds there).
+          // F at t_next is the force of [start, end]: the side that holds there (before, at its end).
           double before[3], after[3];
           drive.sides(t_next, before, after);
-          const double F =
-              t_next >= drive.start && t_next <= drive.end ? (t_next < drive.end ? after[0] : before[0]) : 0.0;
+          const double F = t_next < drive.end ? after[0] : before[0];  // each side is 0 outside [start, end]
           const double F_before = before[0], dF_before = before[1], F_after = after[0], dF_after = after[1];
           // The term and the work in one pass, the observers (branches, scalar) in another.
           for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {

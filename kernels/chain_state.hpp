@@ -35,15 +35,13 @@ struct SineDrive {
   }
   // The sinusoid's derivative of order 0, 1 or 2 at t as a one-sided limit (side < 0: from before
   // t, > 0: from after), 0 outside [start, end]: the work's quadrature needs it at the switches.
-  KOKKOS_INLINE_FUNCTION CHAINSIM_OUT_OF_LINE double sine(double t, int side, int order) const {
-    if (!(side < 0 ? (t > start && t <= end) : (t >= start && t < end))) return 0;
-    const double x = phase(t), w = omega + chirp * (t - start);
-    if (order == 0) return amplitude * math::sin(x);
-    if (order == 1) return amplitude * math::cos(x) * w;
-    return amplitude * (math::cos(x) * chirp - math::sin(x) * w * w);
+  KOKKOS_INLINE_FUNCTION double sine(double t, int side, int order) const {
+    double before[3], after[3];
+    sides(t, before, after);
+    return side < 0 ? before[order] : after[order];
   }
   // All six of sine(t, side, order) at once, before[order] and after[order], from one sine and one
-  // cosine (the same values: the kernel takes them every step).
+  // cosine (the kernel takes them every step).
   KOKKOS_INLINE_FUNCTION CHAINSIM_OUT_OF_LINE void sides(double t, double* before, double* after) const {
     const bool from_before = t > start && t <= end, from_after = t >= start && t < end;
     double d[3] = {0, 0, 0};

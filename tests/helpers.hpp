@@ -114,6 +114,14 @@ struct Snapshots {
   double t(int m, std::size_t k) const { return r.snapshot_time(m, k); }
 };
 
+// The worst |/energy/drift| of member m over the record: the balance (E + D - W - E(0)) / E(0)
+// (over max(E(0), E + D) with a drive) where a member has losses or a drive.
+inline double worst_balance(const RunResults& r, int m = 0) {
+  double worst = 0;
+  for (std::size_t k = 0; k < r.energy_drift.cols; ++k) worst = std::max(worst, std::abs(r.energy_drift(m, k)));
+  return worst;
+}
+
 // The paper's chain (runs/paper-fig2.toml): N = 2000, t_end = 20 takes the leading peak past
 // grain 1700, so the default window [20, 1500] is fully used. An explicit dt, so that chains of
 // any length (--set chain.grains) take the same steps (dt = "auto" depends on the deepest contact).

@@ -154,6 +154,13 @@ struct Summary {
   const char* header;
   std::string (*cell)(const RunResults& r, const Table& t, std::size_t member);
 };
+// A member's last sample with a value (NaN where none has one).
+double last_value(const Table& t, std::size_t i) {
+  for (std::size_t s = t.cols; s-- > 0;)
+    if (!std::isnan(t(i, s))) return t(i, s);
+  return NAN;
+}
+
 const Summary kSummaries[] = {
     {"/peaks/value", "peaks",
      [](const RunResults& r, const Table& t, std::size_t i) {
@@ -174,33 +181,27 @@ const Summary kSummaries[] = {
      }},
     {"/striker/velocity", "striker v_end/v",  // the restitution, sign kept (< 0: it bounced back)
      [](const RunResults& r, const Table& t, std::size_t i) {
-       for (std::size_t s = t.cols; s-- > 0;)
-         if (!std::isnan(t(i, s)) && i < r.striker_speed.size())
-           return fmt::format("{:+.4f}", t(i, s) / r.striker_speed[i]);
-       return std::string("-");
+       const double v = last_value(t, i);
+       if (std::isnan(v) || i >= r.striker_speed.size()) return std::string("-");
+       return fmt::format("{:+.4f}", v / r.striker_speed[i]);
      }},
     {"/losses/dissipated", "dissipated",  // what the losses took by the end, of E(0) where /energy has it
      [](const RunResults& r, const Table& t, std::size_t i) {
-       for (std::size_t s = t.cols; s-- > 0;) {
-         if (std::isnan(t(i, s))) continue;
-         const bool share =
-             r.has_energy && r.energy_total.rows == t.rows && r.energy_total.cols > 0 && r.energy_total(i, 0) > 0;
-         return share ? fmt::format("{:.4g} ({:.1f}%)", t(i, s), 100 * t(i, s) / r.energy_total(i, 0))
-                      : fmt::format("{:.4g}", t(i, s));
-       }
-       return std::string("-");
+       const double d = last_value(t, i);
+       if (std::isnan(d)) return std::string("-");
+       const bool share =
+           r.has_energy && r.energy_total.rows == t.rows && r.energy_total.cols > 0 && r.energy_total(i, 0) > 0;
+       return share ? fmt::format("{:.4g} ({:.1f}%)", d, 100 * d / r.energy_total(i, 0)) : fmt::format("{:.4g}", d);
      }},
     {"/drive/work", "work",  // what the drive put in by the end
      [](const RunResults&, const Table& t, std::size_t i) {
-       for (std::size_t s = t.cols; s-- > 0;)
-         if (!std::isnan(t(i, s))) return fmt::format("{:.4g}", t(i, s));
-       return std::string("-");
+       const double w = last_value(t, i);
+       return std::isnan(w) ? std::string("-") : fmt::format("{:.4g}", w);
      }},
     {"/front/grain", "front",
      [](const RunResults&, const Table& t, std::size_t i) {
-       for (std::size_t s = t.cols; s-- > 0;)  // the last sample with a value
-         if (!std::isnan(t(i, s))) return fmt::format("{:.0f}", t(i, s));
-       return std::string("-");
+       const double g = last_value(t, i);
+       return std::isnan(g) ? std::string("-") : fmt::format("{:.0f}", g);
      }},
 };
 

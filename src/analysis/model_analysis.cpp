@@ -261,30 +261,35 @@ TodaSolitonCheck toda_check(const RunResults& r, std::size_t m, const MemberAnal
   return c;
 }
 
+// A member's last finite sample of a series and its time (NaN, NaN where it has none).
+void last_sample(const Table& time, const Table& value, std::size_t m, double& t, double& v) {
+  for (std::size_t i = value.cols; i-- > 0;)
+    if (std::isfinite(value(m, i))) {
+      t = time(m, i), v = value(m, i);
+      return;
+    }
+}
+
+// max |/energy/drift| over the samples: the balance where losses or a drive exist (NaN without /energy).
+double worst_balance(const RunResults& r, std::size_t m) {
+  double worst = NAN;
+  if (r.has_energy)
+    for (std::size_t i = 0; i < r.energy_drift.cols; ++i) worst = std::fmax(worst, std::abs(r.energy_drift(m, i)));
+  return worst;
+}
+
 Losses losses_of(const RunResults& r, std::size_t m, double input) {
   Losses l;
-  for (std::size_t i = r.dissipated.cols; i-- > 0;)
-    if (std::isfinite(r.dissipated(m, i))) {
-      l.time = r.losses_time(m, i), l.dissipated = r.dissipated(m, i);
-      break;
-    }
+  last_sample(r.losses_time, r.dissipated, m, l.time, l.dissipated);
   l.fraction = l.dissipated / input;
-  if (r.has_energy)
-    for (std::size_t i = 0; i < r.energy_drift.cols; ++i)
-      l.worst_balance = std::fmax(l.worst_balance, std::abs(r.energy_drift(m, i)));
+  l.worst_balance = worst_balance(r, m);
   return l;
 }
 
 DriveWork drive_work_of(const RunResults& r, std::size_t m) {
   DriveWork d;
-  for (std::size_t i = r.drive_work.cols; i-- > 0;)
-    if (std::isfinite(r.drive_work(m, i))) {
-      d.time = r.drive_time(m, i), d.work = r.drive_work(m, i);
-      break;
-    }
-  if (r.has_energy)
-    for (std::size_t i = 0; i < r.energy_drift.cols; ++i)
-      d.worst_balance = std::fmax(d.worst_balance, std::abs(r.energy_drift(m, i)));
+  last_sample(r.drive_time, r.drive_work, m, d.time, d.work);
+  d.worst_balance = worst_balance(r, m);
   return d;
 }
 

@@ -1562,6 +1562,13 @@ double bond_compression(const LatticeSpec& l, double e) {
   return hi;
 }
 
+// The fastest decay the explicit step must resolve: gamma / m of the lightest grain on its own and
+// 4 gamma_c / m for a dashpot between two (its relative motion; a contact's or a bond's), the
+// Kuwabara-Kono one at `overlap`.
+double fastest_decay(const DampingSpec& d, double lightest, double overlap) {
+  return (d.onsite + 4 * (d.contact + d.kuwabara_kono * std::sqrt(overlap))) / lightest;
+}
+
 // time_scales beyond the paper's chain: per-grain masses (the lightest grain against the
 // stiffest contact), precompression, a striker, lattice bonds.
 TimeScales model_time_scales(const MemberSpec& m) {
@@ -1576,8 +1583,7 @@ TimeScales model_time_scales(const MemberSpec& m) {
       const double k = std::max(bond_stiffness(m.lattice, -r), bond_stiffness(m.lattice, r));
       if (k > k0) t.kick = 2 * std::sqrt(k / lightest);  // a kick only stiffer than the linear chain counts
     }
-    // The fastest decay, as below: gamma / m on its own, 4 gamma_c / m for a bond's dashpot.
-    if (m.damping.any()) t.linear = std::max(t.linear, (m.damping.onsite + 4 * m.damping.contact) / lightest);
+    if (m.damping.any()) t.linear = std::max(t.linear, fastest_decay(m.damping, lightest, 0.0));
     return t;
   }
   const double p = m.p;
@@ -1592,14 +1598,9 @@ TimeScales model_time_scales(const MemberSpec& m) {
     t.kick = std::max(t.kick, 2 * std::sqrt(p * eta * std::pow(os, p - 1) / std::min(big, small)));
   }
   if (m.damping.any()) {
-    // The explicit step must resolve the fastest decay, gamma / m of the lightest grain on its own
-    // and 4 gamma_c / m for a dashpot between two (its relative motion), the Kuwabara-Kono one at
-    // the largest overlap: the kick's, or the deepest static one.
-    const DampingSpec& d = m.damping;
+    // The Kuwabara-Kono decay at the largest overlap: the kick's, or the deepest static one.
     const double deepest = m.gravity > 0 ? std::pow(m.grains * m.mass * m.gravity / m.eta, 1 / p) : 0.0;
-    const double overlap = std::max(e > 0 ? o : 0.0, deepest);
-    const double rate = (d.onsite + 4 * (d.contact + d.kuwabara_kono * std::sqrt(overlap))) / lightest;
-    t.linear = std::max(t.linear, rate);
+    t.linear = std::max(t.linear, fastest_decay(m.damping, lightest, std::max(e > 0 ? o : 0.0, deepest)));
   }
   return t;
 }

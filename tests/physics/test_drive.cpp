@@ -15,15 +15,9 @@ using namespace chainsim;
 using chainsim::test::number;
 using chainsim::test::scene_from;
 using chainsim::test::Snapshots;
+using chainsim::test::worst_balance;
 
 namespace {
-
-// The worst |balance| over the record, (E + D - W - E(0)) / max(E(0), E + D) (/energy/drift).
-double worst_balance(const RunResults& r, int m = 0) {
-  double worst = 0;
-  for (std::size_t k = 0; k < r.energy_drift.cols; ++k) worst = std::max(worst, std::abs(r.energy_drift(m, k)));
-  return worst;
-}
 
 // The work at the end of the record.
 double final_work(const RunResults& r, int m = 0) { return r.drive_work(m, r.drive_work.cols - 1); }

@@ -15,6 +15,24 @@ using chainsim::test::horizontal_scene;
 using chainsim::test::scene_from;
 using chainsim::test::Snapshots;
 
+namespace {
+
+// A lossy member's run at dt: the share of E(0) it lost by the end, and its worst balance
+// |/energy/drift| over the record.
+struct Balance {
+  double lost, worst;
+};
+Balance balance_at(const std::string& text, const char* dt) {
+  const RunResults r = run_scene(scene_from(text, {std::string("integrator.dt = ") + dt}));
+  REQUIRE(r.status_code[0] == int(Status::Ok));
+  REQUIRE(r.has_losses);
+  REQUIRE(r.has_energy);
+  REQUIRE(r.energy_drift.cols == r.losses_time.cols);  // the same samples
+  return {r.dissipated(0, r.losses_time.cols - 1) / r.energy_total(0, 0), test::worst_balance(r)};
+}
+
+}  // namespace
+
 TEST_CASE("uniform on-site drag takes a free chain's momentum down as exp(-gamma t / m)", "[losses][onsite]") {
   // Free at both ends, no gravity: the contacts are internal forces, only the drag changes the
   // total momentum, dP/dt = -(gamma / m) P exactly, from P(0) = m v.
@@ -125,18 +143,11 @@ energy = true
 )";
   std::vector<double> residual;
   for (const char* dt : {"4e-4", "2e-4"}) {
-    const RunResults r = run_scene(scene_from(text, {std::string("integrator.dt = ") + dt}));
-    REQUIRE(r.status_code[0] == int(Status::Ok));
-    REQUIRE(r.has_losses);
-    REQUIRE(r.has_energy);
-    const std::size_t last = r.losses_time.cols - 1;
-    const double e0 = r.energy_total(0, 0), lost = r.dissipated(0, last) / e0;
-    double worst = 0;
-    for (std::size_t k = 0; k <= last; ++k) worst = std::max(worst, std::abs(r.energy_drift(0, k)));
-    INFO("dt = " << dt << ": lost " << lost << " of E(0), balance residual at most " << worst);
-    CHECK(lost > 0.3);
-    CHECK(worst < 1e-6);  // measured 1.6e-7 and 2.3e-8
-    residual.push_back(worst);
+    const Balance b = balance_at(text, dt);
+    INFO("dt = " << dt << ": lost " << b.lost << " of E(0), balance residual at most " << b.worst);
+    CHECK(b.lost > 0.3);
+    CHECK(b.worst < 1e-6);  // measured 1.6e-7 and 2.3e-8
+    residual.push_back(b.worst);
   }
   INFO("residual ratio for dt / 2: " << residual[0] / residual[1]);
   CHECK(residual[0] / residual[1] > 3);  // measured 7.1 (and 6.1 to dt = 1e-4)
@@ -271,17 +282,11 @@ energy = true
 )";
   std::vector<double> residual;
   for (const char* dt : {"2e-3", "1e-3"}) {
-    const RunResults r = run_scene(scene_from(text, {std::string("integrator.dt = ") + dt}));
-    REQUIRE(r.status_code[0] == int(Status::Ok));
-    REQUIRE(r.has_losses);
-    const std::size_t last = r.losses_time.cols - 1;
-    const double e0 = r.energy_total(0, 0), lost = r.dissipated(0, last) / e0;
-    double worst = 0;
-    for (std::size_t k = 0; k <= last; ++k) worst = std::max(worst, std::abs(r.energy_drift(0, k)));
-    INFO("dt = " << dt << ": lost " << lost << " of E(0), balance residual at most " << worst);
-    CHECK(lost > 0.3);    // measured 0.95
-    CHECK(worst < 3e-8);  // measured 8.8e-9 and 2.2e-9
-    residual.push_back(worst);
+    const Balance b = balance_at(text, dt);
+    INFO("dt = " << dt << ": lost " << b.lost << " of E(0), balance residual at most " << b.worst);
+    CHECK(b.lost > 0.3);    // measured 0.95
+    CHECK(b.worst < 3e-8);  // measured 8.8e-9 and 2.2e-9
+    residual.push_back(b.worst);
   }
   INFO("residual ratio for dt / 2: " << residual[0] / residual[1]);
   CHECK(residual[0] / residual[1] > 3);  // measured 4.0

@@ -199,6 +199,9 @@ if(CHAINSIM_BUILD_TESTS)
   # The tests run the CLI. Not in the compile-only build: its objects would wait for the link.
   if(NOT CHAINSIM_KOKKOS_SOURCE)
     add_dependencies(chainsim_tests chainsim)
+    if("cli" IN_LIST CHAINSIM_TEST_FOLDERS)  # the cli cases run the bench's binary too
+      add_dependencies(chainsim_tests chainsim-bench)
+    endif()
   endif()
   # Every case gets its folder's label and a timeout: a hang fails, it never stalls CI. The
   # longest case takes ~15 s on 2 quiet cores; the limits leave room for a loaded machine and

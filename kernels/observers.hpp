@@ -132,7 +132,8 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
               const double d = double(s.r[0](m, i)) - double(s.r[0](m, i + 1));
               const double delta = c.precompressed ? 1.0 / double(s.inverse_scale(c.profile, i)) : 0.0;
               const double o = c.precompressed ? d + delta : d;
-              if (o > q.max_overlap) q.max_overlap = o;
+              // A contact of coefficient 0 is none (a free bottom's last): nothing there to overlap.
+              if (o > q.max_overlap && s.coefficient(c.profile, i) != Real(0)) q.max_overlap = o;
               if (with_energy) {
                 const double v = double(s.r[1](m, i)) / dt;
                 const double coef = s.coefficient(c.profile, i);

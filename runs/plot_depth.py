@@ -25,6 +25,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from figure_files import save_figure  # noqa: E402
 
 DEPTHS = [10, 30, 100, 300]
 KICK_COLOURS = {0.001: "0.6", 0.01: "k", 1.0: "tab:blue", 4.0: "tab:orange", 10.0: "tab:red"}
@@ -84,7 +85,7 @@ def local_exponents(members, out):
     fig.suptitle("Leading-peak local exponent over octaves; dashed: k_inf where the fit is accepted (band: its error)",
                  fontsize=9)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "depth-local-exponent.png"), dpi=110)
+    save_figure(fig, os.path.join(out, "depth-local-exponent.png"), dpi=110)
     plt.close(fig)
 
 
@@ -134,7 +135,7 @@ def properties(t, out, p=1.5):
     fig.suptitle(f"p = {p:g}: the signal at fixed depths against the kick (open: oscillatory there, n_c <= n/2)",
                  fontsize=9)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "depth-properties.png"), dpi=110)
+    save_figure(fig, os.path.join(out, "depth-properties.png"), dpi=110)
     plt.close(fig)
 
 
@@ -165,7 +166,7 @@ def nesterenko(t, out):
     axes.flat[0].legend(fontsize=7)
     fig.suptitle("Speed against the local peak velocity; filled: quasisolitary at that depth (n_c >= 2n)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "depth-nesterenko.png"), dpi=110)
+    save_figure(fig, os.path.join(out, "depth-nesterenko.png"), dpi=110)
     plt.close(fig)
 
 

@@ -28,6 +28,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from figure_files import save_figure  # noqa: E402
 
 
 def strings(ds):
@@ -192,7 +193,7 @@ def main():
             KINDS[kind](f, ax)
             fig.tight_layout()
             out = os.path.join(outdir, f"models-{name}.png")
-            fig.savefig(out, dpi=110)
+            save_figure(fig, out, dpi=110)
             plt.close(fig)
             print(out)
 

@@ -25,6 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
+from figure_files import save_figure  # noqa: E402
 
 VEL = "velocity (program units)"
 DEPTH = "depth n (grains)"
@@ -84,7 +85,7 @@ def fig1(d, out):
         ax.axhline(0, color="0.7", lw=0.5)
     fig.suptitle("Velocity snapshots v(n) of the Hertz chain under gravity (paper Fig. 1)")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "fig1_snapshots.png"), dpi=130)
+    save_figure(fig, os.path.join(out, "fig1_snapshots.png"), dpi=130)
     plt.close(fig)
 
 
@@ -110,7 +111,7 @@ def fig2a(d, out, members):
     ax.set_title("Leading velocity peak vs depth (paper Fig. 2a); shaded: fit window")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "fig2a_peak_vs_depth.png"), dpi=130)
+    save_figure(fig, os.path.join(out, "fig2a_peak_vs_depth.png"), dpi=130)
     plt.close(fig)
 
 
@@ -142,7 +143,7 @@ def fig2b(d, out, members):
             transform=ax.transAxes, fontsize=8)
     ax.legend(title="regime ($\\Delta_n/\\delta_n$, contacts 5-20)", fontsize=8, loc="center right")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "fig2b_exponent.png"), dpi=130)
+    save_figure(fig, os.path.join(out, "fig2b_exponent.png"), dpi=130)
     plt.close(fig)
 
 
@@ -172,7 +173,7 @@ def fig2c(d, out, members):
     axes[1].set_title("The same against depth over crossover depth")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "fig2c_local_exponent.png"), dpi=130)
+    save_figure(fig, os.path.join(out, "fig2c_local_exponent.png"), dpi=130)
     plt.close(fig)
 
 
@@ -220,7 +221,7 @@ def fig3(d, out, members):
     fig.suptitle("Signal properties vs depth over the fit window, with the exponent of a power-law fit "
                  "(* = not a single power law: the local exponents drift)")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "fig3_properties.png"), dpi=130)
+    save_figure(fig, os.path.join(out, "fig3_properties.png"), dpi=130)
     plt.close(fig)
 
 
@@ -249,7 +250,7 @@ def fig4(d, out, members):
     axes[1].set_title("Equivalent rectangular width: independent of amplitude")
     axes[1].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "fig4_horizontal.png"), dpi=130)
+    save_figure(fig, os.path.join(out, "fig4_horizontal.png"), dpi=130)
     plt.close(fig)
 
 

@@ -10,6 +10,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from figure_files import save_figure  # noqa: E402
 
 
 def main(path, out):
@@ -42,7 +43,7 @@ def main(path, out):
     fig.suptitle("speed against accuracy, kicks v_i = " + ", ".join(f"{k:g}" for k in data["kicks"]) +
                  (f"; recommended: {rec['method']} {rec['precision']} dt = {rec['dt']:.3g}" if rec else ""))
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    save_figure(fig, out, dpi=120)
 
 
 if __name__ == "__main__":

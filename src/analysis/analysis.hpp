@@ -138,7 +138,10 @@ Analysis analyze(const RunResults& results, const AnalysisOptions& options = {})
 std::string analysis_json(const Analysis& a);
 void print_analysis(const Analysis& a, std::ostream& os);
 
-// Replaces /analysis in an existing results file (opened read-write); throws FileError.
+// Replaces /analysis in an existing results file (a new file renamed over it, with its mode and
+// owner), under PATH.lock; throws FileError (OutputRefused while a run holds the lock).
 void write_analysis(const Analysis& a, const std::string& path);
+// The same, for a caller that holds PATH.lock already, since before it read the results.
+void write_analysis_held(const Analysis& a, const std::string& path);
 
 }  // namespace chainsim

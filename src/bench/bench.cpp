@@ -37,6 +37,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <limits>
@@ -48,10 +49,14 @@
 #include <thread>
 
 #include "chainsim_config.hpp"
+#include "cli/kokkos_start.hpp"
+#include "common/process.hpp"
 #include "ensemble/batch.hpp"
 #include "common/revision.hpp"
 #include "common/share_files.hpp"
 #include "io/json.hpp"
+#include "io/posix_files.hpp"
+#include "ensemble/footprint.hpp"
 #include "ensemble/run.hpp"
 #include "model/scene.hpp"
 
@@ -144,6 +149,23 @@ struct Axes {
 constexpr bool has_device =
     !Kokkos::SpaceAccessibility<Kokkos::HostSpace, Kokkos::DefaultExecutionSpace::memory_space>::accessible;
 
+// The largest case's batch (members x grains, the richest method's state in double, the observers
+// and each member's spec) against 80% of the memory available: refused before it is allocated.
+void check_memory(const Axes& a) {
+  if (a.members.empty() || a.grains.empty()) return;
+  int values = 0;
+  for (const auto& m : a.methods) values = std::max(values, state_values(m));
+  const double members = *std::max_element(a.members.begin(), a.members.end());
+  const double grains = *std::max_element(a.grains.begin(), a.grains.end());
+  const double need = members * (sizeof(MemberSpec) + grains * (8.0 * (values + 8)));
+  const long have = available_memory_bytes();
+  if (have >= 0 && need > 0.8 * double(have))
+    throw std::invalid_argument(
+        fmt::format("bench: --members {} and --grains {}: the largest case needs about {:.3g} GB, "
+                    "more than 80% of the {:.3g} GB available",
+                    static_cast<long long>(members), static_cast<long long>(grains), need / 1e9, double(have) / 1e9));
+}
+
 Axes axes_for(const BenchSettings& s) {
   Axes a;
   if (s.full) {
@@ -177,11 +199,17 @@ Axes axes_for(const BenchSettings& s) {
   for (const auto& p : a.precisions)
     if (p != "double" && p != "float") throw std::invalid_argument("bench: --precisions: double or float, not " + p);
   for (int t : a.threads)
-    if (t < 1 || t > 1024) throw std::invalid_argument(fmt::format("bench: --thread-counts: {} is not a thread count", t));
+    if (t < 1) throw std::invalid_argument(fmt::format("bench: --thread-counts: {} is not a thread count", t));
+  for (int t : a.threads)
+    if (t > thread_cap())
+      throw std::invalid_argument(
+          fmt::format("bench: --thread-counts: {} is more threads than this machine runs well (at most {}: {})", t,
+                      thread_cap(), thread_cap_reason()));
   for (int m : a.members)
     if (m < 1) throw std::invalid_argument(fmt::format("bench: --members: {} must be >= 1", m));
   for (int n : a.grains)
     if (n < 2) throw std::invalid_argument(fmt::format("bench: --grains: {} must be >= 2", n));
+  check_memory(a);
   for (double p : a.exponents)
     if (!(p > 0 && p <= 20)) throw std::invalid_argument(fmt::format("bench: --exponents: {} must lie in (0, 20]", p));
   return a;
@@ -657,23 +685,25 @@ double core_clock_hz() {
 // ---------------------------------------------------------------------------------------------
 // The child: one (backend, threads) group.
 
-void say(const std::string& text) { fmt::print(stderr, "{}\n", text); }
+void say(const std::string& text) { print_or_drop(stderr, "{}\n", text); }
 
 // Writes each row to the parent's file as soon as it is measured, and a line to stderr.
 class Emitter {
  public:
-  explicit Emitter(const std::string& path) : out_(path) {
+  explicit Emitter(const std::string& path) : path_(path), out_(path) {
     if (!out_) throw std::runtime_error("bench: cannot write " + path);
   }
   void operator()(const Row& r) {
     out_ << encode(r);
     out_.flush();
+    if (!out_) throw std::runtime_error("bench: cannot write " + path_);  // the parent would miss the row
     if (r.kind == "kernel" || r.kind == "plain")
       say(fmt::format("  {:<7} {:<13} {:<6} {:<8} p={:<5g} M={:<4} N={:<6} {:<8} {:9.3e} grain-steps/s{}", r.backend,
                       r.variant, r.real, r.law, r.p, r.members, r.grains, r.watch, r.median(), r.ok ? "" : "  NON-FINITE"));
   }
 
  private:
+  std::string path_;
   std::ofstream out_;
 };
 
@@ -1052,10 +1082,10 @@ std::string json_list(const std::vector<double>& v) {
   return out + "]";
 }
 
+// Whole or not at all (write_whole: a full disk is an error, and leaves nothing).
 void write_json(const std::string& json_path, const Report& rep) {
   const BenchSettings& s = rep.s;
-  std::ofstream j(json_path);
-  if (!j) throw std::runtime_error("bench: cannot write " + json_path);
+  std::ostringstream j;
   j << "{\n";
   j << fmt::format("  \"tool\": \"chainsim bench\", \"mode\": \"{}\", \"date\": \"{}\",\n", s.full ? "full" : "quick", today());
   j << fmt::format("  \"chainsim_version\": \"{}\", \"git_revision\": \"{}\", \"kokkos_version\": \"{}\",\n",
@@ -1093,7 +1123,9 @@ void write_json(const std::string& json_path, const Report& rep) {
   }
   j << fmt::format("  \"pow_vec_error_eps\": {{\"double\": {:.4g}, \"float\": {:.4g}}}\n", rep.err_d, rep.err_f);
   j << "}\n";
-  fmt::print(stderr, "wrote {}\n", json_path);
+  const std::string text = j.str();
+  write_whole(json_path, std::vector<unsigned char>(text.begin(), text.end()));
+  print_or_drop(stderr, "wrote {}\n", json_path);
 }
 
 void plot(const std::string& json_path, const std::string& plot_path) {
@@ -1105,18 +1137,44 @@ void plot(const std::string& json_path, const std::string& plot_path) {
   argv.push_back(nullptr);
   pid_t pid = 0;
   int status = 0;
+  drop_broken_streams();
   if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0 || waitpid(pid, &status, 0) < 0 ||
       !WIFEXITED(status) || WEXITSTATUS(status) != 0)
     throw std::runtime_error(fmt::format("bench: the plot failed ({} {})", python, script));
-  fmt::print(stderr, "wrote {}\n", plot_path);
+  print_or_drop(stderr, "wrote {}\n", plot_path);
+}
+
+// An output's folder exists (made as run makes -o's) and takes files, before any measuring.
+void check_output(const std::string& option, const std::string& path) {
+  if (path.empty()) return;
+  namespace fs = std::filesystem;
+  const fs::path parent = fs::path(path).parent_path();
+  const std::string dir = parent.empty() ? "." : parent.string();
+  std::error_code ec;
+  if (!parent.empty() && !fs::exists(fs::symlink_status(parent, ec))) {
+    fs::create_directories(parent, ec);
+    if (ec)
+      throw std::invalid_argument(
+          fmt::format("bench: {} = {:?}: cannot create the directory {:?}: {}", option, path, dir, ec.message()));
+  }
+  if (!fs::is_directory(dir, ec))
+    throw std::invalid_argument(fmt::format("bench: {} = {:?}: {:?} is not a directory", option, path, dir));
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw std::invalid_argument(
+        fmt::format("bench: {} = {:?}: cannot write in {:?}: {}", option, path, dir, std::strerror(errno)));
+  if (fs::is_directory(path, ec))
+    throw std::invalid_argument(fmt::format("bench: {} = {:?}: is a directory", option, path));
 }
 
 int run_parent(const BenchSettings& s) {
   const Axes a = axes_for(s);
   const auto groups = groups_for(a);
   if (groups.empty()) throw std::invalid_argument("bench: nothing to run");
-  fmt::print(stderr, "chainsim bench ({}): {} group{}, {} reps of ~{} s per case; flags: {}\n", s.full ? "full" : "quick",
-             groups.size(), groups.size() > 1 ? "s" : "", s.reps, s.seconds, build_flags());
+  check_output("--json", s.json_path);
+  check_output("--plot", s.plot_path);
+  print_or_drop(stderr, "chainsim bench ({}): {} group{}, {} reps of ~{} s per case; flags: {}\n",
+                s.full ? "full" : "quick", groups.size(), groups.size() > 1 ? "s" : "", s.reps, s.seconds,
+                build_flags());
   const auto t0 = Clock::now();
   Report rep{s, a, groups, run_groups(s, groups)};
   rep.total_seconds = seconds_since(t0);

@@ -9,6 +9,8 @@
 #include <vector>
 
 #include "bench/bench.hpp"
+#include "cli/kokkos_start.hpp"
+#include "common/process.hpp"
 
 namespace chainsim {
 namespace {
@@ -71,7 +73,10 @@ int bench_main(int argc, char** argv) {
   }
   try {
     if (!getenv("OMP_PROC_BIND")) setenv("OMP_PROC_BIND", "false", 0);  // quiets Kokkos' warning
-    Kokkos::ScopeGuard kokkos(argc, argv);
+    // A bad thread or device setting: std::invalid_argument, exit 2.
+    KokkosStart start(argc, argv, "chainsim-bench");
+    for (const auto& line : start.notes()) print_or_drop(stderr, "{}\n", line);
+    Kokkos::ScopeGuard kokkos(start.argc(), start.argv());
     return run_bench(s);
   } catch (const std::invalid_argument& e) {
     std::cerr << "chainsim-bench: error: " << e.what() << "\n";
@@ -85,4 +90,7 @@ int bench_main(int argc, char** argv) {
 }  // namespace
 }  // namespace chainsim
 
-int main(int argc, char** argv) { return chainsim::bench_main(argc, argv); }
+int main(int argc, char** argv) {
+  chainsim::guard_standard_streams();  // before anything is opened or written
+  return chainsim::bench_main(argc, argv);
+}

@@ -1,12 +1,18 @@
 // `chainsim analyze FILE.h5 [--json] [--window A:B] [--no-write]`: the power-law analysis of a run
 // (src/analysis/analysis.hpp, depth.hpp), printed as tables or JSON and stored in the file under /analysis.
+#include <fmt/format.h>
+
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "analysis/analysis.hpp"
 #include "cli/commands.hpp"
 #include "cli/plots.hpp"
+#include "common/process.hpp"
 #include "io/hdf5_file.hpp"
+#include "io/output_files.hpp"
+#include "io/posix_files.hpp"
 
 namespace chainsim {
 
@@ -32,12 +38,26 @@ void register_analyze_command(CLI::App& app, std::function<int()>& action) {
     action = [args]() {
       AnalysisOptions options;
       if (!args->window.empty()) options = parse_window(args->window, options);
-      const Analysis a = analyze(read_results(args->file), options);
+      const std::string& file = args->file;
+      // A run's checkpoint belongs to the run: analysed, never rewritten (the run replaces it).
+      const bool checkpoint = file.size() > 8 && file.compare(file.size() - 8, 8, ".partial") == 0;
+      const bool write = !args->no_write && !checkpoint;
+      if (write && name_kind(file) == NameKind::Link)
+        throw OutputRefused(fmt::format(
+            "{}: is a symbolic link: analyze replaces the file it names; give the file itself or --no-write", file));
+      if (checkpoint && !args->no_write)
+        print_or_drop(stderr, "chainsim: {} is a run's checkpoint: analysed, /analysis not written\n", file);
+      // One lock from the read to the rewrite: a run that finished in between would otherwise get
+      // the analysis of the file it replaced.
+      std::optional<FileLock> lock;
+      if (write) lock.emplace(file, "", "wait for it to end, then analyze");
+      const Analysis a = analyze(read_results(file), options);
       if (args->json)
         std::cout << analysis_json(a) << "\n";
       else
         print_analysis(a, std::cout);
-      if (!args->no_write) write_analysis(a, args->file);
+      if (write) write_analysis_held(a, file);
+      lock.reset();
       if (!args->plot.empty()) plot_run(args->file, args->plot);
       return 0;
     };

@@ -5,7 +5,6 @@
 
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
-#include <sys/resource.h>
 #include <time.h>
 
 #include <atomic>
@@ -13,12 +12,13 @@
 #include <memory>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 
 #include "chainsim_config.hpp"
 #include "cli/commands.hpp"
 #include "cli/plots.hpp"
+#include "cli/kokkos_start.hpp"
+#include "common/process.hpp"
 #include "ensemble/footprint.hpp"
 #include "io/hdf5_file.hpp"
 #include "io/output_files.hpp"
@@ -94,29 +94,6 @@ int say_agreed(const std::string& what, int status) {
   return status;
 }
 
-// The machine's available memory, or less where this process's address space is limited
-// (ulimit -v, a batch system's limit): what it may still map. -1 when unknown.
-long available_memory_bytes() {
-  auto field = [](const char* file, const std::string& name) {
-    std::ifstream in(file);
-    std::string key;
-    long kb = -1;
-    while (in >> key) {
-      if (key == name) return (in >> kb) ? kb * 1024 : -1L;
-      in.ignore(1 << 16, '\n');
-    }
-    return -1L;
-  };
-  long have = field("/proc/meminfo", "MemAvailable:");
-  rlimit limit{};
-  if (::getrlimit(RLIMIT_AS, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
-    const long mapped = field("/proc/self/status", "VmSize:");
-    const long left = long(limit.rlim_cur) - std::max(mapped, 0L);
-    have = have < 0 ? left : std::min(have, left);
-  }
-  return have;
-}
-
 // Members taking more steps than this need --force: about 3 hours of one core for 1000 grains
 // (a typo in dt or t_end is the usual cause). Step counts that do not fit are refused anyway.
 constexpr double kMaxStepsWithoutForce = 1e10;
@@ -128,12 +105,12 @@ std::string default_output(const std::string& scene_path) {
 #if CHAINSIM_ENABLE_MPI
 // MPI: rank 0 checks the output and takes its lock; every rank learns the outcome (one line,
 // printed once) before any work.
-std::unique_ptr<RunFiles> claim_files(const std::string& path, const std::string& scene_path, bool overwrite,
+std::unique_ptr<RunFiles> claim_files(const std::string& path, const RunFiles::Inputs& inputs, bool overwrite,
                                       bool resume, int rank, int ranks) {
   std::unique_ptr<RunFiles> files;
   std::string error;
   try {
-    files = std::make_unique<RunFiles>(path, scene_path, overwrite, resume, rank == 0);
+    files = std::make_unique<RunFiles>(path, inputs, overwrite, resume, rank == 0);
   } catch (const OutputRefused& e) {
     error = e.what();
   }
@@ -173,8 +150,10 @@ struct ProgressLine {
       const double eta = p.time > 0 ? p.wall_seconds * (p.t_end - p.time) / p.time : 0;
       const std::string line = fmt::format("t = {:.4g}/{:.4g} ({:3.0f}%)  {:.3g} grain-steps/s  ETA {:.1f} s  failed {}",
                                            p.time, p.t_end, 100 * p.time / p.t_end, rate, eta, p.failed);
-      if (tty) fmt::print(stderr, "\r{}\033[K{}", line, last ? "\n" : "");
-      else fmt::print(stderr, "{}\n", line);
+      if (tty)
+        print_or_drop(stderr, "\r{}\033[K{}", line, last ? "\n" : "");
+      else
+        print_or_drop(stderr, "{}\n", line);
     }
     return g_signal == 0;
   }
@@ -192,9 +171,9 @@ struct CheckpointBook {
   void written(double t) { last = t; }
   void failed(const FileError& e, double t) const {
     if (talks)
-      fmt::print(stderr, "{}chainsim: warning: checkpoint at t = {:.6g} not written: {}; the run goes on{}\n",
-                 newline_first ? "\n" : "", t, e.what(),
-                 last >= 0 ? fmt::format(" (the last one, t = {:.6g}, is kept)", last) : "");
+      print_or_drop(stderr, "{}chainsim: warning: checkpoint at t = {:.6g} not written: {}; the run goes on{}\n",
+                    newline_first ? "\n" : "", t, e.what(),
+                    last >= 0 ? fmt::format(" (the last one, t = {:.6g}, is kept)", last) : "");
   }
   // The final write failing keeps PATH.partial: say so, and how to go on.
   FileError final_failed(const FileError& e, bool resumed) const {
@@ -220,10 +199,10 @@ struct RunSummary {
     complete = r.complete, wall_seconds = r.wall_seconds, grain_steps = r.grain_steps;
   }
   void print(const std::string& path) const {
-    fmt::print(stderr, "{} {} members in {:.2f} s, {:.3g} grain-steps/s{}; wrote {}\n",
-               complete ? "ran" : "interrupted:", members, wall_seconds,
-               wall_seconds > 0 ? grain_steps / wall_seconds : 0.0,
-               failed ? fmt::format(", {} members unstable (see info)", failed) : "", path);
+    print_or_drop(stderr, "{} {} members in {:.2f} s, {:.3g} grain-steps/s{}; wrote {}\n",
+                  complete ? "ran" : "interrupted:", members, wall_seconds,
+                  wall_seconds > 0 ? grain_steps / wall_seconds : 0.0,
+                  failed ? fmt::format(", {} members unstable (see info)", failed) : "", path);
   }
 };
 
@@ -266,7 +245,7 @@ int run_on_ranks(const Scene& scene, RunOptions& options, CheckpointBook& book, 
     std::cerr << "chainsim: error (rank " << rank << "): " << e.what() << "\n";
     mpi::abort(1);
   }
-  if (rank != 0) return g_signal ? 128 + g_signal : 0;
+  if (rank != 0) return g_signal && !summary.complete ? 128 + g_signal : 0;
   return -1;
 }
 #endif
@@ -283,15 +262,17 @@ int run_command(const std::string& scene_path, const std::string& output, const 
   quiet = quiet || rank != 0;
   Scene scene = load_scene(scene_path, sets);
   if (rank == 0)
-    for (const auto& w : scene.warnings) fmt::print(stderr, "chainsim: warning: {}\n", w);
+    for (const auto& w : scene.warnings) print_or_drop(stderr, "chainsim: warning: {}\n", w);
   const std::string path = !output.empty() ? output : !scene.output_path.empty() ? scene.output_path
                                                                                  : default_output(scene_path);
   const double need = check_feasible(scene, force);
+  RunFiles::Inputs inputs{{"scene", scene_path}};
+  inputs.insert(inputs.end(), scene.input_files.begin(), scene.input_files.end());
 #if CHAINSIM_ENABLE_MPI
-  const std::unique_ptr<RunFiles> claimed = claim_files(path, scene_path, overwrite, resume, rank, ranks);
+  const std::unique_ptr<RunFiles> claimed = claim_files(path, inputs, overwrite, resume, rank, ranks);
   const RunFiles& files = *claimed;
 #else
-  const RunFiles files(path, scene_path, overwrite, resume);
+  const RunFiles files(path, inputs, overwrite, resume);
 #endif
   RunResults resume_from;
   std::string resumed_from;
@@ -305,16 +286,17 @@ int run_command(const std::string& scene_path, const std::string& output, const 
   if (!g_signal) listen_for_stop();  // again: MPI or Kokkos may have set their own since
   const bool tty = isatty(STDERR_FILENO);
   if (!quiet)
-    fmt::print(stderr, "chainsim {}: {} members ({}), t_end = {}, backend {}, ~{:.3g} MB -> {}\n", CHAINSIM_VERSION,
-               scene.members.size(), scene.swept.empty() ? "no sweep" : fmt::format("sweeping {}", fmt::join(scene.swept, ", ")),
-               scene.run.t_end, CHAINSIM_BACKEND_NAME, need / 1e6, path);
+    print_or_drop(stderr, "chainsim {}: {} members ({}), t_end = {}, backend {}, ~{:.3g} MB -> {}\n", CHAINSIM_VERSION,
+                  scene.members.size(),
+                  scene.swept.empty() ? "no sweep" : fmt::format("sweeping {}", fmt::join(scene.swept, ", ")),
+                  scene.run.t_end, CHAINSIM_BACKEND_NAME, need / 1e6, path);
 
   RunOptions options;
   options.on_sample = ProgressLine{quiet, tty};
   if (ranks == 1) options.stop_requested = [] { return g_signal != 0; };
   if (resume) {
     options.resume = &resume_from;
-    if (!quiet) fmt::print(stderr, "{}\n", resumed_from);
+    if (!quiet) print_or_drop(stderr, "{}\n", resumed_from);
   }
   CheckpointBook book{files, rank == 0, tty && !quiet};
   options.checkpoint_every = scene.run.checkpoint_every;
@@ -346,10 +328,12 @@ int run_command(const std::string& scene_path, const std::string& output, const 
     summary.take(results);
   }
   if (!quiet) summary.print(path);
-  if (g_signal) return 128 + g_signal;
+  if (g_signal && !summary.complete) return 128 + g_signal;
   if (summary.complete) complete_file = path;
   return 0;
 }
+
+const char* signal_name(int sig) { return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a signal"; }
 
 }  // namespace
 
@@ -409,11 +393,21 @@ int cli_main(int argc, char** argv) {
 #if CHAINSIM_ENABLE_MPI
     if (*run) mpi_session.emplace(argc, argv), g_rank = mpi::rank(), g_ranks = mpi::size();
 #endif
-    Kokkos::ScopeGuard kokkos(argc, argv);
+    KokkosStart start(argc, argv, "chainsim");  // a bad setting: std::invalid_argument, exit 2
+    if (g_rank == 0)
+      for (const auto& line : start.notes()) print_or_drop(stderr, "{}\n", line);
+    Kokkos::ScopeGuard kokkos(start.argc(), start.argv());
     if (*run) {
       // --plot once the run has let go of its files (their lock).
       std::string complete_file;
       const int status = run_command(scene_path, output, sets, overwrite, quiet, resume, force, complete_file);
+      if (status == 0 && g_signal && !complete_file.empty()) {
+        // The stop came after the last step (during the final write, say): nothing was cut short.
+        if (g_rank == 0)
+          print_or_drop(stderr, "chainsim: {} came after the run had finished: {} is complete{}\n",
+                        signal_name(g_signal), complete_file, plot_dir.empty() ? "" : "; --plot not started");
+        return plot_dir.empty() ? 0 : 128 + g_signal;
+      }
       if (status == 0 && !plot_dir.empty() && !complete_file.empty()) analyze_and_plot(complete_file, plot_dir);
       return status;
     }

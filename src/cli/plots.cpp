@@ -9,6 +9,7 @@
 
 #include "analysis/analysis.hpp"
 #include "chainsim_config.hpp"
+#include "common/process.hpp"
 #include "common/share_files.hpp"
 #include "io/hdf5_file.hpp"
 
@@ -26,6 +27,7 @@ void run_plot_script(const std::string& script, const std::vector<std::string>& 
   argv.push_back(nullptr);
   pid_t pid = 0;
   int status = 0;
+  drop_broken_streams();
   if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0 || waitpid(pid, &status, 0) < 0 ||
       !WIFEXITED(status) || WEXITSTATUS(status) != 0)
     throw std::runtime_error(fmt::format("the plot failed ({} {})", python, all[1]));

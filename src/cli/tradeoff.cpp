@@ -9,15 +9,17 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
+#include <sstream>
 
 #include "analysis/analysis.hpp"
 #include "chainsim_config.hpp"
 #include "cli/commands.hpp"
 #include "cli/plots.hpp"
+#include "common/process.hpp"
 #include "ensemble/run.hpp"
 #include "io/json.hpp"
+#include "io/posix_files.hpp"
 #include "model/scene.hpp"
 
 namespace chainsim {
@@ -82,8 +84,16 @@ struct Reference {
   Analysis fit;
 };
 
+// The larger of two errors, NaN (not measured) if either is: a missed peak is no error of 0.
+double worse(double a, double b) { return std::isnan(a) || std::isnan(b) ? NAN : std::max(a, b); }
+double worst_of(const std::vector<double>& errors) {
+  double w = 0;
+  for (double e : errors) w = worse(w, e);
+  return w;
+}
+
 // A row's errors against the reference: the worst over kicks of the peak at each depth and of the
-// exponent; NaN where a kick went unstable.
+// exponent; NaN where a kick went unstable or the row has no value where the reference has one.
 void score(const RunResults& r, const Analysis& fit, const Reference& ref, std::size_t kicks, Row& row) {
   row.peak_error.assign(kDepths.size(), 0.0);
   row.exponent_error = 0;
@@ -93,14 +103,48 @@ void score(const RunResults& r, const Analysis& fit, const Reference& ref, std::
       continue;
     }
     for (std::size_t d = 0; d < kDepths.size(); ++d) {
-      const int i = kDepths[d] - 1;
-      if (i >= int(r.peak_value.cols)) continue;
+      const int i = kDepths[d] - 1;  // within the chain and reached by the reference (check_reference)
       const double x = r.peak_value(k, i), y = ref.run.peak_value(k, i);
-      if (std::isfinite(y)) row.peak_error[d] = std::max(row.peak_error[d], std::abs(x / y - 1));
+      row.peak_error[d] = worse(row.peak_error[d], std::abs(x / y - 1));
     }
-    row.exponent_error = std::max(row.exponent_error, std::abs(fit.members[k].peak.exponent - ref.fit.members[k].peak.exponent));
+    row.exponent_error =
+        worse(row.exponent_error, std::abs(fit.members[k].peak.exponent - ref.fit.members[k].peak.exponent));
   }
   if (row.unstable) row.exponent_error = NAN, row.peak_error.assign(kDepths.size(), NAN);
+}
+
+// The depths scored must lie in the chain (before any work) ...
+void check_depths(const Trials& trials) {
+  const int grains = trials.chain.grains;
+  if (grains < kDepths.back())
+    throw SceneError(
+        fmt::format("chain.grains = {}: tradeoff scores the leading peak at grains {}: the chain needs at "
+                    "least {} grains (--set chain.grains={})",
+                    grains, fmt::join(kDepths, ", "), kDepths.back(), kDepths.back()));
+}
+
+// ... and the reference must have measured each of them, and the exponent, for every kick: else
+// every row would be scored against nothing.
+void check_reference(const Trials& trials, const Reference& ref, double dt) {
+  for (std::size_t k = 0; k < trials.kicks.size(); ++k) {
+    const double v = trials.kicks[k];
+    if (ref.run.status_code[k] != int(Status::Ok))
+      throw SceneError(
+          fmt::format("kick.v_i = {}: the reference (gear6, dt = {:.3g}) did not finish it (status {}): "
+                      "tradeoff needs a scene that runs",
+                      v, dt, status_name(static_cast<Status>(ref.run.status_code[k]))));
+    for (const int depth : kDepths)
+      if (!std::isfinite(ref.run.peak_value(k, depth - 1)))
+        throw SceneError(
+            fmt::format("run.t_end = {}: the leading peak of kick.v_i = {} does not reach grain {} by "
+                        "then (the reference, gear6 dt = {:.3g}): tradeoff scores it there; run longer",
+                        trials.base.run.t_end, v, depth, dt));
+    if (!std::isfinite(ref.fit.members[k].peak.exponent))
+      throw SceneError(
+          fmt::format("kick.v_i = {}: the reference (gear6, dt = {:.3g}) gives no speed exponent to "
+                      "score against (its leading peak's fit failed)",
+                      v, dt));
+  }
 }
 
 // Every method x precision x dt factor: timed (median of a.repeat runs) and scored.
@@ -124,7 +168,7 @@ std::vector<Row> measure_rows(const TradeoffArgs& a, const Trials& trials, const
         row.drift = max_drift(r);
         score(r, analyze(r, AnalysisOptions{}), ref, trials.kicks.size(), row);
         rows.push_back(row);
-        fmt::print(stderr, "  {} {} dt={:.3g}: {:.2f} s\n", row.method, row.precision, row.dt, row.wall);
+        print_or_drop(stderr, "  {} {} dt={:.3g}: {:.2f} s\n", row.method, row.precision, row.dt, row.wall);
       }
   return rows;
 }
@@ -137,7 +181,7 @@ std::map<std::string, double> convergence_orders(const std::vector<Row>& rows) {
     if (order.count(key)) continue;
     std::vector<double> dts, worst;
     for (const Row& r : rows) {
-      const double e = *std::max_element(r.peak_error.begin(), r.peak_error.end());
+      const double e = worst_of(r.peak_error);
       if (r.method + " " + r.precision != key || !(e > 1e-13) || !std::isfinite(e)) continue;
       dts.push_back(r.dt), worst.push_back(e);
     }
@@ -148,38 +192,41 @@ std::map<std::string, double> convergence_orders(const std::vector<Row>& rows) {
 }
 
 void print_table(const std::vector<Row>& rows, const std::map<std::string, double>& order) {
-  fmt::print("{:<7} {:<6} {:>9} {:>8} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}\n", "method", "prec", "dt", "wall s",
-             "gs/s", "|drift|", "err@100", "err@500", "err@1000", "exp. err");
+  print_or_drop(stdout, "{:<7} {:<6} {:>9} {:>8} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}\n", "method", "prec", "dt",
+                "wall s", "gs/s", "|drift|", "err@100", "err@500", "err@1000", "exp. err");
   for (const Row& r : rows)
-    fmt::print("{:<7} {:<6} {:>9.3g} {:>8.2f} {:>10.3g} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>10.2e}{}\n", r.method,
-               r.precision, r.dt, r.wall, r.rate, r.drift, r.peak_error[0], r.peak_error[1], r.peak_error[2],
-               r.exponent_error, r.unstable ? fmt::format("  ({} unstable)", r.unstable) : "");
-  fmt::print("convergence order (peak error vs dt):");
-  for (const auto& [k, v] : order) fmt::print("  {} {:.2f}", k, v);
-  fmt::print("\n");
+    print_or_drop(stdout, "{:<7} {:<6} {:>9.3g} {:>8.2f} {:>10.3g} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>10.2e}{}\n",
+                  r.method, r.precision, r.dt, r.wall, r.rate, r.drift, r.peak_error[0], r.peak_error[1],
+                  r.peak_error[2], r.exponent_error, r.unstable ? fmt::format("  ({} unstable)", r.unstable) : "");
+  print_or_drop(stdout, "convergence order (peak error vs dt):");
+  for (const auto& [k, v] : order) print_or_drop(stdout, "  {} {:.2f}", k, v);
+  print_or_drop(stdout, "\n");
 }
 
 // The answer: the cheapest row meeting both targets (null if none).
 const Row* recommend(const std::vector<Row>& rows, const TradeoffArgs& a) {
   const Row* best = nullptr;
   for (const Row& r : rows) {
-    const double peak = *std::max_element(r.peak_error.begin(), r.peak_error.end());
+    const double peak = worst_of(r.peak_error);
     if (r.unstable || !(peak <= a.peak_target) || !(r.exponent_error <= a.exponent_target)) continue;
     if (!best || r.wall < best->wall) best = &r;
   }
   if (best)
-    fmt::print("recommendation for exponent error <= {:g} and peak error <= {:g}: {} {} dt = {:.3g} ({:.2f} s, {:.3g} grain-steps/s)\n",
-               a.exponent_target, a.peak_target, best->method, best->precision, best->dt, best->wall, best->rate);
+    print_or_drop(stdout,
+                  "recommendation for exponent error <= {:g} and peak error <= {:g}: {} {} dt = {:.3g} ({:.2f} s, "
+                  "{:.3g} grain-steps/s)\n",
+                  a.exponent_target, a.peak_target, best->method, best->precision, best->dt, best->wall, best->rate);
   else
-    fmt::print("no setting in the table meets exponent error <= {:g} and peak error <= {:g}: try smaller dt\n",
-               a.exponent_target, a.peak_target);
+    print_or_drop(stdout,
+                  "no setting in the table meets exponent error <= {:g} and peak error <= {:g}: try smaller dt\n",
+                  a.exponent_target, a.peak_target);
   return best;
 }
 
+// Written whole or not at all (write_whole: a full disk is a FileError, and no file is left).
 void write_json(const std::string& path, const std::vector<double>& kicks, const std::vector<Row>& rows,
                 const std::map<std::string, double>& order, const Row* best) {
-  std::ofstream out(path);
-  if (!out) throw std::invalid_argument("--json = \"" + path + "\": cannot write there");
+  std::ostringstream out;
   auto num = [](double x) { return json::number(x, 6); };
   out << "{\"depths\": [100, 500, 1000], \"kicks\": [" << fmt::format("{}", fmt::join(kicks, ", ")) << "], \"rows\": [";
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -199,33 +246,37 @@ void write_json(const std::string& path, const std::vector<double>& kicks, const
                              json::string(best->precision), num(best->dt))
                : std::string("null"))
       << "}\n";
+  const std::string text = out.str();
+  write_whole(path, std::vector<unsigned char>(text.begin(), text.end()));
 }
 
 void plot(const TradeoffArgs& a) {
-  if (a.json.empty()) throw std::invalid_argument("--plot needs --json (the plot reads it)");
   try {
     run_plot_script("plot_tradeoff.py", {a.json, a.plot});
   } catch (const std::runtime_error& e) {
-    fmt::print(stderr, "tradeoff: {}\n", e.what());
+    print_or_drop(stderr, "tradeoff: {}\n", e.what());
   }
 }
 
 int run_tradeoff(const TradeoffArgs& a) {
+  if (!a.plot.empty() && a.json.empty()) throw std::invalid_argument("--plot needs --json (the plot reads it)");
   const Trials trials(a);
+  check_depths(trials);
   const double dt0 = trials.chain.dt;
   const double dt_min = dt0 * *std::min_element(a.factors.begin(), a.factors.end());
-  fmt::print(stderr, "tradeoff: {} kicks on N = {}, p = {}; base dt = {:.3g}; reference gear6 dt = {:.3g}\n",
-             trials.kicks.size(), trials.chain.grains, trials.chain.p, dt0, dt_min / 16);
+  print_or_drop(stderr, "tradeoff: {} kicks on N = {}, p = {}; base dt = {:.3g}; reference gear6 dt = {:.3g}\n",
+                trials.kicks.size(), trials.chain.grains, trials.chain.p, dt0, dt_min / 16);
 
   // gear6 at a sixteenth of the smallest dt, itself checked against gear6 at an eighth.
   Reference ref;
   ref.run = run_scene(trials.with("gear6", Precision::Double, dt_min / 16));
   ref.fit = analyze(ref.run, AnalysisOptions{});
+  check_reference(trials, ref, dt_min / 16);
   const RunResults check = run_scene(trials.with("gear6", Precision::Double, dt_min / 8));
   Row ref_row;
   score(check, analyze(check, AnalysisOptions{}), ref, trials.kicks.size(), ref_row);
-  fmt::print(stderr, "reference converged: gear6 at dt/8 differs from dt/16 by {:.2e} (peaks), {:.2e} (exponent)\n",
-             *std::max_element(ref_row.peak_error.begin(), ref_row.peak_error.end()), ref_row.exponent_error);
+  print_or_drop(stderr, "reference converged: gear6 at dt/8 differs from dt/16 by {:.2e} (peaks), {:.2e} (exponent)\n",
+                worst_of(ref_row.peak_error), ref_row.exponent_error);
 
   const std::vector<Row> rows = measure_rows(a, trials, ref);
   const std::map<std::string, double> order = convergence_orders(rows);

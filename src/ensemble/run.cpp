@@ -170,6 +170,27 @@ void check_resumable(const RunResults& from, const Scene& scene, std::size_t sam
       got.grains != expect.grains || got.method != expect.method || got.precision != expect.precision ||
       got.law != expect.law)
     throw std::invalid_argument("resume: the checkpoint's member table differs from the scene's; rerun with --overwrite");
+  // The grains a profile file gave: read again from chain.profile.file, they must be the ones
+  // the checkpoint ran with (an edited or moved file, or another directory's relative path).
+  bool profiled = false;
+  for (const MemberSpec& spec : scene.members) profiled |= bool(spec.profile);
+  if (profiled != from.has_grains)
+    throw std::invalid_argument(
+        "resume: the checkpoint's grain profile (/grains) differs from the scene's; rerun with --overwrite");
+  for (std::size_t m = 0; profiled && m < M; ++m)
+    for (int i = 0; i < scene.members[m].grains; ++i) {
+      const MemberSpec& spec = scene.members[m];
+      const double mass = spec.mass_of(i), radius = spec.radius_of(i);
+      if (std::size_t(i) >= from.grain_mass.cols || !(from.grain_mass(m, i) == mass) ||
+          !(from.grain_radius(m, i) == radius))
+        throw std::invalid_argument(fmt::format(
+            "resume: member {} grain {}: the scene's profile gives mass {:.17g}, radius {:.17g}, the checkpoint "
+            "{:.17g}, {:.17g}: an input of chain.profile changed since (a file edited, or a relative path read from "
+            "another "
+            "directory); restore it, or rerun with --overwrite",
+            m, i + 1, mass, radius, std::size_t(i) < from.grain_mass.cols ? from.grain_mass(m, i) : NAN,
+            std::size_t(i) < from.grain_radius.cols ? from.grain_radius(m, i) : NAN));
+    }
   // Checkpoints are taken before the last sample; 0 is a stop inside the first one (a signal
   // between launches).
   if (c.samples_done < 0 || c.samples_done >= std::int64_t(sample_count))

@@ -301,11 +301,15 @@ Handle copy_without_analysis(hid_t src) {
 
 // The file with the new /analysis replaces the old one whole (PATH.tmp, flushed, renamed):
 // an interrupted or failed analyze leaves the results as they were, and a repeated one does
-// not grow the file. PATH.lock keeps a run on the same path from being overwritten meanwhile.
+// not grow the file. PATH.lock keeps a run on the same path from replacing it meanwhile.
 // The copy reads all of the old file (an old /analysis included), which a damaged file can make
 // libhdf5 crash on: it is built in a child (read_isolated), and only its bytes come back.
 void write_analysis(const Analysis& an, const std::string& path) {
-  const FileLock lock(path);
+  const FileLock lock(path, "", "wait for it to end, then analyze");
+  write_analysis_held(an, path);
+}
+
+void write_analysis_held(const Analysis& an, const std::string& path) {
   const std::string image = read_isolated(path, [&] {
     QuietErrors quiet;
     try {

@@ -342,10 +342,13 @@ Plan agree_on_plan(const RunResults& r, const FileShare& share, const std::strin
   fail_all(staging, agree(attempt([&] {
     plan_part(r, share, strings, blob_lists, plan);
     if (rank() != 0) return;
-    // With POSIX first, as write_results_partial: plain messages for the common failures.
-    const int fd = ::open(staging.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
-    if (fd < 0) throw Failure(std::string("cannot create file: ") + std::strerror(errno));
-    ::close(fd);
+    // With POSIX first, as write_results_partial: plain messages for the common failures, and
+    // a link or FIFO at the staging name refused before MPI-IO opens it by name.
+    try {
+      create_fresh(staging);
+    } catch (const FileError& e) {
+      throw Failure(std::string(e.what()).substr(staging.size() + 2));
+    }
   })));
   // The checksums of the whole file, on every rank (the items are in the same order on all).
   if (!part.digest.empty()) {
@@ -417,7 +420,10 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
   });
   if (me == 0 && !error.empty()) std::remove(staging.c_str());
   fail_all(staging, agree(error));
-  if (me == 0 && std::rename(staging.c_str(), path.c_str()) != 0) {
+  if (me == 0) error = replace_refusal(path);
+  if (me == 0 && !error.empty()) {
+    std::remove(staging.c_str());
+  } else if (me == 0 && std::rename(staging.c_str(), path.c_str()) != 0) {
     error = std::string("cannot rename ") + staging + " to it: " + std::strerror(errno);
     std::remove(staging.c_str());
   } else if (me == 0) {

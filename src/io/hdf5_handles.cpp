@@ -110,7 +110,40 @@ Handle create_group(hid_t loc, const std::string& name, bool track_times) {
   return group_handle(H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT), "cannot create /" + name);
 }
 
-bool link_exists(hid_t loc, const std::string& name) { return H5Lexists(loc, name.c_str(), H5P_DEFAULT) > 0; }
+bool link_exists(hid_t loc, const std::string& name) {
+  if (name.find_first_not_of('/') == std::string::npos) return H5Lexists(loc, name.c_str(), H5P_DEFAULT) > 0;
+  // Component by component: H5Lexists on "a/b" would follow an external link "a" into its file.
+  for (std::string::size_type at = name.find_first_not_of('/'); at != std::string::npos;) {
+    const std::string::size_type end = name.find('/', at);
+    const std::string prefix = name.substr(0, end);
+    at = end == std::string::npos ? end : name.find_first_not_of('/', end);
+    if (H5Lexists(loc, prefix.c_str(), H5P_DEFAULT) <= 0) return false;
+    H5L_info_t info{};
+    if (H5Lget_info(loc, prefix.c_str(), &info, H5P_DEFAULT) < 0) fail("cannot read the link " + prefix);
+    if (info.type != H5L_TYPE_HARD)
+      throw Failure(prefix + " is " + (info.type == H5L_TYPE_SOFT ? "a soft" : "an external") +
+                    " link: chainsim reads only what is stored in the file itself");
+  }
+  return true;
+}
+
+void require_stored_inside(hid_t dataset, const std::string& name) {
+  Handle dcpl = plist_handle(H5Dget_create_plist(dataset), "cannot read the storage of " + name);
+  const H5D_layout_t layout = H5Pget_layout(dcpl);
+  if (layout < 0) fail("cannot read the layout of " + name);
+  if (layout == H5D_VIRTUAL)
+    throw Failure(name + " is a virtual dataset: chainsim reads only what is stored in the file itself");
+  const int external = H5Pget_external_count(dcpl);
+  if (external < 0) fail("cannot read the storage of " + name);
+  if (external > 0)
+    throw Failure(name + " keeps its data in external files: chainsim reads only what is stored in the file itself");
+}
+
+Handle open_stored_dataset(hid_t loc, const std::string& name) {
+  Handle set = dataset_handle(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), "cannot open " + name);
+  require_stored_inside(set, name);
+  return set;
+}
 
 std::vector<hsize_t> dims_of(hid_t space, const std::string& name) {
   const int rank = H5Sget_simple_extent_ndims(space);

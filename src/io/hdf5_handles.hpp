@@ -116,7 +116,13 @@ std::vector<unsigned char> file_image(hid_t file);
 // A group; `track_times` false: no modification times, so the same results give the same bytes.
 Handle create_group(hid_t loc, const std::string& name, bool track_times = false);
 
+// Whether `name` exists under `loc`. Each of its components must be a hard link: a soft or
+// external link is a Failure (a file chainsim reads must not lead it to another file or object).
 bool link_exists(hid_t loc, const std::string& name);
+// A dataset whose values are stored in this file: a virtual dataset or external raw storage
+// (which would read other files, or fill values for missing ones) is a Failure.
+void require_stored_inside(hid_t dataset, const std::string& name);
+Handle open_stored_dataset(hid_t loc, const std::string& name);  // H5Dopen2, then the check above
 // The dimensions of a simple dataspace.
 std::vector<hsize_t> dims_of(hid_t space, const std::string& name);
 

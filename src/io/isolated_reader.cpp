@@ -5,6 +5,7 @@
 // read can rule out. So the child reads, and the parent gets the results as bytes through a pipe
 // (the same binary on both ends: host byte order) or one error.
 #include <fcntl.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -21,6 +22,7 @@
 
 #include "io/hdf5_file.hpp"
 #include "io/hdf5_handles.hpp"
+#include "io/posix_files.hpp"
 #include "io/results_reader.hpp"
 #include "io/results_schema.hpp"
 
@@ -159,12 +161,48 @@ struct Unpack {
 };
 
 // The reader's CPU time limit: a damaged file can also send libhdf5 round a loop for ever (4 of
-// 500 fuzzed files at 420e20c). Far above any real read (a file reads at well over 100 MB/s; this
-// allows 10 MB/s), so only a reader that is stuck meets it.
+// 500 fuzzed files at 420e20c). The allowance is 10 MB/s of what the file holds, far below any
+// real read: first of its size on the disk (enough to walk its metadata), then of what its
+// datasets declare (a deflated file holds far more than its size; a valid file chainsim wrote
+// is never refused for it). What a file may declare is bounded by the memory that reading it
+// would take.
+constexpr double kAllowedBytesPerSecond = 1e7;
+
 rlim_t cpu_seconds_for(const std::string& path) {
   struct stat st {};
   const double bytes = ::stat(path.c_str(), &st) == 0 ? double(st.st_size) : 0;
-  return rlim_t(2 + bytes / 1e7);
+  return rlim_t(2 + bytes / kAllowedBytesPerSecond);
+}
+
+// The bytes the datasets of `path` declare (their shapes times their element sizes), by hard
+// links only; 0 for a file libhdf5 cannot open (the work reports that).
+double declared_bytes(const std::string& path) {
+  h5::QuietErrors quiet;
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) return 0;
+  double total = 0;
+  H5Lvisit(
+      file, H5_INDEX_NAME, H5_ITER_NATIVE,
+      [](hid_t group, const char* name, const H5L_info_t* info, void* data) -> herr_t {
+        if (info->type != H5L_TYPE_HARD) return 0;
+        const hid_t obj = H5Oopen(group, name, H5P_DEFAULT);
+        if (obj < 0) return 0;
+        if (H5Iget_type(obj) == H5I_DATASET) {
+          const hid_t space = H5Dget_space(obj), type = H5Dget_type(obj);
+          const hssize_t points = space >= 0 ? H5Sget_simple_extent_npoints(space) : 0;
+          const std::size_t size = type >= 0 ? H5Tget_size(type) : 0;
+          if (points > 0) *static_cast<double*>(data) += double(points) * double(size);
+          if (space >= 0) H5Sclose(space);
+          if (type >= 0) H5Tclose(type);
+        }
+        H5Oclose(obj);
+        return 0;
+      },
+      &total);
+  H5Fclose(file);
+  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
+  const double memory = pages > 0 && page > 0 ? double(pages) * double(page) : 1e11;
+  return std::min(total, memory);
 }
 
 // The child's side: only HDF5 and the pipe; it sends "+" and the value, or "-" and one error, and
@@ -177,9 +215,21 @@ template <class Compute, class Emit>
   // A caller's crash handler (a test framework's, say) is not for this child: a crash here is
   // the finding, reported by the parent.
   for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGXCPU}) std::signal(sig, SIG_DFL);
-  const rlimit no_core{0, 0}, limit{cpu, cpu + 5};
+#ifdef __linux__
+  ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a parent killed while this child reads takes it along
+#endif
+  const rlimit no_core{0, 0};
   ::setrlimit(RLIMIT_CORE, &no_core);
+  rlimit limit{};
+  ::getrlimit(RLIMIT_CPU, &limit);
+  const rlim_t hard = limit.rlim_max;
+  auto allow = [hard](rlim_t seconds) {
+    const rlimit l{std::min(seconds, hard), std::min(seconds + 5, hard)};
+    ::setrlimit(RLIMIT_CPU, &l);
+  };
+  limit.rlim_cur = std::min(cpu, hard);  // the walk of the metadata: by the size on the disk
   ::setrlimit(RLIMIT_CPU, &limit);
+  allow(cpu + rlim_t(declared_bytes(path) / kAllowedBytesPerSecond));
   PipeOut out{fd};
   std::string error;
   try {
@@ -237,6 +287,9 @@ void check_ending(const std::string& path, int status, bool truncated, char tag,
 // takes it in the parent. A FileError of `compute` is rethrown here with its message.
 template <class T, class Compute, class Emit, class Absorb>
 T isolated(const std::string& path, Compute&& compute, Emit&& emit, Absorb&& absorb) {
+  // A FIFO or a device would block the reader (and so its parent) before libhdf5 saw a byte.
+  const std::string refusal = read_refusal(path);
+  if (!refusal.empty()) throw FileError(path + ": " + refusal);
   int fds[2];
   if (::pipe(fds) != 0) throw FileError(path + ": cannot create a pipe to the reader: " + std::strerror(errno));
 #ifdef F_SETPIPE_SZ

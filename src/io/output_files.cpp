@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "io/hdf5_file.hpp"
+#include "io/posix_files.hpp"
 
 namespace chainsim {
 namespace {
@@ -34,24 +35,27 @@ std::string printable(const std::string& s) {
   throw OutputRefused(fmt::format("output.path = \"{}\": {}", printable(path), why));
 }
 
-enum class Kind { Absent, Regular, Directory, Other };
+using Kind = NameKind;
 
-Kind kind_of(const std::string& path, struct stat* st = nullptr) {
-  struct stat s {};
-  if (::stat(path.c_str(), &s) != 0) return Kind::Absent;
-  if (st) *st = s;
-  return S_ISREG(s.st_mode) ? Kind::Regular : S_ISDIR(s.st_mode) ? Kind::Directory : Kind::Other;
+Kind kind_of(const std::string& path, struct stat* st = nullptr) { return name_kind(path, st); }
+
+// The output's directory may be reached through links (a user's own layout): stat, not lstat.
+bool is_directory(const std::string& dir) {
+  struct stat st {};
+  return ::stat(dir.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
 }
 
-// An empty file or one that starts with HDF5's signature: a staging file a killed chainsim left.
+// An empty file, one that starts with HDF5's signature, or one whose first bytes are still zeros
+// (a collective writer killed before the superblock): a staging file a killed chainsim left.
 bool looks_like_ours(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return false;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return false;
   unsigned char head[8] = {};
-  const std::size_t n = std::fread(head, 1, sizeof head, f);
-  std::fclose(f);
+  const ssize_t n = ::pread(fd, head, sizeof head, 0);
+  ::close(fd);
   static const unsigned char hdf5[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
-  return n == 0 || (n == 8 && std::memcmp(head, hdf5, 8) == 0);
+  static const unsigned char zeros[8] = {};
+  return n == 0 || (n == 8 && (std::memcmp(head, hdf5, 8) == 0 || std::memcmp(head, zeros, 8) == 0));
 }
 
 constexpr const char* kLockTag = "chainsim lock: ";
@@ -74,11 +78,20 @@ std::string read_text(int fd) {
 
 // Takes PATH.lock: an exclusive flock on a file whose inode is still the one under the name
 // (a run that finished may remove the name between our open and our flock).
-int take_lock(const std::string& lock, const std::string& what) {
+int take_lock(const std::string& lock, const std::string& what, const std::string& advice) {
   auto refuse = [&](const std::string& why) { throw OutputRefused(what + ": " + why); };
   for (int attempt = 0; attempt < 100; ++attempt) {
-    const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+    // Never through a link, never blocking on a FIFO: the lock file is chainsim's own.
+    const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC, 0666);
+    if (fd < 0 && errno == ELOOP)
+      refuse(fmt::format("{} is a symbolic link: chainsim never writes through one (remove it)", printable(lock)));
     if (fd < 0) refuse(fmt::format("cannot create the lock file {}: {}", printable(lock), std::strerror(errno)));
+    struct stat opened {};
+    if (::fstat(fd, &opened) != 0 || !S_ISREG(opened.st_mode) || opened.st_nlink > 1) {
+      ::close(fd);
+      refuse(fmt::format("{} is not a regular file of chainsim's (a FIFO, device or hard link): move it away",
+                         printable(lock)));
+    }
     const std::string held = read_text(fd);
     if (!held.empty() && held.rfind(kLockTag, 0) != 0) {
       ::close(fd);
@@ -90,8 +103,8 @@ int take_lock(const std::string& lock, const std::string& what) {
       if (err == EWOULDBLOCK) {
         std::string holder = held.substr(held.rfind(kLockTag, 0) == 0 ? std::strlen(kLockTag) : 0);
         while (!holder.empty() && holder.back() == '\n') holder.pop_back();
-        refuse(fmt::format("another chainsim run is writing it ({}): wait for it to end, or choose another -o",
-                                 holder.empty() ? "starting" : printable(holder)));
+        refuse(fmt::format("another chainsim run is writing it ({}): {}",
+                           holder.empty() ? "starting" : printable(holder), advice));
       }
       // File systems without flock (some NFS mounts): go on unlocked rather than not at all.
       std::fprintf(stderr, "chainsim: warning: %s: cannot lock (%s); not protected against a second run\n",
@@ -99,7 +112,7 @@ int take_lock(const std::string& lock, const std::string& what) {
       return -1;
     }
     struct stat mine {}, named {};
-    if (::fstat(fd, &mine) == 0 && ::stat(lock.c_str(), &named) == 0 && mine.st_ino == named.st_ino &&
+    if (::fstat(fd, &mine) == 0 && ::lstat(lock.c_str(), &named) == 0 && mine.st_ino == named.st_ino &&
         mine.st_dev == named.st_dev) {
       const std::string text = lock_text();
       if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, text.data(), text.size(), 0) != ssize_t(text.size())) {
@@ -121,7 +134,7 @@ double progress_of(const RunResults& r) {
 
 }  // namespace
 
-RunFiles::RunFiles(std::string path, const std::string& scene_path, bool overwrite, bool resume, bool lead)
+RunFiles::RunFiles(std::string path, const Inputs& inputs, bool overwrite, bool resume, bool lead)
     : path_(std::move(path)), partial_(path_ + ".partial"), staging_(path_ + ".tmp"), lock_path_(path_ + ".lock") {
   if (!lead) return;
   if (path_.empty()) throw OutputRefused("output.path: empty; give -o PATH or [output] path");
@@ -130,26 +143,37 @@ RunFiles::RunFiles(std::string path, const std::string& scene_path, bool overwri
 
   const fs::path parent = fs::path(path_).parent_path();
   const std::string dir = parent.empty() ? "." : parent.string();
-  if (kind_of(dir) == Kind::Absent) {
+  if (!is_directory(dir) && kind_of(dir) == Kind::Absent) {
     std::error_code ec;
     fs::create_directories(parent, ec);
     if (ec) refuse(path_, fmt::format("cannot write there: cannot create the directory {}: {}", printable(dir), ec.message()));
   }
-  if (kind_of(dir) != Kind::Directory) refuse(path_, fmt::format("{} is not a directory", printable(dir)));
+  if (!is_directory(dir)) refuse(path_, fmt::format("{} is not a directory", printable(dir)));
   if (::access(dir.c_str(), W_OK | X_OK) != 0)
     refuse(path_, fmt::format("cannot write there: {}: {}", printable(dir), std::strerror(errno)));
 
-  struct stat scene {};
-  const bool have_scene = !scene_path.empty() && ::stat(scene_path.c_str(), &scene) == 0;
+  std::vector<std::pair<std::string, struct stat>> read;  // what the run reads, as the files they are
+  for (const auto& [what, file] : inputs) {
+    struct stat st {};
+    if (!file.empty() && ::stat(file.c_str(), &st) == 0) read.emplace_back(what, st);
+  }
   for (const std::string* name : {&path_, &partial_, &staging_, &lock_path_}) {
     struct stat st {};
     const Kind k = kind_of(*name, &st);
     if (k == Kind::Directory) refuse(path_, fmt::format("{} is a directory", printable(*name)));
+    if (k == Kind::Link)
+      refuse(path_, fmt::format("{} is a symbolic link: chainsim never writes through one, nor replaces it (remove it)",
+                                printable(*name)));
+    if (k == Kind::Regular && st.st_nlink > 1 && (name == &staging_ || name == &lock_path_))  // opened for writing
+      refuse(path_, fmt::format("{} has other hard links: chainsim never writes through a link (remove it)",
+                                printable(*name)));
     if (k == Kind::Other)
       refuse(path_, fmt::format("{} is not a regular file (a device, FIFO or socket): chainsim writes only regular files",
                                 printable(*name)));
-    if (k == Kind::Regular && have_scene && st.st_dev == scene.st_dev && st.st_ino == scene.st_ino)
-      refuse(path_, fmt::format("{} is the scene file itself; choose another output path", printable(*name)));
+    for (const auto& [what, input] : read)
+      if (k == Kind::Regular && st.st_dev == input.st_dev && st.st_ino == input.st_ino)
+        refuse(path_, fmt::format("{} is {}; choose another output path", printable(*name),
+                                  what == "scene" ? std::string("the scene file itself") : "the scene's " + what));
   }
   if (kind_of(path_) == Kind::Regular && !overwrite && !resume)
     refuse(path_, "file exists (pass --overwrite to replace it, or --resume to continue an interrupted run)");
@@ -166,8 +190,8 @@ RunFiles::RunFiles(std::string path, const std::string& scene_path, bool overwri
   lock_ = std::move(lock);
 }
 
-FileLock::FileLock(const std::string& path, const std::string& what)
-    : lock_(path + ".lock"), fd_(take_lock(lock_, what.empty() ? printable(path) : what)) {}
+FileLock::FileLock(const std::string& path, const std::string& what, const std::string& advice)
+    : lock_(path + ".lock"), fd_(take_lock(lock_, what.empty() ? printable(path) : what, advice)) {}
 
 FileLock& FileLock::operator=(FileLock&& o) noexcept {
   if (this != &o) {
@@ -180,7 +204,12 @@ FileLock& FileLock::operator=(FileLock&& o) noexcept {
 
 void FileLock::release() {
   if (fd_ < 0) return;
-  ::unlink(lock_.c_str());
+  // Only the lock file this holder opened, never what replaced it.
+  struct stat mine {};
+  struct stat named {};
+  if (::fstat(fd_, &mine) == 0 && ::lstat(lock_.c_str(), &named) == 0 && mine.st_ino == named.st_ino &&
+      mine.st_dev == named.st_dev)
+    ::unlink(lock_.c_str());
   ::close(fd_);
   fd_ = -1;
 }

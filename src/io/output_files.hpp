@@ -13,6 +13,8 @@
 
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "ensemble/results.hpp"
 
@@ -30,8 +32,9 @@ struct OutputRefused : std::invalid_argument {
 class FileLock {
  public:
   FileLock() = default;
-  // `what` starts the refusal's line (default: the path).
-  explicit FileLock(const std::string& path, const std::string& what = "");  // throws OutputRefused
+  // `what` starts the refusal's line (default: the path), `advice` ends it.
+  explicit FileLock(const std::string& path, const std::string& what = "",
+                    const std::string& advice = "wait for it to end, or choose another -o");  // throws OutputRefused
   ~FileLock() { release(); }
   FileLock(FileLock&& o) noexcept : lock_(std::move(o.lock_)), fd_(o.fd_) { o.fd_ = -1; }
   FileLock& operator=(FileLock&& o) noexcept;
@@ -49,12 +52,14 @@ double checkpoint_time(const RunResults& r);
 
 class RunFiles {
  public:
+  // The files a run reads, (what, path): the scene file, chain.profile.file, initial.file.
+  using Inputs = std::vector<std::pair<std::string, std::string>>;
   // Checks the whole output path and takes the lock: no NUL byte, PATH and its companions
-  // regular files or absent, the directory writable (created if missing), the scene file none
-  // of them, PATH absent unless --overwrite or --resume, and no checkpoint of an earlier run
-  // unless --resume (continue it) or --overwrite (discard it). `lead` false (MPI ranks other
-  // than 0): names only, no checks, no lock.
-  RunFiles(std::string path, const std::string& scene_path, bool overwrite, bool resume, bool lead = true);
+  // regular files of one link or absent (never a symbolic link), the directory writable (created
+  // if missing), none of them a file the run reads, PATH absent unless --overwrite or --resume,
+  // and no checkpoint of an earlier run unless --resume (continue it) or --overwrite (discard
+  // it). `lead` false (MPI ranks other than 0): names only, no checks, no lock.
+  RunFiles(std::string path, const Inputs& inputs, bool overwrite, bool resume, bool lead = true);
   RunFiles(const RunFiles&) = delete;
   RunFiles& operator=(const RunFiles&) = delete;
 

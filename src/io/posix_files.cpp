@@ -16,13 +16,56 @@ namespace {
 
 bool cannot_sync(int err) { return err == EINVAL || err == EROFS || err == ENOTSUP; }
 
+std::string kind_refusal(const struct stat& st) {
+  if (S_ISDIR(st.st_mode)) return "is a directory";
+  if (S_ISFIFO(st.st_mode)) return "is a FIFO, not a regular file";
+  if (S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode)) return "is a device, not a regular file";
+  if (S_ISSOCK(st.st_mode)) return "is a socket, not a regular file";
+  if (!S_ISREG(st.st_mode)) return "is not a regular file";
+  return "";
+}
+
+std::string write_refusal(const struct stat& st) {
+  const std::string kind = kind_refusal(st);
+  if (!kind.empty()) return kind + ": chainsim writes only regular files";
+  if (st.st_nlink > 1) return "has other hard links: chainsim never writes through a link (remove it)";
+  return "";
+}
+
+// Opens `path` for writing without following a link or blocking on a FIFO, and checks that it is
+// a regular file of one link before anything is written (O_TRUNC would have truncated a hard
+// link's other name, or a FIFO's reader would have been waited for).
+int open_for_writing(const std::string& path, int extra_flags) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC | extra_flags, 0666);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == ELOOP) throw h5::Failure("is a symbolic link: chainsim never writes through one (remove it)");
+    if (err == ENXIO) throw h5::Failure("is a FIFO, not a regular file: chainsim writes only regular files");
+    if (err == EEXIST) throw h5::Failure("appeared while chainsim was creating it");
+    throw h5::Failure(std::string("cannot create file: ") + std::strerror(err));
+  }
+  struct stat st {};
+  const std::string refusal =
+      ::fstat(fd, &st) != 0 ? std::string("cannot stat: ") + std::strerror(errno) : write_refusal(st);
+  if (!refusal.empty()) {
+    ::close(fd);
+    throw h5::Failure(refusal);
+  }
+  ::fcntl(fd, F_SETFL, 0);  // a regular file: blocking writes, as ever
+  return fd;
+}
+
 // Writes `bytes` to `path` (created or truncated) and flushes them to the disk. A full disk, a
 // file-size limit or an I/O error is one Failure with the system's reason; `created` says
-// whether the file exists by then (the caller removes it).
+// whether the file is this call's by then (the caller removes it).
 void write_bytes(const std::string& path, const std::vector<unsigned char>& bytes, bool& created) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-  if (fd < 0) throw h5::Failure(std::string("cannot create file: ") + std::strerror(errno));
+  const int fd = open_for_writing(path, 0);
   created = true;
+  if (::ftruncate(fd, 0) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw h5::Failure(std::string("cannot truncate: ") + std::strerror(err));
+  }
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
@@ -44,8 +87,45 @@ void write_bytes(const std::string& path, const std::vector<unsigned char>& byte
 
 }  // namespace
 
+NameKind name_kind(const std::string& path, struct stat* st) {
+  struct stat s {};
+  if (::lstat(path.c_str(), &s) != 0) return NameKind::Absent;
+  if (st) *st = s;
+  return S_ISLNK(s.st_mode)   ? NameKind::Link
+         : S_ISREG(s.st_mode) ? NameKind::Regular
+         : S_ISDIR(s.st_mode) ? NameKind::Directory
+                              : NameKind::Other;
+}
+
+std::string replace_refusal(const std::string& path) {
+  struct stat st {};
+  switch (name_kind(path, &st)) {
+    case NameKind::Absent:
+      return "";
+    case NameKind::Link:
+      return "is a symbolic link: chainsim never writes through one, nor replaces it (remove it)";
+    default: {  // a rename replaces a hard-linked name only: the other names keep the old file
+      const std::string kind = kind_refusal(st);
+      return kind.empty() ? kind : kind + ": chainsim writes only regular files";
+    }
+  }
+}
+
+std::string read_refusal(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0) {
+    const int err = errno;
+    return err == ENOENT ? std::string("no such file") : std::string("cannot read: ") + std::strerror(err);
+  }
+  struct stat st {};
+  const std::string refusal =
+      ::fstat(fd, &st) != 0 ? std::string("cannot stat: ") + std::strerror(errno) : kind_refusal(st);
+  ::close(fd);
+  return refusal.empty() || refusal == "is a directory" ? refusal : refusal + ": chainsim reads only regular files";
+}
+
 void write_whole(const std::string& path, const std::vector<unsigned char>& bytes) {
-  bool created = false;  // only a file this call created is removed on failure
+  bool created = false;  // only a file this call created (or truncated) is removed on failure
   try {
     write_bytes(path, bytes, created);
   } catch (const h5::Failure& e) {
@@ -54,7 +134,21 @@ void write_whole(const std::string& path, const std::vector<unsigned char>& byte
   }
 }
 
+void create_fresh(const std::string& path) {
+  try {
+    if (name_kind(path) == NameKind::Regular) ::unlink(path.c_str());  // a stale file of ours, whole or not
+    ::close(open_for_writing(path, O_EXCL));
+  } catch (const h5::Failure& e) {
+    throw FileError(path + ": " + e.what());
+  }
+}
+
 void move_into_place(const std::string& staging, const std::string& path) {
+  const std::string refusal = replace_refusal(path);
+  if (!refusal.empty()) {
+    std::remove(staging.c_str());
+    throw FileError(path + ": " + refusal);
+  }
   if (std::rename(staging.c_str(), path.c_str()) != 0) {
     const int err = errno;
     std::remove(staging.c_str());
@@ -64,7 +158,7 @@ void move_into_place(const std::string& staging, const std::string& path) {
 }
 
 void sync_to_disk(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) return;
   const int status = ::fsync(fd), err = errno;
   ::close(fd);

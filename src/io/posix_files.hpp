@@ -1,17 +1,39 @@
-// Files by POSIX calls: write bytes and flush them to the disk, rename into place, sync.
+// Files by POSIX calls: write bytes and flush them to the disk, rename into place, sync. No call
+// here follows a symbolic link or writes through a hard link for a name it creates, replaces or
+// removes: a link where a file of chainsim's should be is refused, never written through.
 #pragma once
+
+#include <sys/stat.h>
 
 #include <string>
 #include <vector>
 
 namespace chainsim {
 
+// What a name is, by lstat: a link is a link, never what it points to.
+enum class NameKind { Absent, Regular, Directory, Link, Other };
+NameKind name_kind(const std::string& path, struct stat* st = nullptr);
+
+// Why chainsim may not rename a file onto `path` ("is a symbolic link: ..."), or "" when it may:
+// the name is absent or a regular file (a hard-linked one too: its other names keep the old file).
+std::string replace_refusal(const std::string& path);
+
+// Why chainsim may not read `path` as a file ("is a FIFO ...", "is a directory"), or "" when it
+// may: checked on the opened file (non-blocking, so a FIFO or a device cannot hang the open).
+// Links to regular files are read as those files.
+std::string read_refusal(const std::string& path);
+
 // `bytes` at `path` (created or truncated), flushed to the disk; on failure nothing of this call's
-// is left there and FileError "PATH: reason" is thrown.
+// is left there and FileError "PATH: reason" is thrown. A link, FIFO, device or directory at
+// `path` is refused (FileError), untouched.
 void write_whole(const std::string& path, const std::vector<unsigned char>& bytes);
 
-// Renames `staging` to `path` and flushes the directory; on failure removes `staging` and throws
-// FileError "PATH: cannot rename STAGING to it: reason".
+// An empty regular file at `path`, created anew (a stale regular file of the name, hard-linked
+// or not, is unlinked first; a link or anything else there is a FileError "PATH: reason").
+void create_fresh(const std::string& path);
+
+// Renames `staging` to `path` and flushes the directory; on failure (or a link, FIFO, device or
+// directory at `path`) removes `staging` and throws FileError "PATH: reason".
 void move_into_place(const std::string& staging, const std::string& path);
 
 // The data of `path` reaches the disk (before a rename makes it the file). A file system that

@@ -13,7 +13,7 @@ using h5::Handle;
 
 std::vector<double> read_vector(hid_t file, const std::string& name) {
   if (!h5::link_exists(file, name)) return {};
-  Handle set = h5::dataset_handle(H5Dopen2(file, name.c_str(), H5P_DEFAULT), "cannot open " + name);
+  Handle set = h5::open_stored_dataset(file, name);
   Handle type = h5::type_handle(H5Dget_type(set), "cannot read the type of " + name);
   const H5T_class_t cls = H5Tget_class(type);
   if (cls != H5T_FLOAT && cls != H5T_INTEGER) throw h5::Failure(name + " is not numeric");

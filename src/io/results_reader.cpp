@@ -25,7 +25,7 @@ using schema::Shape;
 
 Handle open_dataset(hid_t file, const std::string& name) {
   if (!link_exists(file, name)) throw Failure("not a chainsim file (no " + name + ")");
-  return dataset_handle(H5Dopen2(file, name.c_str(), H5P_DEFAULT), "cannot open " + name);
+  return open_stored_dataset(file, name);
 }
 
 template <class T>

@@ -1,7 +1,12 @@
 // The results writer: RunResults to an HDF5 file, dataset by dataset as the schema lists them.
 #include "io/results_writer.hpp"
 
+#include <fmt/format.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <new>
 #include <type_traits>
@@ -252,7 +257,25 @@ void write_results(const RunResults& r, const std::string& path, const std::stri
 void write_results(const RunResults& r, const std::string& path) { write_results(r, path, path + ".tmp"); }
 
 void replace_file(const std::string& path, const std::string& staging, const std::vector<unsigned char>& bytes) {
+  const std::string refusal = replace_refusal(path);
+  if (!refusal.empty()) throw FileError(path + ": " + refusal);
+  struct stat old {};
+  const bool existed = ::lstat(path.c_str(), &old) == 0;
+  if (existed && ::access(path.c_str(), W_OK) != 0)
+    throw FileError(path + ": is read-only (mode " + fmt::format("{:04o}", old.st_mode & 07777) +
+                    "): chainsim replaces only files it may write");
   write_whole(staging, bytes);
+  // The replacement is the same file to its owner: same mode, same owner and group.
+  if (existed) {
+    const bool same_owner = old.st_uid == ::geteuid() && old.st_gid == ::getegid();
+    if (::chmod(staging.c_str(), old.st_mode & 07777) != 0 ||
+        (!same_owner && ::chown(staging.c_str(), old.st_uid, old.st_gid) != 0)) {
+      const int err = errno;
+      std::remove(staging.c_str());
+      throw FileError(path + ": cannot give the new file the old one's mode and owner (" + std::strerror(err) +
+                      "); it is left as it was");
+    }
+  }
   move_into_place(staging, path);
 }
 

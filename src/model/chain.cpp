@@ -2,12 +2,19 @@
 
 #include <fmt/format.h>
 
+#include <cfloat>
 #include <cmath>
 
 namespace chainsim {
 
 namespace {
-double reduced_radius(double a, double b) { return a * b / (a + b); }
+// a b / (a + b); where a b leaves the normal doubles (a striker of radius 1e300, a grain of 1e-200)
+// a form that cannot overflow (a / (1 + a / b) for a < b tends to a).
+double reduced_radius(double a, double b) {
+  const double ab = a * b;
+  if (ab >= DBL_MIN && ab <= DBL_MAX) return ab / (a + b);
+  return a < b ? a / (1 + a / b) : b / (1 + b / a);
+}
 
 // "grain 1", "grains 1, 5" (1-based) for a few; "12 grains" for more.
 std::string grain_list_text(const std::vector<int>& grains) {

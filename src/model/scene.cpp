@@ -1,13 +1,18 @@
 #include "model/scene.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <pthread.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <exception>
 #include <fstream>
@@ -750,14 +755,117 @@ void check_static_overlaps(const MemberSpec& m, const std::string& member) {
            member, i + 1, i + 1, static_overlaps(m)[i], reach, static_forces(m)[i], m.precompression, m.gravity));
 }
 
-// A member's quantities must be finite in its precision, and its static chain must not overlap
-// itself: refused here, with the reason, rather than run and stopped at step 0.
-void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std::string& eta_key,
+// A key the scene gives that a member's checked quantities may come from, and its default: a check
+// whose quantity several keys make names the key whose default would pass it.
+struct Suspect {
+  std::string key, value;                  // the key and its text (as written, or this member's value)
+  double x = 1;                            // its magnitude (1 where it has none)
+  std::function<void(MemberSpec&)> reset;  // puts the key's default (or nothing) into a copy of the member
+};
+using Suspects = std::function<std::vector<Suspect>()>;  // made only once a check fails
+
+// The keys behind a failed check: of the suspects whose default alone passes it, the most extreme
+// (|log10 x| largest: damping.onsite = 1e308 rather than chain.mass = 1e-10), else the fewest
+// (found greedily) whose defaults together do; none where even all of them do not.
+std::vector<const Suspect*> culprits(const MemberSpec& m, const std::vector<Suspect>& suspects,
+                                     const std::function<bool(const MemberSpec&)>& fails) {
+  const Suspect* single = nullptr;
+  auto extreme = [](const Suspect& s) {
+    return s.x != 0 && std::isfinite(s.x) ? std::abs(std::log10(std::abs(s.x))) : 0.0;
+  };
+  for (const Suspect& s : suspects) {
+    MemberSpec c = m;
+    s.reset(c);
+    if (!fails(c) && (!single || extreme(s) > extreme(*single))) single = &s;
+  }
+  if (single) return {single};
+  std::vector<const Suspect*> chosen;
+  for (const Suspect& s : suspects) chosen.push_back(&s);
+  auto passes_without = [&](std::size_t kept) {  // every chosen key at its default but `kept`
+    MemberSpec c = m;
+    for (std::size_t k = 0; k < chosen.size(); ++k)
+      if (k != kept) chosen[k]->reset(c);
+    return !fails(c);
+  };
+  if (!passes_without(chosen.size())) return {};
+  for (std::size_t k = chosen.size(); k-- > 0;)
+    if (passes_without(k)) chosen.erase(chosen.begin() + std::ptrdiff_t(k));
+  return chosen;
+}
+
+// Refuses a member's quantity, naming the key it comes from (`key` where no suspect explains it).
+[[noreturn]] void fail_from(const MemberSpec& m, const Suspects& suspects,
+                            const std::function<bool(const MemberSpec&)>& fails, const std::string& key,
+                            const std::string& value, const std::string& why) {
+  const std::vector<Suspect> list = suspects();
+  const std::vector<const Suspect*> found = culprits(m, list, fails);
+  if (found.empty()) fail(key, value, why);
+  std::string with;
+  for (std::size_t k = 1; k < found.size(); ++k)
+    with += fmt::format("{}{} = {}", k == 1 ? " (with " : ", ", found[k]->key, found[k]->value);
+  fail(found[0]->key, found[0]->value, why + with + (with.empty() ? "" : ")"));
+}
+
+// A striker's contact is Hertz's between two spheres: its overlap, the two-body collision's at the
+// reduced mass or its weight's at rest, must stay below the smaller sphere's diameter (where that
+// sphere would lie inside the other: the probe's rule for the grains' contacts). A small striker is
+// soft (eta ~ sqrt(R*)): the overlap bounds striker.radius from below. A large one meets grain 1
+// as a plane does (R* -> grain 1's radius): no bound above.
+double striker_overlap(const MemberSpec& m) {
+  const double big = m.striker.mass, small = m.mass_of(0), mu = big * small / (big + small), v = m.striker.velocity;
+  const double eta = striker_eta(m), p = m.p;
+  const double collision = std::pow((p + 1) * mu * v * v / (2 * eta), 1 / (p + 1));
+  return std::max(collision, m.gravity > 0 ? std::pow(big * m.gravity / eta, 1 / p) : 0.0);
+}
+
+void check_striker(const MemberSpec& m, const std::string& member,
                    const std::function<std::string(const std::string&, double)>& text) {
+  if (!m.striker.present) return;
+  const double r1 = m.radius_of(0);
+  auto sinks = [&](double radius) {
+    MemberSpec c = m;
+    c.striker.radius = radius;
+    return !(striker_overlap(c) < 2 * std::min(radius, r1));
+  };
+  const double radius = m.striker.radius, overlap = striker_overlap(m);
+  if (!sinks(radius)) return;
+  const std::string given =
+      fmt::format("striker.mass = {}, striker.velocity = {}", text("striker.mass", m.striker.mass),
+                  text("striker.velocity", m.striker.velocity));
+  if (sinks(DBL_MAX)) {  // no radius helps: the striker is too fast or too heavy for grain 1
+    const bool weight = m.gravity > 0 && std::pow(m.striker.mass * m.gravity / striker_eta(m), 1 / m.p) >= overlap;
+    const std::string key = weight ? "striker.mass" : "striker.velocity";
+    fail(key, text(key, weight ? m.striker.mass : m.striker.velocity),
+         fmt::format("the striker's contact with grain 1 would overlap by {:.4g} ({}), not below grain 1's diameter "
+                     "{:.4g} whatever striker.radius{}",
+                     overlap, weight ? "under its weight" : "at the collision", 2 * r1, member));
+  }
+  double lo = radius, hi = DBL_MAX;  // lo sinks, hi does not: bisect log(radius)
+  for (int k = 0; k < 200 && hi > lo * (1 + 1e-9); ++k) {
+    const double mid = std::exp(0.5 * (std::log(lo) + std::log(hi)));
+    (sinks(mid) ? lo : hi) = mid;
+  }
+  const double scale = std::pow(10.0, std::floor(std::log10(hi)) - 2);  // hi rounded up to 3 digits
+  fail("striker.radius", text("striker.radius", radius),
+       fmt::format("the striker would sink into grain 1{}: their contact overlaps by {:.4g} at the collision, not "
+                   "below {} diameter {:.4g} (Hertz's contact holds for overlaps far below it); at {} it needs "
+                   "striker.radius >= {:.3g}",
+                   member, overlap, radius < r1 ? "the striker's" : "grain 1's", 2 * std::min(radius, r1), given,
+                   std::ceil(hi / scale) * scale));
+}
+
+// A member's quantities must be finite in its precision, and its static chain must not overlap
+// itself: refused here, with the reason, rather than run and stopped at step 0. A quantity that
+// several keys make names the key it comes from (`suspects`).
+void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std::string& eta_key,
+                   const std::function<std::string(const std::string&, double)>& text, const Suspects& suspects) {
   const std::string member = swept ? fmt::format(" (member {})", index) : "";
   const double limit = m.precision == Precision::Float ? double(FLT_MAX) : DBL_MAX;
   const char* kind = m.precision == Precision::Float ? "float" : "double";
   auto too_big = [&](double x) { return !(std::abs(x) <= limit); };
+  const std::string beyond = fmt::format("beyond a {} ({:.2g}){}", kind, limit, member);
+  auto refuse = [&](const std::function<bool(const MemberSpec&)>& fails, const std::string& key, double x,
+                    const std::string& why) { fail_from(m, suspects, fails, key, text(key, x), why); };
   const std::pair<std::string, double> given[] = {
       {"chain.mass", m.mass}, {"chain.diameter", m.diameter}, {"chain.gravity", m.gravity}, {"kick.v_i", m.v_i}};
   for (const auto& [key, x] : given)
@@ -776,33 +884,72 @@ void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std
     weight = total * m.gravity;
   }
   const double column = 0.5 * weight * m.diameter * N;  // potential energy of the column
-  if (too_big(weight) || too_big(column))
-    fail("chain.mass", text("chain.mass", m.mass),
-         fmt::format("the weight m g N = {:.3g} or the column's energy m g D N^2 / 2 = {:.3g} (chain.grains = {}, "
-                     "chain.gravity = {}, chain.diameter = {}{}) is beyond a {} ({:.2g})",
-                     weight, column, m.grains, m.gravity, m.diameter, member, kind, limit));
+  if (too_big(weight) || too_big(column)) {
+    auto fails = [&](const MemberSpec& c) {
+      double w = c.mass * c.gravity * double(c.grains);
+      if (c.profile) {
+        double total = 0;
+        for (double x : c.profile->mass) total += x;
+        w = total * c.gravity;
+      }
+      return too_big(w) || too_big(0.5 * w * c.diameter * double(c.grains));
+    };
+    refuse(fails, "chain.mass", m.mass,
+           fmt::format("the weight m g N = {:.3g} or the column's energy m g D N^2 / 2 = {:.3g} (chain.grains = {}, "
+                       "chain.gravity = {}, chain.diameter = {}{}) is beyond a {} ({:.2g})",
+                       weight, column, m.grains, m.gravity, m.diameter, member, kind, limit));
+  }
   const double top_mass = m.mass_of(0);  // chain.mass for the uniform chain
   const double kinetic = 0.5 * top_mass * m.v_i * m.v_i;
   if (too_big(kinetic))
-    fail("kick.v_i", text("kick.v_i", m.v_i),
-         fmt::format("the kick's energy m v_i^2 / 2 = {:.3g} (chain.mass = {}{}) is beyond a {} ({:.2g})", kinetic,
-                     top_mass, member, kind, limit));
+    refuse([&](const MemberSpec& c) { return too_big(0.5 * c.mass_of(0) * c.v_i * c.v_i); }, "kick.v_i", m.v_i,
+           fmt::format("the kick's energy m v_i^2 / 2 = {:.3g} (chain.mass = {}{}) is beyond a {} ({:.2g})", kinetic,
+                       top_mass, member, kind, limit));
   if (m.striker.present) {
+    if (too_big(m.striker.radius)) fail("striker.radius", text("striker.radius", m.striker.radius), beyond);
+    if (too_big(m.striker.mass)) fail("striker.mass", text("striker.mass", m.striker.mass), beyond);
     const double striker = 0.5 * m.striker.mass * m.striker.velocity * m.striker.velocity;
-    if (too_big(striker) || too_big(m.striker.mass) || too_big(m.striker.radius))
-      fail("striker.velocity", text("striker.velocity", m.striker.velocity),
-           fmt::format("the striker's energy M v^2 / 2 = {:.3g} (striker.mass = {}{}) is beyond a {} ({:.2g})", striker,
-                       m.striker.mass, member, kind, limit));
+    if (too_big(striker))
+      refuse(
+          [&](const MemberSpec& c) { return too_big(0.5 * c.striker.mass * c.striker.velocity * c.striker.velocity); },
+          "striker.velocity", m.striker.velocity,
+          fmt::format("the striker's energy M v^2 / 2 = {:.3g} (striker.mass = {}{}) is beyond a {} ({:.2g})", striker,
+                      m.striker.mass, member, kind, limit));
+  }
+  if (m.initial) {  // finite in double (the keys are), but perhaps not in float
+    auto largest = [](const std::shared_ptr<const InitialState>& s, bool velocity) {
+      double x = 0;
+      if (s)
+        for (double y : velocity ? s->velocity : s->displacement) x = std::max(x, std::abs(y));
+      return x;
+    };
+    for (const bool velocity : {true, false})
+      if (const double x = largest(m.initial, velocity); too_big(x))
+        fail_from(
+            m, suspects, [&](const MemberSpec& c) { return too_big(largest(c.initial, velocity)); }, "initial", "",
+            fmt::format("a grain's initial {} {:.3g} ({}) is {}", velocity ? "velocity" : "displacement", x,
+                        m.initial->summary, beyond));
   }
   // The kick's collision force, eta o^p at its overlap o (m v_i^2 / 2 = eta o^(p+1) / (p+1)).
-  const double o = std::pow((m.p + 1) * top_mass * m.v_i * m.v_i / (2 * m.eta), 1 / (m.p + 1));
-  const double kick_force = m.eta * std::pow(o, m.p);
+  auto kick_force_of = [](const MemberSpec& c) {
+    const double o = std::pow((c.p + 1) * c.mass_of(0) * c.v_i * c.v_i / (2 * c.eta), 1 / (c.p + 1));
+    return c.eta * std::pow(o, c.p);
+  };
+  const double kick_force = kick_force_of(m);
   const TimeScales ts = time_scales(m);
-  if (too_big(kick_force) || too_big(ts.linear) || too_big(ts.kick))
-    fail(eta_key, text(eta_key, m.eta),
-         fmt::format("the contact force at the kick eta o^p = {:.3g} or a contact's frequency ({:.3g}, {:.3g}) "
-                     "(chain.p = {}, chain.mass = {}{}) is beyond a {} ({:.2g})",
-                     kick_force, ts.linear, ts.kick, m.p, m.mass, member, kind, limit));
+  if (too_big(kick_force) || too_big(ts.linear) || too_big(ts.kick)) {
+    const std::string what =
+        too_big(kick_force) ? fmt::format("the contact force at the kick eta o^p = {:.3g}", kick_force)
+        : too_big(ts.linear)
+            ? fmt::format("the fastest frequency of the chain (its stiffest mode, losses or drive) = {:.3g}", ts.linear)
+            : fmt::format("the frequency of the signal's collision = {:.3g}", ts.kick);
+    auto fails = [&](const MemberSpec& c) {
+      const TimeScales t = time_scales(c);
+      return too_big(kick_force_of(c)) || too_big(t.linear) || too_big(t.kick);
+    };
+    refuse(fails, eta_key, m.eta, fmt::format("makes {}, {}", what, beyond));
+  }
+  check_striker(m, member, text);
   if (m.profile || m.precompression > 0) return check_static_overlaps(m, member);
   const double bottom = m.gravity > 0 ? std::pow(weight / m.eta, 1 / m.p) : 0.0;  // its static overlap
   if (!(bottom < m.diameter))
@@ -815,6 +962,9 @@ void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std
 
 // Material (paper Eq. 2-3, equal spheres): b = (2 / 5D) sqrt(R / 2), D = (3/2)(1 - s^2)/E.
 double material_hertz_b(const Reader& read) {
+  for (const char* key : {"radius", "young", "poisson"})
+    if (!read.find("chain.material", key))
+      fail(std::string("chain.material.") + key, "", "missing: [chain.material] needs radius, young and poisson");
   const double radius = read.number("chain.material", "radius", NAN);
   const double young = read.number("chain.material", "young", NAN);
   const double poisson = read.number("chain.material", "poisson", NAN);
@@ -990,6 +1140,13 @@ void read_initial_list(const Reader& read, const std::string& what, std::vector<
   if (grains.size() != values.size())
     fail(s, repr(*read.find("initial", what)),
          fmt::format("grains has {} entries and values {}: give one value per grain", grains.size(), values.size()));
+  // A grain given twice would take its last value: which one was meant is the user's to say.
+  std::map<long long, std::size_t> first;
+  for (std::size_t k = 0; k < grains.size(); ++k)
+    if (const auto [at, fresh] = first.emplace(grains[k], k); !fresh)
+      fail(s + ".grains", repr(*g),
+           fmt::format("grain {} is given twice (values {} and {}): give each grain once", grains[k],
+                       repr(*v->as_array()->get(at->second)), repr(*v->as_array()->get(k))));
 }
 
 // initial.file: the last snapshot of member 0 of a chainsim output (read by the results reader,
@@ -1232,6 +1389,13 @@ void check_damping(MemberSpec& m, Models& md) {
   m.damping.onsite_grains = slot;
 }
 
+// The drive's fastest angular frequency before run.t_end (or its end).
+double drive_omega_max(const DriveSpec& d, double t_end) {
+  const double until = std::max(0.0, std::min(d.end, t_end > 0 ? t_end : d.end) - d.start);
+  const double f0 = 1 / d.period;
+  return 2 * M_PI * std::max(std::fabs(f0), std::isfinite(until) ? std::fabs(f0 + d.ramp * until) : 0.0);
+}
+
 // [drive] against the rest of the member: its window, the wall it moves, its grains in this chain.
 void check_drive(MemberSpec& m, Models& md) {
   if (md.drive == DriveKind::None) return;
@@ -1244,10 +1408,7 @@ void check_drive(MemberSpec& m, Models& md) {
     fail("drive.wall", "\"top\"", "moves the top wall: it needs chain.top = \"wall\"");
   if (d.kind == DriveKind::BottomWall && m.bottom != End::Wall)
     fail("drive.wall", "\"bottom\"", "moves the bottom wall: it needs chain.bottom = \"wall\"");
-  // The fastest angular frequency before run.t_end (or the drive's end).
-  const double until = std::max(0.0, std::min(d.end, md.t_end > 0 ? md.t_end : d.end) - d.start);
-  const double f0 = 1 / d.period;
-  d.omega_max = 2 * M_PI * std::max(std::fabs(f0), std::isfinite(until) ? std::fabs(f0 + d.ramp * until) : 0.0);
+  d.omega_max = drive_omega_max(d, md.t_end);
   if (md.drive_grains.empty()) return;
   auto& slot = md.drive_lists[m.grains];
   if (!slot) {
@@ -1281,6 +1442,10 @@ void finish_member(Draft& m, Models& md, const std::function<std::string(const s
          "periodic closes the chain into a ring: give it for both chain.top and chain.bottom");
   if (m.top == End::Periodic && vertical)
     fail("chain.gravity", gravity, "a ring has no floor: periodic ends need chain.gravity = 0");
+  if (m.striker.present && m.top != End::Free)
+    fail("chain.top", m.top == End::Wall ? "\"wall\"" : "\"periodic\"",
+         "the [striker] comes onto grain 1 from above: it needs chain.top = \"free\" (it would pass through a top "
+         "wall; a ring has no top)");
   if (m.precompression > 0 && vertical)
     fail("chain.precompression", text("chain.precompression", m.precompression),
          fmt::format(
@@ -1313,6 +1478,81 @@ void finish_member(Draft& m, Models& md, const std::function<std::string(const s
   check_drive(m, md);
 }
 
+// The keys the scene gives that a member's checked quantities come from, each with its default
+// (check_physics names the one behind a quantity beyond the precision).
+std::vector<Suspect> suspects_of(const Reader& read, const Models& md, const Stiffness& stiffness, const MemberSpec& m,
+                                 const std::function<std::string(const std::string&, double)>& text) {
+  std::vector<Suspect> out;
+  auto add = [&](const std::string& key, double value, std::function<void(MemberSpec&)> reset) {
+    const std::size_t dot = key.rfind('.');
+    if (read.find(key.substr(0, dot), key.substr(dot + 1)))
+      out.push_back({key, text(key, value), value, std::move(reset)});
+  };
+  if (stiffness.has_material)
+    out.push_back({"chain.material", "", stiffness.material_b, [](MemberSpec& c) { c.eta = (c.p + 1) * paper::b; }});
+  else
+    add(stiffness.key(), stiffness.has_b ? m.eta / (m.p + 1) : m.eta,
+        [](MemberSpec& c) { c.eta = (c.p + 1) * paper::b; });
+  add("chain.p", m.p, [](MemberSpec& c) { c.p = 1.5; });
+  add("chain.mass", m.mass, [](MemberSpec& c) { c.mass = 1; });
+  add("chain.diameter", m.diameter, [](MemberSpec& c) { c.diameter = 100; });
+  if (m.gravity > 0) add("chain.gravity", m.gravity, [](MemberSpec& c) { c.gravity = 1; });
+  add("chain.precompression", m.precompression, [](MemberSpec& c) { c.precompression = 0; });
+  const LatticeSpec& l = m.lattice;
+  add("chain.fput.k1", l.k1, [](MemberSpec& c) { c.lattice.k1 = 1; });
+  add("chain.fput.k2", l.k2, [](MemberSpec& c) { c.lattice.k2 = 0; });
+  add("chain.fput.k3", l.k3, [](MemberSpec& c) { c.lattice.k3 = 0; });
+  add("chain.toda.a", l.a, [](MemberSpec& c) { c.lattice.a = 1; });
+  add("chain.toda.b", l.b, [](MemberSpec& c) { c.lattice.b = 1; });
+  add("chain.morse.depth", l.depth, [](MemberSpec& c) { c.lattice.depth = 1; });
+  add("chain.morse.alpha", l.alpha, [](MemberSpec& c) { c.lattice.alpha = 1; });
+  add("chain.lennard_jones.epsilon", l.epsilon, [](MemberSpec& c) { c.lattice.epsilon = 1; });
+  add("chain.lennard_jones.spacing", l.spacing, [](MemberSpec& c) { c.lattice.spacing = c.diameter; });
+  if (md.has_profile) out.push_back({"chain.profile", "", 1, [](MemberSpec& c) { c.profile = nullptr; }});
+  add("kick.v_i", m.v_i, [](MemberSpec& c) { c.v_i = 0; });
+  add("striker.velocity", m.striker.velocity, [](MemberSpec& c) { c.striker.velocity = 0; });
+  add("striker.mass", m.striker.mass, [](MemberSpec& c) { c.striker.mass = c.mass; });
+  add("striker.radius", m.striker.radius, [](MemberSpec& c) { c.striker.radius = c.diameter / 2; });
+  // The initial state without one of its parts (the state is rebuilt from the recipe); its
+  // magnitude the part's largest value.
+  auto largest = [](std::initializer_list<const std::vector<double>*> lists) {
+    double x = 0;
+    for (const auto* l : lists)
+      for (double y : *l) x = std::max(x, std::abs(y));
+    return x;
+  };
+  const InitialRecipe& ir = md.initial;
+  auto initial_without = [&](const std::string& key, double x, const std::function<void(InitialRecipe&)>& drop) {
+    const std::size_t dot = key.rfind('.');
+    const toml::node* v = read.find(key.substr(0, dot), key.substr(dot + 1));
+    if (!v) return;
+    InitialRecipe r = ir;
+    drop(r);
+    out.push_back({key, repr(*v), x, [r](MemberSpec& c) { c.initial = make_initial(r, c.grains); }});
+  };
+  initial_without("initial.velocity", largest({&ir.velocity_values}),
+                  [](InitialRecipe& r) { r.velocity_grains.clear(), r.velocity_values.clear(); });
+  initial_without("initial.displacement", largest({&ir.displacement_values}),
+                  [](InitialRecipe& r) { r.displacement_grains.clear(), r.displacement_values.clear(); });
+  initial_without("initial.random", std::max(ir.random_velocity, ir.random_displacement),
+                  [](InitialRecipe& r) { r.random = false; });
+  initial_without("initial.file", largest({&ir.file_velocity, &ir.file_displacement}),
+                  [](InitialRecipe& r) { r.file.clear(), r.file_velocity.clear(), r.file_displacement.clear(); });
+  add("damping.onsite", m.damping.onsite, [](MemberSpec& c) { c.damping.onsite = 0; });
+  add("damping.contact", m.damping.contact, [](MemberSpec& c) { c.damping.contact = 0; });
+  add("damping.kuwabara_kono", m.damping.kuwabara_kono, [](MemberSpec& c) { c.damping.kuwabara_kono = 0; });
+  const double t_end = md.t_end;
+  add("drive.period", m.drive.period, [t_end](MemberSpec& c) {
+    c.drive.period = 1;
+    c.drive.omega_max = drive_omega_max(c.drive, t_end);
+  });
+  add("drive.ramp", m.drive.ramp, [t_end](MemberSpec& c) {
+    c.drive.ramp = 0;
+    c.drive.omega_max = drive_omega_max(c.drive, t_end);
+  });
+  return out;
+}
+
 // The members: the Cartesian product of the sweep axes (last axis fastest), each with its eta,
 // its physics checked and its dt chosen where it is "auto".
 void expand_members(const Reader& read, const std::vector<std::pair<const Axis*, std::vector<Value>>>& sweeps,
@@ -1342,7 +1582,8 @@ void expand_members(const Reader& read, const std::vector<std::pair<const Axis*,
       m.eta = (m.p + 1.0) * b;
     }
     finish_member(m, models, text);
-    check_physics(m, scene.members.size(), count > 1, stiffness.key(), text);
+    check_physics(m, scene.members.size(), count > 1, stiffness.key(), text,
+                  [&] { return suspects_of(read, models, stiffness, m, text); });
     if (m.auto_dt) m.dt = auto_time_step(m);
     const TimeScales ts = time_scales(m);
     const double omega_dt = std::max(ts.linear, ts.kick) * m.dt;
@@ -1428,6 +1669,32 @@ void check_step_counts(const Reader& read, Scene& scene) {
   for (auto& m : scene.members) m.steps = std::llround(run.t_end / m.dt);
 }
 
+// A drive that starts at or after run.t_end never acts: a mistake, refused; where a sweep leaves
+// it acting in some members, those that it does not are named in a warning.
+void check_drive_start(const Reader& read, Scene& scene) {
+  std::size_t driven = 0, idle = 0, first = 0;
+  for (std::size_t k = 0; k < scene.members.size(); ++k) {
+    const DriveSpec& d = scene.members[k].drive;
+    if (!d.any()) continue;
+    ++driven;
+    if (d.start >= scene.run.t_end && idle++ == 0) first = k;
+  }
+  if (idle == 0) return;
+  const toml::node* start = read.find("drive", "start");
+  const bool swept = start && (start->is_array() || start->is_table());
+  const double at = scene.members[first].drive.start;
+  const std::string start_text = swept || !start ? fmt::format("{}", at) : repr(*start);
+  const std::string t_end = read.text("run", "t_end", scene.run.t_end);
+  if (idle == driven)
+    fail("drive.start", start_text,
+         fmt::format("not before run.t_end = {}{}: the drive would never act; start it earlier or run longer", t_end,
+                     swept ? " in any member" : ""));
+  scene.warnings.push_back(
+      fmt::format("drive.start: {} of {} driven members start at or after run.t_end = {} (the "
+                  "first: member {}, drive.start = {}): they run undriven",
+                  idle, driven, t_end, first, start_text));
+}
+
 // [observe]: which observers run, and the snapshot times.
 void read_observe(const Reader& read, Scene& scene) {
   const RunSpec& run = scene.run;
@@ -1442,15 +1709,23 @@ void read_observe(const Reader& read, Scene& scene) {
   if (const toml::node* snaps = read.find("observe", "snapshots")) {
     if (!snaps->is_array()) fail("observe.snapshots", repr(*snaps), "must be a list of times");
     if (snaps->as_array()->size() > 1000000) fail("observe.snapshots", repr(*snaps), "more than 1e6 snapshots");
+    std::vector<double> beyond;  // e.g. --set run.t_end shortened a scene: not an error, but say so (once)
     for (const auto& t : *snaps->as_array()) {
       const double x = Reader::as_number("observe.snapshots", t);
       if (!(x >= 0) || !std::isfinite(x))
         fail("observe.snapshots", repr(*snaps), fmt::format("time {} must be finite and >= 0", repr(t)));
-      if (x > run.t_end)  // e.g. --set run.t_end shortened a scene: not an error, but say so
-        scene.warnings.push_back(fmt::format("observe.snapshots: t = {} lies beyond run.t_end = {}, skipped", x, run.t_end));
+      if (x > run.t_end)
+        beyond.push_back(x);
       else
         obs.snapshots.push_back(x);
     }
+    if (beyond.size() == 1)
+      scene.warnings.push_back(
+          fmt::format("observe.snapshots: t = {} lies beyond run.t_end = {}, skipped", beyond[0], run.t_end));
+    else if (beyond.size() > 1)
+      scene.warnings.push_back(fmt::format(
+          "observe.snapshots: {} times (t = {} to {}) lie beyond run.t_end = {}, skipped", beyond.size(),
+          *std::min_element(beyond.begin(), beyond.end()), *std::max_element(beyond.begin(), beyond.end()), run.t_end));
   }
 }
 
@@ -1501,6 +1776,8 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
     if (sweeps.back().second.size() > 1) scene.swept.push_back(axis.section + "." + axis.key);
   }
   Models models = read_models(read, read.find("kick", "v_i"));
+  if (!models.profile.file.empty()) scene.input_files.emplace_back("chain.profile.file", models.profile.file);
+  if (!models.initial.file.empty()) scene.input_files.emplace_back("initial.file", models.initial.file);
   if (!read.find("integrator", "dt")) fail("integrator.dt", "", "missing: the time step");
 
   scene.run.max_members = long(read.integer("run", "max_members", scene.run.max_members, 1, 1e12,
@@ -1515,6 +1792,7 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
   expand_members(read, sweeps, long(count), stiffness, models, scene);
   read_run(read, scene);
   check_step_counts(read, scene);
+  check_drive_start(read, scene);
   read_observe(read, scene);
   scene.output_path = read.string("output", "path", "");
   return scene;
@@ -1657,11 +1935,23 @@ double energy_time_step(const MemberSpec& m, double t_end, double max_energy_dri
 }
 
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw SceneError(fmt::format("{}: cannot open scene file", path));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return parse_scene(buffer.str(), path, overrides);
+  // Checked on the opened file, opened without blocking: a FIFO or a device would wait for ever.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0) throw SceneError(fmt::format("{}: cannot open scene file: {}", path, std::strerror(errno)));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw SceneError(fmt::format("{}: not a regular file (a directory, FIFO or device): give a scene file", path));
+  }
+  std::string text;
+  char chunk[1 << 14];
+  ssize_t n = 0;
+  while ((n = ::read(fd, chunk, sizeof chunk)) > 0 || (n < 0 && errno == EINTR))
+    if (n > 0) text.append(chunk, std::size_t(n));
+  const int err = errno;
+  ::close(fd);
+  if (n < 0) throw SceneError(fmt::format("{}: cannot read scene file: {}", path, std::strerror(err)));
+  return parse_scene(text, path, overrides);
 }
 
 bool DampingSpec::onsite_at(int grain) const {

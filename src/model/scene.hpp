@@ -6,6 +6,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace chainsim {
@@ -178,6 +179,7 @@ struct Scene {
   ObserveSpec observe;
   std::string output_path;
   std::string text;                // the scene as given (after --set), stored in the output
+  std::vector<std::pair<std::string, std::string>> input_files;  // (key, path as named): the files it reads
   std::vector<std::string> warnings;  // accepted but worth telling the user
 };
 

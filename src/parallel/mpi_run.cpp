@@ -17,6 +17,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "common/process.hpp"
 #include "io/results_schema.hpp"
 
 namespace chainsim::mpi {
@@ -326,14 +327,15 @@ void report_balance(const double (&row)[5], bool report) {
   if (me != 0 || !report) return;
   double total_cost = 0, max_wall = 0, sum_wall = 0;
   for (int r = 0; r < ranks; ++r) total_cost += rows[5 * r + 1], max_wall = std::max(max_wall, rows[5 * r + 3]), sum_wall += rows[5 * r + 3];
-  fmt::print(stderr, "load balance, {} ranks (cost: estimated grain-steps; idle: waiting for the slowest rank):\n", ranks);
-  fmt::print(stderr, "  rank  members   est. cost  share   grain-steps    wall s    idle s\n");
+  print_or_drop(stderr, "load balance, {} ranks (cost: estimated grain-steps; idle: waiting for the slowest rank):\n",
+                ranks);
+  print_or_drop(stderr, "  rank  members   est. cost  share   grain-steps    wall s    idle s\n");
   for (int r = 0; r < ranks; ++r) {
     const double* x = &rows[5 * r];
-    fmt::print(stderr, "  {:4d}  {:7.0f}  {:10.3g}  {:4.1f}%  {:12.4g}  {:8.3f}  {:8.3f}\n", r, x[0], x[1],
-               total_cost > 0 ? 100 * x[1] / total_cost : 0.0, x[2], x[3], x[4]);
+    print_or_drop(stderr, "  {:4d}  {:7.0f}  {:10.3g}  {:4.1f}%  {:12.4g}  {:8.3f}  {:8.3f}\n", r, x[0], x[1],
+                  total_cost > 0 ? 100 * x[1] / total_cost : 0.0, x[2], x[3], x[4]);
   }
-  fmt::print(stderr, "  imbalance (max / mean wall): {:.3f}\n", sum_wall > 0 ? max_wall * ranks / sum_wall : 1.0);
+  print_or_drop(stderr, "  imbalance (max / mean wall): {:.3f}\n", sum_wall > 0 ? max_wall * ranks / sum_wall : 1.0);
 }
 
 }  // namespace

@@ -3,7 +3,8 @@
 #   write_error.sh MPIEXEC NP CHAINSIM H5DIFF OUTDIR SCENE_DIR
 # 1. PATH.partial is a directory: refused before any work, alike on every rank: exit 2, one line
 #    (rank 0's), no MPI_Abort, the directory untouched.
-# 2. A bad scene: one line (rank 0's), exit 2.
+# 2. A symbolic link at PATH.tmp: refused alike, nothing written through it. A bad scene: one line
+#    (rank 0's), exit 2.
 # 3. A full disk at the final write (a tmpfs with room for two checkpoints, not for a checkpoint
 #    and the file; root only, else skipped): the job ends within the timeout (420e20c hung every
 #    rank in mismatched collectives inside H5Fclose), PATH is absent, PATH.tmp removed, and the
@@ -26,6 +27,14 @@ grep -q "^chainsim: error: .*ranks.h5.partial is a directory$" "$out/err.log" ||
 [ ! -e "$out/ranks.h5" ] || fail "a file was left at the output path"
 [ -d "$out/ranks.h5.partial" ] || fail "the directory in the way was removed"
 echo "write_error: -np $np: refused alike on every rank: $(grep "^chainsim: error" "$out/err.log")"
+
+# A symbolic link at the staging name: refused alike on every rank, the victim untouched.
+echo "precious" > "$out/victim" && ln -s "$out/victim" "$out/linked.h5.tmp"
+rc=0
+timeout 120 "${mpi[@]}" -np "$np" "$chainsim" run "$scenes/two.toml" -o "$out/linked.h5" -q 2> "$out/err.log" || rc=$?
+[ "$rc" = 2 ] || fail "link at PATH.tmp: exit status $rc, expected 2"
+grep -q "^chainsim: error: .*linked.h5.tmp is a symbolic link" "$out/err.log" || fail "link at PATH.tmp: unexpected message"
+[ "$(cat "$out/victim")" = precious ] && [ -L "$out/linked.h5.tmp" ] || fail "link at PATH.tmp: written through"
 
 # Bad input is found alike on every rank: said once, by rank 0 (420e20c said it once per rank).
 rc=0

@@ -29,7 +29,8 @@ std::string error(const std::vector<std::string>& sets, const char* scene = chai
 TEST_CASE("drive keys set the member's drive and sweep", "[scene][drive]") {
   CHECK(!scene_from(chain50).members[0].drive.any());
   const Scene s = scene_from(chain50, {"drive.grains=[3, 1, 3]", "drive.amplitude=[0.5, 2.0]", "drive.period=0.25",
-                                       "drive.start=1.0", "drive.end=4.0", "drive.ramp=0.5", "drive.shape=\"cosine\""});
+                                       "drive.start=1.0", "drive.end=4.0", "drive.ramp=0.5", "drive.shape=\"cosine\"",
+                                       "run.t_end=5.0"});  // (a drive that starts after t_end is refused)
   REQUIRE(s.members.size() == 2);
   const DriveSpec& d = s.members[1].drive;
   CHECK(d.kind == DriveKind::Force);

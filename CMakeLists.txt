@@ -69,41 +69,119 @@ configure_file(cmake/chainsim_config.hpp.in ${PROJECT_BINARY_DIR}/generated/chai
 # nothing reaches a project that links chainsim::core (cmake/flags.cmake).
 include(cmake/flags.cmake)
 
-# The kernels: every method's steps for every execution space, in two units (most of the build's
-# time). CHAINSIM_KERNEL_OBJECTS names a build directory of the same sources, compiler and Kokkos
-# whose two objects this build links instead: the sanitizer check (preset asan-host: its host
-# code instrumented, the kernels as the tested build's) and the MPI check take build/openmp's.
-# The units include no configured header, HDF5 or MPI (only kernels/, ensemble/batch.hpp and
-# laws.hpp, model/scene.hpp and chain.hpp): the same objects serve any of these builds.
+# The kernels: one unit per kernel family and precision, generated from the table in
+# kernels/families.hpp (one entry a line, the name first), so that the build spreads over the
+# cores and an edit to one family's law recompiles that family's units. CHAINSIM_FAMILIES picks
+# which families this build compiles (all, or a list: -DCHAINSIM_FAMILIES=paper for a fast loop);
+# a scene that needs one left out is refused before any work, naming it and this option.
+file(STRINGS kernels/families.hpp _family_lines REGEX "^ *\\{\"[a-z0-9_]+\",")
+set(CHAINSIM_ALL_FAMILIES)
+foreach(_line IN LISTS _family_lines)
+  string(REGEX REPLACE "^ *\\{\"([a-z0-9_]+)\",.*" "\\1" _name "${_line}")
+  list(APPEND CHAINSIM_ALL_FAMILIES ${_name})
+endforeach()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kernels/families.hpp)
+set(CHAINSIM_FAMILIES "all" CACHE STRING "the kernel families to build: all, or a list of kernels/families.hpp's names")
+
+# CHAINSIM_KERNEL_OBJECTS names a build directory of the same sources, compiler and Kokkos whose
+# family objects this build links instead of compiling them: the sanitizer check (preset
+# asan-host: its host code instrumented, the kernels as the tested build's) and the MPI check
+# take build/openmp's. The family units include no configured header, HDF5 or MPI (only kernels/):
+# the same objects serve any of these builds, and their families are that build's.
 set(CHAINSIM_KERNEL_OBJECTS "" CACHE PATH "a build directory whose kernel objects to link instead of compiling them")
-set(CHAINSIM_KERNEL_SOURCES src/ensemble/batches_double.cpp src/ensemble/batches_float.cpp)
-if(CHAINSIM_KERNEL_OBJECTS)
-  set(CHAINSIM_KERNEL_SOURCES)
-  foreach(_unit batches_double batches_float)
-    set(_object ${CHAINSIM_KERNEL_OBJECTS}/CMakeFiles/chainsim_core.dir/src/ensemble/${_unit}.cpp.o)
-    if(NOT EXISTS ${_object})
-      message(FATAL_ERROR "CHAINSIM_KERNEL_OBJECTS: no ${_object} (build that directory first)")
-    endif()
-    list(APPEND CHAINSIM_KERNEL_SOURCES ${_object})
-  endforeach()
-endif()
-
-# The CUDA compile check (cmake/cuda-compile-check.sh) compiles the kernel units for the device's
-# space only: their host spaces' kernels are the host builds' code, compiled and tested there, and
-# the check links nothing.
-option(CHAINSIM_DEVICE_KERNELS_ONLY "kernel units: the device space's instantiations only (compile checks; does not link)" OFF)
-if(CHAINSIM_DEVICE_KERNELS_ONLY)
-  set_source_files_properties(src/ensemble/batches_double.cpp src/ensemble/batches_float.cpp
-                              PROPERTIES COMPILE_DEFINITIONS CHAINSIM_DEVICE_KERNELS_ONLY)
-endif()
-
 if(CHAINSIM_KERNEL_OBJECTS)  # the objects must come from this compiler and this Kokkos
-  load_cache(${CHAINSIM_KERNEL_OBJECTS} READ_WITH_PREFIX _kernels_ CMAKE_CXX_COMPILER Kokkos_DIR)
+  load_cache(${CHAINSIM_KERNEL_OBJECTS} READ_WITH_PREFIX _kernels_ CMAKE_CXX_COMPILER Kokkos_DIR CHAINSIM_FAMILIES)
   if(NOT _kernels_CMAKE_CXX_COMPILER STREQUAL CMAKE_CXX_COMPILER OR NOT _kernels_Kokkos_DIR STREQUAL Kokkos_DIR)
     message(FATAL_ERROR "CHAINSIM_KERNEL_OBJECTS: ${CHAINSIM_KERNEL_OBJECTS} was built by "
                         "${_kernels_CMAKE_CXX_COMPILER} with the Kokkos of ${_kernels_Kokkos_DIR}, this build uses "
                         "${CMAKE_CXX_COMPILER} and ${Kokkos_DIR}")
   endif()
+  if(_kernels_CHAINSIM_FAMILIES)
+    set(CHAINSIM_FAMILIES "${_kernels_CHAINSIM_FAMILIES}" CACHE STRING "" FORCE)
+  endif()
+endif()
+
+if(CHAINSIM_FAMILIES STREQUAL "all")
+  set(CHAINSIM_BUILT_FAMILIES ${CHAINSIM_ALL_FAMILIES})
+else()
+  string(REPLACE "," ";" CHAINSIM_BUILT_FAMILIES "${CHAINSIM_FAMILIES}")
+  if(NOT CHAINSIM_BUILT_FAMILIES)
+    message(FATAL_ERROR "CHAINSIM_FAMILIES is empty: all, or a list of kernels/families.hpp's names")
+  endif()
+  foreach(_family IN LISTS CHAINSIM_BUILT_FAMILIES)
+    if(NOT _family IN_LIST CHAINSIM_ALL_FAMILIES)
+      string(REPLACE ";" ", " _names "${CHAINSIM_ALL_FAMILIES}")
+      message(FATAL_ERROR "CHAINSIM_FAMILIES: no family '${_family}' in kernels/families.hpp (all, or of: ${_names})")
+    endif()
+  endforeach()
+endif()
+set(CHAINSIM_BUILT_FAMILY_NAMES)
+foreach(_family IN LISTS CHAINSIM_BUILT_FAMILIES)
+  string(APPEND CHAINSIM_BUILT_FAMILY_NAMES "\"${_family}\", ")
+endforeach()
+configure_file(cmake/chainsim_families.hpp.in ${PROJECT_BINARY_DIR}/generated/chainsim_families.hpp @ONLY)
+
+# The CUDA compile check (cmake/cuda-compile-check.sh) compiles the device space's units only:
+# the host spaces' kernels are the host builds' code, compiled and tested there; nothing links.
+option(CHAINSIM_DEVICE_KERNELS_ONLY "the device space's kernel units only (compile checks; does not link)" OFF)
+
+# The units of one execution space, in generated/DIR: each built family's kernels per precision
+# (FAMILIES_OUT; objects of CHAINSIM_KERNEL_OBJECTS instead where given) and the batches' host
+# set-up per precision (BATCHES_OUT). configure_file rewrites only what changed.
+function(chainsim_kernel_units families_out batches_out dir space)
+  set(_families)
+  set(_batches)
+  set(CHAINSIM_SPACE ${space})
+  foreach(CHAINSIM_REAL double float)
+    foreach(CHAINSIM_FAMILY IN LISTS CHAINSIM_BUILT_FAMILIES)
+      set(_unit generated/${dir}/${CHAINSIM_FAMILY}_${CHAINSIM_REAL}.cpp)
+      configure_file(${PROJECT_SOURCE_DIR}/cmake/family_kernels.cpp.in ${PROJECT_BINARY_DIR}/${_unit} @ONLY)
+      list(APPEND _families ${PROJECT_BINARY_DIR}/${_unit})
+    endforeach()
+    set(_unit ${PROJECT_BINARY_DIR}/generated/${dir}/batches_${CHAINSIM_REAL}.cpp)
+    configure_file(${PROJECT_SOURCE_DIR}/cmake/batches.cpp.in ${_unit} @ONLY)
+    list(APPEND _batches ${_unit})
+  endforeach()
+  set(${families_out} ${_families} PARENT_SCOPE)
+  set(${batches_out} ${_batches} PARENT_SCOPE)
+endfunction()
+
+# Where a unit's object lies in CHAINSIM_KERNEL_OBJECTS (target TARGET).
+function(chainsim_kernel_objects out target)
+  set(_objects)
+  foreach(_unit IN LISTS ARGN)
+    file(RELATIVE_PATH _rel ${PROJECT_BINARY_DIR} ${_unit})
+    set(_object ${CHAINSIM_KERNEL_OBJECTS}/CMakeFiles/${target}.dir/${_rel}.o)
+    if(NOT EXISTS ${_object})
+      message(FATAL_ERROR "CHAINSIM_KERNEL_OBJECTS: no ${_object} (build that directory first)")
+    endif()
+    list(APPEND _objects ${_object})
+  endforeach()
+  set(${out} ${_objects} PARENT_SCOPE)
+endfunction()
+
+# The build's own execution space: in chainsim_core (the user binary holds these).
+chainsim_kernel_units(CHAINSIM_FAMILY_UNITS CHAINSIM_BATCH_UNITS kernels ${CHAINSIM_EXECUTION_SPACE})
+if(CHAINSIM_KERNEL_OBJECTS)
+  chainsim_kernel_objects(CHAINSIM_FAMILY_UNITS chainsim_core ${CHAINSIM_FAMILY_UNITS})
+endif()
+# The other host spaces of this Kokkos (Serial, which the kernel tests compare every backend
+# with): in chainsim_host_spaces, which only the tests and the bench link.
+set(CHAINSIM_HOST_SPACE_UNITS)
+if(NOT CHAINSIM_DEVICE_KERNELS_ONLY)
+  foreach(_backend serial openmp threads)
+    string(TOUPPER ${_backend} _enable)
+    if(_backend STREQUAL "threads" AND Kokkos_VERSION VERSION_LESS 4)
+      set(_enable PTHREAD)
+    endif()
+    if(Kokkos_ENABLE_${_enable} AND NOT _backend STREQUAL CHAINSIM_BACKEND)
+      chainsim_kernel_units(_families _batches kernels-${_backend} ${_space_${_backend}})
+      if(CHAINSIM_KERNEL_OBJECTS)
+        chainsim_kernel_objects(_families chainsim_host_spaces ${_families})
+      endif()
+      list(APPEND CHAINSIM_HOST_SPACE_UNITS ${_families} ${_batches})
+    endif()
+  endforeach()
 endif()
 
 # The library: scene -> ensemble -> kernels -> results -> HDF5 -> analysis (see README "Layout").
@@ -113,7 +191,8 @@ add_library(chainsim_core STATIC
   src/model/profile.cpp
   src/ensemble/run.cpp
   src/ensemble/footprint.cpp
-  ${CHAINSIM_KERNEL_SOURCES}
+  ${CHAINSIM_FAMILY_UNITS}
+  ${CHAINSIM_BATCH_UNITS}
   src/io/hdf5_handles.cpp
   src/io/profile_file.cpp
   src/io/results_schema.cpp
@@ -152,6 +231,11 @@ target_include_directories(chainsim_core PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
 if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
   set_source_files_properties(src/model/scene.cpp PROPERTIES COMPILE_OPTIONS --host-only)
 endif()
+
+# The other host spaces' kernels and run_scene_on, for the tests and the bench.
+add_library(chainsim_host_spaces STATIC src/ensemble/run_on.cpp ${CHAINSIM_HOST_SPACE_UNITS})
+target_link_libraries(chainsim_host_spaces PUBLIC chainsim_core)
+chainsim_target_flags(chainsim_host_spaces)
 
 # The user binary: the subcommands (`chainsim bench` runs chainsim-bench, beside it).
 add_executable(chainsim src/cli/main.cpp src/cli/cli.cpp src/cli/analysis_cli.cpp src/cli/tradeoff.cpp
@@ -192,7 +276,7 @@ if(CHAINSIM_BUILD_TESTS)
   endforeach()
   add_executable(chainsim_tests tests/main.cpp ${CHAINSIM_TEST_SOURCES})
   target_include_directories(chainsim_tests PRIVATE tests)
-  target_link_libraries(chainsim_tests PRIVATE chainsim_core Catch2::Catch2)
+  target_link_libraries(chainsim_tests PRIVATE chainsim_host_spaces Catch2::Catch2)
   chainsim_target_flags(chainsim_tests)
   target_compile_definitions(chainsim_tests PRIVATE
     CHAINSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CHAINSIM_BINARY="$<TARGET_FILE:chainsim>")

@@ -10,7 +10,8 @@ install(TARGETS chainsim_core EXPORT chainsimTargets ARCHIVE DESTINATION ${CMAKE
 install(DIRECTORY src/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim
         FILES_MATCHING PATTERN "*.hpp" PATTERN "bench" EXCLUDE PATTERN "cli" EXCLUDE)
 install(DIRECTORY kernels DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim FILES_MATCHING PATTERN "*.hpp")
-install(FILES ${PROJECT_BINARY_DIR}/generated/chainsim_config.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim)
+install(FILES ${PROJECT_BINARY_DIR}/generated/chainsim_config.hpp ${PROJECT_BINARY_DIR}/generated/chainsim_families.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim)
 install(FILES ${CHAINSIM_SHARE_FILES} DESTINATION ${CMAKE_INSTALL_DATADIR}/chainsim)
 
 install(EXPORT chainsimTargets NAMESPACE chainsim:: DESTINATION ${CHAINSIM_INSTALL_CMAKEDIR})

@@ -9,7 +9,10 @@
 // when the grain `margin` above its end stirs beyond `window_threshold`.
 #pragma once
 
-#include "chain_state.hpp"
+#include <stdexcept>
+
+#include "contacts.hpp"
+#include "launch.hpp"
 
 namespace chainsim {
 
@@ -27,9 +30,6 @@ KOKKOS_FORCEINLINE_FUNCTION void for_each_grain(const TeamMember& team, int begi
     Kokkos::parallel_for(Kokkos::TeamVectorRange(team, begin, end), f);
   }
 }
-
-// What the kernel observes while it steps: nothing, leading peaks, or peaks and the pulse.
-enum class Watch : int { Nothing = 0, Peaks = 1, Pulse = 2 };
 
 // The maximum of v inside a step, from the scaled values at its ends (V = v dt, A = a dt^2 / 2
 // with a(0) > 0 >= a(1)): the cubic Hermite V(s) through V and dV/ds = 2A, s in [0, 1], places it
@@ -55,137 +55,12 @@ KOKKOS_INLINE_FUNCTION double step_maximum(double v0, double a0, double v1, doub
   return (2 * s3 - 3 * s2 + 1) * v0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * v1 + (s3 - s2) * d1;
 }
 
-// The force of a contact from its predicted compression delta, as a compile-time variant:
-//   observed(delta, inverse_scale)  the value the pulse observer records (and force() takes)
-//   force(x, coef, p, k)            the force, coef being the contact table's coefficient
-// A one-sided power law, precompressed (the excess over the static force) or free.
-template <class Law, bool Precompressed>
-struct PowerLawContact {
-  static constexpr bool precompressed = Precompressed, power_law = true, lossy = false;
-  using striker_law = Law;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real inverse_scale) {
-    return Precompressed ? delta * inverse_scale : delta;
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
-    if constexpr (Precompressed)
-      return coef * Law::excess(x, p);
-    else
-      return coef * Law::power(x, p);
-  }
-};
-
-// A two-sided lattice bond (lattice_law.hpp); coef is 1, or 0 for the bond to a free end.
-template <class Bond>
-struct BondContact {
-  static constexpr bool precompressed = false, power_law = false, lossy = false;
-  using striker_law = law::General;  // a striker's contact (the scene offers none on lattice chains)
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
-    return delta;
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real, const Real* k) {
-    return coef * Bond::force(x, k);
-  }
-};
-
-// A one-sided power-law contact with losses ([damping]): a dashpot gamma_c and the
-// Kuwabara-Kono term gamma_kk overlap^(1/2), both times d(overlap)/dt, on the elastic force;
-// elastic + dissipative never pulls (clamped where the sum would). Precompression is a member
-// constant here (c.precompressed), not a variant: the losses' kernels are few by design.
-// force() and observed() serve the striker's contact, which stays elastic.
-template <class Law>
-struct LossyContact {
-  static constexpr bool precompressed = false, power_law = true, lossy = true;
-  using striker_law = Law;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
-    return delta;
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
-    return coef * Law::power(x, p);
-  }
-  // The observed compression: Delta / delta precompressed (pre = 1), else the overlap (pre = 0).
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real inv_scale, Real pre) {
-    return delta * (pre * inv_scale + (Real(1) - pre));
-  }
-  // The force the kernel takes (the excess over the static one where precompressed) from the
-  // observed compression x and its rate (the overlap's d/dt times dt); `power`: the rate of
-  // dissipation, (f - f_elastic) d(overlap)/dt >= 0. pre is 1 or 0, blended arithmetically
-  // (both branches' terms, the other times 0, exactly): GCC 12 does not vectorise a select on a
-  // loop-invariant flag (measured: the lossy step ran 10x slower than the elastic one).
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real inv_scale, Real p, Real pre,
-                                                      Real gamma_c, Real gamma_kk, Real inverse_dt, Real& power,
-                                                      const Real*) {
-    const Real free = Real(1) - pre;
-    const Real elastic = pre * (coef * Law::excess(x, p)) + free * (coef * Law::power(x, p));
-    const Real static_force = pre * coef;
-    const Real overlap = free * x + pre * ((x + Real(1)) / inv_scale);
-    const Real speed = rate * inverse_dt;
-    // coef 0: no contact (the free bottom's); at rest the speed is 0 and so is the dashpot. A
-    // contact just touching and closing pushes already (a kick into a free chain, at t = 0).
-    const bool touching = coef != Real(0) && (overlap > Real(0) || (overlap == Real(0) && speed > Real(0)));
-    const Real dashpot = touching ? (gamma_c + gamma_kk * math::sqrt(overlap)) * speed : Real(0);
-    Real f = elastic + dashpot;
-    if (static_force + f < Real(0)) f = -static_force;
-    power = (f - elastic) * speed;
-    return f;
-  }
-};
-
-// A lattice bond with a dashpot ([damping] contact): gamma_c times the bond's rate of
-// compression on the elastic force, two-sided as the bond is (no clamp); coef 0 (the bond to a
-// free end) takes both away. BondContact's elastic force and observed compression, and the
-// lossy interface of LossyContact; gamma_kk is the Hertz contact's (the scene refuses it here).
-template <class Bond>
-struct LossyBond : BondContact<Bond> {
-  static constexpr bool lossy = true;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real, Real) {
-    return delta;
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real, Real, Real, Real gamma_c,
-                                                      Real, Real inverse_dt, Real& power, const Real* k) {
-    const Real speed = rate * inverse_dt, dashpot = coef * gamma_c * speed;
-    power = dashpot * speed;
-    return coef * Bond::force(x, k) + dashpot;
-  }
-};
-
-// Grain masses as the corrector sees them: one per member (the paper's chain), or one per grain
-// (a row of the batch's accel_scale table: profiles, lattice chains), or one per grain with the
-// on-site drag -gamma_i v (the lossy kernel's).
-struct UniformMass {
-  static constexpr bool per_grain = false, damped = false;
-};
-struct GrainMasses {
-  static constexpr bool per_grain = true, damped = false;
-};
-struct DampedMasses {
-  static constexpr bool per_grain = true, damped = true;
-};
-
-struct AdvanceOptions {
-  Watch watch = Watch::Peaks;
-  int window_margin = 16;
-  bool active_window = true;
-  bool fused_host = true;  // host backends: the fused tile step (false: the device's two passes)
-  // The fused step runs on host spaces only, and keeps no per-grain force array.
-  bool fused_on(bool host_space) const { return host_space && fused_host; }
-  // A member's state (and force array) in team scratch memory for the launch, where it fits:
-  // Auto does so on devices only (host caches already hold a member), On on host backends too
-  // (how the device's scratch path is tested here), Off never.
-  enum class Scratch : int { Auto = 0, On = 1, Off = 2 } scratch = Scratch::Auto;
-};
-
-template <class ExecSpace, class Real, class Method, Watch W>
+// Family F's kernel (kernels/families.hpp): its one contact and masses variant, for every member.
+template <class ExecSpace, class Real, class Method, Watch W, int FamilyIndex>
 struct Advance {
+  static_assert(family_takes<FamilyIndex, Method>, "this method cannot step this family");
+  using Contact = typename Family<FamilyIndex>::Contact;
+  using Masses = typename Family<FamilyIndex>::Masses;
   static constexpr bool TrackPeaks = W != Watch::Nothing;
   static constexpr bool TrackPulse = W == Watch::Pulse;
   using State = ChainState<Real, typename ExecSpace::memory_space>;
@@ -247,46 +122,7 @@ struct Advance {
       for (int k = 0; k < NV; ++k) striker[k] = s.striker(m, k);
     if (c.periodic) refresh_ghost(team, c, rows);
 
-    if (c.bond != BondKind::None) {
-      dispatch_bond(c.bond, [&](auto bond) {
-        using Bond = decltype(bond);
-        // Losses: Gear steps only, as for the contacts.
-        if (Method::velocity_forces && c.lossy) {
-          if constexpr (Method::velocity_forces)
-            window = steps<LossyBond<Bond>, DampedMasses>(team, m, c, rows, force, striker, first, last, window);
-        } else {
-          window = steps<BondContact<Bond>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
-        }
-      });
-    } else {
-      dispatch_law(c.law, [&](auto law) {
-        using Law = decltype(law);
-        // Per-grain masses are compiled for Hertz and the general law only (ensemble/laws.hpp
-        // sends the other exponents' profiles to the general law): that bounds the kernel count.
-        constexpr bool with_masses = std::is_same<Law, law::Hertz>::value || std::is_same<Law, law::General>::value;
-        // Losses: Gear steps only (the scene refuses Verlet), Hertz and the general law.
-        constexpr bool with_losses = with_masses && Method::velocity_forces;
-        if (with_losses && c.lossy) {
-          if constexpr (with_losses)
-            window = steps<LossyContact<Law>, DampedMasses>(team, m, c, rows, force, striker, first, last, window);
-        } else if (with_masses && c.grain_masses) {
-          if constexpr (with_masses) {
-            if (c.precompressed)
-              window =
-                  steps<PowerLawContact<Law, true>, GrainMasses>(team, m, c, rows, force, striker, first, last, window);
-            else
-              window = steps<PowerLawContact<Law, false>, GrainMasses>(team, m, c, rows, force, striker, first, last,
-                                                                       window);
-          }
-        } else if (c.precompressed) {
-          window =
-              steps<PowerLawContact<Law, true>, UniformMass>(team, m, c, rows, force, striker, first, last, window);
-        } else {
-          window =
-              steps<PowerLawContact<Law, false>, UniformMass>(team, m, c, rows, force, striker, first, last, window);
-        }
-      });
-    }
+    window = steps(team, m, c, rows, force, striker, first, last, window);
 
     if (scratch_cols > 0) {
       team.team_barrier();
@@ -319,7 +155,6 @@ struct Advance {
   // lambdas (contact force, observers, corrector) are defined inside the loop body, where they
   // see this member's rows and the step; GCC keeps them inline (and the host loops vectorised)
   // only where they are defined once and called from few places.
-  template <class Contact, class Masses>
   KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c, Real* const* rows,
                                    Real* force, Real* striker, std::int64_t first, std::int64_t last,
                                    int window) const {
@@ -474,7 +309,7 @@ struct Advance {
         }
       };
       const Real top_wall = drive.kind == SineDrive::TopWall ? Real(drive.value(t_next)) : Real(0);
-      const Real f_top = top_acts ? top_force<Contact>(c, r_row, coef, inv_scale, striker, top_wall) : Real(0);
+      const Real f_top = top_acts ? top_force(c, r_row, coef, inv_scale, striker, top_wall) : Real(0);
 
       // The observers look at each grain's state before (psi_old, v_old, a_old) and after the step.
       // A driven grain is observed after its drive's term (after_drive), not in the passes; its
@@ -603,7 +438,6 @@ struct Advance {
   // The force on grain 0 from above, from the predicted positions: the striker's contact (a free
   // one-sided contact, the member's law), a wall's contact at psi = 0 (the contact law, or the
   // lattice bond), or the ring's bond from the last grain to grain 0 (through the ghost column).
-  template <class Contact>
   KOKKOS_FORCEINLINE_FUNCTION Real top_force(const MemberConstants<Real>& c, const Real* const* r_row, const Real* coef,
                                              const Real* inv_scale, const Real* striker, Real top_wall) const {
     const Real bond_k[3] = {c.bond_k[0], c.bond_k[1], c.bond_k[2]};
@@ -632,8 +466,8 @@ struct Advance {
   // something did; tiles wholly behind `settled` skip the test and the saving of old values
   // altogether. Bitwise the same as two_passes (tested: run.fused_host_kernel = false runs those
   // on the host).
-  template <class Contact, class Corrector, class Observe, class DoneObserving>
-  KOKKOS_FORCEINLINE_FUNCTION void fused_tiles(const Contact& contact, const Corrector& corrector,
+  template <class ContactForce, class Corrector, class Observe, class DoneObserving>
+  KOKKOS_FORCEINLINE_FUNCTION void fused_tiles(const ContactForce& contact, const Corrector& corrector,
                                                const Observe& observe, const DoneObserving& done_observing,
                                                Real* const* w_row, int window, int& settled, Real f_top) const {
     constexpr int tile = 256;  // f_top: force on the tile's first grain from above
@@ -673,8 +507,8 @@ struct Advance {
 
   // Device: two team-wide passes through the per-grain force array (column 0 stays 0); on the
   // host the straightforward reference of the fused step.
-  template <class Contact, class Corrector, class Observe>
-  KOKKOS_FORCEINLINE_FUNCTION void two_passes(const TeamMember& team, const Contact& contact,
+  template <class ContactForce, class Corrector, class Observe>
+  KOKKOS_FORCEINLINE_FUNCTION void two_passes(const TeamMember& team, const ContactForce& contact,
                                               const Corrector& corrector, const Observe& observe, Real* force,
                                               int window, bool top_acts, Real f_top) const {
     // Column 0 is the force from above on grain 0: 0 unless something acts there.
@@ -703,38 +537,49 @@ struct Advance {
   }
 };
 
-// Launch helper: the execution space comes first, as in Kokkos' own algorithms.
-template <class ExecSpace, class Real, class Method>
-void advance(const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& state,
-             int members, const AdvanceOptions& options) {
+// Launch helper: the execution space comes first, as in Kokkos' own algorithms. Leading peaks are
+// watched where nothing is (Watch::Nothing): a kernel without observers was not faster on the
+// host (docs/bench.json), and the batch keeps their arrays for it.
+template <class ExecSpace, class Real, class Method, int F>
+void advance_family(const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& state,
+                    int members, const AdvanceOptions& options) {
   static_assert(Kokkos::SpaceAccessibility<ExecSpace, typename ExecSpace::memory_space>::accessible);
-  if (members == 0) return;
-  ProfilingRegion region("chainsim::advance");
-  constexpr bool on_host =
-      Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
-  auto launch = [&](auto functor) {
-    using F = decltype(functor);
-    // A team per member: one thread on the host, the size Kokkos recommends for this functor
-    // (its registers and scratch) on a device.
-    using Policy = typename F::Policy;
-    Policy policy = on_host ? Policy(space, members, 1) : Policy(space, members, Kokkos::AUTO);
-    // Team scratch where the widest member fits the level-0 limit (Kokkos 3.4 on CUDA: 40 KB,
-    // e.g. gear4 double up to ~1000 grains, float ~2000); otherwise global memory, where the
-    // (member, grain) layout keeps a team's loads coalesced and a GPU's L2 holds the rows.
-    const int cols = int(state.r[0].extent(1));
-    const bool wanted = options.scratch == AdvanceOptions::Scratch::On ||
-                        (options.scratch == AdvanceOptions::Scratch::Auto && !on_host);
-    if (wanted && functor.scratch_bytes(cols) <= std::size_t(Policy::scratch_size_max(0))) {
-      functor.scratch_cols = cols;
-      policy.set_scratch_size(0, Kokkos::PerTeam(functor.scratch_bytes(cols)));
-    }
-    Kokkos::parallel_for(std::string("chainsim::advance::") + Method::name, policy, functor);
-  };
-  switch (options.watch) {
-    case Watch::Nothing: launch(Advance<ExecSpace, Real, Method, Watch::Nothing>(state, options)); break;
-    case Watch::Peaks: launch(Advance<ExecSpace, Real, Method, Watch::Peaks>(state, options)); break;
-    case Watch::Pulse: launch(Advance<ExecSpace, Real, Method, Watch::Pulse>(state, options)); break;
+  if constexpr (!family_takes<F, Method>) {  // compiled for every method; the batches never call this
+    (void)space, (void)state, (void)members, (void)options;
+    throw std::invalid_argument(std::string(Method::name) + " cannot step the " + Family<F>::name + " family");
+  } else {
+    if (members == 0) return;
+    ProfilingRegion region("chainsim::advance");
+    constexpr bool on_host =
+        Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
+    auto launch = [&](auto functor) {
+      using Functor = decltype(functor);
+      // A team per member: one thread on the host, the size Kokkos recommends for this functor
+      // (its registers and scratch) on a device.
+      using Policy = typename Functor::Policy;
+      Policy policy = on_host ? Policy(space, members, 1) : Policy(space, members, Kokkos::AUTO);
+      // Team scratch where the widest member fits the level-0 limit (Kokkos 3.4 on CUDA: 40 KB,
+      // e.g. gear4 double up to ~1000 grains, float ~2000); otherwise global memory, where the
+      // (member, grain) layout keeps a team's loads coalesced and a GPU's L2 holds the rows.
+      const int cols = int(state.r[0].extent(1));
+      const bool wanted = options.scratch == AdvanceOptions::Scratch::On ||
+                          (options.scratch == AdvanceOptions::Scratch::Auto && !on_host);
+      if (wanted && functor.scratch_bytes(cols) <= std::size_t(Policy::scratch_size_max(0))) {
+        functor.scratch_cols = cols;
+        policy.set_scratch_size(0, Kokkos::PerTeam(functor.scratch_bytes(cols)));
+      }
+      Kokkos::parallel_for(std::string("chainsim::advance::") + Method::name + "::" + Family<F>::name, policy, functor);
+    };
+    if (options.watch == Watch::Pulse)
+      launch(Advance<ExecSpace, Real, Method, Watch::Pulse, F>(state, options));
+    else
+      launch(Advance<ExecSpace, Real, Method, Watch::Peaks, F>(state, options));
   }
 }
+
+// The explicit instantiation of one family's kernels (the generated units, cmake/family_kernels.cpp.in).
+#define CHAINSIM_ADVANCE_FAMILY(Space, Real, Method, F)                                                            \
+  template void advance_family<Space, Real, Method, F>(const Space&, const ChainState<Real, Space::memory_space>&, \
+                                                       int, const AdvanceOptions&);
 
 }  // namespace chainsim

@@ -10,13 +10,11 @@
 // A free contact (gravity off, no precompression) has f = eta * max(overlap, 0)^p directly.
 #pragma once
 
+#include "families.hpp"
 #include "fast_math.hpp"
 #include "portability.hpp"
 
 namespace chainsim {
-
-// Runtime tag of a member's force law, picked once on the host (src/ensemble/laws.hpp).
-enum class ForceLaw : int { Linear = 0, Hertz = 1, Quadratic = 2, FiveHalves = 3, General = 4 };
 
 namespace law {
 
@@ -94,16 +92,28 @@ struct General {  // any p > 0: expm1(p log1p(x))
 
 }  // namespace law
 
-// Calls f(law::X{}) for the runtime tag: the one switch that turns a member's law into a type.
-template <class F>
-KOKKOS_FORCEINLINE_FUNCTION void dispatch_law(ForceLaw tag, F&& f) {
-  switch (tag) {
-    case ForceLaw::Linear: f(law::Linear{}); break;
-    case ForceLaw::Hertz: f(law::Hertz{}); break;
-    case ForceLaw::Quadratic: f(law::Quadratic{}); break;
-    case ForceLaw::FiveHalves: f(law::FiveHalves{}); break;
-    default: f(law::General{}); break;
-  }
-}
+// The law of a tag as a type (kernels/families.hpp names each family's law by its tag).
+template <ForceLaw L>
+struct LawType;
+template <>
+struct LawType<ForceLaw::Linear> {
+  using type = law::Linear;
+};
+template <>
+struct LawType<ForceLaw::Hertz> {
+  using type = law::Hertz;
+};
+template <>
+struct LawType<ForceLaw::Quadratic> {
+  using type = law::Quadratic;
+};
+template <>
+struct LawType<ForceLaw::FiveHalves> {
+  using type = law::FiveHalves;
+};
+template <>
+struct LawType<ForceLaw::General> {
+  using type = law::General;
+};
 
 }  // namespace chainsim

@@ -12,12 +12,10 @@
 // expm1 and log1p keep the force accurate for tiny compressions (a kick of 1e-12).
 #pragma once
 
+#include "families.hpp"
 #include "portability.hpp"
 
 namespace chainsim {
-
-// Runtime tag of a lattice member's bond (0 is the one-sided contact, force_law.hpp).
-enum class BondKind : int { None = 0, Fput = 1, Toda = 2, Morse = 3, LennardJones = 4 };
 
 namespace bond {
 
@@ -57,23 +55,24 @@ struct LennardJones {
 
 }  // namespace bond
 
-// Calls f(bond::X{}) for the runtime tag (never called with None).
-template <class F>
-KOKKOS_FORCEINLINE_FUNCTION void dispatch_bond(BondKind tag, F&& f) {
-  switch (tag) {
-    case BondKind::Toda:
-      f(bond::Toda{});
-      break;
-    case BondKind::Morse:
-      f(bond::Morse{});
-      break;
-    case BondKind::LennardJones:
-      f(bond::LennardJones{});
-      break;
-    default:
-      f(bond::Fput{});
-      break;
-  }
-}
+// The bond of a tag as a type (kernels/families.hpp); None has none.
+template <BondKind B>
+struct BondType;
+template <>
+struct BondType<BondKind::Fput> {
+  using type = bond::Fput;
+};
+template <>
+struct BondType<BondKind::Toda> {
+  using type = bond::Toda;
+};
+template <>
+struct BondType<BondKind::Morse> {
+  using type = bond::Morse;
+};
+template <>
+struct BondType<BondKind::LennardJones> {
+  using type = bond::LennardJones;
+};
 
 }  // namespace chainsim

@@ -4,13 +4,16 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <ostream>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <variant>
 #include <vector>
 
 #include "analysis/model_analysis.hpp"
+#include "ensemble/laws.hpp"
 #include "io/hdf5_file.hpp"
 #include "io/results_schema.hpp"
 
@@ -205,6 +208,35 @@ const Summary kSummaries[] = {
      }},
 };
 
+// A member's kernel family (kernels/families.hpp), as the ensemble picks it (family_of) from what
+// the file holds of the member: p, gravity and mass, the law column's bond, the model summary's
+// precompression and damping, its grain masses, and the scene's run.grain_masses_always.
+std::string family_name(const RunResults& r, std::size_t i) {
+  const MemberTable& t = r.members;
+  if (i >= t.p.size() || i >= t.law.size() || i >= t.gravity.size() || i >= t.mass.size()) return "?";
+  MemberSpec m;
+  m.p = t.p[i], m.gravity = t.gravity[i], m.mass = t.mass[i];
+  const std::pair<const char*, Potential> bonds[] = {{"fput", Potential::Fput},
+                                                     {"toda", Potential::Toda},
+                                                     {"morse", Potential::Morse},
+                                                     {"lennard_jones", Potential::LennardJones}};
+  for (const auto& [name, potential] : bonds)
+    if (t.law[i] == name) m.lattice.potential = potential;
+  const std::string summary = i < r.model_summary.size() ? r.model_summary[i] : "";
+  if (summary.find("precompression F0 = ") != std::string::npos) m.precompression = 1;
+  if (summary.find("damping ") != std::string::npos) m.damping.contact = 1;
+  if (r.has_grains && i < r.grain_mass.rows && i < t.grains.size()) {
+    auto profile = std::make_shared<GrainProfile>();
+    for (int g = 0; g < t.grains[i] && std::size_t(g) < r.grain_mass.cols; ++g)
+      profile->mass.push_back(r.grain_mass(i, g));
+    if (!profile->mass.empty()) m.profile = profile;
+  }
+  const bool always = r.scene_text.find("grain_masses_always = true") != std::string::npos ||
+                      r.scene_text.find("grain_masses_always=true") != std::string::npos;
+  const int f = family_of(m, always);
+  return f >= 0 ? kFamilies[f].name : "?";
+}
+
 void print_members(const RunResults& r, std::ostream& os) {
   const std::size_t m = r.member_count();
   auto column = [m](std::string header, bool right, auto cell) {
@@ -227,6 +259,7 @@ void print_members(const RunResults& r, std::ostream& os) {
   cols.push_back(column("method", false, [&](std::size_t i) { return at(mt.method, i); }));
   cols.push_back(column("precision", false, [&](std::size_t i) { return at(mt.precision, i); }));
   cols.push_back(column("law", false, [&](std::size_t i) { return at(mt.law, i); }));
+  cols.push_back(column("kernel family", false, [&](std::size_t i) { return family_name(r, i); }));
   for (const Summary& s : kSummaries)
     for (const schema::Dataset& d : schema::datasets()) {
       if (d.path != std::string(s.dataset) || !d.present(r)) continue;

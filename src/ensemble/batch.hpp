@@ -1,7 +1,8 @@
-// Host-side set-up of an ensemble: members grouped into batches (one precision and integrator
-// each), their device Views, contact tables and initial state.
+// Host-side set-up of an ensemble: members grouped into batches (one precision, integrator and
+// kernel family each), their device Views, contact tables and initial state.
 #pragma once
 
+#include <chrono>
 #include <cstring>
 #include <limits>
 #include <memory>
@@ -9,9 +10,12 @@
 #include <string>
 #include <vector>
 
-#include "kernels/advance.hpp"
+#include "chainsim_families.hpp"
+#include "kernels/contacts.hpp"
+#include "kernels/launch.hpp"
 #include "kernels/observers.hpp"
 #include "ensemble/laws.hpp"
+#include "ensemble/run.hpp"
 #include "model/scene.hpp"
 
 namespace chainsim {
@@ -41,7 +45,7 @@ class Batch {
 
   std::vector<int> members;
   int max_grains = 0;
-  std::string method, precision;
+  std::string method, precision, family;  // family: kernels/families.hpp's name
 };
 
 struct BatchOptions {
@@ -58,11 +62,19 @@ class BatchOf final : public Batch {
   using State = ChainState<Real, memory_space>;
   static constexpr bool on_host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
 
-  BatchOf(const std::vector<MemberSpec>& all, const std::vector<int>& chosen,
-          const BatchOptions& options, const ExecSpace& space = ExecSpace())
-      : space_(space), options_(options) {
+  BatchOf(const std::vector<MemberSpec>& all, const std::vector<int>& chosen, const BatchOptions& options,
+          const ExecSpace& space = ExecSpace())
+      : space_(space), options_(options), family_(family_of(all.at(chosen.at(0)), options.grain_masses_always)) {
     members = chosen;
     method = Method::name;
+    for (int m : chosen)
+      if (family_of(all[m], options.grain_masses_always) != family_)
+        throw std::invalid_argument("BatchOf: the members of a batch share one kernel family");
+    bool takes = false;
+    with_family(family_, [&](auto f) { takes = family_takes<decltype(f)::value, Method>; });
+    if (!takes) throw std::invalid_argument(std::string("BatchOf: ") + Method::name + " cannot step these members");
+    if (!family_built(family_)) throw std::invalid_argument(family_missing(family_));
+    family = kFamilies[family_].name;
     precision = std::is_same<Real, float>::value ? "float" : "double";
     for (int m : chosen) max_grains = std::max(max_grains, all[m].grains);
     allocate(all);
@@ -113,9 +125,10 @@ class BatchOf final : public Batch {
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
     state_.window = decltype(state_.window)("chainsim::state::window", count);
-    const bool peaks = options_.advance.watch != Watch::Nothing, pulse = options_.advance.watch == Watch::Pulse;
-    state_.peak_value = decltype(state_.peak_value)("chainsim::peaks::value", count, peaks ? max_grains : 0);
-    state_.peak_time = decltype(state_.peak_time)("chainsim::peaks::time", count, peaks ? max_grains : 0);
+    // Leading peaks even where nothing is watched: the kernel watches them there too (advance_family).
+    const bool pulse = options_.advance.watch == Watch::Pulse;
+    state_.peak_value = decltype(state_.peak_value)("chainsim::peaks::value", count, max_grains);
+    state_.peak_time = decltype(state_.peak_time)("chainsim::peaks::time", count, max_grains);
     state_.max_compression = decltype(state_.max_compression)("chainsim::pulse::max_compression", count, pulse ? max_grains : 0);
     state_.pulse_displacement = decltype(state_.pulse_displacement)(
         Kokkos::view_alloc(std::string("chainsim::pulse::displacement"), Kokkos::WithoutInitializing), count, pulse ? max_grains : 0);
@@ -194,7 +207,7 @@ class BatchOf final : public Batch {
     std::vector<int> row_of;
     for (int m : members) {
       const MemberSpec& s = all[m];
-      if (!needs_grain_masses(s) && !options_.grain_masses_always) {
+      if (!kFamilies[family_].grain_masses) {
         row_of.push_back(-1);
         continue;
       }
@@ -310,8 +323,7 @@ class BatchOf final : public Batch {
     C c;
     c.grains = s.grains;
     c.profile = profile;
-    c.law = law_for(s);
-    if (mass_row >= 0 && c.law != ForceLaw::Hertz) c.law = ForceLaw::General;  // (grain_masses_always)
+    c.law = kFamilies[family_].law;
     c.precompressed = s.lattice.potential == Potential::PowerLaw && (s.gravity > 0 || s.precompression > 0);
     c.p = Real(s.p);
     c.accel_scale = Real(s.dt * s.dt / (2 * s.mass));
@@ -384,7 +396,6 @@ class BatchOf final : public Batch {
       r[k] = Kokkos::create_mirror_view(state_.r[k]);
       Kokkos::deep_copy(r[k], Real(0));
     }
-    const bool peaks = options_.advance.watch != Watch::Nothing;
     const double factorial[6] = {1, 1, 2, 6, 24, 120};
     for (int b = 0; b < int(members.size()); ++b) {
       const MemberSpec& s = all[members[b]];
@@ -449,7 +460,7 @@ class BatchOf final : public Batch {
       }
       if (constants(b).periodic)  // the ghost column mirrors grain 0 from the start (the probe reads it)
         for (int k = 0; k < Method::values; ++k) r[k](b, s.grains) = r[k](b, 0);
-      if (peaks && s.v_i > 0) {
+      if (s.v_i > 0) {
         peak_value(b, 0) = s.v_i;  // the kicked grain's leading peak is the kick itself
         peak_time(b, 0) = 0.0;
       }
@@ -470,35 +481,20 @@ class BatchOf final : public Batch {
     const int n = s.grains;
     std::vector<double> f(n + 1, 0.0);  // f[i + 1]: contact i; f[0]: from above grain 0
     const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
-    // The kernel's contact variants themselves (kernels/advance.hpp), evaluated in double.
+    // The kernel's contact variant itself (kernels/contacts.hpp), evaluated in double.
     auto contact = [&](double delta, double coef, double inv, double rate) {
       double out = 0;
-      auto with = [&](auto variant) {
-        using Contact = decltype(variant);
-        out = Contact::force(Contact::observed(delta, inv), coef, s.p, k);
-      };
-      auto lossy = [&](auto variant) {
-        using Contact = decltype(variant);
-        double power;
-        const double pre = c.precompressed ? 1.0 : 0.0;
-        out = Contact::lossy_force(Contact::observed_lossy(delta, inv, pre), rate, coef, inv, s.p, pre,
-                                   s.damping.contact, s.damping.kuwabara_kono, 1.0, power, k);
-      };
-      if (c.lossy && c.bond != BondKind::None) {
-        with_bond(c.bond, [&](auto bond) { lossy(LossyBond<decltype(bond)>{}); });
-      } else if (c.lossy) {
-        with_law(c.law, [&](auto law) { lossy(LossyContact<decltype(law)>{}); });
-      } else if (c.bond != BondKind::None) {
-        with_bond(c.bond, [&](auto bond) { with(BondContact<decltype(bond)>{}); });
-      } else {
-        with_law(c.law, [&](auto law) {
-          using Law = decltype(law);
-          if (c.precompressed)
-            with(PowerLawContact<Law, true>{});
-          else
-            with(PowerLawContact<Law, false>{});
-        });
-      }
+      with_family(family_, [&](auto family) {
+        using Contact = typename Family<decltype(family)::value>::Contact;
+        if constexpr (Contact::lossy) {
+          double power;
+          const double pre = c.precompressed ? 1.0 : 0.0;
+          out = Contact::lossy_force(Contact::observed_lossy(delta, inv, pre), rate, coef, inv, s.p, pre,
+                                     s.damping.contact, s.damping.kuwabara_kono, 1.0, power, k);
+        } else {
+          out = Contact::force(Contact::observed(delta, inv), coef, s.p, k);
+        }
+      });
       return out;
     };
     for (int i = 0; i < n; ++i) {
@@ -597,7 +593,11 @@ class BatchOf final : public Batch {
     auto t = Kokkos::create_mirror_view(state_.step_target);
     for (std::size_t b = 0; b < targets.size(); ++b) t(b) = targets[b];
     Kokkos::deep_copy(state_.step_target, t);
-    chainsim::advance<ExecSpace, Real, Method>(space_, state_, int(members.size()), options_.advance);
+    with_family(family_, [&](auto f) {  // only the built families' kernels exist (the constructor checks)
+      constexpr int F = decltype(f)::value;
+      if constexpr (family_built(F) && family_takes<F, Method>)
+        advance_family<ExecSpace, Real, Method, F>(space_, state_, int(members.size()), options_.advance);
+    });
     space_.fence();
   }
 
@@ -638,7 +638,7 @@ class BatchOf final : public Batch {
 
   std::size_t bytes_per_grain() const override {
     const Watch w = options_.advance.watch;
-    return sizeof(Real) * (Method::values + (options_.advance.fused_on(on_host) ? 0 : 1)) + (w != Watch::Nothing ? 2 * sizeof(double) : 0) +
+    return sizeof(Real) * (Method::values + (options_.advance.fused_on(on_host) ? 0 : 1)) + 2 * sizeof(double) +
            (w == Watch::Pulse ? 2 * sizeof(float) : 0);
   }
 
@@ -674,8 +674,10 @@ class BatchOf final : public Batch {
     for (int k = 0; k < Method::values; ++k) f("r" + std::to_string(k), state_.r[k]);
     f("step", state_.step);
     f("window", state_.window);
-    f("peak_value", state_.peak_value);
-    f("peak_time", state_.peak_time);
+    // Peaks not watched are not state (checkpoints keep them empty, as before they were kept at all).
+    const bool peaks = options_.advance.watch != Watch::Nothing;
+    f("peak_value", peaks ? state_.peak_value : decltype(state_.peak_value)());
+    f("peak_time", peaks ? state_.peak_time : decltype(state_.peak_time)());
     f("max_compression", state_.max_compression);
     f("pulse_displacement", state_.pulse_displacement);
     if (state_.striker.extent(0) > 0) f("striker", state_.striker);  // older checkpoints have none
@@ -691,6 +693,7 @@ class BatchOf final : public Batch {
 
   ExecSpace space_;
   BatchOptions options_;
+  int family_;  // the members' kernel family (an index of kFamilies)
   State state_;
   std::vector<int> damping_rows_;  // per batch member (damping_tables)
   std::vector<int> drive_rows_;    // per batch member (drive_tables)
@@ -698,7 +701,7 @@ class BatchOf final : public Batch {
   Kokkos::View<double**, Kokkos::LayoutRight, memory_space> snap_v_, snap_d_;
 };
 
-// One batch of the `chosen` members, all of precision Real and of method `method`.
+// One batch of the `chosen` members, all of precision Real, of method `method` and of one family.
 template <class ExecSpace, class Real>
 std::unique_ptr<Batch> make_batch(const std::string& method, const std::vector<MemberSpec>& all,
                                   const std::vector<int>& chosen, const BatchOptions& options,
@@ -743,7 +746,7 @@ std::unique_ptr<Batch> make_batch(const std::string& method, const std::vector<M
 CHAINSIM_ON_EACH_SPACE(CHAINSIM_EXTERN_MAKE_BATCH, double)
 CHAINSIM_ON_EACH_SPACE(CHAINSIM_EXTERN_MAKE_BATCH, float)
 
-// Groups the scene's members by (precision, method) and builds one batch per group.
+// Groups the scene's members by (precision, method, kernel family) and builds one batch per group.
 template <class ExecSpace>
 std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecSpace& space = ExecSpace()) {
   BatchOptions o;
@@ -758,18 +761,36 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
   o.window_tolerance = scene.run.window_tolerance;
   o.grain_masses_always = scene.run.grain_masses_always;
   o.peak_threshold = scene.observe.peak_threshold;
+  require_built_families(scene);
   std::vector<std::unique_ptr<Batch>> batches;
   for (Precision precision : {Precision::Double, Precision::Float}) {
     for (const char* name : {"gear4", "gear6", "verlet"}) {
-      std::vector<int> chosen;
-      for (std::size_t m = 0; m < scene.members.size(); ++m)
-        if (scene.members[m].precision == precision && scene.members[m].method == name) chosen.push_back(int(m));
-      if (chosen.empty()) continue;
-      batches.push_back(precision == Precision::Double ? make_batch<ExecSpace, double>(name, scene.members, chosen, o, space)
-                                                        : make_batch<ExecSpace, float>(name, scene.members, chosen, o, space));
+      for (int family = 0; family < kFamilyCount; ++family) {
+        std::vector<int> chosen;
+        for (std::size_t m = 0; m < scene.members.size(); ++m) {
+          const MemberSpec& s = scene.members[m];
+          if (s.precision == precision && s.method == name && family_of(s, o.grain_masses_always) == family)
+            chosen.push_back(int(m));
+        }
+        if (chosen.empty()) continue;
+        batches.push_back(precision == Precision::Double
+                              ? make_batch<ExecSpace, double>(name, scene.members, chosen, o, space)
+                              : make_batch<ExecSpace, float>(name, scene.members, chosen, o, space));
+      }
     }
   }
   return batches;
+}
+
+// Runs the scene over these batches (run.cpp); `start`: when the run began (its set-up counts).
+RunResults run_batches(const Scene& scene, const RunOptions& options, const std::string& backend,
+                       std::chrono::steady_clock::time_point start, std::vector<std::unique_ptr<Batch>> batches);
+
+// A run on ExecSpace: run_scene's (the build's own space), run_scene_on's (run_on.cpp).
+template <class ExecSpace>
+RunResults run_on(const Scene& scene, const RunOptions& options, const std::string& backend) {
+  const auto start = std::chrono::steady_clock::now();
+  return run_batches(scene, options, backend, start, make_batches<ExecSpace>(scene));
 }
 
 }  // namespace chainsim

@@ -25,7 +25,8 @@ double estimated_bytes(const Scene& scene) {
     n_max = std::max(n_max, double(m.grains));
     const double real = m.precision == Precision::Float ? 4 : 8;
     const double state = (m.grains + 1) * real * (state_values(m.method) + 1);
-    device += 2 * state + (m.grains + 1) * (16 * o.leading_peak + 8 * o.pulse) + m.grains * K * 2 * 8;
+    // the leading peaks' arrays whatever is watched (the kernel watches them always)
+    device += 2 * state + (m.grains + 1) * (16 + 8 * o.pulse) + m.grains * K * 2 * 8;
   }
   const double per_grain = 2 * o.leading_peak + 2 * o.pulse + 2 * K;     // tables M x N_max
   const double per_sample = 3 * o.energy + 3 * o.front;                  // tables M x S

@@ -1,13 +1,17 @@
-// The host's choice of a member's kernel path: which force law specialisation an exponent takes,
-// which lattice bond a member has, and the names those choices have in output files and
-// benchmark tables.
+// The host's choice of a member's kernel: its family in kernels/families.hpp (from its force
+// law's exponent, lattice bond, precompression, masses and losses), and the names those choices
+// have in output files and benchmark tables.
 #pragma once
 
 #include <array>
+#include <stdexcept>
+#include <string>
+#include <utility>
 
-#include "kernels/force_law.hpp"
-#include "kernels/lattice_law.hpp"
+#include "chainsim_families.hpp"
+#include "kernels/families.hpp"
 #include "model/chain.hpp"
+#include "model/scene.hpp"
 
 namespace chainsim {
 
@@ -18,13 +22,6 @@ inline ForceLaw law_for_exponent(double p) {
   if (p == 2.0) return ForceLaw::Quadratic;
   if (p == 2.5) return ForceLaw::FiveHalves;
   return ForceLaw::General;
-}
-
-// A member's law: per-grain masses are compiled for Hertz and the general law only (a bounded
-// kernel count, kernels/advance.hpp), so the other fast exponents take the general law there.
-inline ForceLaw law_for(const MemberSpec& m) {
-  const ForceLaw law = law_for_exponent(m.p);
-  return needs_grain_masses(m) && law != ForceLaw::Hertz ? ForceLaw::General : law;
 }
 
 inline BondKind bond_for(const MemberSpec& m) {
@@ -42,6 +39,60 @@ inline BondKind bond_for(const MemberSpec& m) {
   }
 }
 
+// A member's kernel family (an index of kFamilies), as the table has it: a fast exponent
+// without a family for its masses or losses takes the general law's. grain_masses_always puts
+// every member on per-grain masses (run.grain_masses_always, for checks). -1: none (a lossy
+// member stepped by Verlet, which the scene refuses).
+inline int family_of(const MemberSpec& m, bool grain_masses_always = false) {
+  const BondKind bond = bond_for(m);
+  const bool lossy = m.damping.any(), grains = needs_grain_masses(m) || grain_masses_always;
+  const int precompressed = bond == BondKind::None && (m.gravity > 0 || m.precompression > 0);
+  const int f = find_family(bond == BondKind::None ? law_for_exponent(m.p) : ForceLaw::General, bond, precompressed,
+                            grains, lossy);
+  return f >= 0 || bond != BondKind::None ? f : find_family(ForceLaw::General, bond, precompressed, grains, lossy);
+}
+
+// Whether this build compiles family F (CHAINSIM_FAMILIES; chainsim_families.hpp is generated).
+constexpr bool family_built(int f) {
+  for (const char* name : kBuiltFamilies)
+    if (same_name(name, kFamilies[f].name)) return true;
+  return false;
+}
+
+// The one line that refuses a member of family F in a build without it.
+inline std::string family_missing(int f) {
+  return std::string("this chainsim has no kernels for the '") + kFamilies[f].name +
+         "' family (built with CHAINSIM_FAMILIES=" + CHAINSIM_FAMILIES_OPTION +
+         "): configure with -DCHAINSIM_FAMILIES=all or add " + kFamilies[f].name;
+}
+
+// Refuses (invalid_argument: exit 2, before any work) a scene with a member whose family this
+// build leaves out, naming the first such member and family.
+inline void require_built_families(const Scene& scene) {
+  for (std::size_t m = 0; m < scene.members.size(); ++m) {
+    const int f = family_of(scene.members[m], scene.run.grain_masses_always);
+    if (f >= 0 && !family_built(f))
+      throw std::invalid_argument("member " + std::to_string(m) + ": " + family_missing(f));
+  }
+}
+
+// A member's law: its family's (the general law's where its exponent has no family of its own).
+inline ForceLaw law_for(const MemberSpec& m) {
+  const int f = family_of(m);
+  return f >= 0 ? kFamilies[f].law : law_for_exponent(m.p);
+}
+
+// Calls fn(std::integral_constant<int, F>) for family F: the host's one dispatch on the table
+// (batches launch their family's kernel, the initial state takes its contact's forces).
+template <class Fn, int... F>
+void with_family(int family, Fn&& fn, std::integer_sequence<int, F...>) {
+  ((family == F ? (fn(std::integral_constant<int, F>{}), 0) : 0), ...);
+}
+template <class Fn>
+void with_family(int family, Fn&& fn) {
+  with_family(family, fn, std::make_integer_sequence<int, kFamilyCount>{});
+}
+
 // The bond's parameters in the form its force takes (kernels/lattice_law.hpp).
 inline std::array<double, 3> bond_parameters(const MemberSpec& m) {
   const LatticeSpec& l = m.lattice;
@@ -56,46 +107,6 @@ inline std::array<double, 3> bond_parameters(const MemberSpec& m) {
       return {12 * l.epsilon, l.spacing, 1 / l.spacing};
     default:
       return {0, 0, 0};
-  }
-}
-
-// Host code's dispatch on the tags (the initial state's forces): kernels' dispatch_law and
-// dispatch_bond are device functions, and nvcc refuses a host lambda passed to one.
-template <class F>
-void with_law(ForceLaw tag, F&& f) {
-  switch (tag) {
-    case ForceLaw::Linear:
-      f(law::Linear{});
-      break;
-    case ForceLaw::Hertz:
-      f(law::Hertz{});
-      break;
-    case ForceLaw::Quadratic:
-      f(law::Quadratic{});
-      break;
-    case ForceLaw::FiveHalves:
-      f(law::FiveHalves{});
-      break;
-    default:
-      f(law::General{});
-      break;
-  }
-}
-template <class F>
-void with_bond(BondKind tag, F&& f) {
-  switch (tag) {
-    case BondKind::Toda:
-      f(bond::Toda{});
-      break;
-    case BondKind::Morse:
-      f(bond::Morse{});
-      break;
-    case BondKind::LennardJones:
-      f(bond::LennardJones{});
-      break;
-    default:
-      f(bond::Fput{});
-      break;
   }
 }
 

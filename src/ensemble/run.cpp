@@ -461,12 +461,6 @@ RunResults EnsembleRun::run(const std::string& backend) {
   return std::move(res_);
 }
 
-template <class ExecSpace>
-RunResults run_with(const Scene& scene, const RunOptions& options, const std::string& backend) {
-  const auto start = EnsembleRun::clock::now();
-  return EnsembleRun(scene, options, start, make_batches<ExecSpace>(scene)).run(backend);
-}
-
 }  // namespace
 
 void stamp_provenance(RunResults& res, const std::string& backend) {
@@ -476,22 +470,13 @@ void stamp_provenance(RunResults& res, const std::string& backend) {
   res.backend = backend;
 }
 
-RunResults run_scene(const Scene& scene, const RunOptions& options) {
-  return run_with<CHAINSIM_EXECUTION_SPACE>(scene, options, CHAINSIM_BACKEND_NAME);
+RunResults run_batches(const Scene& scene, const RunOptions& options, const std::string& backend,
+                       std::chrono::steady_clock::time_point start, std::vector<std::unique_ptr<Batch>> batches) {
+  return EnsembleRun(scene, options, start, std::move(batches)).run(backend);
 }
 
-RunResults run_scene_on(const std::string& backend, const Scene& scene, const RunOptions& options) {
-#ifdef KOKKOS_ENABLE_SERIAL
-  if (backend == "serial") return run_with<Kokkos::Serial>(scene, options, backend);
-#endif
-#ifdef KOKKOS_ENABLE_OPENMP
-  if (backend == "openmp") return run_with<Kokkos::OpenMP>(scene, options, backend);
-#endif
-#ifdef KOKKOS_ENABLE_THREADS
-  if (backend == "threads") return run_with<Kokkos::Threads>(scene, options, backend);
-#endif
-  if (backend == CHAINSIM_BACKEND_NAME) return run_scene(scene, options);
-  throw std::runtime_error("backend '" + backend + "' is not enabled in this Kokkos build");
+RunResults run_scene(const Scene& scene, const RunOptions& options) {
+  return run_on<CHAINSIM_EXECUTION_SPACE>(scene, options, CHAINSIM_BACKEND_NAME);
 }
 
 }  // namespace chainsim

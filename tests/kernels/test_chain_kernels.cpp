@@ -2,12 +2,17 @@
 // grain masses (Hertz and the general law, under gravity and horizontal), a striker, a top wall,
 // a ring, the drives (a force on grains, a moving top wall, a moving floor) and the losses (lossy contacts and
 // bonds), in both precisions and all three integrators (the losses: both Gear steps), bitwise against Serial; and
-// on each backend the fused host step, the two-pass step and team scratch bitwise the same.
+// on each backend the fused host step, the two-pass step and team scratch bitwise the same. The
+// scene holds a member of every kernel family of kernels/families.hpp (issue 24: checked here).
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <cmath>
 #include <memory>
 
+#include <sstream>
+
+#include "io/hdf5_file.hpp"
+#include "ensemble/laws.hpp"
 #include "execution_spaces.hpp"
 #include "helpers.hpp"
 
@@ -82,6 +87,13 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
     });
     add("dimer_gravity", [&](MemberSpec& m) { m.profile = dimer, m.gravity = 1.0; });  // Hertz, per-grain masses
     add("dimer_general", [&](MemberSpec& m) { m.profile = dimer, m.p = 1.37; });       // the general law
+    add("dimer_general_gravity", [&](MemberSpec& m) { m.profile = dimer, m.p = 1.37, m.gravity = 1.0; });
+    // Uniform chains of every law's family, precompressed (gravity) and free.
+    for (const auto& [law, p] : std::vector<std::pair<std::string, double>>{
+             {"hertz", 1.5}, {"linear", 1.0}, {"quadratic", 2.0}, {"five_halves", 2.5}, {"general", 1.37}}) {
+      add(law + "_gravity", [&, p = p](MemberSpec& m) { m.p = p, m.gravity = 1.0; });
+      if (law != "hertz") add(law, [&, p = p](MemberSpec& m) { m.p = p; });  // hertz: the plain member
+    }
     add("striker_gravity", [&](MemberSpec& m) {
       m.v_i = 0, m.gravity = 1.0;
       m.striker.present = true, m.striker.mass = 0.7, m.striker.velocity = 0.2, m.striker.radius = 45.0;
@@ -120,6 +132,14 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
     add("lossy_toda", [&](MemberSpec& m) {
       m.lattice.potential = Potential::Toda, m.lattice.a = 10.0, m.lattice.b = 10.0;
       m.damping.onsite = 0.05, m.damping.contact = 0.1;
+    });
+    add("lossy_morse", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::Morse, m.lattice.depth = 2.0, m.lattice.alpha = 5.0;
+      m.damping.contact = 0.1;
+    });
+    add("lossy_lennard_jones", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::LennardJones, m.lattice.epsilon = 1.5, m.lattice.spacing = 1.04;
+      m.damping.onsite = 0.05;
     });
     add("lossy_ring", [&](MemberSpec& m) {
       m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k3 = 200.0;
@@ -163,7 +183,7 @@ TEMPLATE_LIST_TEST_CASE(
   const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
   const Scene scene = chain_model_scene();
   const RunResults& serial = chainsim::test::cached_run(reference, scene);
-  REQUIRE(serial.member_count() == 72 + 16);  // 12 models x 6, 4 lossy x 4 (no Verlet)
+  REQUIRE(serial.member_count() == 22 * 6 + 6 * 4);  // 22 models x 6, 6 lossy x 4 (no Verlet)
   for (std::size_t m = 0; m < serial.member_count(); ++m) {
     int found = 0;
     for (std::size_t i = 0; i < serial.peak_value.cols; ++i) found += std::isfinite(serial.peak_value(m, i));
@@ -188,4 +208,37 @@ TEMPLATE_LIST_TEST_CASE("chain models: the fused step and the two passes and tea
 TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise with team scratch included",
                         "[kernels][chain_models]", ExecutionSpaces) {
   require_step_paths_agree(chainsim::test::backend_name<TestType>(), {"ring", "lossy_ring"});
+}
+
+// Every family of the table has members here, so the case above runs each on every backend of
+// the build (a family no test runs is dead code); `chainsim info` names each member's family.
+TEST_CASE("chain models: every kernel family has members, and info names them", "[kernels][families]") {
+  const Scene scene = chain_model_scene();
+  std::vector<int> count(kFamilyCount, 0);
+  for (const MemberSpec& m : scene.members) {
+    const int f = family_of(m, scene.run.grain_masses_always);
+    REQUIRE(f >= 0);
+    ++count[f];
+  }
+  for (int f = 0; f < kFamilyCount; ++f) {
+    INFO(kFamilies[f].name);
+    CHECK(count[f] >= (kFamilies[f].lossy ? 4 : 6));  // each method and precision the family takes
+  }
+  const RunResults& r = chainsim::test::cached_run(chainsim::test::backend_name<ReferenceSpace>(), scene);
+  std::ostringstream os;
+  print_info(r, os);
+  std::istringstream lines(os.str());
+  std::string line;
+  std::size_t member = 0;
+  while (std::getline(lines, line) && line.find("kernel family") == std::string::npos) {
+  }
+  const std::size_t column = line.find("kernel family");
+  REQUIRE(column != std::string::npos);
+  while (std::getline(lines, line) && member < scene.members.size()) {
+    const std::string name = kFamilies[family_of(scene.members[member])].name;
+    INFO("member " << member << ": " << line);
+    CHECK(line.compare(column, name.size() + 1, name + " ") == 0);
+    ++member;
+  }
+  CHECK(member == scene.members.size());
 }

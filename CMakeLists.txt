@@ -79,6 +79,24 @@ set(CHAINSIM_ALL_FAMILIES)
 foreach(_line IN LISTS _family_lines)
   string(REGEX REPLACE "^ *\\{\"([a-z0-9_]+)\",.*" "\\1" _name "${_line}")
   list(APPEND CHAINSIM_ALL_FAMILIES ${_name})
+  # The headers its unit includes: its law (kernels/laws/), and its bond's (kernels/bonds/) with
+  # the general law (a bond's striker contact).
+  string(REGEX REPLACE "^[^,]*, *ForceLaw::([A-Za-z]+), *BondKind::([A-Za-z]+),.*" "\\1;\\2" _tags "${_line}")
+  list(GET _tags 0 _law)
+  list(GET _tags 1 _bond)
+  set(_headers)
+  foreach(_tag ${_law} ${_bond})
+    string(REGEX REPLACE "([a-z])([A-Z])" "\\1_\\2" _tag "${_tag}")
+    string(TOLOWER "${_tag}" _tag)
+    list(APPEND _headers ${_tag})
+  endforeach()
+  if(_bond STREQUAL "None")
+    list(GET _headers 0 _law)
+    set(CHAINSIM_FAMILY_INCLUDES_${_name} "#include \"kernels/laws/${_law}.hpp\"\n")
+  else()
+    list(GET _headers 1 _bond)
+    set(CHAINSIM_FAMILY_INCLUDES_${_name} "#include \"kernels/bonds/${_bond}.hpp\"\n#include \"kernels/laws/general.hpp\"\n")
+  endif()
 endforeach()
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kernels/families.hpp)
 set(CHAINSIM_FAMILIES "all" CACHE STRING "the kernel families to build: all, or a list of kernels/families.hpp's names")
@@ -125,6 +143,12 @@ configure_file(cmake/chainsim_families.hpp.in ${PROJECT_BINARY_DIR}/generated/ch
 # the host spaces' kernels are the host builds' code, compiled and tested there; nothing links.
 option(CHAINSIM_DEVICE_KERNELS_ONLY "the device space's kernel units only (compile checks; does not link)" OFF)
 
+# One unit per family and precision, or (CHAINSIM_KERNEL_UNITS=precision) one per precision for
+# every family: the CUDA compile check's, where nvcc's start-up per unit would outweigh the
+# kernels on 2 cores (cmake/cuda-compile-check.sh).
+set(CHAINSIM_KERNEL_UNITS "family" CACHE STRING "kernel units: one per family and precision (family) or per precision")
+set_property(CACHE CHAINSIM_KERNEL_UNITS PROPERTY STRINGS family precision)
+
 # The units of one execution space, in generated/DIR: each built family's kernels per precision
 # (FAMILIES_OUT; objects of CHAINSIM_KERNEL_OBJECTS instead where given) and the batches' host
 # set-up per precision (BATCHES_OUT). configure_file rewrites only what changed.
@@ -133,11 +157,31 @@ function(chainsim_kernel_units families_out batches_out dir space)
   set(_batches)
   set(CHAINSIM_SPACE ${space})
   foreach(CHAINSIM_REAL double float)
-    foreach(CHAINSIM_FAMILY IN LISTS CHAINSIM_BUILT_FAMILIES)
-      set(_unit generated/${dir}/${CHAINSIM_FAMILY}_${CHAINSIM_REAL}.cpp)
-      configure_file(${PROJECT_SOURCE_DIR}/cmake/family_kernels.cpp.in ${PROJECT_BINARY_DIR}/${_unit} @ONLY)
-      list(APPEND _families ${PROJECT_BINARY_DIR}/${_unit})
+    set(_all)
+    foreach(_family IN LISTS CHAINSIM_BUILT_FAMILIES)
+      set(_lines)
+      foreach(_method Gear4 Gear6 Verlet)
+        string(APPEND _lines "CHAINSIM_ADVANCE_FAMILY(${space}, ${CHAINSIM_REAL}, method::${_method}, "
+                             "family_index(\"${_family}\"))\n")
+      endforeach()
+      string(APPEND _all "${_lines}")
+      if(NOT CHAINSIM_KERNEL_UNITS STREQUAL "precision")
+        set(CHAINSIM_UNIT_WHAT "family ${_family}")
+        set(CHAINSIM_UNIT_INCLUDES "${CHAINSIM_FAMILY_INCLUDES_${_family}}")
+        set(CHAINSIM_INSTANTIATIONS "${_lines}")
+        set(_unit ${PROJECT_BINARY_DIR}/generated/${dir}/${_family}_${CHAINSIM_REAL}.cpp)
+        configure_file(${PROJECT_SOURCE_DIR}/cmake/family_kernels.cpp.in ${_unit} @ONLY)
+        list(APPEND _families ${_unit})
+      endif()
     endforeach()
+    if(CHAINSIM_KERNEL_UNITS STREQUAL "precision")
+      set(CHAINSIM_UNIT_WHAT "every built family")
+      set(CHAINSIM_UNIT_INCLUDES "#include \"kernels/force_law.hpp\"\n#include \"kernels/lattice_law.hpp\"\n")
+      set(CHAINSIM_INSTANTIATIONS "${_all}")
+      set(_unit ${PROJECT_BINARY_DIR}/generated/${dir}/families_${CHAINSIM_REAL}.cpp)
+      configure_file(${PROJECT_SOURCE_DIR}/cmake/family_kernels.cpp.in ${_unit} @ONLY)
+      list(APPEND _families ${_unit})
+    endif()
     set(_unit ${PROJECT_BINARY_DIR}/generated/${dir}/batches_${CHAINSIM_REAL}.cpp)
     configure_file(${PROJECT_SOURCE_DIR}/cmake/batches.cpp.in ${_unit} @ONLY)
     list(APPEND _batches ${_unit})
@@ -191,6 +235,7 @@ add_library(chainsim_core STATIC
   src/model/profile.cpp
   src/ensemble/run.cpp
   src/ensemble/footprint.cpp
+  src/ensemble/host_batch.cpp
   ${CHAINSIM_FAMILY_UNITS}
   ${CHAINSIM_BATCH_UNITS}
   src/io/hdf5_handles.cpp

@@ -4,9 +4,9 @@
 // deepest grain and lets the force loop read grain i + 1 without a branch.
 #pragma once
 
-#include "force_law.hpp"
+#include "families.hpp"
 #include "integrators.hpp"
-#include "lattice_law.hpp"
+#include "portability.hpp"
 
 namespace chainsim {
 

@@ -1,15 +1,19 @@
 // The contact variants and the masses of the advance kernel (kernels/advance.hpp), as
 // compile-time types, and each kernel family of kernels/families.hpp as one contact and one
-// masses type (Family<F>).
+// masses type (Family<F>). The laws and bonds are not included: a family's unit includes its own
+// (kernels/laws/, kernels/bonds/), host code all of them (force_law.hpp, lattice_law.hpp).
 #pragma once
 
 #include <type_traits>
 
 #include "families.hpp"
-#include "force_law.hpp"
-#include "lattice_law.hpp"
+#include "portability.hpp"
 
 namespace chainsim {
+
+namespace law {
+struct General;  // a bond's striker contact (laws/general.hpp, which a bond family's unit includes)
+}  // namespace law
 
 // The force of a contact from its predicted compression delta, as a compile-time variant:
 //   observed(delta, inverse_scale)  the value the pulse observer records (and force() takes)

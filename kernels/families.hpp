@@ -12,6 +12,12 @@ namespace chainsim {
 enum class ForceLaw : int { Linear = 0, Hertz = 1, Quadratic = 2, FiveHalves = 3, General = 4 };
 enum class BondKind : int { None = 0, Fput = 1, Toda = 2, Morse = 3, LennardJones = 4 };
 
+// A tag's law or bond as a type, defined beside each (kernels/laws/, kernels/bonds/).
+template <ForceLaw L>
+struct LawType;
+template <BondKind B>
+struct BondType;
+
 struct FamilyInfo {
   const char* name;   // in `chainsim info`, CHAINSIM_FAMILIES and the kernels' labels
   ForceLaw law;       // the contact law (a bond's family: its striker's, which no scene offers)

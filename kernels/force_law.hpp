@@ -8,112 +8,14 @@
 // i.e. the contact force is exactly zero (one-sided contact).
 //
 // A free contact (gravity off, no precompression) has f = eta * max(overlap, 0)^p directly.
+//
+// Each law is a header of its own in kernels/laws/ (its struct with excess(x, p) = (1 + max(x,
+// -1))^p - 1 and power(o, p) = max(o, 0)^p, and its LawType): a kernel family's unit includes only
+// its own. This header is all of them, for host code.
 #pragma once
 
-#include "families.hpp"
-#include "fast_math.hpp"
-#include "portability.hpp"
-
-namespace chainsim {
-
-namespace law {
-
-// Each law: excess(x, p) = (1 + max(x, -1))^p - 1 and power(o, p) = max(o, 0)^p.
-struct Linear {
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
-    return x > Real(-1) ? x : Real(-1);
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
-    return o > Real(0) ? o : Real(0);
-  }
-};
-
-struct Hertz {  // p = 3/2: y s - 1 = x (1 + y / (1 + s)), s = sqrt(y), y = 1 + x
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
-    const Real xc = x > Real(-1) ? x : Real(-1);
-    const Real y = Real(1) + xc;
-    const Real s = math::sqrt(y);
-    return xc * (Real(1) + y / (Real(1) + s));
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
-    const Real oc = o > Real(0) ? o : Real(0);
-    return oc * math::sqrt(oc);
-  }
-};
-
-struct Quadratic {  // p = 2: y^2 - 1 = x (2 + x)
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
-    const Real xc = x > Real(-1) ? x : Real(-1);
-    return xc * (Real(2) + xc);
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
-    const Real oc = o > Real(0) ? o : Real(0);
-    return oc * oc;
-  }
-};
-
-struct FiveHalves {  // p = 5/2: y^2 s - 1 = x (2 + x) s + x / (1 + s)
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
-    const Real xc = x > Real(-1) ? x : Real(-1);
-    const Real s = math::sqrt(Real(1) + xc);
-    return xc * ((Real(2) + xc) * s + Real(1) / (Real(1) + s));
-  }
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
-    const Real oc = o > Real(0) ? o : Real(0);
-    return oc * oc * math::sqrt(oc);
-  }
-};
-
-struct General {  // any p > 0: expm1(p log1p(x))
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real p) {
-#ifdef CHAINSIM_DEVICE_PASS
-    const Real xc = x > Real(-1) ? x : Real(-1);
-    return math::expm1(p * math::log1p(xc));  // log1p(-1) = -inf gives exactly -1
-#else
-    return fast::excess_power(x, p);  // libm's calls would keep the host loop scalar
-#endif
-  }
-  // Free contacts keep libm's pow: exp(p log o) vectorises too, but rounding p log o costs
-  // |p log o| eps / 2 (37 eps over overlaps 1e-15 .. 1e3 at p 1.37, measured), pow 0.5 eps.
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real p) {
-    return o > Real(0) ? math::pow(o, p) : Real(0);
-  }
-};
-
-}  // namespace law
-
-// The law of a tag as a type (kernels/families.hpp names each family's law by its tag).
-template <ForceLaw L>
-struct LawType;
-template <>
-struct LawType<ForceLaw::Linear> {
-  using type = law::Linear;
-};
-template <>
-struct LawType<ForceLaw::Hertz> {
-  using type = law::Hertz;
-};
-template <>
-struct LawType<ForceLaw::Quadratic> {
-  using type = law::Quadratic;
-};
-template <>
-struct LawType<ForceLaw::FiveHalves> {
-  using type = law::FiveHalves;
-};
-template <>
-struct LawType<ForceLaw::General> {
-  using type = law::General;
-};
-
-}  // namespace chainsim
+#include "laws/five_halves.hpp"
+#include "laws/general.hpp"
+#include "laws/hertz.hpp"
+#include "laws/linear.hpp"
+#include "laws/quadratic.hpp"

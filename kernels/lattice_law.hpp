@@ -10,69 +10,12 @@
 //   lj    V = eps ((s/x)^12 - 2 (s/x)^6 + 1)     f = (12 eps / x) u (u - 1), u = (s/x)^6, x = s - d
 //                                                k = {12 eps, s, 1/s}
 // expm1 and log1p keep the force accurate for tiny compressions (a kick of 1e-12).
+//
+// Each bond is a header of its own in kernels/bonds/ (its struct and its BondType): a kernel
+// family's unit includes only its own. This header is all of them, for host code.
 #pragma once
 
-#include "families.hpp"
-#include "portability.hpp"
-
-namespace chainsim {
-
-namespace bond {
-
-struct Fput {
-  static constexpr BondKind kind = BondKind::Fput;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    return d * (k[0] + d * (k[2] * d - k[1]));
-  }
-};
-
-struct Toda {
-  static constexpr BondKind kind = BondKind::Toda;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    return k[0] * math::expm1(k[1] * d);
-  }
-};
-
-struct Morse {
-  static constexpr BondKind kind = BondKind::Morse;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    const Real e = math::expm1(k[1] * d);
-    return k[0] * (Real(1) + e) * e;
-  }
-};
-
-struct LennardJones {
-  static constexpr BondKind kind = BondKind::LennardJones;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    const Real u1 = math::expm1(Real(-6) * math::log1p(-d * k[2]));  // (s / x)^6 - 1
-    return k[0] * k[2] / (Real(1) - d * k[2]) * (Real(1) + u1) * u1;
-  }
-};
-
-}  // namespace bond
-
-// The bond of a tag as a type (kernels/families.hpp); None has none.
-template <BondKind B>
-struct BondType;
-template <>
-struct BondType<BondKind::Fput> {
-  using type = bond::Fput;
-};
-template <>
-struct BondType<BondKind::Toda> {
-  using type = bond::Toda;
-};
-template <>
-struct BondType<BondKind::Morse> {
-  using type = bond::Morse;
-};
-template <>
-struct BondType<BondKind::LennardJones> {
-  using type = bond::LennardJones;
-};
-
-}  // namespace chainsim
+#include "bonds/fput.hpp"
+#include "bonds/lennard_jones.hpp"
+#include "bonds/morse.hpp"
+#include "bonds/toda.hpp"

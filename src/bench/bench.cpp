@@ -22,6 +22,7 @@
 //   * fig2: runs/paper-fig2.toml through run_scene (simulation only: no HDF5 output, no
 //     analysis), active window on and off, in the group with the most OpenMP threads.
 #include "bench/bench.hpp"
+#include "kernels/force_law.hpp"  // the plain loops' laws
 
 #include <fmt/format.h>
 #include <spawn.h>

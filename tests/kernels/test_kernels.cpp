@@ -7,6 +7,7 @@
 #include "ensemble/batch.hpp"
 #include "ensemble/footprint.hpp"
 #include "kernels/advance.hpp"
+#include "kernels/laws/hertz.hpp"  // the paper family (Widest below)
 #include "execution_spaces.hpp"
 #include "helpers.hpp"
 

@@ -1,0 +1,28 @@
+// The toda lattice bond (lattice_law.hpp says what force(d, k) is and gives k), in a header
+// of its own: a kernel family's unit includes only its bond, so an edit here recompiles only its
+// families.
+#pragma once
+
+#include "../families.hpp"
+#include "../portability.hpp"
+
+namespace chainsim {
+
+namespace bond {
+
+struct Toda {
+  static constexpr BondKind kind = BondKind::Toda;
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
+    return k[0] * math::expm1(k[1] * d);
+  }
+};
+
+}  // namespace bond
+
+template <>
+struct BondType<BondKind::Toda> {
+  using type = bond::Toda;
+};
+
+}  // namespace chainsim

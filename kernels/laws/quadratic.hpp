@@ -1,0 +1,32 @@
+// The quadratic contact law (force_law.hpp says what excess and power are), in a header of its
+// own: a kernel family's unit includes only its law, so an edit here recompiles only its families.
+#pragma once
+
+#include "../families.hpp"
+#include "../portability.hpp"
+
+namespace chainsim {
+
+namespace law {
+
+struct Quadratic {  // p = 2: y^2 - 1 = x (2 + x)
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real excess(Real x, Real) {
+    const Real xc = x > Real(-1) ? x : Real(-1);
+    return xc * (Real(2) + xc);
+  }
+  template <class Real>
+  KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real) {
+    const Real oc = o > Real(0) ? o : Real(0);
+    return oc * oc;
+  }
+};
+
+}  // namespace law
+
+template <>
+struct LawType<ForceLaw::Quadratic> {
+  using type = law::Quadratic;
+};
+
+}  // namespace chainsim

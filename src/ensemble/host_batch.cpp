@@ -1,0 +1,21 @@
+// The host set-up of every batch, compiled once per precision (not per execution space and
+// method, as when it was part of BatchOf: issue 24).
+#include "ensemble/host_batch.hpp"
+
+namespace chainsim {
+
+template <class Real>
+ChainState<Real, Kokkos::HostSpace> host_batch_state(const std::vector<MemberSpec>& all,
+                                                     const std::vector<int>& members, const BatchOptions& options,
+                                                     int family, int values, bool fused) {
+  return HostBatch<Real>(all, members, options, family, values, fused).state_;
+}
+
+template ChainState<double, Kokkos::HostSpace> host_batch_state<double>(const std::vector<MemberSpec>&,
+                                                                        const std::vector<int>&, const BatchOptions&,
+                                                                        int, int, bool);
+template ChainState<float, Kokkos::HostSpace> host_batch_state<float>(const std::vector<MemberSpec>&,
+                                                                      const std::vector<int>&, const BatchOptions&, int,
+                                                                      int, bool);
+
+}  // namespace chainsim

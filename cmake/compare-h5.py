@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """compare-h5.py A.h5 B.h5 DATASET...: exit 0 when every DATASET holds the same type, shape and
-bytes in both files (CI: fig-2 of the Kokkos 4.6.01 and 3.4.01 builds, /peaks/value and
-/energy/drift). Needs h5py (Debian's python3-h5py, for /usr/bin/python3)."""
+bytes (strings: values) in both files (CI: fig-2 of the Kokkos 4.6.01 and 3.4.01 builds,
+/peaks/value and /energy/drift; every dataset of a paper-only build's fig-2). Needs h5py
+(Debian's python3-h5py, for /usr/bin/python3)."""
 import sys
 
 import h5py
@@ -20,7 +21,9 @@ def main():
                 bad += 1
                 continue
             x, y = np.asarray(a[name][()]), np.asarray(b[name][()])
-            same = x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+            # strings (object arrays) by value: their bytes are pointers
+            data = (lambda v: v.tolist()) if x.dtype.kind == "O" else (lambda v: v.tobytes())
+            same = x.dtype == y.dtype and x.shape == y.shape and data(x) == data(y)
             print(f"{name}: {'bitwise equal' if same else 'DIFFERENT'} ({x.dtype}, shape {x.shape})")
             bad += not same
     sys.exit(1 if bad else 0)

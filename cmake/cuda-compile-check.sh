@@ -12,7 +12,8 @@
 #   2. cmake --preset cuda-compile: the cuda preset, but Kokkos is configured from those sources
 #      as a subproject (CHAINSIM_KOKKOS_SOURCE), which gives its configured headers in seconds;
 #   3. the object files of chainsim_core, chainsim, chainsim-bench and chainsim_tests that include
-#      a Kokkos header, compiled by nvcc_wrapper for sm_90 with the cuda preset's flags; of the
+#      a Kokkos header, compiled by nvcc_wrapper for sm_90 with the cuda preset's flags (the
+#      kernels of every family in one unit per precision: CHAINSIM_KERNEL_UNITS=precision); of the
 #      tests, those of tests/kernels (the others run scenes through the library and hold no device
 #      code of their own). Which objects include Kokkos comes from the openmp build's dependency
 #      log (build/openmp, which CI's test stage made; without it, every object): the others are
@@ -80,9 +81,11 @@ else
   mapfile -t objects < <(ninja -C "$b" -t targets all |
                          sed -n 's/^\(\(src\/bench\/\)\{0,1\}CMakeFiles\/chainsim[a-z_-]*\.dir\/[^:]*\.o\): .*/\1/p')
   if [ -f build/openmp/build.ninja ]; then
-    mapfile -t objects < <(ninja -C build/openmp -t deps |
-                           awk '/^[^ ].*\.o: /{o=$1; sub(":$", "", o)} /\/Kokkos_Core\.hpp$/{print o}' |
-                           sort -u | comm -12 - <(printf '%s\n' "${objects[@]}" | sort) |
+    # (+ the kernel units, generated per precision here: CHAINSIM_KERNEL_UNITS=precision)
+    mapfile -t objects < <({ ninja -C build/openmp -t deps |
+                             awk '/^[^ ].*\.o: /{o=$1; sub(":$", "", o)} /\/Kokkos_Core\.hpp$/{print o}' |
+                             sort -u | comm -12 - <(printf '%s\n' "${objects[@]}" | sort)
+                           printf '%s\n' "${objects[@]}" | grep '/generated/kernels/'; } | sort -u |
                            grep -v -E '^CMakeFiles/chainsim_tests\.dir/tests/(unit|physics|io|cli|main)')
   fi
   for t in chainsim_core chainsim chainsim-bench chainsim_tests; do

@@ -39,7 +39,8 @@ struct RunOptions {
 // Runs the scene on the default execution space of this build.
 RunResults run_scene(const Scene& scene, const RunOptions& options = {});
 
-// The same on a named host backend ("serial", "openmp", "threads"), for tests across backends.
+// The same on a named host backend ("serial", "openmp", "threads"), for tests across backends:
+// in the library chainsim_host_spaces (run_on.cpp), which the tests and the bench link.
 RunResults run_scene_on(const std::string& backend, const Scene& scene, const RunOptions& options = {});
 
 // Fills the provenance attributes (version, git revision, Kokkos version, backend).

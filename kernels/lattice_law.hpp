@@ -10,70 +10,12 @@
 //   lj    V = eps ((s/x)^12 - 2 (s/x)^6 + 1)     f = (12 eps / x) u (u - 1), u = (s/x)^6, x = s - d
 //                                                k = {12 eps, s, 1/s}
 // expm1 and log1p keep the force accurate for tiny compressions (a kick of 1e-12).
+//
+// Each bond is a header of its own in kernels/bonds/ (its struct and its BondType): a kernel
+// family's unit includes only its own. This header is all of them, for host code.
 #pragma once
 
-#include "portability.hpp"
-
-namespace chainsim {
-
-// Runtime tag of a lattice member's bond (0 is the one-sided contact, force_law.hpp).
-enum class BondKind : int { None = 0, Fput = 1, Toda = 2, Morse = 3, LennardJones = 4 };
-
-namespace bond {
-
-struct Fput {
-  static constexpr BondKind kind = BondKind::Fput;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    return d * (k[0] + d * (k[2] * d - k[1]));
-  }
-};
-
-struct Toda {
-  static constexpr BondKind kind = BondKind::Toda;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    return k[0] * math::expm1(k[1] * d);
-  }
-};
-
-struct Morse {
-  static constexpr BondKind kind = BondKind::Morse;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    const Real e = math::expm1(k[1] * d);
-    return k[0] * (Real(1) + e) * e;
-  }
-};
-
-struct LennardJones {
-  static constexpr BondKind kind = BondKind::LennardJones;
-  template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    const Real u1 = math::expm1(Real(-6) * math::log1p(-d * k[2]));  // (s / x)^6 - 1
-    return k[0] * k[2] / (Real(1) - d * k[2]) * (Real(1) + u1) * u1;
-  }
-};
-
-}  // namespace bond
-
-// Calls f(bond::X{}) for the runtime tag (never called with None).
-template <class F>
-KOKKOS_FORCEINLINE_FUNCTION void dispatch_bond(BondKind tag, F&& f) {
-  switch (tag) {
-    case BondKind::Toda:
-      f(bond::Toda{});
-      break;
-    case BondKind::Morse:
-      f(bond::Morse{});
-      break;
-    case BondKind::LennardJones:
-      f(bond::LennardJones{});
-      break;
-    default:
-      f(bond::Fput{});
-      break;
-  }
-}
-
-}  // namespace chainsim
+#include "bonds/fput.hpp"
+#include "bonds/lennard_jones.hpp"
+#include "bonds/morse.hpp"
+#include "bonds/toda.hpp"

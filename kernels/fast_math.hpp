@@ -9,7 +9,8 @@
 //
 // No selects or clamps in floating point: GCC sinks the work of a select's other arm into a
 // branch, and then if-conversion refuses the branch (int <-> float conversions "could trap"
-// under the default -ftrapping-math), so the loop stays scalar. Clamps are integer min/max.
+// under the default -ftrapping-math), so the loop stays scalar or computes the series once per
+// arm (a clamp of expm1's input to constants: 3x slower, measured). Clamps are integer min/max.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +29,7 @@ template <> struct Bits<double> {
   static constexpr I bias = 1023;
   static constexpr double ln2_hi = 6.93147180369123816490e-01, ln2_lo = 1.90821492927058770002e-10;
   static constexpr double shift = 6755399441055744.0;  // 1.5 * 2^52: adding it rounds to an integer
+  static constexpr double exp_limit = 800;             // e^-800 is lost beside -1
 };
 template <> struct Bits<float> {
   using U = std::uint32_t;
@@ -37,6 +39,7 @@ template <> struct Bits<float> {
   static constexpr I bias = 127;
   static constexpr float ln2_hi = 0.693145751953125f, ln2_lo = 1.428606765330187045e-06f;
   static constexpr float shift = 12582912.0f;  // 1.5 * 2^23
+  static constexpr float exp_limit = 110;
 };
 
 // Bit casts that compile on every backend (std::bit_cast is C++20).
@@ -79,13 +82,23 @@ KOKKOS_FORCEINLINE_FUNCTION Real log1p(Real x) {  // x >= -1, finite; x = -1 giv
   return k * B::ln2_hi + ((Real(2) * s + s * R) + (lost + k * B::ln2_lo));
 }
 
-template <class Real>
+// Guarded, over the whole range: e^y below the smallest normal number leaves exactly -1, above
+// the largest +inf (k held to the exponents of normal numbers, r taken from it, grows em
+// instead); a NaN stays NaN, or (sign bit set) gives -1, the state it came from being NaN already.
+// Unguarded (excess_power, 17% faster: the clamp and a conversion less): the same within the
+// range and below it down to y = -1e21, finite garbage above e^y = 1e308.
+template <class Real, bool Guarded = true>
 KOKKOS_FORCEINLINE_FUNCTION Real expm1(Real y) {
   using B = Bits<Real>;
   using U = typename B::U;
   using I = typename B::I;
-  const Real k = (y * Real(1.4426950408889634) + B::shift) - B::shift;  // nearest integer
-  const Real r = (y - k * B::ln2_hi) - k * B::ln2_lo;
+  // y >= -exp_limit, where the series below stays finite: negative floats order as their
+  // magnitudes in the bits (unsigned), positive ones below every negative one.
+  const Real yc = Guarded ? from_bits<Real>(int_min(to_bits(y), to_bits(Real(-B::exp_limit)))) : y;
+  const Real k_near = (yc * Real(1.4426950408889634) + B::shift) - B::shift;  // nearest integer
+  const I ki = int_min(int_max(I(k_near), I(1 - B::bias)), I(B::bias));       // 2^k stays a normal number
+  const Real k = Guarded ? Real(ki) : k_near;
+  const Real r = (yc - k * B::ln2_hi) - k * B::ln2_lo;
   Real q;
   if constexpr (std::is_same<Real, double>::value)
     q = 1. / 2 + r * (1. / 6 + r * (1. / 24 + r * (1. / 120 + r * (1. / 720 + r * (1. / 5040 + r * (1. / 40320 +
@@ -94,9 +107,19 @@ KOKKOS_FORCEINLINE_FUNCTION Real expm1(Real y) {
   else
     q = 1.f / 2 + r * (1.f / 6 + r * (1.f / 24 + r * (1.f / 120 + r * (1.f / 720 + r * (1.f / 5040)))));
   const Real em = r + r * r * q;
-  const I ki = int_min(int_max(I(k), I(1 - B::bias)), I(B::bias));  // 2^k stays a normal number
   const Real two_k = from_bits<Real>(U(ki + B::bias) << B::mantissa);
   return two_k * em + (two_k - Real(1));
+}
+
+// expm1 in a force loop: the one above from host compilers (libm's call would keep the loop
+// scalar), the device's own on GPUs (vector-wide there already, and within 1 ulp).
+template <class Real>
+KOKKOS_FORCEINLINE_FUNCTION Real expm1_in_loop(Real y) {
+#ifdef CHAINSIM_DEVICE_PASS
+  return math::expm1(y);
+#else
+  return expm1(y);
+#endif
 }
 
 // (1 + x)^p - 1 for p > 0, exactly -1 for x <= -1 (a separated contact), branch-free.
@@ -108,7 +131,7 @@ KOKKOS_FORCEINLINE_FUNCTION Real excess_power(Real x, Real p) {
   // -1 there whatever p (expm1(p * -709) alone rounds to -1 only for p >= 0.09).
   const U minus_one = to_bits(Real(-1)), xb = to_bits(x);
   const U separated = U(0) - U(xb >= minus_one);  // all ones or zero
-  const Real e = expm1(p * log1p(from_bits<Real>(int_min(xb, minus_one))));
+  const Real e = expm1<Real, false>(p * log1p(from_bits<Real>(int_min(xb, minus_one))));
   return from_bits<Real>((to_bits(e) & ~separated) | (minus_one & separated));
 }
 

@@ -9,7 +9,8 @@
 //   morse V = D (1 - exp(-alpha r))^2            f = 2 D alpha e^(alpha d) expm1(alpha d)  k = {2 D alpha, alpha}
 //   lj    V = eps ((s/x)^12 - 2 (s/x)^6 + 1)     f = (12 eps / x) u (u - 1), u = (s/x)^6, x = s - d
 //                                                k = {12 eps, s, 1/s}
-// expm1 and log1p keep the force accurate for tiny compressions (a kick of 1e-12).
+// expm1, and u - 1 as a polynomial in s/x - 1, keep the force accurate for tiny compressions (a
+// kick of 1e-12). On the host expm1 is fast::expm1 (kernels/fast_math.hpp), which vectorises.
 //
 // Each bond is a header of its own in kernels/bonds/ (its struct and its BondType): a kernel
 // family's unit includes only its own. This header is all of them, for host code.

@@ -14,8 +14,12 @@ struct LennardJones {
   static constexpr BondKind kind = BondKind::LennardJones;
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    const Real u1 = math::expm1(Real(-6) * math::log1p(-d * k[2]));  // (s / x)^6 - 1
-    return k[0] * k[2] / (Real(1) - d * k[2]) * (Real(1) + u1) * u1;
+    // y = s / x = 1 / (1 - d / s); u = y^6 and u - 1 = (1 + e)^6 - 1 from e = y - 1 = (d / s) y,
+    // exact to rounding at every compression (no cancellation), in one division and no exp/log.
+    const Real y = Real(1) / (Real(1) - d * k[2]), e = d * k[2] * y;
+    const Real u_minus_1 = e * (Real(6) + e * (Real(15) + e * (Real(20) + e * (Real(15) + e * (Real(6) + e)))));
+    const Real y2 = y * y, u = y2 * y2 * y2;
+    return k[0] * k[2] * y * u * u_minus_1;
   }
 };
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "../families.hpp"
+#include "../fast_math.hpp"
 #include "../portability.hpp"
 
 namespace chainsim {
@@ -14,7 +15,7 @@ struct Morse {
   static constexpr BondKind kind = BondKind::Morse;
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    const Real e = math::expm1(k[1] * d);
+    const Real e = fast::expm1_in_loop(k[1] * d);
     return k[0] * (Real(1) + e) * e;
   }
 };

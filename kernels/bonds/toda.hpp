@@ -4,6 +4,7 @@
 #pragma once
 
 #include "../families.hpp"
+#include "../fast_math.hpp"
 #include "../portability.hpp"
 
 namespace chainsim {
@@ -14,7 +15,7 @@ struct Toda {
   static constexpr BondKind kind = BondKind::Toda;
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real force(Real d, const Real* k) {
-    return k[0] * math::expm1(k[1] * d);
+    return k[0] * fast::expm1_in_loop(k[1] * d);
   }
 };
 

@@ -31,6 +31,30 @@ KOKKOS_FORCEINLINE_FUNCTION void for_each_grain(const TeamMember& team, int begi
   }
 }
 
+// The sum of f(i) over [begin, end) across the team, in double. On the host eight running sums
+// (one would be a chain of dependent adds, and GCC vectorises no floating-point sum unasked), on
+// devices the team's reduction.
+template <class ExecSpace, class TeamMember, class F>
+KOKKOS_INLINE_FUNCTION double sum_over_grains(const TeamMember& team, int begin, int end, const F& f) {
+  if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible) {
+    (void)team;
+    constexpr int lanes = 8;
+    double part[lanes] = {};
+    int i = begin;
+    for (; i + lanes <= end; i += lanes)
+      for (int l = 0; l < lanes; ++l) part[l] += f(i + l);
+    for (int l = 0; i < end; ++i, ++l) part[l] += f(i);
+    double total = 0;
+    for (int l = 0; l < lanes; ++l) total += part[l];
+    return total;
+  } else {
+    double total = 0;
+    Kokkos::parallel_reduce(
+        Kokkos::TeamVectorRange(team, begin, end), [&](int i, double& sum) { sum += f(i); }, total);
+    return total;
+  }
+}
+
 // The maximum of v inside a step, from the scaled values at its ends (V = v dt, A = a dt^2 / 2
 // with a(0) > 0 >= a(1)): the cubic Hermite V(s) through V and dV/ds = 2A, s in [0, 1], places it
 // to O(dt^4), so the peak does not jitter with dt. Returns V at the maximum; frac = s there.
@@ -172,19 +196,21 @@ struct Advance {
     const Real p = c.p, accel_scale = c.accel_scale, peak_threshold = c.peak_threshold;
     const Real bond_k[3] = {c.bond_k[0], c.bond_k[1], c.bond_k[2]};
     const double dt = c.dt;
-    // Losses: the on-site gammas, the dissipated energy and the last step's dissipation rate.
+    // Losses: the on-site gammas, the dissipated energy and the last step's dissipation rate, and
+    // a precompressed contact's static overlap (its dashpot's overlap is delta0 (1 + x)).
     const Real* onsite = Masses::damped ? &s.onsite_damping(c.damping_row, 0) : nullptr;
     double* dissipated = Masses::damped ? &s.dissipated(m, 0) : nullptr;
     Real* dissipation_rate = Masses::damped ? &s.dissipation_rate(m, 0) : nullptr;
+    const Real* delta0 = Contact::lossy && Contact::precompressed ? &s.static_overlap(c.profile, 0) : nullptr;
+    auto static_overlap = [&](int i) { return Contact::lossy && Contact::precompressed ? delta0[i] : Real(0); };
     const Real inverse_dt = c.inverse_dt, gamma_c = c.contact_damping, gamma_kk = c.kuwabara_kono;
     const double half_dt = 0.5 * dt;
-    const Real precompressed = c.precompressed ? Real(1) : Real(0);
-    (void)onsite, (void)dissipated, (void)dissipation_rate, (void)inverse_dt, (void)gamma_c, (void)gamma_kk,
-        (void)half_dt, (void)precompressed;
+    (void)onsite, (void)dissipated, (void)dissipation_rate, (void)static_overlap, (void)inverse_dt, (void)gamma_c,
+        (void)gamma_kk, (void)half_dt;
     // [drive], outside the vector loops: a driven grain's force term is added after the corrector
     // (correct_more), its observers run after that; a moving wall's place enters its contact.
     const SineDrive drive = c.drive;
-    const bool driven_grains = drive.kind == SineDrive::Force;
+    const bool driven_grains = drive.kind == SineDrive::Force, every_grain = drive.kind == SineDrive::EveryGrain;
     const int* drive_list = driven_grains ? &s.drive_grains(c.drive_row, 0) : nullptr;
     const unsigned char* drive_flag = driven_grains ? &s.drive_flags(c.drive_row, 0) : nullptr;
     Real* drive_old = driven_grains ? &s.drive_old(m, 0) : nullptr;
@@ -200,9 +226,8 @@ struct Advance {
       const Real delta = r_row[0][last] - Real(X);
       if constexpr (Contact::lossy) {
         Real power;
-        return Contact::lossy_force(Contact::observed_lossy(delta, inv_scale[last], precompressed),
-                                    r_row[1][last] - Real(V_dt), coef[last], inv_scale[last], p, precompressed, gamma_c,
-                                    gamma_kk, inverse_dt, power, bond_k);
+        return Contact::lossy_force(Contact::observed_lossy(delta, inv_scale[last]), r_row[1][last] - Real(V_dt),
+                                    coef[last], static_overlap(last), p, gamma_c, gamma_kk, inverse_dt, power, bond_k);
       } else {
         return Contact::force(Contact::observed(delta, inv_scale[last]), coef[last], p, bond_k);
       }
@@ -223,7 +248,16 @@ struct Advance {
     const double h2_12 = dt * dt / 12, inverse_dt_d = 1 / dt, two_inverse_dt2 = 2 / (dt * dt);
     if (drive.kind != SineDrive::None && first == 0) {  // P and P' at t = 0, from after it
       if (drive.kind == SineDrive::BottomWall) place_floor(0.0, false);
-      if (driven_grains) {
+      if (every_grain) {  // P = F sum v, P' = F' sum v + F sum a
+        const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
+        const double v = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(r_row[1][i]); }) / dt;
+        const double a =
+            sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(r_row[2][i]); }) * (2 / (dt * dt));
+        Kokkos::single(Kokkos::PerTeam(team), [&]() {
+          drive_power[0] = F * v;
+          drive_power[1] = dF * v + F * a;
+        });
+      } else if (driven_grains) {
         const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
         for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
           const int i = drive_list[k];
@@ -246,10 +280,10 @@ struct Advance {
       // step's trapezoid needs it.
       if (first == 0) {
         for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
-          const Real x = Contact::observed_lossy(r_row[0][i] - r_row[0][i + 1], inv_scale[i], precompressed);
+          const Real x = Contact::observed_lossy(r_row[0][i] - r_row[0][i + 1], inv_scale[i]);
           Real power;
-          Contact::lossy_force(x, r_row[1][i] - r_row[1][i + 1], coef[i], inv_scale[i], p, precompressed, gamma_c,
-                               gamma_kk, inverse_dt, power, bond_k);
+          Contact::lossy_force(x, r_row[1][i] - r_row[1][i + 1], coef[i], static_overlap(i), p, gamma_c, gamma_kk,
+                               inverse_dt, power, bond_k);
           const Real v = r_row[1][i] * inverse_dt;
           dissipation_rate[i] = power + onsite[i] * v * v;
         });
@@ -292,14 +326,18 @@ struct Advance {
         for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
         const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
         if constexpr (Contact::lossy) {
-          const Real x = Contact::observed_lossy(delta, inv_scale[i], precompressed);
+          const Real x = Contact::observed_lossy(delta, inv_scale[i]);
           if constexpr (TrackPulse) max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
-          const Real rate = Method::velocity_predicted(here) - Method::velocity_predicted(below);
+          const Real v_here = Method::velocity_predicted(here);
+          const Real rate = v_here - Method::velocity_predicted(below);
           Real power;
-          const Real f = Contact::lossy_force(x, rate, coef[i], inv_scale[i], p, precompressed, gamma_c, gamma_kk,
-                                              inverse_dt, power, bond_k);
-          dissipated[i] += half_dt * double(dissipation_rate[i]);  // the old rate's half (the corrector adds the new)
-          dissipation_rate[i] = power;
+          const Real f = Contact::lossy_force(x, rate, coef[i], static_overlap(i), p, gamma_c, gamma_kk, inverse_dt,
+                                              power, bond_k);
+          // The dissipation rate at the new step, contact i's dashpot and grain i's drag at its
+          // predicted velocity (the corrector's), and its trapezoid: one update a step.
+          const Real v = v_here * inverse_dt, rate_now = power + onsite[i] * v * v;
+          dissipated[i] += half_dt * (double(dissipation_rate[i]) + double(rate_now));
+          dissipation_rate[i] = rate_now;
           return f;
         } else {
           const Real x = Contact::observed(delta, inv_scale[i]);
@@ -308,6 +346,11 @@ struct Advance {
           return Contact::force(x, coef[i], p, bond_k);
         }
       };
+      // A force on every grain enters the corrector's acceleration: F at t_next, the side of
+      // [start, end] that holds there. -0 for the others: x + -0 is x, bitwise.
+      double before[3] = {0, 0, 0}, after[3] = {0, 0, 0};
+      if (drive.kind != SineDrive::None) drive.sides(t_next, before, after);
+      const Real f_every = every_grain ? Real(t_next < drive.end ? after[0] : before[0]) : Real(-0.0);
       const Real top_wall = drive.kind == SineDrive::TopWall ? Real(drive.value(t_next)) : Real(0);
       const Real f_top = top_acts ? top_force(c, r_row, coef, inv_scale, striker, top_wall) : Real(0);
 
@@ -344,15 +387,13 @@ struct Advance {
         for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
         psi_old = r[0], v_old = r[1], a_old = r[2];
         Method::predict(r);
-        if constexpr (Masses::damped) {  // the on-site drag at the predicted velocity, as the contacts'
-          const Real v = r[1] * inverse_dt, drag = onsite[i] * v;
-          Method::template correct<true>(r, (f_above - f_below - drag) * accel_row[i]);
-          dissipation_rate[i] += drag * v;
-          dissipated[i] += half_dt * double(dissipation_rate[i]);
+        if constexpr (Masses::damped) {  // the on-site drag at the predicted velocity (its work: contact())
+          const Real drag = onsite[i] * (r[1] * inverse_dt);
+          Method::template correct<true>(r, (f_above - f_below - drag + f_every) * accel_row[i]);
         } else if constexpr (Masses::per_grain) {
-          Method::correct(r, (f_above - f_below) * accel_row[i]);
+          Method::correct(r, (f_above - f_below + f_every) * accel_row[i]);
         } else {
-          Method::correct(r, (f_above - f_below) * accel_scale);
+          Method::correct(r, (f_above - f_below + f_every) * accel_scale);
         }
         for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
       };
@@ -375,10 +416,21 @@ struct Advance {
       if (drive.kind != SineDrive::None) {
         // The drive's step: a force's term on each driven grain, then its power and observers; a
         // wall's power at its new place. The work is the trapezoid of the power, as the losses'.
-        if (driven_grains) {
+        if (every_grain) {
+          // Its work from the sums over the grains (F is every grain's): P = F sum v, P' = F' sum v
+          // + F sum a, by the trapezoid below, one-sided at the switches.
+          const double v =
+              sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(w_row[1][i]); }) * inverse_dt_d;
+          const double a = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(w_row[2][i]); }) *
+                           two_inverse_dt2;
+          Kokkos::single(Kokkos::PerTeam(team), [&]() {
+            drive_work[0] +=
+                half_dt * (drive_power[0] + before[0] * v) + h2_12 * (drive_power[1] - (before[1] * v + before[0] * a));
+            drive_power[0] = after[0] * v;
+            drive_power[1] = after[1] * v + after[0] * a;
+          });
+        } else if (driven_grains) {
           // F at t_next is the force of [start, end]: the side that holds there (before, at its end).
-          double before[3], after[3];
-          drive.sides(t_next, before, after);
           const double F = t_next < drive.end ? after[0] : before[0];  // each side is 0 outside [start, end]
           const double F_before = before[0], dF_before = before[1], F_after = after[0], dF_after = after[1];
           // The term and the work in one pass, the observers (branches, scalar) in another.
@@ -410,8 +462,6 @@ struct Advance {
             const double f = wall_force(drive.value(t_next), drive.rate(t_next) * dt);
             const double f1 = drive_power[2], f2 = drive_power[3];
             const double df = step == 0 ? (f - f1) / dt : (3 * f - 4 * f1 + f2) / (2 * dt);
-            double before[3], after[3];
-            drive.sides(t_next, before, after);
             const double V_before = before[1], A_before = before[2], V_after = after[1], A_after = after[2];
             drive_work[0] += half_dt * (drive_power[0] + wall_sign * f * V_before) +
                              h2_12 * (drive_power[1] - wall_sign * (df * V_before + f * A_before));
@@ -513,7 +563,7 @@ struct Advance {
                                               int window, bool top_acts, Real f_top) const {
     // Column 0 is the force from above on grain 0: 0 unless something acts there.
     if (top_acts) Kokkos::single(Kokkos::PerTeam(team), [&]() { force[0] = f_top; });
-    for_each_grain<ExecSpace>(team, 0, window, [&](int i) { force[i + 1] = contact(i); });
+    for_each_grain<ExecSpace>(team, 0, window, [&](int i) CHAINSIM_INLINE_LAMBDA { force[i + 1] = contact(i); });
     team.team_barrier();
     for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
       Real psi_old, v_old, a_old;

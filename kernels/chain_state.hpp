@@ -14,7 +14,9 @@ namespace chainsim {
 // double: a sinusoid of angular frequency omega + chirp (t - start), switched on at `start`; a
 // force on listed grains (off after `end`) or a wall's displacement (held after `end`).
 struct SineDrive {
-  enum Kind : int { None = 0, Force = 1, TopWall = 2, BottomWall = 3 };  // = DriveKind
+  // = DriveKind, and EveryGrain: a force on every grain (the host's choice for a Force with no
+  // grain list), folded into the corrector's acceleration instead of a pass of its own.
+  enum Kind : int { None = 0, Force = 1, TopWall = 2, BottomWall = 3, EveryGrain = 4 };
   int kind = None;
   double amplitude = 0, omega = 0, chirp = 0, phase0 = 0, start = 0, end = 0;
 
@@ -25,7 +27,7 @@ struct SineDrive {
   // The force, or the wall's displacement (positive: towards the floor, as psi), at time t.
   KOKKOS_INLINE_FUNCTION CHAINSIM_OUT_OF_LINE double value(double t) const {
     if (!(t >= start)) return 0;
-    if (t > end) return kind == Force ? 0.0 : amplitude * math::sin(phase(end));
+    if (t > end) return kind == Force || kind == EveryGrain ? 0.0 : amplitude * math::sin(phase(end));
     return amplitude * math::sin(phase(t));
   }
   // d value / dt (a wall's velocity).
@@ -109,6 +111,9 @@ struct ChainState {
   //                  coefficient = eta delta^p (static force), inverse_scale = 1 / delta
   //   free:          force  = coefficient * law.power(Delta), coefficient = eta
   ContactTable coefficient, inverse_scale;
+  // The static overlap delta (1 / inverse_scale) of precompressed lossy contacts, whose dashpot
+  // takes the whole overlap delta (1 + x); empty in other batches.
+  ContactTable static_overlap;
   // Per-grain masses (members with grain_masses): dt^2 / (2 m_i) for the kernel and m_i for the
   // energy, (mass row, grain); empty when no member of the batch needs them.
   ContactTable accel_scale;

@@ -53,12 +53,12 @@ struct BondContact {
 
 // A one-sided power-law contact with losses ([damping]): a dashpot gamma_c and the
 // Kuwabara-Kono term gamma_kk overlap^(1/2), both times d(overlap)/dt, on the elastic force;
-// elastic + dissipative never pulls (clamped where the sum would). Precompression is a member
-// constant here (c.precompressed), not a variant: the losses' kernels are few by design.
-// force() and observed() serve the striker's contact, which stays elastic.
-template <class Law>
+// elastic + dissipative never pulls (clamped where the sum would). Precompressed (the excess over
+// the static force, x the compression over the static overlap delta0) or free (x the overlap), as
+// PowerLawContact. force() and observed() serve the striker's contact, which stays elastic.
+template <class Law, bool Precompressed>
 struct LossyContact {
-  static constexpr bool precompressed = false, power_law = true, lossy = true;
+  static constexpr bool precompressed = Precompressed, power_law = true, lossy = true;
   using striker_law = Law;
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
@@ -68,29 +68,28 @@ struct LossyContact {
   KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
     return coef * Law::power(x, p);
   }
-  // The observed compression: Delta / delta precompressed (pre = 1), else the overlap (pre = 0).
+  // The observed compression: Delta / delta0 precompressed, else the overlap.
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real inv_scale, Real pre) {
-    return delta * (pre * inv_scale + (Real(1) - pre));
+  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real inv_scale) {
+    return Precompressed ? delta * inv_scale : delta;
   }
   // The force the kernel takes (the excess over the static one where precompressed) from the
-  // observed compression x and its rate (the overlap's d/dt times dt); `power`: the rate of
-  // dissipation, (f - f_elastic) d(overlap)/dt >= 0. pre is 1 or 0, blended arithmetically
-  // (both branches' terms, the other times 0, exactly): GCC 12 does not vectorise a select on a
-  // loop-invariant flag (measured: the lossy step ran 10x slower than the elastic one).
+  // observed compression x and its rate (the overlap's d/dt times dt), delta0 the contact's static
+  // overlap (precompressed: the overlap is delta0 (1 + x)); `power`: the rate of dissipation,
+  // (f - f_elastic) d(overlap)/dt >= 0.
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real inv_scale, Real p, Real pre,
-                                                      Real gamma_c, Real gamma_kk, Real inverse_dt, Real& power,
-                                                      const Real*) {
-    const Real free = Real(1) - pre;
-    const Real elastic = pre * (coef * Law::excess(x, p)) + free * (coef * Law::power(x, p));
-    const Real static_force = pre * coef;
-    const Real overlap = free * x + pre * ((x + Real(1)) / inv_scale);
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real delta0, Real p, Real gamma_c,
+                                                      Real gamma_kk, Real inverse_dt, Real& power, const Real*) {
+    const Real elastic = Precompressed ? coef * Law::excess(x, p) : coef * Law::power(x, p);
+    const Real static_force = Precompressed ? coef : Real(0);
+    const Real overlap = Precompressed ? (x + Real(1)) * delta0 : x;
     const Real speed = rate * inverse_dt;
     // coef 0: no contact (the free bottom's); at rest the speed is 0 and so is the dashpot. A
-    // contact just touching and closing pushes already (a kick into a free chain, at t = 0).
-    const bool touching = coef != Real(0) && (overlap > Real(0) || (overlap == Real(0) && speed > Real(0)));
-    const Real dashpot = touching ? (gamma_c + gamma_kk * math::sqrt(overlap)) * speed : Real(0);
+    // contact just touching and closing pushes already (a kick into a free chain, at t = 0). The
+    // square root of the clamped overlap is the free Hertz law's own (one sqrt for both).
+    const bool touching = (coef != Real(0)) & ((overlap > Real(0)) | ((overlap == Real(0)) & (speed > Real(0))));
+    const Real overlap_c = overlap > Real(0) ? overlap : Real(0);
+    const Real dashpot = touching ? (gamma_c + gamma_kk * math::sqrt(overlap_c)) * speed : Real(0);
     Real f = elastic + dashpot;
     if (static_force + f < Real(0)) f = -static_force;
     power = (f - elastic) * speed;
@@ -106,12 +105,12 @@ template <class Bond>
 struct LossyBond : BondContact<Bond> {
   static constexpr bool lossy = true;
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real, Real) {
+  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real) {
     return delta;
   }
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real, Real, Real, Real gamma_c,
-                                                      Real, Real inverse_dt, Real& power, const Real* k) {
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real, Real, Real gamma_c, Real,
+                                                      Real inverse_dt, Real& power, const Real* k) {
     const Real speed = rate * inverse_dt, dashpot = coef * gamma_c * speed;
     power = dashpot * speed;
     return coef * Bond::force(x, k) + dashpot;
@@ -143,8 +142,8 @@ struct ContactOf {  // a lattice bond
 template <int F>
 struct ContactOf<F, false> {  // a one-sided power-law contact
   using Law = typename LawType<kFamilies[F].law>::type;
-  using type =
-      std::conditional_t<kFamilies[F].lossy, LossyContact<Law>, PowerLawContact<Law, kFamilies[F].precompressed == 1>>;
+  using type = std::conditional_t<kFamilies[F].lossy, LossyContact<Law, kFamilies[F].precompressed == 1>,
+                                  PowerLawContact<Law, kFamilies[F].precompressed == 1>>;
 };
 
 // Family F as the kernel takes it: its contact and masses types.

@@ -22,7 +22,7 @@ struct FamilyInfo {
   const char* name;   // in `chainsim info`, CHAINSIM_FAMILIES and the kernels' labels
   ForceLaw law;       // the contact law (a bond's family: its striker's, which no scene offers)
   BondKind bond;      // None: a one-sided power-law contact
-  int precompressed;  // an elastic power law's variant: 1 precompressed, 0 free; -1 a member constant
+  int precompressed;  // a power law's variant: 1 precompressed, 0 free; -1 either (a bond's family)
   bool grain_masses;  // one mass per grain (the batch's accel_scale rows), else one per member
   bool lossy;         // [damping]: the lossy contact or bond and the on-site drag (Gear steps only)
 };
@@ -47,8 +47,10 @@ inline constexpr FamilyInfo kFamilies[] = {
     {"hertz_grains_free",   ForceLaw::Hertz,      BondKind::None,           0,   true,   false},
     {"general_grains",      ForceLaw::General,    BondKind::None,           1,   true,   false},
     {"general_grains_free", ForceLaw::General,    BondKind::None,           0,   true,   false},
-    {"hertz_lossy",         ForceLaw::Hertz,      BondKind::None,           -1,  true,   true},
-    {"general_lossy",       ForceLaw::General,    BondKind::None,           -1,  true,   true},
+    {"hertz_lossy",         ForceLaw::Hertz,      BondKind::None,           1,   true,   true},
+    {"hertz_lossy_free",    ForceLaw::Hertz,      BondKind::None,           0,   true,   true},
+    {"general_lossy",       ForceLaw::General,    BondKind::None,           1,   true,   true},
+    {"general_lossy_free",  ForceLaw::General,    BondKind::None,           0,   true,   true},
     {"fput",                ForceLaw::General,    BondKind::Fput,           -1,  true,   false},
     {"toda",                ForceLaw::General,    BondKind::Toda,           -1,  true,   false},
     {"morse",               ForceLaw::General,    BondKind::Morse,          -1,  true,   false},

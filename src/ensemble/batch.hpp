@@ -104,6 +104,7 @@ class BatchOf final : public Batch {
     copy(d.contact_force, h.contact_force);
     copy(d.coefficient, h.coefficient);
     copy(d.inverse_scale, h.inverse_scale);
+    copy(d.static_overlap, h.static_overlap);
     copy(d.accel_scale, h.accel_scale);
     copy(d.grain_mass, h.grain_mass);
     copy(d.striker, h.striker);

@@ -121,29 +121,37 @@ class HostBatch {
     }
     state_.coefficient = typename State::ContactTable("chainsim::contacts::coefficient", chains.size(), max_grains);
     state_.inverse_scale = typename State::ContactTable("chainsim::contacts::inverse_scale", chains.size(), max_grains);
+    const bool lossy_precompressed = kFamilies[family_].lossy && kFamilies[family_].precompressed == 1;
+    state_.static_overlap = typename State::ContactTable("chainsim::contacts::static_overlap",
+                                                         lossy_precompressed ? chains.size() : 0, max_grains);
     t.coef = Kokkos::create_mirror_view(state_.coefficient);
     t.inv = Kokkos::create_mirror_view(state_.inverse_scale);
+    auto delta0 = Kokkos::create_mirror_view(state_.static_overlap);
     for (std::size_t c = 0; c < chains.size(); ++c) {
       MemberSpec s = all[made_from[c]];
       if (!table_of_its_own(s)) s.grains = max_grains;
       const std::vector<double> force = static_forces(s), overlap = static_overlaps(s);
       for (int i = 0; i < max_grains; ++i) {
         const bool inside = i < s.grains;
+        double delta = 1;  // the static overlap, 1 / inverse_scale
         if (s.lattice.potential != Potential::PowerLaw) {
           t.coef(c, i) = Real(1);
           t.inv(c, i) = Real(1);
         } else if (inside && force[i] > 0) {
           t.coef(c, i) = Real(force[i]);  // Eq. 4: the static force, exactly
           t.inv(c, i) = Real(1.0 / overlap[i]);
+          delta = overlap[i];
         } else {
           t.coef(c, i) = Real(inside ? contact_eta(s, i) : s.eta);
           t.inv(c, i) = Real(1);
         }
+        if (lossy_precompressed) delta0(c, i) = Real(delta);
       }
       if (s.bottom == End::Free) t.coef(c, s.grains - 1) = Real(0);  // nothing below the last grain
     }
     Kokkos::deep_copy(state_.coefficient, t.coef);
     Kokkos::deep_copy(state_.inverse_scale, t.inv);
+    Kokkos::deep_copy(state_.static_overlap, delta0);
     return t;
   }
 
@@ -215,11 +223,16 @@ class HostBatch {
     return row_of;
   }
 
-  // How many slots a member's drive keeps: one per driven grain, one for a wall.
+  // A force on every grain (no grain list): the kernel folds it into the corrector
+  // (SineDrive::EveryGrain) and books its work in one slot.
+  static bool drives_every_grain(const MemberSpec& s) { return s.drive.kind == DriveKind::Force && !s.drive.grains; }
+  // How many slots a member's drive keeps: one per listed driven grain, one for a wall or every grain.
   static int driven_count(const MemberSpec& s) {
-    if (s.drive.kind == DriveKind::Force) return s.drive.grains ? int(s.drive.grains->size()) : s.grains;
+    if (s.drive.kind == DriveKind::Force && s.drive.grains) return int(s.drive.grains->size());
     return s.drive.any() ? 1 : 0;
   }
+  // The grains a force drives (all of them without a list).
+  static int forced_grains(const MemberSpec& s) { return s.drive.grains ? int(s.drive.grains->size()) : s.grains; }
 
   // The driven grains of the members whose drive is a force, one row per distinct (list, chain
   // length), and a flag per grain. Returns each batch member's row (0 where none).
@@ -228,7 +241,7 @@ class HostBatch {
     int widest = 0;
     for (int m : members) {
       const MemberSpec& s = all[m];
-      if (s.drive.kind != DriveKind::Force) {
+      if (s.drive.kind != DriveKind::Force || drives_every_grain(s)) {
         row_of.push_back(0);
         continue;
       }
@@ -294,7 +307,7 @@ class HostBatch {
     c.periodic = s.top == End::Periodic && s.bottom == End::Periodic;
     if (s.drive.any()) {
       const DriveSpec& d = s.drive;
-      c.drive.kind = int(d.kind);
+      c.drive.kind = drives_every_grain(s) ? SineDrive::EveryGrain : int(d.kind);
       c.drive.amplitude = d.amplitude;
       c.drive.omega = 2 * M_PI / d.period;
       c.drive.chirp = 2 * M_PI * d.ramp;
@@ -389,7 +402,7 @@ class HostBatch {
           const double w = d.omega, sin0 = std::sin(d.phase0), cos0 = std::cos(d.phase0);
           const double force[3] = {d.amplitude * sin0, d.amplitude * cos0 * w,
                                    d.amplitude * (cos0 * d.chirp - sin0 * w * w)};
-          for (int k = 0; k < driven_count(s); ++k) {
+          for (int k = 0; k < forced_grains(s); ++k) {
             const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
             for (int j = 0; j < 3 && j + 2 < values_; ++j)
               r[j + 2](b, g) += Real(force[j] / s.mass_of(g) * std::pow(s.dt, j + 2) / factorial[j + 2]);
@@ -435,9 +448,8 @@ class HostBatch {
         using Contact = typename Family<decltype(family)::value>::Contact;
         if constexpr (Contact::lossy) {
           double power;
-          const double pre = c.precompressed ? 1.0 : 0.0;
-          out = Contact::lossy_force(Contact::observed_lossy(delta, inv, pre), rate, coef, inv, s.p, pre,
-                                     s.damping.contact, s.damping.kuwabara_kono, 1.0, power, k);
+          out = Contact::lossy_force(Contact::observed_lossy(delta, inv), rate, coef, 1.0 / inv, s.p, s.damping.contact,
+                                     s.damping.kuwabara_kono, 1.0, power, k);
         } else {
           out = Contact::force(Contact::observed(delta, inv), coef, s.p, k);
         }

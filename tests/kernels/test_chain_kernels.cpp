@@ -128,7 +128,13 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
     add("lossy_hertz", [&](MemberSpec& m) {
       m.gravity = 1.0, m.damping.onsite = 0.05, m.damping.contact = 0.05, m.damping.kuwabara_kono = 0.5;
     });
+    add("lossy_hertz_free", [&](MemberSpec& m) {  // horizontal: the free contact's variant
+      m.damping.onsite = 0.05, m.damping.contact = 0.05, m.damping.kuwabara_kono = 0.5;
+    });
     add("lossy_general", [&](MemberSpec& m) { m.profile = dimer, m.p = 1.37, m.damping.contact = 0.1; });
+    add("lossy_general_gravity", [&](MemberSpec& m) {
+      m.profile = dimer, m.p = 1.37, m.gravity = 1.0, m.damping.contact = 0.1, m.damping.onsite = 0.02;
+    });
     add("lossy_toda", [&](MemberSpec& m) {
       m.lattice.potential = Potential::Toda, m.lattice.a = 10.0, m.lattice.b = 10.0;
       m.damping.onsite = 0.05, m.damping.contact = 0.1;
@@ -150,10 +156,22 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
   return scene;
 }
 
-const std::vector<std::string> all_but_the_ring = {"toda",          "fput",          "morse",           "lennard_jones",
-                                                   "dimer_gravity", "dimer_general", "striker_gravity", "striker_dimer",
-                                                   "driven_grains", "driven_top",    "driven_floor",    "lossy_hertz",
-                                                   "lossy_general", "lossy_toda"};
+const std::vector<std::string> all_but_the_ring = {"toda",
+                                                   "fput",
+                                                   "morse",
+                                                   "lennard_jones",
+                                                   "dimer_gravity",
+                                                   "dimer_general",
+                                                   "striker_gravity",
+                                                   "striker_dimer",
+                                                   "driven_grains",
+                                                   "driven_top",
+                                                   "driven_floor",
+                                                   "lossy_hertz",
+                                                   "lossy_hertz_free",
+                                                   "lossy_general",
+                                                   "lossy_general_gravity",
+                                                   "lossy_toda"};
 
 // The device's two passes (run on the host), team scratch, and both: each must equal the fused
 // host step on global rows, bitwise.
@@ -183,7 +201,7 @@ TEMPLATE_LIST_TEST_CASE(
   const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
   const Scene scene = chain_model_scene();
   const RunResults& serial = chainsim::test::cached_run(reference, scene);
-  REQUIRE(serial.member_count() == 22 * 6 + 6 * 4);  // 22 models x 6, 6 lossy x 4 (no Verlet)
+  REQUIRE(serial.member_count() == 22 * 6 + 8 * 4);  // 22 models x 6, 8 lossy x 4 (no Verlet)
   for (std::size_t m = 0; m < serial.member_count(); ++m) {
     int found = 0;
     for (std::size_t i = 0; i < serial.peak_value.cols; ++i) found += std::isfinite(serial.peak_value(m, i));

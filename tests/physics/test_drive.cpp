@@ -245,3 +245,53 @@ TEST_CASE("a member without a drive runs exactly as before beside a driven one",
   // And the driven one differs: the drive did something.
   CHECK(beside.energy_total(1, beside.energy_total.cols - 1) != alone.energy_total(0, alone.energy_total.cols - 1));
 }
+
+TEST_CASE("a force on every grain, folded into the corrector, is the same force listed grain by grain",
+          "[drive][every_grain]") {
+  // grains = "all" takes the corrector's acceleration (one step, its work from the sums over the
+  // grains); the same grains listed one by one take the drive's own pass. In exact arithmetic the
+  // two are one method (the corrector is linear in the acceleration), so they differ by rounding.
+  std::string all_listed = "[";
+  for (int g = 1; g <= 80; ++g) all_listed += (g > 1 ? ", " : "") + std::to_string(g);
+  all_listed += "]";
+  const std::string text = R"(
+[chain]
+grains = 80
+[kick]
+v_i = 0.05
+[damping]
+onsite = 0.02
+[drive]
+amplitude = 0.05
+period = 0.9
+start = 0.3
+end = 4.1
+[integrator]
+method = "gear4"
+dt = 2e-4
+[run]
+t_end = 5.0
+sample_every = 0.5
+[observe]
+energy = true
+snapshots = [2.0, 5.0]
+)";
+  const RunResults folded = run_scene(scene_from(text, {"drive.grains = \"all\""}));
+  const RunResults listed = run_scene(scene_from(text, {"drive.grains = " + all_listed}));
+  REQUIRE(folded.status_code[0] == int(Status::Ok));
+  REQUIRE(listed.status_code[0] == int(Status::Ok));
+  const double work = final_work(listed);
+  INFO("W = " << work << " listed, " << final_work(folded) << " folded");
+  CHECK(std::abs(work) > 1e-3);
+  CHECK(std::abs(final_work(folded) - work) < 1e-12 * std::abs(work) + 1e-15);
+  REQUIRE(listed.snapshot_velocity.size() == folded.snapshot_velocity.size());
+  REQUIRE(!listed.snapshot_velocity.empty());
+  double worst = 0, largest = 0;
+  for (std::size_t k = 0; k < listed.snapshot_velocity.size(); ++k) {
+    largest = std::max(largest, std::abs(listed.snapshot_velocity[k]));
+    worst = std::max(worst, std::abs(folded.snapshot_velocity[k] - listed.snapshot_velocity[k]));
+  }
+  INFO("snapshot velocities differ by at most " << worst << " of " << largest);
+  CHECK(worst < 1e-12 * largest);
+  CHECK(worst_balance(folded) < 1e-7);
+}

@@ -98,6 +98,7 @@ struct Row {
   double extra = 0;        // fig2: grain-steps of the run
   double cpu = 0;          // kernel, plain: CPU seconds / wall seconds over the timed repetitions
   int group = -1;          // parent only: the (backend, threads) group that measured it
+  std::string family;      // kernel rows: the members' kernel family (kernels/families.hpp)
 
   double median() const {
     std::vector<double> v = values;
@@ -112,16 +113,17 @@ struct Row {
 std::string encode(const Row& r) {
   std::string v;
   for (double x : r.values) v += fmt::format("{}{:.17g}", v.empty() ? "" : ",", x);
-  return fmt::format("{}\t{}\t{}\t{}\t{}\t{}\t{:.17g}\t{}\t{}\t{}\t{}\t{:.17g}\t{}\t{}\t{:.17g}\t{:.17g}\n", r.kind, r.backend,
-                     r.threads, r.variant, r.real, r.law, r.p, r.members, r.grains, r.watch.empty() ? "-" : r.watch,
-                     r.steps, r.bytes_per_grain, r.ok ? 1 : 0, v.empty() ? "-" : v, r.extra, r.cpu);
+  return fmt::format("{}\t{}\t{}\t{}\t{}\t{}\t{:.17g}\t{}\t{}\t{}\t{}\t{:.17g}\t{}\t{}\t{:.17g}\t{:.17g}\t{}\n", r.kind,
+                     r.backend, r.threads, r.variant, r.real, r.law, r.p, r.members, r.grains,
+                     r.watch.empty() ? "-" : r.watch, r.steps, r.bytes_per_grain, r.ok ? 1 : 0, v.empty() ? "-" : v,
+                     r.extra, r.cpu, r.family.empty() ? "-" : r.family);
 }
 
 Row decode(const std::string& line) {
   std::vector<std::string> f;
   std::stringstream in(line);
   for (std::string x; std::getline(in, x, '\t');) f.push_back(x);
-  if (f.size() != 16) throw std::runtime_error("bench: malformed row from a child: " + line);
+  if (f.size() != 17) throw std::runtime_error("bench: malformed row from a child: " + line);
   Row r;
   r.kind = f[0], r.backend = f[1], r.threads = std::stoi(f[2]), r.variant = f[3], r.real = f[4], r.law = f[5];
   r.p = std::stod(f[6]), r.members = std::stoi(f[7]), r.grains = std::stoi(f[8]);
@@ -133,6 +135,7 @@ Row decode(const std::string& line) {
   }
   r.extra = std::stod(f[14]);
   r.cpu = std::stod(f[15]);
+  r.family = f[16] == "-" ? "" : f[16];
   return r;
 }
 
@@ -557,6 +560,23 @@ void apply_model(const std::string& model, MemberSpec& spec) {
     spec.damping.onsite = 0.01, spec.damping.contact = 0.01;
     return;
   }
+  // The power-law families beside the paper's: another exponent (p_of), or the chain horizontal
+  // and uncompressed (_free), combined with the models below (general_masses_free, ...).
+  const std::string free_suffix = "_free";
+  if (model.size() > free_suffix.size() &&
+      model.compare(model.size() - free_suffix.size(), std::string::npos, free_suffix) == 0) {
+    apply_model(model.substr(0, model.size() - free_suffix.size()), spec);
+    spec.gravity = 0;
+    return;
+  }
+  static const std::vector<std::pair<std::string, double>> exponents = {
+      {"hertz", 1.5}, {"linear", 1.0}, {"quadratic", 2.0}, {"five_halves", 2.5}, {"general", 1.37}};
+  for (const auto& [law, p] : exponents) {
+    if (model.compare(0, law.size(), law) != 0 || (model.size() > law.size() && model[law.size()] != '_')) continue;
+    spec.p = p;
+    if (model.size() > law.size()) apply_model(model.substr(law.size() + 1), spec);  // general_masses
+    return;
+  }
   if (model == "masses") {  // a gentle taper: every grain's mass differs (the per-grain-mass kernel)
     auto profile = std::make_shared<GrainProfile>();
     for (int i = 0; i < spec.grains; ++i) {
@@ -595,9 +615,7 @@ void apply_model(const std::string& model, MemberSpec& spec) {
 // The kernel path a model's rows take, for the law column.
 std::string model_law(const std::string& model, const MemberSpec& spec) {
   if (model == "paper") return law_name(spec);
-  if (model == "masses" || model == "striker" || model == "wall" || model == "losses" || model == "drive" ||
-      model == "drive_all" || model == "shaken")
-    return std::string(law_name(spec)) + "+" + model;
+  if (spec.lattice.potential == Potential::PowerLaw) return model;  // masses, general_free, ...
   if (spec.damping.any()) return std::string(law_name(spec)) + "+losses";
   return model == "ring" ? std::string(law_name(spec)) + "+ring" : law_name(spec);
 }
@@ -637,6 +655,7 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
                                                                                                       : "openmp";
   r.threads = threads, r.variant = Method::name, r.real = std::is_same<Real, float>::value ? "float" : "double";
   r.law = model_law(model, specs[0]);
+  r.family = kFamilies[family_of(specs[0])].name;
   r.p = p, r.members = members, r.grains = grains, r.watch = watch;
   r.bytes_per_grain = double(batch->bytes_per_grain());
   time_repetitions(run, double(members) * grains, s, r);
@@ -758,6 +777,53 @@ Row measure_kernel_on(const std::string& backend, const std::string& method, con
 #endif
 }
 
+}  // namespace
+
+// --models all: every kernel family once (the paper's is the paper row), then the features that
+// run outside the vector loops (a striker, walls, drives, the ring's closing bond).
+std::vector<std::string> bench_models(const std::vector<std::string>& asked) {
+  static const std::vector<std::string> all = {"hertz_free",
+                                               "linear",
+                                               "linear_free",
+                                               "quadratic",
+                                               "quadratic_free",
+                                               "five_halves",
+                                               "five_halves_free",
+                                               "general",
+                                               "general_free",
+                                               "masses",
+                                               "masses_free",
+                                               "general_masses",
+                                               "general_masses_free",
+                                               "losses",
+                                               "losses_free",
+                                               "general_losses",
+                                               "general_losses_free",
+                                               "fput",
+                                               "toda",
+                                               "morse",
+                                               "lennard_jones",
+                                               "fput_losses",
+                                               "toda_losses",
+                                               "morse_losses",
+                                               "lennard_jones_losses",
+                                               "striker",
+                                               "wall",
+                                               "drive",
+                                               "drive_all",
+                                               "shaken",
+                                               "ring"};
+  std::vector<std::string> models;
+  for (const std::string& m : asked)
+    if (m == "all")
+      models.insert(models.end(), all.begin(), all.end());
+    else
+      models.push_back(m);
+  return models;
+}
+
+namespace {
+
 void run_kernel_cases(const BenchSettings& s, const Axes& a, const std::string& backend, int threads, Emitter& emit) {
   // Quick mode adds the observer-free kernel for gear4 p=1.5 at the largest M: what the
   // leading-peak detector costs.
@@ -775,7 +841,7 @@ void run_kernel_cases(const BenchSettings& s, const Axes& a, const std::string& 
             for (const std::string& watch : watches_for(method, p, members))
               emit(measure_kernel_on(backend, method, real, members, grains, p, watch, threads, s));
   // Each chain model beside the paper's rows: gear4, Hertz, the largest M.
-  for (const std::string& model : s.models)
+  for (const std::string& model : bench_models(s.models))
     for (int grains : a.grains)
       for (const std::string& real : a.precisions)
         emit(measure_kernel_on(backend, "gear4", real, a.members.back(), grains, 1.5, s.watch, threads, s, model));
@@ -976,6 +1042,40 @@ std::string kokkos_version() {
   return fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
 }
 
+// The chain models of one group against the paper's chain measured in the same run (gear4, the
+// same M, N, precision and observer): one line per model, both precisions side by side.
+void print_models(std::ostream& o, const Report& rep, int group) {
+  auto paper_of = [&](const Row& m) -> const Row* {
+    for (const Row& r : rep.rows)
+      if (r.kind == "kernel" && r.group == group && r.law == "hertz" && r.variant == "gear4" && r.real == m.real &&
+          r.members == m.members && r.grains == m.grains && r.watch == m.watch && r.p == 1.5)
+        return &r;
+    return nullptr;
+  };
+  if (rep.s.models.empty()) return;
+  std::vector<std::string> models;  // the general law's row: the p = 1.37 one of the matrix, or the model's
+  for (const Row& r : rep.rows)
+    if (r.kind == "kernel" && r.group == group && r.law != "hertz" &&
+        std::find(models.begin(), models.end(), r.law) == models.end())
+      models.push_back(r.law);
+  o << fmt::format("{:<22} {:<20} {:>10} {:>9} {:>10} {:>9} {:>9}\n", "model (gear4)", "kernel family", "double",
+                   "vs paper", "float", "vs paper", "B/grain");
+  for (const std::string& model : models) {
+    std::string line = fmt::format("{:<22} ", model), family, bytes;
+    for (const char* real : {"double", "float"}) {
+      const Row* row = nullptr;
+      for (const Row& r : rep.rows)
+        if (r.kind == "kernel" && r.group == group && r.law == model && r.real == real) row = &r;
+      const Row* paper = row ? paper_of(*row) : nullptr;
+      if (row) family = row->family, bytes += fmt::format("{}{:g}", bytes.empty() ? "" : "/", row->bytes_per_grain);
+      line += row ? fmt::format(" {:>10.3e} {:>9}", row->median(),
+                                paper ? fmt::format("{:.2f}x", row->median() / paper->median()) : "-")
+                  : fmt::format(" {:>10} {:>9}", "-", "-");
+    }
+    o << fmt::format("{:<22} {:<20}{} {:>9}\n", model, family, line.substr(23), bytes);
+  }
+}
+
 void print_table(std::ostream& o, const Report& rep) {
   const BenchSettings& s = rep.s;
   o << fmt::format("chainsim bench ({}), {} | {} ({} logical CPUs, core clock ~{:.2f} GHz from dependent adds) | "
@@ -1007,6 +1107,7 @@ void print_table(std::ostream& o, const Report& rep) {
       }
     for (const Row& r : rep.rows)
       if (r.kind == "plain" && r.group == int(g)) print_row(r, "");
+    print_models(o, rep, int(g));
   }
   o << "plain = C++ loops without Kokkos, M chains on std::threads, same process: three = predict, forces, correct "
        "(the baseline); two = the kernel's two passes; tiled = two, 256 grains at a time; +pk = with the kernel's "

@@ -18,9 +18,10 @@ struct BenchSettings {
   std::vector<double> exponents;
   std::vector<std::string> backends, methods, precisions;
   std::string watch = "peaks";     // observer in the kernel: nothing, peaks or pulse
-  // Chain models beyond the paper's, measured on gear4 at p = 1.5 beside it (docs/models.md):
-  // masses (a tapered profile, the per-grain-mass kernel), striker, wall (a top wall),
-  // fput, toda, morse, lennard_jones (lattice bonds), ring (fput, periodic). Default: none.
+  // Chain models beyond the paper's, measured on gear4 beside it (docs/performance.md): masses (a
+  // tapered profile, the per-grain-mass kernel), striker, wall (a top wall), fput, toda, morse,
+  // lennard_jones (lattice bonds), ring (fput, periodic), other exponents, ...; "all" (every
+  // kernel family and feature, bench_models). Default: none.
   std::vector<std::string> models;
   bool baseline = true;            // the plain loops
   std::string baselines = "all";   // all: the variants that locate the limits too; required: three-loop hertz
@@ -31,6 +32,9 @@ struct BenchSettings {
   std::string child_backend, child_out;
   int child_threads = 0;
 };
+
+// The models --models names, "all" expanded; bench_models({"all"}) is every model there is.
+std::vector<std::string> bench_models(const std::vector<std::string>& asked);
 
 // Parent: re-launches itself once per (backend, thread count), collects, prints, writes.
 // Child (child_backend set): measures its group and writes the rows to child_out.

@@ -1,5 +1,6 @@
 // chainsim-bench (`chainsim bench` runs it too): the command line; the measuring lives in bench.cpp.
 #include <CLI/CLI.hpp>
+#include <fmt/format.h>
 #include <Kokkos_Core.hpp>
 #include <cstdlib>
 #include <iostream>
@@ -30,15 +31,15 @@ void add_bench_options(CLI::App* bench, BenchSettings* s) {
   bench->add_option("--exponents", s->exponents, "contact exponents p")->delimiter(',');
   bench->add_option("--methods", s->methods, "gear4, gear6, verlet")->delimiter(',');
   bench->add_option("--precisions", s->precisions, "double, float")->delimiter(',');
+  std::vector<std::string> model_names = bench_models({"all"});
+  model_names.push_back("all");
   bench
-      ->add_option(
-          "--models", s->models,
-          "chain models beside the paper's (gear4, p 1.5): masses, striker, wall, losses, drive (grain 1), drive_all, "
-          "shaken (the floor), fput, toda, morse, "
-          "lennard_jones, ring; fput_losses, toda_losses (on-site drag and bond dashpots)")
+      ->add_option("--models", s->models,
+                   "chain models beside the paper's (gear4): all (one per kernel family, then the features), or any "
+                   "of: " +
+                       fmt::format("{}", fmt::join(bench_models({"all"}), ", ")))
       ->delimiter(',')
-      ->check(CLI::IsMember({"masses", "striker", "wall", "losses", "drive", "drive_all", "shaken", "fput", "toda",
-                             "morse", "lennard_jones", "ring", "fput_losses", "toda_losses"}));
+      ->check(CLI::IsMember(model_names));
   bench->add_option("--watch", s->watch, "kernel observer: nothing, peaks (default), pulse")
       ->check(CLI::IsMember({"nothing", "peaks", "pulse"}));
   bench->add_flag("!--no-baseline", s->baseline, "skip the plain C++ loops");

@@ -264,6 +264,7 @@ add_library(chainsim_core STATIC
   src/analysis/depth.cpp
   src/analysis/analysis.cpp
   src/analysis/model_analysis.cpp
+  src/common/file_kinds.cpp
   ${CHAINSIM_REVISION_CPP}
 )
 add_library(chainsim::core ALIAS chainsim_core)

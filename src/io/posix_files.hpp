@@ -3,25 +3,16 @@
 // removes: a link where a file of chainsim's should be is refused, never written through.
 #pragma once
 
-#include <sys/stat.h>
-
 #include <string>
 #include <vector>
 
-namespace chainsim {
+#include "common/file_kinds.hpp"  // name_kind, read_refusal
 
-// What a name is, by lstat: a link is a link, never what it points to.
-enum class NameKind { Absent, Regular, Directory, Link, Other };
-NameKind name_kind(const std::string& path, struct stat* st = nullptr);
+namespace chainsim {
 
 // Why chainsim may not rename a file onto `path` ("is a symbolic link: ..."), or "" when it may:
 // the name is absent or a regular file (a hard-linked one too: its other names keep the old file).
 std::string replace_refusal(const std::string& path);
-
-// Why chainsim may not read `path` as a file ("is a FIFO ...", "is a directory"), or "" when it
-// may: checked on the opened file (non-blocking, so a FIFO or a device cannot hang the open).
-// Links to regular files are read as those files.
-std::string read_refusal(const std::string& path);
 
 // `bytes` at `path` (created or truncated), flushed to the disk; on failure nothing of this call's
 // is left there and FileError "PATH: reason" is thrown. A link, FIFO, device or directory at

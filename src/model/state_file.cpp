@@ -11,7 +11,7 @@
 #include <cstring>
 #include <string_view>
 
-#include "io/posix_files.hpp"
+#include "common/file_kinds.hpp"  // read_refusal
 
 namespace chainsim {
 

@@ -1,4 +1,6 @@
 // A human-readable summary of a run's results (`chainsim info FILE`), and status names.
+#include "analysis/info.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -14,7 +16,6 @@
 
 #include "analysis/model_analysis.hpp"
 #include "ensemble/laws.hpp"
-#include "io/hdf5_file.hpp"
 #include "io/results_schema.hpp"
 
 namespace chainsim {

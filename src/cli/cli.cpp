@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "analysis/info.hpp"
 #include "chainsim_config.hpp"
 #include "cli/commands.hpp"
 #include "cli/plots.hpp"

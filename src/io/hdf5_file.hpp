@@ -1,9 +1,8 @@
-// The results file: HDF5 persistence of a run's RunResults (results.hpp), and a human-readable
-// summary of one. The layout, dataset by dataset, is the schema in results_schema.hpp.
+// The results file: HDF5 persistence of a run's RunResults (results.hpp). The layout, dataset by
+// dataset, is the schema in results_schema.hpp; analysis/info.hpp summarises one for a reader.
 #pragma once
 
 #include <functional>
-#include <iosfwd>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -70,8 +69,5 @@ RunResults read_results(const std::string& path);
 // above any real read ends a stuck one) becomes FileError "PATH: corrupt file (...)"; a FileError
 // thrown by `work` is rethrown here with its message. The child must not touch MPI or Kokkos.
 std::string read_isolated(const std::string& path, const std::function<std::string()>& work);
-
-// A compact summary: provenance, members (one table row each) and the observers present.
-void print_info(const RunResults& r, std::ostream& os);
 
 }  // namespace chainsim

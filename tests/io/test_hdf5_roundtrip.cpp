@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include "analysis/info.hpp"
 #include "helpers.hpp"
 #include "io/hdf5_file.hpp"
 

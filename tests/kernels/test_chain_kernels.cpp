@@ -11,7 +11,7 @@
 
 #include <sstream>
 
-#include "io/hdf5_file.hpp"
+#include "analysis/info.hpp"
 #include "ensemble/laws.hpp"
 #include "execution_spaces.hpp"
 #include "helpers.hpp"

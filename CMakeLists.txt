@@ -255,8 +255,6 @@ add_library(chainsim_core STATIC
   src/io/collective_writer.cpp
   src/io/posix_files.cpp
   src/io/isolated_reader.cpp
-  src/io/analysis_file.cpp
-  src/io/model_analysis_file.cpp
   src/io/output_files.cpp
   src/analysis/info.cpp
   src/analysis/fit.cpp
@@ -264,6 +262,8 @@ add_library(chainsim_core STATIC
   src/analysis/depth.cpp
   src/analysis/analysis.cpp
   src/analysis/model_analysis.cpp
+  src/analysis/analysis_file.cpp
+  src/analysis/model_analysis_file.cpp
   src/common/file_kinds.cpp
   ${CHAINSIM_REVISION_CPP}
 )

@@ -1,4 +1,4 @@
-// Power-law analysis of a run (the computing; io/analysis_file.cpp writes /analysis); see analysis.hpp.
+// Power-law analysis of a run (the computing; analysis_file.cpp writes /analysis); see analysis.hpp.
 #include "analysis/analysis.hpp"
 
 #include <fmt/format.h>

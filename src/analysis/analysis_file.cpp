@@ -5,10 +5,10 @@
 #include <vector>
 
 #include "analysis/analysis.hpp"
+#include "analysis/model_analysis_file.hpp"
 #include "chainsim_config.hpp"
 #include "io/hdf5_file.hpp"
 #include "io/hdf5_handles.hpp"
-#include "io/model_analysis_file.hpp"
 #include "io/output_files.hpp"
 
 namespace chainsim {

@@ -1,5 +1,5 @@
 // /analysis/models (see model_analysis_file.hpp): 1-D datasets of M values, NaN where not measured.
-#include "io/model_analysis_file.hpp"
+#include "analysis/model_analysis_file.hpp"
 
 #include <algorithm>
 #include <string>

@@ -1,5 +1,5 @@
 // /analysis/models: the chain models' numbers of `chainsim analyze` (analysis/model_analysis.hpp),
-// one value per member, written beside the rest of /analysis (io/analysis_file.cpp).
+// one value per member, written beside the rest of /analysis (analysis_file.cpp).
 #pragma once
 
 #include <hdf5.h>

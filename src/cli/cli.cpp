@@ -30,6 +30,7 @@
 #include <algorithm>
 #include <optional>
 
+#include "io/collective_writer.hpp"
 #include "parallel/mpi_run.hpp"
 #endif
 
@@ -115,7 +116,7 @@ std::unique_ptr<RunFiles> claim_files(const std::string& path, const RunFiles::I
   } catch (const OutputRefused& e) {
     error = e.what();
   }
-  if (ranks > 1) error = agree(error);  // only rank 0 checks: no rank suffix
+  if (ranks > 1) error = mpi::agree(error);  // only rank 0 checks: no rank suffix
   if (!error.empty()) throw OutputRefused(error);
   return files;
 }
@@ -216,7 +217,7 @@ int run_on_ranks(const Scene& scene, RunOptions& options, CheckpointBook& book, 
   const RunFiles& files = book.files;
   auto write_checkpoint = [&](const RunResults& local, const FileShare& share) {
     try {
-      write_results_collective(local, share, files.partial(), files.staging());
+      write_results_collective(local, share, files.partial(), files.staging(), MPI_COMM_WORLD);
       book.written(checkpoint_time(local));
     } catch (const FileError& e) {  // agreed: every rank has it
       book.failed(e, checkpoint_time(local));
@@ -226,7 +227,7 @@ int run_on_ranks(const Scene& scene, RunOptions& options, CheckpointBook& book, 
     mpi::RankResults out = mpi::run_scene_ranks(scene, options, write_checkpoint, report);
     resume_from = RunResults{};
     try {
-      write_results_collective(out.local, out.share, files.path(), files.staging());
+      write_results_collective(out.local, out.share, files.path(), files.staging(), MPI_COMM_WORLD);
     } catch (const FileError& e) {
       throw book.final_failed(e, resumed);
     }

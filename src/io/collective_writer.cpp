@@ -1,5 +1,5 @@
 // The collective writer (MPI builds): one results file written by every rank at once (parallel HDF5).
-#include "chainsim_config.hpp"
+#include "io/collective_writer.hpp"
 #if CHAINSIM_ENABLE_MPI
 
 #include <fcntl.h>
@@ -20,14 +20,42 @@
 #include "io/posix_files.hpp"
 #include "io/results_schema.hpp"
 #include "io/results_writer.hpp"
-#include "parallel/world.hpp"
 
 namespace chainsim {
 namespace {
 
 using namespace h5;  // NOLINT: the handle layer is this file's vocabulary
-using mpi::rank;
-using mpi::size;
+
+// The communicator of the write in progress (write_results_collective's): every step of a write
+// is collective over it, so the steps take it from here rather than each as an argument.
+MPI_Comm g_comm = MPI_COMM_NULL;
+
+int rank() {
+  int r = 0;
+  MPI_Comm_rank(g_comm, &r);
+  return r;
+}
+
+int size() {
+  int n = 1;
+  MPI_Comm_size(g_comm, &n);
+  return n;
+}
+
+// Collective: the error of the lowest rank that has one (with "(rank N)" where that is not rank
+// 0), on every rank; empty when no rank has one. (parallel/world.hpp's agree, over g_comm: the
+// writer is below parallel/ and takes its communicator from the caller.)
+std::string agree(const std::string& error) {
+  const int me = rank(), n = size();
+  int mine = error.empty() ? n : me, first = n;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, g_comm);
+  if (first == n) return {};
+  int len = me == first ? int(std::min<std::size_t>(error.size(), 4096)) : 0;
+  MPI_Bcast(&len, 1, MPI_INT, first, g_comm);
+  std::string msg = me == first ? error.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
+  MPI_Bcast(msg.data(), len, MPI_CHAR, first, g_comm);
+  return first == 0 ? msg : msg + " (rank " + std::to_string(first) + ")";
+}
 
 // Set while every rank is inside the collective part of a parallel write (its staging path).
 // A failure there must not unwind: the handles' destructors would close datasets and the file
@@ -42,7 +70,7 @@ const char* g_collective_write = nullptr;
   std::fprintf(stderr, "chainsim: error (rank %d): %s: %s; every rank is stopped (a failure inside a collective "
                "write), the last checkpoint is kept\n", rank(), staging, why.c_str());
   std::fflush(stderr);
-  MPI_Abort(MPI_COMM_WORLD, 1);
+  MPI_Abort(g_comm, 1);
   std::abort();
 }
 
@@ -69,13 +97,13 @@ Blocks make_blocks(const std::vector<std::size_t>& rows, hsize_t members) {
     while (row >= lo_of(q + 1)) ++q;
     ++b.send_rows[std::size_t(q)];
   }
-  MPI_Alltoall(b.send_rows.data(), 1, MPI_INT, b.recv_rows.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  MPI_Alltoall(b.send_rows.data(), 1, MPI_INT, b.recv_rows.data(), 1, MPI_INT, g_comm);
   for (std::size_t r = 1; r < std::size_t(ranks); ++r)
     b.send_at[r] = b.send_at[r - 1] + b.send_rows[r - 1], b.recv_at[r] = b.recv_at[r - 1] + b.recv_rows[r - 1];
   const std::size_t total = std::size_t(b.recv_at.back() + b.recv_rows.back());
   std::vector<unsigned long long> mine(rows.begin(), rows.end()), ids(total);
   MPI_Alltoallv(mine.data(), b.send_rows.data(), b.send_at.data(), MPI_UNSIGNED_LONG_LONG, ids.data(),
-                b.recv_rows.data(), b.recv_at.data(), MPI_UNSIGNED_LONG_LONG, MPI_COMM_WORLD);
+                b.recv_rows.data(), b.recv_at.data(), MPI_UNSIGNED_LONG_LONG, g_comm);
   if (total != b.hi - b.lo) throw Failure("the ranks' rows do not cover the file");
   for (unsigned long long id : ids) {
     if (id < b.lo || id >= b.hi) throw Failure("a rank sent a row outside the block");
@@ -98,7 +126,7 @@ std::vector<unsigned char> to_block(const Blocks& b, const void* data, std::size
     rc[r] = bytes(b.recv_rows[r]), rd[r] = bytes(b.recv_at[r]);
   }
   std::vector<unsigned char> got(b.order.size() * row_bytes), block(got.size());
-  MPI_Alltoallv(data, sc.data(), sd.data(), MPI_BYTE, got.data(), rc.data(), rd.data(), MPI_BYTE, MPI_COMM_WORLD);
+  MPI_Alltoallv(data, sc.data(), sd.data(), MPI_BYTE, got.data(), rc.data(), rd.data(), MPI_BYTE, g_comm);
   for (std::size_t k = 0; k < b.order.size(); ++k)
     std::memcpy(block.data() + b.order[k] * row_bytes, got.data() + k * row_bytes, row_bytes);
   return block;
@@ -162,16 +190,16 @@ std::vector<std::string> collect(const std::string& mine, bool all) {
   const int n = size(), me = rank();
   long long len = static_cast<long long>(mine.size()), total = 0;
   std::vector<long long> lens(std::size_t(n), 0);
-  MPI_Allgather(&len, 1, MPI_LONG_LONG, lens.data(), 1, MPI_LONG_LONG, MPI_COMM_WORLD);
+  MPI_Allgather(&len, 1, MPI_LONG_LONG, lens.data(), 1, MPI_LONG_LONG, g_comm);
   for (long long l : lens) total += l;
   if (total > INT_MAX) throw Failure("more than 2 GB of strings to collect from the ranks");  // alike on every rank
   std::vector<int> counts(static_cast<std::size_t>(n)), displs(static_cast<std::size_t>(n));
   for (int r = 0, at = 0; r < n; ++r) counts[r] = int(lens[r]), displs[r] = at, at += counts[r];
   std::string buf(all || me == 0 ? std::size_t(total) : 0, '\0');
   if (all)
-    MPI_Allgatherv(mine.data(), int(len), MPI_CHAR, buf.data(), counts.data(), displs.data(), MPI_CHAR, MPI_COMM_WORLD);
+    MPI_Allgatherv(mine.data(), int(len), MPI_CHAR, buf.data(), counts.data(), displs.data(), MPI_CHAR, g_comm);
   else
-    MPI_Gatherv(mine.data(), int(len), MPI_CHAR, buf.data(), counts.data(), displs.data(), MPI_CHAR, 0, MPI_COMM_WORLD);
+    MPI_Gatherv(mine.data(), int(len), MPI_CHAR, buf.data(), counts.data(), displs.data(), MPI_CHAR, 0, g_comm);
   std::vector<std::string> out;
   if (all || me == 0)
     for (int r = 0; r < n; ++r) out.push_back(buf.substr(std::size_t(displs[r]), std::size_t(counts[r])));
@@ -230,12 +258,12 @@ void check_agreement(const RunResults& r, const FileShare& share) {
                            double(r.checkpoint.samples_done), fingerprint(r)});
   const int n = int(mine.size());
   std::vector<double> lo(mine.size()), hi(mine.size());
-  MPI_Allreduce(mine.data(), lo.data(), n, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
-  MPI_Allreduce(mine.data(), hi.data(), n, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(mine.data(), lo.data(), n, MPI_DOUBLE, MPI_MIN, g_comm);
+  MPI_Allreduce(mine.data(), hi.data(), n, MPI_DOUBLE, MPI_MAX, g_comm);
   for (int i = 0; i < n; ++i)
     if (lo[i] != hi[i]) throw Failure("the ranks disagree on " + names[i]);
   long long rows = static_cast<long long>(share.rows.size()), total = 0;
-  MPI_Allreduce(&rows, &total, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(&rows, &total, 1, MPI_LONG_LONG, MPI_SUM, g_comm);
   if (total != static_cast<long long>(share.members))
     throw Failure("the ranks hold " + std::to_string(total) + " rows of a file of " + std::to_string(share.members));
 }
@@ -354,7 +382,7 @@ Plan agree_on_plan(const RunResults& r, const FileShare& share, const std::strin
   if (!part.digest.empty()) {
     std::vector<std::uint64_t> sums;
     for (const auto& item : part.digest) sums.push_back(item.second);
-    MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_UINT64_T, MPI_SUM, g_comm);
     for (std::size_t i = 0; i < sums.size(); ++i) part.digest[i].second = sums[i];
   }
   return plan;
@@ -367,7 +395,7 @@ void write_collectively(const RunResults& r, const FileShare& share, const std::
   const FailureHandler before = set_failure_handler(abort_collective);
   try {
     Handle fapl = file_access_plist();
-    check(H5Pset_fapl_mpio(fapl, MPI_COMM_WORLD, MPI_INFO_NULL), "cannot set MPI-IO file access");
+    check(H5Pset_fapl_mpio(fapl, g_comm, MPI_INFO_NULL), "cannot set MPI-IO file access");
     check(H5Pset_all_coll_metadata_ops(fapl, true), "cannot set collective metadata");
     check(H5Pset_coll_metadata_write(fapl, true), "cannot set collective metadata");
     Handle xfer = plist_handle(H5Pcreate(H5P_DATASET_XFER), "cannot create transfer properties");
@@ -388,20 +416,12 @@ void write_collectively(const RunResults& r, const FileShare& share, const std::
 
 }  // namespace
 
-std::string agree(const std::string& error) {
-  const int me = rank(), n = size();
-  int mine = error.empty() ? n : me, first = n;
-  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
-  if (first == n) return {};
-  int len = me == first ? int(std::min<std::size_t>(error.size(), 4096)) : 0;
-  MPI_Bcast(&len, 1, MPI_INT, first, MPI_COMM_WORLD);
-  std::string msg = me == first ? error.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
-  MPI_Bcast(msg.data(), len, MPI_CHAR, first, MPI_COMM_WORLD);
-  return first == 0 ? msg : msg + " (rank " + std::to_string(first) + ")";
-}
-
 void write_results_collective(const RunResults& r, const FileShare& share, const std::string& path,
-                              const std::string& staging) {
+                              const std::string& staging, MPI_Comm comm) {
+  struct CommScope {  // g_comm for this write, cleared however it ends
+    explicit CommScope(MPI_Comm c) { g_comm = c; }
+    ~CommScope() { g_comm = MPI_COMM_NULL; }
+  } scope(comm);
   QuietErrors quiet;
   const int me = rank();
   Plan plan = agree_on_plan(r, share, staging);

@@ -32,30 +32,13 @@ void replace_file(const std::string& path, const std::string& staging, const std
 // FileError is thrown.
 void write_results_partial(const RunResults& r, const std::string& partial_path);
 
-// MPI builds: one file written by every rank of MPI_COMM_WORLD at once (parallel HDF5). Each rank
-// passes its members as rows of the file; the result is the file a single process would write.
+// MPI builds: one file written by every rank at once (io/collective_writer.hpp). Each rank passes
+// its members as rows of the file; the result is the file a single process would write.
 struct FileShare {
   std::size_t members = 0;          // M, the rows of the whole file
   std::size_t grains = 0;           // N_max of the whole file (the columns of /peaks, /pulse, /snapshots)
   std::vector<std::size_t> rows;    // the file row of each of this rank's members, ascending
 };
-
-// Collective: every rank calls it with its own rows (`local`: the tables already N_max wide; the
-// root attributes, observers, snapshot times and checkpoint.samples_done the same on every rank).
-// Checkpoint blobs are each rank's own; the file lists them in rank order. Writes `staging`
-// (every rank writes its rows; the variable-length strings, which parallel HDF5 cannot write,
-// are gathered to rank 0 and written there after the collective close), then rank 0 renames it to
-// `path`. A failure found alike on every rank (bad shapes, cannot create the file, the rename)
-// throws the same FileError on every rank with `staging` removed; one inside a collective HDF5
-// call, where the other ranks could wait forever, removes `staging` and aborts the job (MPI_Abort).
-void write_results_collective(const RunResults& local, const FileShare& share, const std::string& path,
-                              const std::string& staging);
-
-#if CHAINSIM_ENABLE_MPI
-// Collective over MPI_COMM_WORLD: the error of the lowest rank that has one (with "(rank N)"
-// where that is not rank 0), on every rank; empty when no rank has one.
-std::string agree(const std::string& error);
-#endif
 
 // Reads a file written by write_results or write_results_partial. A missing, unreadable, non-HDF5,
 // truncated or corrupt file, or one without the layout above, throws FileError; so does a

@@ -248,6 +248,7 @@ add_library(chainsim_core STATIC
   ${CHAINSIM_BATCH_UNITS}
   src/io/hdf5_handles.cpp
   src/io/profile_file.cpp
+  src/io/scene_files.cpp
   src/io/results_schema.cpp
   src/io/results_writer.cpp
   src/io/results_reader.cpp

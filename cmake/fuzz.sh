@@ -11,17 +11,16 @@ command -v clang++ >/dev/null || { echo "fuzz: installing clang"; apt-get instal
 mkdir -p build/fuzz
 # NDEBUG as in the release build: toml++'s asserts are then no-ops (src/model/scene.cpp), as shipped;
 # a violated precondition that matters shows as a sanitizer report.
-# The parser is src/model (scene, chain, profile); the two file readers it calls live in src/io,
-# which is not linked: tests/fuzz/file_stubs.cpp fails them as a missing file would. The build
-# options header (CMake's, for the full build) is written here with what those headers read.
-mkdir -p build/fuzz/generated
-printf '#pragma once\n#define CHAINSIM_VERSION "fuzz"\n#define CHAINSIM_ENABLE_MPI 0\n' > build/fuzz/generated/chainsim_config.hpp
-flags=(-std=c++17 -O1 -g -DNDEBUG -pthread -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -Isrc
-       -Ibuild/fuzz/generated)
-sources=(tests/fuzz/fuzz_scene.cpp tests/fuzz/file_stubs.cpp src/model/scene.cpp src/model/chain.cpp src/model/profile.cpp
-         src/model/state_file.cpp)
+# The parser is src/model (scene, chain, profile) alone, with model's and common's folders its only
+# include path (as the model layer's target has them): no HDF5, no io. Given no readers of the
+# files a scene names, it refuses each such key as it would a missing file.
+mkdir -p build/fuzz/include
+for layer in model common; do ln -sfn "$PWD/src/$layer" "build/fuzz/include/$layer"; done
+flags=(-std=c++17 -O1 -g -DNDEBUG -pthread -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+       -Ibuild/fuzz/include)
+sources=(tests/fuzz/fuzz_scene.cpp src/model/scene.cpp src/model/chain.cpp src/model/profile.cpp)
 fresh=1
-for s in "${sources[@]}" src/model/*.hpp; do [ build/fuzz/fuzz_scene -nt "$s" ] || fresh=0; done
+for s in "${sources[@]}" src/model/*.hpp src/common/*.hpp; do [ build/fuzz/fuzz_scene -nt "$s" ] || fresh=0; done
 [ "$fresh" = 1 ] || clang++ "${flags[@]}" "${sources[@]}" -lfmt -o build/fuzz/fuzz_scene
 # Work on a copy: new inputs go to build/fuzz/corpus; the committed seeds stay small.
 rm -rf build/fuzz/corpus && cp -r tests/fuzz/corpus build/fuzz/corpus

@@ -24,6 +24,7 @@
 
 #include "ensemble/run.hpp"
 #include "execution_spaces.hpp"
+#include "io/scene_files.hpp"
 #include "model/scene.hpp"
 #include "skip.hpp"
 
@@ -82,7 +83,7 @@ t_end = 0.01
 )";
 
 inline Scene scene_from(const std::string& toml, const std::vector<std::string>& sets = {}) {
-  return parse_scene(toml, "test-scene", sets);
+  return parse_scene(toml, "test-scene", sets, scene_file_readers());
 }
 
 // A number as TOML reads it back exactly.

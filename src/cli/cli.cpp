@@ -23,6 +23,7 @@
 #include "ensemble/footprint.hpp"
 #include "io/hdf5_file.hpp"
 #include "io/output_files.hpp"
+#include "io/scene_files.hpp"
 #include "common/revision.hpp"
 #include "ensemble/run.hpp"
 #include "model/scene.hpp"
@@ -262,7 +263,7 @@ int run_command(const std::string& scene_path, const std::string& output, const 
 #endif
   const bool report = !quiet;
   quiet = quiet || rank != 0;
-  Scene scene = load_scene(scene_path, sets);
+  Scene scene = load_scene(scene_path, sets, scene_file_readers());
   if (rank == 0)
     for (const auto& w : scene.warnings) print_or_drop(stderr, "chainsim: warning: {}\n", w);
   const std::string path = !output.empty() ? output : !scene.output_path.empty() ? scene.output_path

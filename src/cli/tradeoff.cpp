@@ -20,6 +20,7 @@
 #include "ensemble/run.hpp"
 #include "io/json.hpp"
 #include "io/posix_files.hpp"
+#include "io/scene_files.hpp"
 #include "model/scene.hpp"
 
 namespace chainsim {
@@ -56,7 +57,7 @@ struct Trials {
   std::vector<double> kicks;
   MemberSpec chain;
 
-  explicit Trials(const TradeoffArgs& a) : base(load_scene(a.scene, a.sets)) {
+  explicit Trials(const TradeoffArgs& a) : base(load_scene(a.scene, a.sets, scene_file_readers())) {
     base.observe.energy = true;
     base.observe.leading_peak = true;
     base.observe.snapshots.clear();

@@ -4,13 +4,10 @@
 #pragma once
 
 #include <string>
-#include <vector>
+
+#include "model/scene_files.hpp"  // ProfileArrays
 
 namespace chainsim {
-
-struct ProfileArrays {
-  std::vector<double> mass, radius;  // empty where the file has no such dataset
-};
 
 ProfileArrays read_profile_file(const std::string& path);
 

@@ -25,11 +25,9 @@
 
 #include "model/toml.hpp"
 
-#include "io/hdf5_file.hpp"     // initial.file: read_results, the results reader (no HDF5 calls here)
-#include "io/profile_file.hpp"  // [chain.profile] file
 #include "model/chain.hpp"
 #include "model/profile.hpp"
-#include "model/state_file.hpp"  // initial.text_file
+#include "model/scene_files.hpp"  // the readers of the files a scene names
 
 namespace chainsim {
 namespace {
@@ -1110,16 +1108,20 @@ void read_profile_extras(const Reader& read, ProfileRecipe& r) {
   }
 }
 
+// What a parser given no reader of a file says of the key that names one.
+constexpr const char* kNoReader = "this program reads no files a scene names";
+
 // [chain.profile] file = "PATH": /radius and /mass as lists (each where the file has it).
-void read_profile_from_file(const Reader& read, ProfileRecipe& r) {
+void read_profile_from_file(const Reader& read, ProfileRecipe& r, const SceneFiles& files) {
   const std::string path = read.string("chain.profile", "file", "");
   const std::string shown_path = "\"" + path + "\"";
   if (path.empty())
     fail("chain.profile.file", shown_path, "must be the path of an HDF5 file with /mass and/or /radius");
+  if (!files.profile) fail("chain.profile.file", shown_path, kNoReader);
   ProfileArrays arrays;
   try {
-    arrays = read_profile_file(path);
-  } catch (const FileError& e) {
+    arrays = files.profile(path);
+  } catch (const SceneFileError& e) {
     fail("chain.profile.file", shown_path, e.what());
   }
   r.file = path;
@@ -1168,42 +1170,41 @@ void read_initial_list(const Reader& read, const std::string& what, std::vector<
 
 // initial.file: the last snapshot of member 0 of a chainsim output (read by the results reader,
 // in its child process: a damaged file is a one-line error, not a crash).
-void read_initial_file(const Reader& read, InitialRecipe& r) {
+void read_initial_file(const Reader& read, InitialRecipe& r, const SceneFiles& files) {
   r.file = read.string("initial", "file", "");
   const std::string shown_path = "\"" + r.file + "\"";
   if (r.file.empty()) fail("initial.file", shown_path, "must be the path of a chainsim output");
-  RunResults results;
+  if (!files.last_snapshot) fail("initial.file", shown_path, kNoReader);
+  LastSnapshot last;
   try {
-    results = read_results(r.file);
-  } catch (const FileError& e) {
+    last = files.last_snapshot(r.file);
+  } catch (const SceneFileError& e) {
     fail("initial.file", shown_path, e.what());
   }
-  const std::size_t members = results.member_count(), k = results.snapshot_request.size();
-  if (members == 0 || k == 0)
+  if (last.members == 0 || last.snapshots == 0)
     fail("initial.file", shown_path, "holds no snapshots: run it with observe.snapshots = [t]");
-  const std::size_t width = results.snapshot_velocity.size() / (members * k);  // N_max
-  const std::size_t grains = std::size_t(results.members.grains[0]), from = (k - 1) * width;
-  r.file_velocity.assign(results.snapshot_velocity.begin() + from, results.snapshot_velocity.begin() + from + grains);
-  r.file_displacement.assign(results.snapshot_displacement.begin() + from,
-                             results.snapshot_displacement.begin() + from + grains);
-  for (std::size_t i = 0; i < grains; ++i)
+  r.file_velocity = std::move(last.velocity);
+  r.file_displacement = std::move(last.displacement);
+  for (std::size_t i = 0; i < r.file_velocity.size(); ++i)
     if (!std::isfinite(r.file_velocity[i]) || !std::isfinite(r.file_displacement[i]))
       fail("initial.file", shown_path,
            fmt::format(
                "member 0's last snapshot (t = {}) has no finite state at grain {}: did the member stop before it?",
-               results.snapshot_request[k - 1], i + 1));
+               last.time, i + 1));
 }
 
 // initial.text_file: columns of position and velocity (and acceleration, not used), one row per grain.
-void read_initial_text(const Reader& read, InitialRecipe& r, std::vector<std::string>& warnings) {
+void read_initial_text(const Reader& read, InitialRecipe& r, std::vector<std::string>& warnings,
+                       const SceneFiles& files) {
   r.text_file = read.string("initial", "text_file", "");
   const std::string shown_path = "\"" + r.text_file + "\"";
   if (r.text_file.empty()) fail("initial.text_file", shown_path, "must be the path of a text file of columns");
   if (read.find("initial", "file"))
     fail("initial.text_file", shown_path, "give initial.file or initial.text_file, not both: each is a whole state");
+  if (!files.state_columns) fail("initial.text_file", shown_path, kNoReader);
   StateColumns c;
   try {
-    c = read_state_columns(r.text_file);
+    c = files.state_columns(r.text_file);
   } catch (const StateFileError& e) {
     fail("initial.text_file", shown_path, e.what());
   }
@@ -1216,10 +1217,10 @@ void read_initial_text(const Reader& read, InitialRecipe& r, std::vector<std::st
                     shown_path));
 }
 
-InitialRecipe read_initial(const Reader& read, std::vector<std::string>& warnings) {
+InitialRecipe read_initial(const Reader& read, std::vector<std::string>& warnings, const SceneFiles& files) {
   InitialRecipe r;
-  if (read.find("initial", "file")) read_initial_file(read, r);
-  if (read.find("initial", "text_file")) read_initial_text(read, r, warnings);
+  if (read.find("initial", "file")) read_initial_file(read, r, files);
+  if (read.find("initial", "text_file")) read_initial_text(read, r, warnings, files);
   read_initial_list(read, "velocity", r.velocity_grains, r.velocity_values);
   read_initial_list(read, "displacement", r.displacement_grains, r.displacement_values);
   if (read.table("initial.random")) {
@@ -1393,7 +1394,7 @@ void read_drive(const Reader& read, Models& md) {
   md.t_end = read.number("run", "t_end", 0);
 }
 
-Models read_models(const Reader& read, bool kick_given) {
+Models read_models(const Reader& read, bool kick_given, const SceneFiles& files) {
   Models md;
   const std::string potential = read.string("chain", "potential", "power_law");
   const std::pair<const char*, Potential> names[] = {{"power_law", Potential::PowerLaw},
@@ -1430,10 +1431,10 @@ Models read_models(const Reader& read, bool kick_given) {
     read_profile_radius(read, md.profile);
     read_profile_mass(read, md.profile);
     read_profile_extras(read, md.profile);
-    if (read.find("chain.profile", "file")) read_profile_from_file(read, md.profile);
+    if (read.find("chain.profile", "file")) read_profile_from_file(read, md.profile, files);
   }
   md.has_initial = read.table("initial") != nullptr;
-  if (md.has_initial) md.initial = read_initial(read, md.warnings);
+  if (md.has_initial) md.initial = read_initial(read, md.warnings, files);
   read_onsite_table(read, md.onsite);
   if (const toml::node* g = read.find("damping", "onsite_grains")) {
     md.onsite_grains = grain_list("damping.onsite_grains", *g);
@@ -1884,7 +1885,8 @@ void read_observe(const Reader& read, Scene& scene) {
   }
 }
 
-Scene parse_here(const std::string& text, const std::string& origin, const std::vector<std::string>& overrides) {
+Scene parse_here(const std::string& text, const std::string& origin, const std::vector<std::string>& overrides,
+                 const SceneFiles& files) {
   std::size_t size = text.size();
   for (const auto& o : overrides) size += o.size();
   if (size > kMaxSceneBytes)
@@ -1930,7 +1932,7 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
     sweeps.emplace_back(&axis, sweep_values(axis.section + "." + axis.key, *v));
     if (sweeps.back().second.size() > 1) scene.swept.push_back(axis.section + "." + axis.key);
   }
-  Models models = read_models(read, read.find("kick", "v_i"));
+  Models models = read_models(read, read.find("kick", "v_i"), files);
   if (!models.profile.file.empty()) scene.input_files.emplace_back("chain.profile.file", models.profile.file);
   if (!models.initial.file.empty()) scene.input_files.emplace_back("initial.file", models.initial.file);
   if (!models.initial.text_file.empty()) scene.input_files.emplace_back("initial.text_file", models.initial.text_file);
@@ -1957,10 +1959,11 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
 
 }  // namespace
 
-Scene parse_scene(const std::string& text, const std::string& origin, const std::vector<std::string>& overrides) {
+Scene parse_scene(const std::string& text, const std::string& origin, const std::vector<std::string>& overrides,
+                  const SceneFiles& files) {
   Scene scene;
   // The tree is built, read and destroyed on the big stack (see kParserStack).
-  on_big_stack(kParserStack, [&] { scene = parse_here(text, origin, overrides); });
+  on_big_stack(kParserStack, [&] { scene = parse_here(text, origin, overrides, files); });
   return scene;
 }
 
@@ -2096,7 +2099,7 @@ double energy_time_step(const MemberSpec& m, double t_end, double max_energy_dri
   return std::pow(0.25 * max_energy_drift / (c * omega * t_end), 0.2) / omega;
 }
 
-Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides, const SceneFiles& files) {
   // Checked on the opened file, opened without blocking: a FIFO or a device would wait for ever.
   const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) throw SceneError(fmt::format("{}: cannot open scene file: {}", path, std::strerror(errno)));
@@ -2113,7 +2116,7 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
   const int err = errno;
   ::close(fd);
   if (n < 0) throw SceneError(fmt::format("{}: cannot read scene file: {}", path, std::strerror(err)));
-  return parse_scene(text, path, overrides);
+  return parse_scene(text, path, overrides, files);
 }
 
 bool DampingSpec::onsite_at(int grain) const {

@@ -9,6 +9,8 @@
 #include <utility>
 #include <vector>
 
+#include "model/scene_files.hpp"
+
 namespace chainsim {
 
 // Bad input, one line: "chain.p = -1: must be > 0". The CLI prints it and exits with status 2.
@@ -193,9 +195,11 @@ struct Scene {
 // written. A scene (with its overrides) is at most 1 MiB of UTF-8; numbers must fit their type
 // (int64, or a double: 1e400 and 1e-400 are refused, subnormals such as 4.9e-324 accepted); a
 // member may take at most 1e15 steps; a given sample_every must not be below any member's dt.
-Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
+// The files the scene names are read by `files` (a run's: io/scene_files.hpp); without them, a
+// scene that names one is refused.
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {}, const SceneFiles& files = {});
 Scene parse_scene(const std::string& toml_text, const std::string& origin,
-                  const std::vector<std::string>& overrides = {});
+                  const std::vector<std::string>& overrides = {}, const SceneFiles& files = {});
 
 // The sample times of a run: every sample_every, the snapshot times, and t_end, sorted, unique.
 std::vector<double> sample_times(const Scene& scene);

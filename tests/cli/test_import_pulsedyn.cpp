@@ -35,7 +35,7 @@ Imported import(const TempDir& dir, const std::string& parameters, const std::st
   Imported r;
   r.status = o.status;
   r.error = o.err;
-  if (o.status == 0) r.scene = load_scene(out);
+  if (o.status == 0) r.scene = load_scene(out, {}, scene_file_readers());
   return r;
 }
 
@@ -207,7 +207,7 @@ TEST_CASE("import-pulsedyn refuses what it cannot translate, naming the line", "
   // Without -o the scene is printed.
   const std::string printed = dir.file("printed.toml");
   REQUIRE(chainsim::test::chainsim_exit("import-pulsedyn " + p, "> " + printed + " 2>/dev/null") == 0);
-  CHECK(load_scene(printed).members.at(0).grains == 10);
+  CHECK(load_scene(printed, {}, scene_file_readers()).members.at(0).grains == 10);
 }
 
 TEST_CASE("an imported PULSEDYN scene runs bitwise as the hand-written chainsim scene", "[cli][import_pulsedyn]") {

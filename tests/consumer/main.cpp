@@ -6,6 +6,7 @@
 
 #include "chainsim_config.hpp"
 #include "ensemble/run.hpp"
+#include "io/scene_files.hpp"
 #include "model/scene.hpp"
 
 int main(int argc, char** argv) {
@@ -15,7 +16,7 @@ int main(int argc, char** argv) {
   }
   Kokkos::ScopeGuard kokkos(argc, argv);
   try {
-    const chainsim::Scene scene = chainsim::load_scene(argv[1], {"run.t_end=2"});
+    const chainsim::Scene scene = chainsim::load_scene(argv[1], {"run.t_end=2"}, chainsim::scene_file_readers());
     const chainsim::RunResults results = chainsim::run_scene(scene);
     int unstable = 0;
     for (int code : results.status_code) unstable += code != int(chainsim::Status::Ok);

@@ -260,7 +260,7 @@ snapshots = [1.0]
 TEST_CASE("a damaged checkpoint refuses to resume, with one line, and the file is left untouched", "[resume][damage]") {
   const fs::path scene_file = scratch("damage.toml"), checkpoint = scratch("damage.h5");
   std::ofstream(scene_file) << damage_scene;
-  const Scene scene = load_scene(scene_file.string());
+  const Scene scene = load_scene(scene_file.string(), {}, scene_file_readers());
   const std::size_t samples = sample_times(scene).size();
   std::size_t seen = 0;
   RunOptions stop;

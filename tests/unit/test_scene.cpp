@@ -166,7 +166,7 @@ namespace {
 // The SceneError's text, or "" when the scene parses.
 std::string scene_error(const std::string& toml, const std::vector<std::string>& sets = {}) {
   try {
-    (void)parse_scene(toml, "test-scene", sets);
+    (void)parse_scene(toml, "test-scene", sets, scene_file_readers());
   } catch (const SceneError& e) {
     return e.what();
   }
@@ -589,7 +589,7 @@ TEST_CASE("every scene shipped in runs/ loads and writes under out/", "[scene]")
     if (entry.path().extension() != ".toml") continue;
     INFO(entry.path().string());
     Scene s;
-    REQUIRE_NOTHROW(s = load_scene(entry.path().string()));
+    REQUIRE_NOTHROW(s = load_scene(entry.path().string(), {}, scene_file_readers()));
     CHECK_FALSE(s.members.empty());
     CHECK(s.output_path.rfind("out/", 0) == 0);  // never beside the sources
     ++scenes;

@@ -204,10 +204,10 @@ function(chainsim_kernel_objects out target)
   set(${out} ${_objects} PARENT_SCOPE)
 endfunction()
 
-# The build's own execution space: in chainsim_core (the user binary holds these).
+# The build's own execution space: in chainsim_ensemble (the user binary holds these).
 chainsim_kernel_units(CHAINSIM_FAMILY_UNITS CHAINSIM_BATCH_UNITS kernels ${CHAINSIM_EXECUTION_SPACE})
 if(CHAINSIM_KERNEL_OBJECTS)
-  chainsim_kernel_objects(CHAINSIM_FAMILY_UNITS chainsim_core ${CHAINSIM_FAMILY_UNITS})
+  chainsim_kernel_objects(CHAINSIM_FAMILY_UNITS chainsim_ensemble ${CHAINSIM_FAMILY_UNITS})
 endif()
 # Extra compiler options for these units only: the CUDA compile check asks nvcc for each kernel's
 # registers and keeps its cubins (cmake/kernel-resources.py reads them).
@@ -234,18 +234,84 @@ if(NOT CHAINSIM_DEVICE_KERNELS_ONLY)
   endforeach()
 endif()
 
-# The library: scene -> ensemble -> kernels -> results -> HDF5 -> analysis (see docs/architecture.md).
-add_library(chainsim_core STATIC
+# The library, one target per layer of the flow (cmake/layers.txt; docs/architecture.md): each
+# sees its own folder and, through the layers it links, those below; an include against the flow
+# names a header its target does not see and fails to compile. A layer's folder reaches its target
+# as a link in BUILD/layers/LAYER/, so that no target has src/ itself on its include path.
+file(STRINGS cmake/layers.txt _layer_lines REGEX "^[a-z]")
+set(CHAINSIM_LAYERS)
+foreach(_line IN LISTS _layer_lines)
+  string(REPLACE " " ";" _words "${_line}")
+  list(POP_FRONT _words _layer)
+  list(APPEND CHAINSIM_LAYERS ${_layer})
+  set(CHAINSIM_LAYER_${_layer} ${_words})
+endforeach()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/layers.txt)
+# The include directory of LAYER's target (in the build tree: its folder alone, as BUILD/layers/LAYER/LAYER).
+function(chainsim_layer_view out layer)
+  set(_folder ${PROJECT_SOURCE_DIR}/src/${layer})
+  if(layer STREQUAL "kernels")
+    set(_folder ${PROJECT_SOURCE_DIR}/kernels)
+  endif()
+  set(_view ${PROJECT_BINARY_DIR}/layers/${layer})
+  file(MAKE_DIRECTORY ${_view})
+  file(CREATE_LINK ${_folder} ${_view}/${layer} SYMBOLIC)  # replaces a stale one (a moved checkout)
+  set(${out} ${_view} PARENT_SCOPE)
+endfunction()
+# chainsim_layer(LAYER KIND [SOURCES...]): the target chainsim_LAYER (KIND: STATIC or INTERFACE),
+# linking the layers cmake/layers.txt puts it on. Installed as chainsim::LAYER.
+function(chainsim_layer layer kind)
+  if(NOT layer IN_LIST CHAINSIM_LAYERS)
+    message(FATAL_ERROR "chainsim_layer: no layer '${layer}' in cmake/layers.txt")
+  endif()
+  set(_target chainsim_${layer})
+  add_library(${_target} ${kind} ${ARGN})
+  add_library(chainsim::${layer} ALIAS ${_target})
+  set_target_properties(${_target} PROPERTIES EXPORT_NAME ${layer})
+  set(_scope PUBLIC)
+  if(kind STREQUAL "INTERFACE")
+    set(_scope INTERFACE)
+  else()
+    chainsim_target_flags(${_target})
+  endif()
+  chainsim_layer_view(_view ${layer})
+  target_include_directories(${_target} ${_scope} $<BUILD_INTERFACE:${_view}>
+                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
+  foreach(_below IN LISTS CHAINSIM_LAYER_${layer})
+    target_link_libraries(${_target} ${_scope} chainsim_${_below})
+  endforeach()
+endfunction()
+
+# common: below everything (the process, the revision, the build's generated headers, file kinds).
+chainsim_layer(common STATIC src/common/file_kinds.cpp ${CHAINSIM_REVISION_CPP})
+add_dependencies(chainsim_common chainsim_revision)
+target_include_directories(chainsim_common PUBLIC $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>)
+target_link_libraries(chainsim_common PUBLIC fmt::fmt)
+# kernels: device code, header-only; Kokkos alone.
+chainsim_layer(kernels INTERFACE)
+target_link_libraries(chainsim_kernels INTERFACE Kokkos::kokkos)
+# model: the scene and the chain's physics; no Kokkos, no HDF5 (the files a scene names are read
+# through the readers its caller gives, io/scene_files.hpp). toml++ is its own, header-only.
+find_package(Threads REQUIRED)  # the scene parser's big stack (pthread)
+chainsim_layer(model STATIC
   src/model/scene.cpp
   src/model/chain.cpp
   src/model/profile.cpp
   src/model/state_file.cpp
   src/model/pulsedyn.cpp
+)
+target_include_directories(chainsim_model PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
+target_link_libraries(chainsim_model PRIVATE Threads::Threads)
+# ensemble: batches, the build space's kernel units, the run.
+chainsim_layer(ensemble STATIC
   src/ensemble/run.cpp
   src/ensemble/footprint.cpp
   src/ensemble/host_batch.cpp
   ${CHAINSIM_FAMILY_UNITS}
   ${CHAINSIM_BATCH_UNITS}
+)
+# io: the results file (HDF5), the files of a run, the readers of a scene's files.
+chainsim_layer(io STATIC
   src/io/hdf5_handles.cpp
   src/io/profile_file.cpp
   src/io/scene_files.cpp
@@ -257,6 +323,13 @@ add_library(chainsim_core STATIC
   src/io/posix_files.cpp
   src/io/isolated_reader.cpp
   src/io/output_files.cpp
+)
+target_link_libraries(chainsim_io PUBLIC HDF5::HDF5 ZLIB::ZLIB)
+if(CHAINSIM_ENABLE_MPI)
+  target_link_libraries(chainsim_io PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
+endif()
+# analysis: what the results mean, and its /analysis group.
+chainsim_layer(analysis STATIC
   src/analysis/info.cpp
   src/analysis/fit.cpp
   src/analysis/asymptote.cpp
@@ -265,22 +338,26 @@ add_library(chainsim_core STATIC
   src/analysis/model_analysis.cpp
   src/analysis/analysis_file.cpp
   src/analysis/model_analysis_file.cpp
-  src/common/file_kinds.cpp
-  ${CHAINSIM_REVISION_CPP}
 )
+# parallel: MPI ranks sharing an ensemble (MPI builds; elsewhere its headers only, unused).
+if(CHAINSIM_ENABLE_MPI)
+  chainsim_layer(parallel STATIC src/parallel/mpi_run.cpp)
+  target_link_libraries(chainsim_parallel PUBLIC MPI::MPI_CXX)
+else()
+  chainsim_layer(parallel INTERFACE)
+endif()
+set(CHAINSIM_LAYER_TARGETS chainsim_common chainsim_kernels chainsim_model chainsim_ensemble chainsim_io
+                           chainsim_analysis chainsim_parallel)
+
+# chainsim::core, every layer: what an installed consumer, the tests and the bench link. Its
+# build-tree include path is all of src/ (the tests and the bench include any layer).
+add_library(chainsim_core INTERFACE)
 add_library(chainsim::core ALIAS chainsim_core)
 set_target_properties(chainsim_core PROPERTIES EXPORT_NAME core)
-add_dependencies(chainsim_core chainsim_revision)
-# Headers by their folder ("model/scene.hpp", "kernels/advance.hpp"); installed under include/chainsim.
-target_include_directories(chainsim_core PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
-target_link_libraries(chainsim_core PUBLIC Kokkos::kokkos fmt::fmt HDF5::HDF5 ZLIB::ZLIB)
-chainsim_target_flags(chainsim_core)
-if(CHAINSIM_ENABLE_MPI)
-  target_link_libraries(chainsim_core PUBLIC MPI::MPI_CXX)  # the parallel hdf5.h includes mpi.h
-endif()
-target_include_directories(chainsim_core PRIVATE ${TOMLPLUSPLUS_INCLUDE_DIR})
+target_include_directories(chainsim_core INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
+target_link_libraries(chainsim_core INTERFACE ${CHAINSIM_LAYER_TARGETS})
 # nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); scene.cpp
 # has no device code, so nvcc_wrapper hands it to the host compiler alone.
 if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
@@ -314,19 +391,20 @@ function(chainsim_precompiled_kernels target)
 endfunction()
 if(CHAINSIM_PRECOMPILED_KERNELS AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper" AND
    CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  chainsim_precompiled_kernels(chainsim_core ${CHAINSIM_FAMILY_UNITS} ${CHAINSIM_BATCH_UNITS})
+  chainsim_precompiled_kernels(chainsim_ensemble ${CHAINSIM_FAMILY_UNITS} ${CHAINSIM_BATCH_UNITS})
   chainsim_precompiled_kernels(chainsim_host_spaces ${CHAINSIM_HOST_SPACE_UNITS})
 endif()
 
 # The user binary: the subcommands (`chainsim bench` runs chainsim-bench, beside it).
+# It is the cli layer: its folder, and the layers below through chainsim_parallel.
 add_executable(chainsim src/cli/main.cpp src/cli/cli.cpp src/cli/analysis_cli.cpp src/cli/tradeoff.cpp
                         src/cli/bench_forward.cpp src/cli/plots.cpp src/cli/schema_cli.cpp src/cli/pulsedyn_cli.cpp)
-target_link_libraries(chainsim PRIVATE chainsim_core)
+chainsim_layer_view(_cli_view cli)
+target_include_directories(chainsim PRIVATE ${_cli_view})
+foreach(_below IN LISTS CHAINSIM_LAYER_cli)
+  target_link_libraries(chainsim PRIVATE chainsim_${_below})
+endforeach()
 chainsim_target_flags(chainsim)
-if(CHAINSIM_ENABLE_MPI)
-  target_sources(chainsim PRIVATE src/parallel/mpi_run.cpp)
-  target_link_libraries(chainsim PRIVATE MPI::MPI_CXX)
-endif()
 if(TARGET CLI11::CLI11)
   target_link_libraries(chainsim PRIVATE CLI11::CLI11)
 endif()

@@ -18,7 +18,7 @@ if [ "${1:-}" = --host ]; then
   targets=(--target chainsim chainsim_tests)  # what the host-code labels run (not the bench)
   shift
   [ -f build/openmp/build.ninja ] || { echo "asan: --host links build/openmp's kernels: build the openmp preset first (cmake/workflow.sh build)" >&2; exit 1; }
-  cmake --build build/openmp --target chainsim_core
+  cmake --build build/openmp --target chainsim_ensemble
 fi
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 cmake/setup-deps.sh openmp

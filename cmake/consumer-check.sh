@@ -16,7 +16,8 @@ trap 'rm -rf "$scratch"' EXIT
 cmake --install "$build" --prefix "$scratch/staged" > /dev/null
 mv "$scratch/staged" "$scratch/prefix"
 prefix=$scratch/prefix
-for f in bin/chainsim bin/chainsim-bench lib/libchainsim_core.a include/chainsim/chainsim_config.hpp \
+for f in bin/chainsim bin/chainsim-bench lib/libchainsim_model.a lib/libchainsim_ensemble.a lib/libchainsim_io.a \
+         lib/libchainsim_analysis.a lib/libchainsim_common.a include/chainsim/chainsim_config.hpp \
          include/chainsim/ensemble/run.hpp include/chainsim/kernels/advance.hpp share/chainsim/plot_paper.py \
          share/chainsim/paper-fig2.toml lib/cmake/chainsim/chainsimConfig.cmake lib/cmake/chainsim/chainsimConfigVersion.cmake; do
   [ -e "$prefix/$f" ] || { echo "consumer-check: FAILED: $f not installed" >&2; exit 1; }

@@ -11,7 +11,7 @@
 #      $CHAINSIM_DEPS/src/kokkos-4.6.01-cuda (CHAINSIM_DEPS defaults to ~/.cache/chainsim);
 #   2. cmake --preset cuda-compile: the cuda preset, but Kokkos is configured from those sources
 #      as a subproject (CHAINSIM_KOKKOS_SOURCE), which gives its configured headers in seconds;
-#   3. the object files of chainsim_core, chainsim, chainsim-bench and chainsim_tests that include
+#   3. the object files of chainsim_ensemble, chainsim, chainsim-bench and chainsim_tests that include
 #      a Kokkos header, compiled by nvcc_wrapper for sm_90 with the cuda preset's flags (the
 #      kernels of every family in one unit per precision: CHAINSIM_KERNEL_UNITS=precision); of the
 #      tests, those of tests/kernels (the others run scenes through the library and hold no device
@@ -92,7 +92,7 @@ else
                            printf '%s\n' "${objects[@]}" | grep '/generated/kernels/'; } | sort -u |
                            grep -v -E '^CMakeFiles/chainsim_tests\.dir/tests/(unit|physics|io|cli|main)')
   fi
-  for t in chainsim_core chainsim chainsim-bench chainsim_tests; do
+  for t in chainsim_ensemble chainsim chainsim-bench chainsim_tests; do
     printf '%s\n' "${objects[@]}" | grep -q "CMakeFiles/$t\.dir/" ||
       { echo "cuda-compile-check: FAILED: no objects of $t in $b/build.ninja" >&2; exit 1; }
   done

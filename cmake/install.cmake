@@ -1,12 +1,13 @@
-# `cmake --install BUILD --prefix P`: the binaries (P/bin), the library chainsim::core with its
-# headers (P/include/chainsim, by folder as in the tree), the plot scripts and scenes
-# (P/share/chainsim, found by the binaries relative to themselves), and the package config
-# (P/lib/cmake/chainsim) so that another project writes find_package(chainsim) (tests/consumer).
+# `cmake --install BUILD --prefix P`: the binaries (P/bin), the library chainsim::core (one static
+# library per layer, chainsim::model and so on, which it links) with its headers (P/include/chainsim,
+# by folder as in the tree), the plot scripts and scenes (P/share/chainsim, found by the binaries
+# relative to themselves), and the package config (P/lib/cmake/chainsim) so that another project
+# writes find_package(chainsim) (tests/consumer).
 include(CMakePackageConfigHelpers)
 set(CHAINSIM_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/chainsim)
 
 install(TARGETS chainsim chainsim-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS chainsim_core EXPORT chainsimTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS chainsim_core ${CHAINSIM_LAYER_TARGETS} EXPORT chainsimTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY src/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim
         FILES_MATCHING PATTERN "*.hpp" PATTERN "bench" EXCLUDE PATTERN "cli" EXCLUDE)
 install(DIRECTORY kernels DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim FILES_MATCHING PATTERN "*.hpp")

@@ -15,7 +15,7 @@ cmake/setup-deps.sh --install openmp mpi
 # compiler and Kokkos agree). Without it, the MPI build compiles its own.
 kernels=()
 if [ -f build/openmp/build.ninja ]; then
-  cmake --build build/openmp --target chainsim_core
+  cmake --build build/openmp --target chainsim_ensemble
   kernels=(-DCHAINSIM_KERNEL_OBJECTS="$PWD/build/openmp")
 fi
 cmake --preset openmp-mpi -DCHAINSIM_BUILD_TESTS=OFF "${kernels[@]}" > /dev/null

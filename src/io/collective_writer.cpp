@@ -42,20 +42,8 @@ int size() {
   return n;
 }
 
-// Collective: the error of the lowest rank that has one (with "(rank N)" where that is not rank
-// 0), on every rank; empty when no rank has one. (parallel/world.hpp's agree, over g_comm: the
-// writer is below parallel/ and takes its communicator from the caller.)
-std::string agree(const std::string& error) {
-  const int me = rank(), n = size();
-  int mine = error.empty() ? n : me, first = n;
-  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, g_comm);
-  if (first == n) return {};
-  int len = me == first ? int(std::min<std::size_t>(error.size(), 4096)) : 0;
-  MPI_Bcast(&len, 1, MPI_INT, first, g_comm);
-  std::string msg = me == first ? error.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
-  MPI_Bcast(msg.data(), len, MPI_CHAR, first, g_comm);
-  return first == 0 ? msg : msg + " (rank " + std::to_string(first) + ")";
-}
+// agree_on_error over the write's communicator.
+std::string agree(const std::string& error) { return agree_on_error(g_comm, error); }
 
 // Set while every rank is inside the collective part of a parallel write (its staging path).
 // A failure there must not unwind: the handles' destructors would close datasets and the file
@@ -415,6 +403,20 @@ void write_collectively(const RunResults& r, const FileShare& share, const std::
 }
 
 }  // namespace
+
+std::string agree_on_error(MPI_Comm comm, const std::string& error) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  int mine = error.empty() ? n : me, first = n;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm);
+  if (first == n) return {};
+  int len = me == first ? int(std::min<std::size_t>(error.size(), 4096)) : 0;
+  MPI_Bcast(&len, 1, MPI_INT, first, comm);
+  std::string msg = me == first ? error.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
+  MPI_Bcast(msg.data(), len, MPI_CHAR, first, comm);
+  return first == 0 ? msg : msg + " (rank " + std::to_string(first) + ")";
+}
 
 void write_results_collective(const RunResults& r, const FileShare& share, const std::string& path,
                               const std::string& staging, MPI_Comm comm) {

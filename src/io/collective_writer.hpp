@@ -26,6 +26,11 @@ namespace chainsim {
 void write_results_collective(const RunResults& local, const FileShare& share, const std::string& path,
                               const std::string& staging, MPI_Comm comm);
 
+// Collective over `comm`: the error of the lowest rank that has one (with "(rank N)" where that
+// is not rank 0), on every rank; empty when no rank has one. The writer's steps agree through it,
+// and parallel/world.hpp's mpi::agree over MPI_COMM_WORLD.
+std::string agree_on_error(MPI_Comm comm, const std::string& error);
+
 }  // namespace chainsim
 
 #endif  // CHAINSIM_ENABLE_MPI

@@ -4,8 +4,9 @@
 
 #include <mpi.h>
 
-#include <algorithm>
 #include <string>
+
+#include "io/collective_writer.hpp"  // agree_on_error
 
 namespace chainsim::mpi {
 
@@ -21,18 +22,8 @@ inline int size() {
   return n;
 }
 
-// Collective over MPI_COMM_WORLD: the error of the lowest rank that has one (with "(rank N)"
-// where that is not rank 0), on every rank; empty when no rank has one.
-inline std::string agree(const std::string& error) {
-  const int me = rank(), n = size();
-  int mine = error.empty() ? n : me, first = n;
-  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
-  if (first == n) return {};
-  int len = me == first ? int(std::min<std::size_t>(error.size(), 4096)) : 0;
-  MPI_Bcast(&len, 1, MPI_INT, first, MPI_COMM_WORLD);
-  std::string msg = me == first ? error.substr(0, std::size_t(len)) : std::string(std::size_t(len), '\0');
-  MPI_Bcast(msg.data(), len, MPI_CHAR, first, MPI_COMM_WORLD);
-  return first == 0 ? msg : msg + " (rank " + std::to_string(first) + ")";
-}
+// Collective over MPI_COMM_WORLD: the error of the lowest rank that has one, on every rank
+// (io/collective_writer.hpp's agree_on_error).
+inline std::string agree(const std::string& error) { return agree_on_error(MPI_COMM_WORLD, error); }
 
 }  // namespace chainsim::mpi

@@ -13,71 +13,10 @@
 
 #include "contacts.hpp"
 #include "launch.hpp"
+#include "step_maximum.hpp"
+#include "team_loops.hpp"
 
 namespace chainsim {
-
-// Runs f(i) for i in [begin, end) across the team. On host backends a team is one thread and
-// the loop is a plain loop the compiler vectorises; on GPUs it spreads over threads and lanes.
-template <class ExecSpace, class TeamMember, class F>
-KOKKOS_FORCEINLINE_FUNCTION void for_each_grain(const TeamMember& team, int begin, int end,
-                                                const F& f) {
-  if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace,
-                                           typename ExecSpace::memory_space>::accessible) {
-    (void)team;
-#pragma GCC ivdep
-    for (int i = begin; i < end; ++i) f(i);
-  } else {
-    Kokkos::parallel_for(Kokkos::TeamVectorRange(team, begin, end), f);
-  }
-}
-
-// The sum of f(i) over [begin, end) across the team, in double. On the host eight running sums
-// (one would be a chain of dependent adds, and GCC vectorises no floating-point sum unasked), on
-// devices the team's reduction.
-template <class ExecSpace, class TeamMember, class F>
-KOKKOS_INLINE_FUNCTION double sum_over_grains(const TeamMember& team, int begin, int end, const F& f) {
-  if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible) {
-    (void)team;
-    constexpr int lanes = 8;
-    double part[lanes] = {};
-    int i = begin;
-    for (; i + lanes <= end; i += lanes)
-      for (int l = 0; l < lanes; ++l) part[l] += f(i + l);
-    for (int l = 0; i < end; ++i, ++l) part[l] += f(i);
-    double total = 0;
-    for (int l = 0; l < lanes; ++l) total += part[l];
-    return total;
-  } else {
-    double total = 0;
-    Kokkos::parallel_reduce(
-        Kokkos::TeamVectorRange(team, begin, end), [&](int i, double& sum) { sum += f(i); }, total);
-    return total;
-  }
-}
-
-// The maximum of v inside a step, from the scaled values at its ends (V = v dt, A = a dt^2 / 2
-// with a(0) > 0 >= a(1)): the cubic Hermite V(s) through V and dV/ds = 2A, s in [0, 1], places it
-// to O(dt^4), so the peak does not jitter with dt. Returns V at the maximum; frac = s there.
-KOKKOS_INLINE_FUNCTION double step_maximum(double v0, double a0, double v1, double a1, double& frac) {
-  const double d0 = 2 * a0, d1 = 2 * a1;  // dV/ds at both ends
-  // V'(s) = alpha s^2 + beta s + gamma
-  const double alpha = 6 * v0 + 3 * d0 - 6 * v1 + 3 * d1, beta = -6 * v0 - 4 * d0 + 6 * v1 - 2 * d1,
-               gamma = d0;
-  double s = d0 / (d0 - d1);  // linear a: the fallback
-  const double disc = beta * beta - 4 * alpha * gamma;
-  if (alpha != 0 && disc >= 0) {
-    const double q = -0.5 * (beta + (beta >= 0 ? math::sqrt(disc) : -math::sqrt(disc)));
-    const double r1 = q / alpha, r2 = q != 0 ? gamma / q : -1;
-    if (r1 >= 0 && r1 <= 1) s = r1;
-    else if (r2 >= 0 && r2 <= 1) s = r2;
-  } else if (alpha == 0 && beta != 0) {
-    const double r = -gamma / beta;
-    if (r >= 0 && r <= 1) s = r;
-  }
-  frac = s;
-  const double s2 = s * s, s3 = s2 * s;
-  return (2 * s3 - 3 * s2 + 1) * v0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * v1 + (s3 - s2) * d1;
-}
 
 // Family F's kernel (kernels/families.hpp): its one contact and masses variant, for every member.
 template <class ExecSpace, class Real, class Method, Watch W, int FamilyIndex>
@@ -175,337 +114,435 @@ struct Advance {
     team.team_barrier();
   }
 
-  // All steps of one member's launch. Longer than 80 lines for a reason: the step's three
-  // lambdas (contact force, observers, corrector) are defined inside the loop body, where they
-  // see this member's rows and the step; GCC keeps them inline (and the host loops vectorised)
-  // only where they are defined once and called from few places.
+  // One member's rows and tables as plain pointers (the hot loops index plain arrays), and the
+  // constants of its steps, taken once per launch. A table its family or its scene lacks is null.
+  struct MemberView {
+    Real* row[NV];  // the method's scaled values per grain: psi, v dt, a dt^2 / 2, ...
+    const Real* coef;
+    const Real* inv_scale;
+    const Real* accel_row;  // per-grain masses: each grain's accel_scale
+    double* peak_value;
+    double* peak_time;
+    float* max_compression;
+    float* pulse_displacement;
+    // Losses: the on-site gammas, the dissipated energy and the last step's dissipation rate, and
+    // a precompressed contact's static overlap (its dashpot's overlap is delta0 (1 + x)).
+    const Real* onsite;
+    double* dissipated;
+    Real* dissipation_rate;
+    const Real* delta0;
+    // [drive]: the driven grains, their flags and state before the step; the work and the power.
+    const int* drive_list;
+    const unsigned char* drive_flag;
+    Real* drive_old;
+    double* drive_work;
+    double* drive_power;
+    Real p, accel_scale, peak_threshold, inverse_dt, gamma_c, gamma_kk;
+    Real bond_k[3];
+    double dt, half_dt;
+    // The drive's work by the corrected trapezoid: h^2 / 12, and v and a from the scaled rows.
+    double h2_12, v_per_row, a_per_row;
+
+    KOKKOS_FORCEINLINE_FUNCTION Real static_overlap(int i) const {
+      if constexpr (Contact::lossy && Contact::precompressed) return delta0[i];
+      (void)i;
+      return Real(0);
+    }
+    // Grain i's leading peak (and, watching the pulse, its end) is recorded: its detectors would
+    // never fire again.
+    KOKKOS_INLINE_FUNCTION bool done_observing(int i) const {
+      return (!TrackPeaks || peak_time[i] >= 0) && (!TrackPulse || pulse_displacement[i] == pulse_displacement[i]);
+    }
+  };
+
+  KOKKOS_INLINE_FUNCTION MemberView member_view(int m, const MemberConstants<Real>& c, Real* const* rows) const {
+    MemberView member{};
+    for (int k = 0; k < NV; ++k) member.row[k] = rows[k];
+    member.coef = &s.coefficient(c.profile, 0);
+    member.inv_scale = &s.inverse_scale(c.profile, 0);
+    if constexpr (Masses::per_grain) member.accel_row = &s.accel_scale(c.mass_row, 0);
+    if constexpr (TrackPeaks) member.peak_value = &s.peak_value(m, 0), member.peak_time = &s.peak_time(m, 0);
+    if constexpr (TrackPulse) {
+      member.max_compression = &s.max_compression(m, 0);
+      member.pulse_displacement = &s.pulse_displacement(m, 0);
+    }
+    if constexpr (Masses::damped) {
+      member.onsite = &s.onsite_damping(c.damping_row, 0);
+      member.dissipated = &s.dissipated(m, 0);
+      member.dissipation_rate = &s.dissipation_rate(m, 0);
+    }
+    if constexpr (Contact::lossy && Contact::precompressed) member.delta0 = &s.static_overlap(c.profile, 0);
+    if (c.drive.kind == SineDrive::Force) {
+      member.drive_list = &s.drive_grains(c.drive_row, 0);
+      member.drive_flag = &s.drive_flags(c.drive_row, 0);
+      member.drive_old = &s.drive_old(m, 0);
+    }
+    if (c.drive.kind != SineDrive::None)
+      member.drive_work = &s.drive_work(m, 0), member.drive_power = &s.drive_power(m, 0);
+    member.p = c.p, member.accel_scale = c.accel_scale, member.peak_threshold = c.peak_threshold;
+    member.inverse_dt = c.inverse_dt, member.gamma_c = c.contact_damping, member.gamma_kk = c.kuwabara_kono;
+    for (int k = 0; k < 3; ++k) member.bond_k[k] = c.bond_k[k];
+    member.dt = c.dt, member.half_dt = 0.5 * c.dt;
+    member.h2_12 = c.dt * c.dt / 12, member.v_per_row = 1 / c.dt, member.a_per_row = 2 / (c.dt * c.dt);
+    return member;
+  }
+
+  // Excess force of contact i (grains i, i + 1) from the predicted positions; grain i + 1 is
+  // re-predicted on the fly, which keeps the loop free of loop-carried dependencies. A lossy
+  // contact books the step's dissipation too: its dashpot's and grain i's drag.
+  struct ContactForce {
+    const MemberView& member;
+    KOKKOS_FORCEINLINE_FUNCTION Real operator()(int i) const {
+      Real here[NV], below[NV];
+      for (int k = 0; k < NV; ++k) here[k] = member.row[k][i], below[k] = member.row[k][i + 1];
+      const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
+      if constexpr (Contact::lossy) {
+        const Real x = Contact::observed_lossy(delta, member.inv_scale[i]);
+        if constexpr (TrackPulse)
+          member.max_compression[i] = float(x) > member.max_compression[i] ? float(x) : member.max_compression[i];
+        const Real v_here = Method::velocity_predicted(here);
+        const Real rate = v_here - Method::velocity_predicted(below);
+        Real power;
+        const Real f = Contact::lossy_force(x, rate, member.coef[i], member.static_overlap(i), member.p, member.gamma_c,
+                                            member.gamma_kk, member.inverse_dt, power, member.bond_k);
+        // The dissipation rate at the new step, at the predicted velocity (the corrector's), and
+        // its trapezoid: one update a step.
+        const Real v = v_here * member.inverse_dt, rate_now = power + member.onsite[i] * v * v;
+        member.dissipated[i] += member.half_dt * (double(member.dissipation_rate[i]) + double(rate_now));
+        member.dissipation_rate[i] = rate_now;
+        return f;
+      } else {
+        const Real x = Contact::observed(delta, member.inv_scale[i]);
+        if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
+          member.max_compression[i] = float(x) > member.max_compression[i] ? float(x) : member.max_compression[i];
+        return Contact::force(x, member.coef[i], member.p, member.bond_k);
+      }
+    }
+  };
+
+  // m psi'' = f_{i-1} - f_i (f_above - f_below) plus a force on every grain, then the corrector.
+  // It hands back the grain's state before the step for the observers.
+  struct Corrector {
+    const MemberView& member;
+    Real f_every;  // -0 where no force acts on every grain: x + -0 is x, bitwise
+    KOKKOS_FORCEINLINE_FUNCTION void operator()(int i, Real f_above, Real f_below, Real& psi_old, Real& v_old,
+                                                Real& a_old) const {
+      Real r[NV];
+      for (int k = 0; k < NV; ++k) r[k] = member.row[k][i];
+      psi_old = r[0], v_old = r[1], a_old = r[2];
+      Method::predict(r);
+      if constexpr (Masses::damped) {  // the on-site drag at the predicted velocity (its work: ContactForce)
+        const Real drag = member.onsite[i] * (r[1] * member.inverse_dt);
+        Method::template correct<true>(r, (f_above - f_below - drag + f_every) * member.accel_row[i]);
+      } else if constexpr (Masses::per_grain) {
+        Method::correct(r, (f_above - f_below + f_every) * member.accel_row[i]);
+      } else {
+        Method::correct(r, (f_above - f_below + f_every) * member.accel_scale);
+      }
+      for (int k = 0; k < NV; ++k) member.row[k][i] = r[k];
+    }
+  };
+
+  // The detectors, from each grain's state before (psi_old, v_old, a_old) and after the step. A
+  // driven grain is observed after its drive's term (after_drive), not in the passes; its flag is
+  // read last, only where a detector fires (a load and a branch per observed grain cost float's
+  // scalar detector loop 8%, measured).
+  struct Observer {
+    const MemberView& member;
+    double step_start;
+    KOKKOS_INLINE_FUNCTION void operator()(int i, Real psi_old, Real v_old, Real a_old,
+                                           bool after_drive = false) const {
+      const Real psi = member.row[0][i], v = member.row[1][i], a = member.row[2][i];
+      auto mine = [&]() { return after_drive || member.drive_flag == nullptr || !member.drive_flag[i]; };
+      if constexpr (TrackPeaks) {
+        // Leading peak: the first maximum of v (a turns from > 0 to <= 0) above the threshold,
+        // placed inside the step on the cubic through v and a at both ends.
+        if (member.peak_time[i] < 0 && a_old > Real(0) && a <= Real(0) && v > member.peak_threshold && mine()) {
+          double frac;
+          member.peak_value[i] = step_maximum(double(v_old), double(a_old), double(v), double(a), frac) / member.dt;
+          member.peak_time[i] = (step_start + frac) * member.dt;
+        }
+      }
+      if constexpr (TrackPulse) {
+        // The pulse has passed when v turns negative after the peak: psi is at its maximum.
+        if (member.peak_time[i] >= 0 && member.pulse_displacement[i] != member.pulse_displacement[i] &&
+            v_old > Real(0) && v <= Real(0) && mine()) {
+          const Real frac = v_old / (v_old - v);
+          member.pulse_displacement[i] = float(psi_old + frac * (psi - psi_old));  // psi is flat here
+        }
+      }
+      (void)psi, (void)v, (void)a, (void)psi_old, (void)v_old, (void)a_old;
+    }
+  };
+
+  // All steps of one member's launch. Each step: the drive's place and force at the step's end,
+  // the contact and corrector passes (fused on the host) with the observers, then the drive's
+  // term and work, the active window, the striker and the ring's ghost column.
   KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c, Real* const* rows,
                                    Real* force, Real* striker, std::int64_t first, std::int64_t last,
                                    int window) const {
-    // Unmanaged row pointers: the hot loops index plain arrays.
-    const Real* r_row[NV];
-    Real* w_row[NV];
-    for (int k = 0; k < NV; ++k) w_row[k] = rows[k], r_row[k] = rows[k];
-    const Real* coef = &s.coefficient(c.profile, 0);
-    const Real* inv_scale = &s.inverse_scale(c.profile, 0);
-    double* peak_value = TrackPeaks ? &s.peak_value(m, 0) : nullptr;
-    double* peak_time = TrackPeaks ? &s.peak_time(m, 0) : nullptr;
-    float* max_compression = TrackPulse ? &s.max_compression(m, 0) : nullptr;
-    float* pulse_displacement = TrackPulse ? &s.pulse_displacement(m, 0) : nullptr;
-    const Real* accel_row = Masses::per_grain ? &s.accel_scale(c.mass_row, 0) : nullptr;
-    const Real p = c.p, accel_scale = c.accel_scale, peak_threshold = c.peak_threshold;
-    const Real bond_k[3] = {c.bond_k[0], c.bond_k[1], c.bond_k[2]};
-    const double dt = c.dt;
-    // Losses: the on-site gammas, the dissipated energy and the last step's dissipation rate, and
-    // a precompressed contact's static overlap (its dashpot's overlap is delta0 (1 + x)).
-    const Real* onsite = Masses::damped ? &s.onsite_damping(c.damping_row, 0) : nullptr;
-    double* dissipated = Masses::damped ? &s.dissipated(m, 0) : nullptr;
-    Real* dissipation_rate = Masses::damped ? &s.dissipation_rate(m, 0) : nullptr;
-    const Real* delta0 = Contact::lossy && Contact::precompressed ? &s.static_overlap(c.profile, 0) : nullptr;
-    auto static_overlap = [&](int i) { return Contact::lossy && Contact::precompressed ? delta0[i] : Real(0); };
-    const Real inverse_dt = c.inverse_dt, gamma_c = c.contact_damping, gamma_kk = c.kuwabara_kono;
-    const double half_dt = 0.5 * dt;
-    (void)onsite, (void)dissipated, (void)dissipation_rate, (void)static_overlap, (void)inverse_dt, (void)gamma_c,
-        (void)gamma_kk, (void)half_dt;
-    // [drive], outside the vector loops: a driven grain's force term is added after the corrector
-    // (correct_more), its observers run after that; a moving wall's place enters its contact.
-    const SineDrive drive = c.drive;
-    const bool driven_grains = drive.kind == SineDrive::Force, every_grain = drive.kind == SineDrive::EveryGrain;
-    const int* drive_list = driven_grains ? &s.drive_grains(c.drive_row, 0) : nullptr;
-    const unsigned char* drive_flag = driven_grains ? &s.drive_flags(c.drive_row, 0) : nullptr;
-    Real* drive_old = driven_grains ? &s.drive_old(m, 0) : nullptr;
-    double* drive_work = drive.kind != SineDrive::None ? &s.drive_work(m, 0) : nullptr;
-    double* drive_power = drive.kind != SineDrive::None ? &s.drive_power(m, 0) : nullptr;
-    // The force of a driven wall's contact (>= 0: compressed) from the member's present rows, the
-    // wall at X moving at V dt. Its power is f V on the top grain, -f V on the bottom one.
-    const double wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
-    auto wall_force = [&](double X, double V_dt) -> double {
-      if (drive.kind == SineDrive::TopWall)
-        return Contact::force(Contact::observed(Real(X) - r_row[0][0], c.top_inverse_scale), c.top_coef, p, bond_k);
-      const int last = c.grains - 1;
-      const Real delta = r_row[0][last] - Real(X);
-      if constexpr (Contact::lossy) {
-        Real power;
-        return Contact::lossy_force(Contact::observed_lossy(delta, inv_scale[last]), r_row[1][last] - Real(V_dt),
-                                    coef[last], static_overlap(last), p, gamma_c, gamma_kk, inverse_dt, power, bond_k);
-      } else {
-        return Contact::force(Contact::observed(delta, inv_scale[last]), coef[last], p, bond_k);
-      }
-    };
-    // A moving floor's column: its place and velocity at t (after a step, and for the probe), or
-    // the values whose prediction is its place and velocity at t (before the step).
-    auto place_floor = [&](double t, bool for_prediction) {
-      Kokkos::single(Kokkos::PerTeam(team), [&]() {
-        const Real V = Real(drive.rate(t) * dt), X = Real(drive.value(t));
-        w_row[0][c.grains] = for_prediction ? X - V : X;
-        w_row[1][c.grains] = V;
-        for (int k = 2; k < NV; ++k) w_row[k][c.grains] = Real(0);
-      });
-      team.team_barrier();
-    };
-    // The work over a step by the corrected trapezoid (Hermite's two-point rule, fourth order):
-    // h (P0 + P1) / 2 + h^2 (P0' - P1') / 12, with P and P' one-sided where the drive switches.
-    const double h2_12 = dt * dt / 12, inverse_dt_d = 1 / dt, two_inverse_dt2 = 2 / (dt * dt);
-    if (drive.kind != SineDrive::None && first == 0) {  // P and P' at t = 0, from after it
-      if (drive.kind == SineDrive::BottomWall) place_floor(0.0, false);
-      if (every_grain) {  // P = F sum v, P' = F' sum v + F sum a
-        const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
-        const double v = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(r_row[1][i]); }) / dt;
-        const double a =
-            sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(r_row[2][i]); }) * (2 / (dt * dt));
-        Kokkos::single(Kokkos::PerTeam(team), [&]() {
-          drive_power[0] = F * v;
-          drive_power[1] = dF * v + F * a;
-        });
-      } else if (driven_grains) {
-        const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
-        for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
-          const int i = drive_list[k];
-          const double v = double(r_row[1][i]) / dt, a = 2 * double(r_row[2][i]) / (dt * dt);
-          drive_power[2 * k] = F * v;
-          drive_power[2 * k + 1] = dF * v + F * a;
-        });
-      } else {
-        Kokkos::single(Kokkos::PerTeam(team), [&]() {
-          const double f = wall_force(drive.value(0.0), drive.rate(0.0) * dt);
-          drive_power[0] = wall_sign * f * drive.sine(0.0, 1, 1);
-          drive_power[1] = wall_sign * f * drive.sine(0.0, 1, 2);  // df/dt taken as 0 here: corrected at step 2
-          drive_power[2] = drive_power[3] = f;
-        });
-      }
-      team.team_barrier();
-    }
-    if constexpr (Contact::lossy) {
-      // The rate at t = 0, from the initial state itself (a moving floor placed): the first
-      // step's trapezoid needs it.
-      if (first == 0) {
-        for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
-          const Real x = Contact::observed_lossy(r_row[0][i] - r_row[0][i + 1], inv_scale[i]);
-          Real power;
-          Contact::lossy_force(x, r_row[1][i] - r_row[1][i + 1], coef[i], static_overlap(i), p, gamma_c, gamma_kk,
-                               inverse_dt, power, bond_k);
-          const Real v = r_row[1][i] * inverse_dt;
-          dissipation_rate[i] = power + onsite[i] * v * v;
-        });
-        team.team_barrier();
-      }
-    }
-    (void)drive_flag, (void)drive_old, (void)drive_work, (void)drive_power;
+    const MemberView member = member_view(m, c, rows);
+    const SineDrive& drive = c.drive;
+    if (first == 0 && drive.kind != SineDrive::None) start_drive(team, member, c);
+    if constexpr (Contact::lossy)
+      if (first == 0) start_losses(team, member, window);
     // Something acts on grain 0 from above (a striker, a wall, the ring's last bond): computed
     // once per step, outside the vector loops.
     const bool top_acts = c.top != MemberConstants<Real>::Free || c.periodic;
 
-    // Grains [0, settled) are done observing: their leading peak (and, watching the pulse, its
-    // end) is recorded, so the detectors would never fire there again. Masking them out of the
-    // host's "anything turned?" test keeps the oscillating tail behind the front from sending
-    // every tile through the scalar detectors (float with peaks went from 0.45x to 1.0x the
-    // plain loop; measured in chainsim bench). Results are bitwise the same.
-    auto done_observing = [&](int i) {
-      return (!TrackPeaks || peak_time[i] >= 0) &&
-             (!TrackPulse || pulse_displacement[i] == pulse_displacement[i]);
-    };
+    // Grains [0, settled) are done observing. Masking them out of the host's "anything turned?"
+    // test keeps the oscillating tail behind the front from sending every tile through the
+    // scalar detectors (float with peaks: 0.45x to 1.0x the plain loop; chainsim bench).
     int settled = 0;
     if constexpr (on_host && TrackPeaks)
-      while (settled < window && done_observing(settled)) ++settled;
+      while (settled < window && member.done_observing(settled)) ++settled;
 
     for (std::int64_t step = first; step < last; ++step) {
-      const double t_next = double(step + 1) * dt;
-      if (drive.kind == SineDrive::BottomWall) place_floor(t_next, true);
-      if constexpr (TrackPeaks) {  // the driven grains' state before the step, for their observers
-        if (driven_grains) {
-          for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
-            for (int j = 0; j < 3; ++j) drive_old[3 * k + j] = r_row[j][drive_list[k]];
-          });
-          team.team_barrier();
-        }
-      }
-      // Excess force of contact i (grains i, i + 1) from the predicted positions; grain i + 1 is
-      // re-predicted on the fly, which keeps the loop free of loop-carried dependencies.
-      auto contact = [&](int i) CHAINSIM_INLINE_LAMBDA {
-        Real here[NV], below[NV];
-        for (int k = 0; k < NV; ++k) here[k] = r_row[k][i], below[k] = r_row[k][i + 1];
-        const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
-        if constexpr (Contact::lossy) {
-          const Real x = Contact::observed_lossy(delta, inv_scale[i]);
-          if constexpr (TrackPulse) max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
-          const Real v_here = Method::velocity_predicted(here);
-          const Real rate = v_here - Method::velocity_predicted(below);
-          Real power;
-          const Real f = Contact::lossy_force(x, rate, coef[i], static_overlap(i), p, gamma_c, gamma_kk, inverse_dt,
-                                              power, bond_k);
-          // The dissipation rate at the new step, contact i's dashpot and grain i's drag at its
-          // predicted velocity (the corrector's), and its trapezoid: one update a step.
-          const Real v = v_here * inverse_dt, rate_now = power + onsite[i] * v * v;
-          dissipated[i] += half_dt * (double(dissipation_rate[i]) + double(rate_now));
-          dissipation_rate[i] = rate_now;
-          return f;
-        } else {
-          const Real x = Contact::observed(delta, inv_scale[i]);
-          if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
-            max_compression[i] = float(x) > max_compression[i] ? float(x) : max_compression[i];
-          return Contact::force(x, coef[i], p, bond_k);
-        }
-      };
-      // A force on every grain enters the corrector's acceleration: F at t_next, the side of
-      // [start, end] that holds there. -0 for the others: x + -0 is x, bitwise.
+      const double t_next = double(step + 1) * member.dt;
+      if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, t_next, true);
+      if constexpr (TrackPeaks)
+        if (drive.kind == SineDrive::Force) keep_driven_state(team, member, c);
+      // The drive at t_next: both sides of a switch there, and a force on every grain, the side
+      // of [start, end] that holds at t_next, in the corrector's acceleration.
       double before[3] = {0, 0, 0}, after[3] = {0, 0, 0};
       if (drive.kind != SineDrive::None) drive.sides(t_next, before, after);
-      const Real f_every = every_grain ? Real(t_next < drive.end ? after[0] : before[0]) : Real(-0.0);
+      const Real f_every =
+          drive.kind == SineDrive::EveryGrain ? Real(t_next < drive.end ? after[0] : before[0]) : Real(-0.0);
       const Real top_wall = drive.kind == SineDrive::TopWall ? Real(drive.value(t_next)) : Real(0);
-      const Real f_top = top_acts ? top_force(c, r_row, coef, inv_scale, striker, top_wall) : Real(0);
+      const Real f_top = top_acts ? top_force(c, member, striker, top_wall) : Real(0);
 
-      // The observers look at each grain's state before (psi_old, v_old, a_old) and after the step.
-      // A driven grain is observed after its drive's term (after_drive), not in the passes; its
-      // flag is read last, only where a detector fires (a load and a branch per observed grain
-      // cost float's scalar detector loop 8%, measured).
-      const double step_start = double(step);
-      auto observe = [&](int i, Real psi_old, Real v_old, Real a_old, bool after_drive) {
-        const Real psi = w_row[0][i], v = w_row[1][i], a = w_row[2][i];
-        auto mine = [&]() { return after_drive || drive_flag == nullptr || !drive_flag[i]; };
-        if constexpr (TrackPeaks) {
-          // Leading peak: the first maximum of v (a turns from > 0 to <= 0) above the
-          // threshold, placed inside the step on the cubic through v and a at both ends.
-          if (peak_time[i] < 0 && a_old > Real(0) && a <= Real(0) && v > peak_threshold && mine()) {
-            double frac;
-            peak_value[i] = step_maximum(double(v_old), double(a_old), double(v), double(a), frac) / dt;
-            peak_time[i] = (step_start + frac) * dt;
-          }
-        }
-        if constexpr (TrackPulse) {
-          // The pulse has passed when v turns negative after the peak: psi is at its maximum.
-          if (peak_time[i] >= 0 && pulse_displacement[i] != pulse_displacement[i] && v_old > Real(0) && v <= Real(0) &&
-              mine()) {
-            const Real frac = v_old / (v_old - v);
-            pulse_displacement[i] = float(psi_old + frac * (psi - psi_old));  // psi is flat here
-          }
-        }
-        (void)psi, (void)v, (void)a, (void)psi_old, (void)v_old, (void)a_old;
-      };
-      // m psi'' = f_{i-1} - f_i (f_above - f_below), then the corrector.
-      auto corrector = [&](int i, Real f_above, Real f_below, Real& psi_old, Real& v_old, Real& a_old) CHAINSIM_INLINE_LAMBDA {
-        Real r[NV];
-        for (int k = 0; k < NV; ++k) r[k] = w_row[k][i];
-        psi_old = r[0], v_old = r[1], a_old = r[2];
-        Method::predict(r);
-        if constexpr (Masses::damped) {  // the on-site drag at the predicted velocity (its work: contact())
-          const Real drag = onsite[i] * (r[1] * inverse_dt);
-          Method::template correct<true>(r, (f_above - f_below - drag + f_every) * accel_row[i]);
-        } else if constexpr (Masses::per_grain) {
-          Method::correct(r, (f_above - f_below + f_every) * accel_row[i]);
-        } else {
-          Method::correct(r, (f_above - f_below + f_every) * accel_scale);
-        }
-        for (int k = 0; k < NV; ++k) w_row[k][i] = r[k];
-      };
-
-      auto observe_undriven = [&](int i, Real psi_old, Real v_old, Real a_old) {
-        observe(i, psi_old, v_old, a_old, false);
-      };
-
+      const ContactForce contact{member};
+      const Corrector corrector{member, f_every};
+      const Observer observe{member, double(step)};
       // Compiled for host spaces only: the fused step's tile arrays would sit in a GPU thread's
       // local memory (and its branches in every device kernel's code).
       if constexpr (on_host) {
         if (fused)
-          fused_tiles(contact, corrector, observe_undriven, done_observing, w_row, window, settled, f_top);
+          fused_tiles(contact, corrector, observe, member, window, settled, f_top);
         else
-          two_passes(team, contact, corrector, observe_undriven, force, window, top_acts, f_top);
+          two_passes(team, contact, corrector, observe, force, window, top_acts, f_top);
       } else {
-        two_passes(team, contact, corrector, observe_undriven, force, window, top_acts, f_top);
+        two_passes(team, contact, corrector, observe, force, window, top_acts, f_top);
       }
       team.team_barrier();
       if (drive.kind != SineDrive::None) {
-        // The drive's step: a force's term on each driven grain, then its power and observers; a
-        // wall's power at its new place. The work is the trapezoid of the power, as the losses'.
-        if (every_grain) {
-          // Its work from the sums over the grains (F is every grain's): P = F sum v, P' = F' sum v
-          // + F sum a, by the trapezoid below, one-sided at the switches.
-          const double v =
-              sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(w_row[1][i]); }) * inverse_dt_d;
-          const double a = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(w_row[2][i]); }) *
-                           two_inverse_dt2;
-          Kokkos::single(Kokkos::PerTeam(team), [&]() {
-            drive_work[0] +=
-                half_dt * (drive_power[0] + before[0] * v) + h2_12 * (drive_power[1] - (before[1] * v + before[0] * a));
-            drive_power[0] = after[0] * v;
-            drive_power[1] = after[1] * v + after[0] * a;
-          });
-        } else if (driven_grains) {
-          // F at t_next is the force of [start, end]: the side that holds there (before, at its end).
-          const double F = t_next < drive.end ? after[0] : before[0];  // each side is 0 outside [start, end]
-          const double F_before = before[0], dF_before = before[1], F_after = after[0], dF_after = after[1];
-          // The term and the work in one pass, the observers (branches, scalar) in another.
-          for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
-            const int i = drive_list[k];
-            Real r[NV];
-            for (int j = 0; j < NV; ++j) r[j] = w_row[j][i];
-            const Real scale = Masses::per_grain ? accel_row[i] : accel_scale;
-            Method::template correct_more<Masses::damped>(r, Real(F) * scale);
-            for (int j = 0; j < NV; ++j) w_row[j][i] = r[j];
-            // P = F v, P' = F' v + F a
-            const double v = double(r[1]) * inverse_dt_d, a = double(r[2]) * two_inverse_dt2;
-            drive_work[k] += half_dt * (drive_power[2 * k] + F_before * v) +
-                             h2_12 * (drive_power[2 * k + 1] - (dF_before * v + F_before * a));
-            drive_power[2 * k] = F_after * v;
-            drive_power[2 * k + 1] = dF_after * v + F_after * a;
-          });
-          if constexpr (TrackPeaks) {
-            team.team_barrier();
-            for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
-              observe(drive_list[k], drive_old[3 * k], drive_old[3 * k + 1], drive_old[3 * k + 2], true);
-            });
-          }
-        } else {
-          if (drive.kind == SineDrive::BottomWall) place_floor(t_next, false);
-          Kokkos::single(Kokkos::PerTeam(team), [&]() {
-            // P = +-f V, P' = +-(f' V + f V'); f' from the contact force's last three values (it
-            // is continuous where the wall's velocity jumps).
-            const double f = wall_force(drive.value(t_next), drive.rate(t_next) * dt);
-            const double f1 = drive_power[2], f2 = drive_power[3];
-            const double df = step == 0 ? (f - f1) / dt : (3 * f - 4 * f1 + f2) / (2 * dt);
-            const double V_before = before[1], A_before = before[2], V_after = after[1], A_after = after[2];
-            drive_work[0] += half_dt * (drive_power[0] + wall_sign * f * V_before) +
-                             h2_12 * (drive_power[1] - wall_sign * (df * V_before + f * A_before));
-            if (step == 1)  // P'(0) now that f(0), f(h), f(2h) are known: the one-sided difference
-              drive_work[0] += h2_12 * wall_sign * (-3 * f2 + 4 * f1 - f) / (2 * dt) * drive.sine(0.0, 1, 1);
-            drive_power[0] = wall_sign * f * V_after;
-            drive_power[1] = wall_sign * (df * V_after + f * A_after);
-            drive_power[3] = f1;
-            drive_power[2] = f;
-          });
-        }
+        drive_step(team, member, c, observe, step, t_next, before, after);
         team.team_barrier();
       }
-      window = grown_window(c, r_row, window);
+      window = grown_window(c, member.row, window);
       if (c.top == MemberConstants<Real>::Striker) {  // M psi_s'' = M g - f_top
         Method::predict(striker);
         Method::correct(striker, c.striker_gravity - f_top * c.striker_accel_scale);
       }
-      if (c.periodic) refresh_ghost(team, c, w_row);
+      if (c.periodic) refresh_ghost(team, c, member.row);
     }
     return window;
   }
 
+  // The losses' rate at t = 0, from the initial state itself (a moving floor placed): the first
+  // step's trapezoid needs it.
+  KOKKOS_INLINE_FUNCTION void start_losses(const TeamMember& team, const MemberView& member, int window) const {
+    for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
+      const Real x = Contact::observed_lossy(member.row[0][i] - member.row[0][i + 1], member.inv_scale[i]);
+      Real power;
+      Contact::lossy_force(x, member.row[1][i] - member.row[1][i + 1], member.coef[i], member.static_overlap(i),
+                           member.p, member.gamma_c, member.gamma_kk, member.inverse_dt, power, member.bond_k);
+      const Real v = member.row[1][i] * member.inverse_dt;
+      member.dissipation_rate[i] = power + member.onsite[i] * v * v;
+    });
+    team.team_barrier();
+  }
+
+  // [drive], outside the vector loops: a driven grain's force term is added after the corrector
+  // (correct_more), its observers run after that; a moving wall's place enters its contact. The
+  // work over a step is the corrected trapezoid of the power (Hermite's two-point rule, fourth
+  // order), h (P0 + P1) / 2 + h^2 (P0' - P1') / 12, with P and P' one-sided where it switches.
+
+  // P and P' at t = 0, from the state after it: the first step's trapezoid starts from them.
+  KOKKOS_INLINE_FUNCTION void start_drive(const TeamMember& team, const MemberView& member,
+                                          const MemberConstants<Real>& c) const {
+    const SineDrive& drive = c.drive;
+    const double dt = member.dt;
+    double* drive_power = member.drive_power;
+    if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, 0.0, false);
+    if (drive.kind == SineDrive::EveryGrain) {  // P = F sum v, P' = F' sum v + F sum a
+      const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
+      const double v =
+          sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[1][i]); }) / dt;
+      const double a = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[2][i]); }) *
+                       (2 / (dt * dt));
+      Kokkos::single(Kokkos::PerTeam(team), [&]() {
+        drive_power[0] = F * v;
+        drive_power[1] = dF * v + F * a;
+      });
+    } else if (drive.kind == SineDrive::Force) {
+      const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
+      for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+        const int i = member.drive_list[k];
+        const double v = double(member.row[1][i]) / dt, a = 2 * double(member.row[2][i]) / (dt * dt);
+        drive_power[2 * k] = F * v;
+        drive_power[2 * k + 1] = dF * v + F * a;
+      });
+    } else {
+      Kokkos::single(Kokkos::PerTeam(team), [&]() {
+        const double f = wall_force(member, c, drive.value(0.0), drive.rate(0.0) * dt);
+        const double wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
+        drive_power[0] = wall_sign * f * drive.sine(0.0, 1, 1);
+        drive_power[1] = wall_sign * f * drive.sine(0.0, 1, 2);  // df/dt taken as 0 here: corrected at step 2
+        drive_power[2] = drive_power[3] = f;
+      });
+    }
+    team.team_barrier();
+  }
+
+  // The force of a driven wall's contact (>= 0: compressed) from the member's present rows, the
+  // wall at X moving at V dt. Its power is f V on the top grain, -f V on the bottom one.
+  KOKKOS_INLINE_FUNCTION double wall_force(const MemberView& member, const MemberConstants<Real>& c, double X,
+                                           double V_dt) const {
+    if (c.drive.kind == SineDrive::TopWall)
+      return Contact::force(Contact::observed(Real(X) - member.row[0][0], c.top_inverse_scale), c.top_coef, member.p,
+                            member.bond_k);
+    const int last = c.grains - 1;
+    const Real delta = member.row[0][last] - Real(X);
+    if constexpr (Contact::lossy) {
+      Real power;
+      return Contact::lossy_force(Contact::observed_lossy(delta, member.inv_scale[last]),
+                                  member.row[1][last] - Real(V_dt), member.coef[last], member.static_overlap(last),
+                                  member.p, member.gamma_c, member.gamma_kk, member.inverse_dt, power, member.bond_k);
+    } else {
+      return Contact::force(Contact::observed(delta, member.inv_scale[last]), member.coef[last], member.p,
+                            member.bond_k);
+    }
+  }
+
+  // A moving floor's column: its place and velocity at t (after a step, and for the probe), or
+  // the values whose prediction is its place and velocity at t (before the step).
+  KOKKOS_INLINE_FUNCTION void place_floor(const TeamMember& team, const MemberView& member,
+                                          const MemberConstants<Real>& c, double t, bool for_prediction) const {
+    Kokkos::single(Kokkos::PerTeam(team), [&]() {
+      const Real V = Real(c.drive.rate(t) * member.dt), X = Real(c.drive.value(t));
+      member.row[0][c.grains] = for_prediction ? X - V : X;
+      member.row[1][c.grains] = V;
+      for (int k = 2; k < NV; ++k) member.row[k][c.grains] = Real(0);
+    });
+    team.team_barrier();
+  }
+
+  // The driven grains' state before the step, for their observers (they run after the drive's term).
+  KOKKOS_INLINE_FUNCTION void keep_driven_state(const TeamMember& team, const MemberView& member,
+                                                const MemberConstants<Real>& c) const {
+    for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+      for (int j = 0; j < 3; ++j) member.drive_old[3 * k + j] = member.row[j][member.drive_list[k]];
+    });
+    team.team_barrier();
+  }
+
+  // The drive's step after the passes: a force's term and work, or a wall's work at its new place.
+  KOKKOS_INLINE_FUNCTION void drive_step(const TeamMember& team, const MemberView& member,
+                                         const MemberConstants<Real>& c, const Observer& observe, std::int64_t step,
+                                         double t_next, const double* before, const double* after) const {
+    if (c.drive.kind == SineDrive::EveryGrain)
+      every_grain_work(team, member, c, before, after);
+    else if (c.drive.kind == SineDrive::Force)
+      drive_grains(team, member, c, observe, t_next, before, after);
+    else
+      wall_work(team, member, c, step, t_next, before, after);
+  }
+
+  // A force on every grain (in the corrector already): its work from the sums over the grains (F
+  // is every grain's), P = F sum v, P' = F' sum v + F sum a, one-sided at the switches.
+  KOKKOS_INLINE_FUNCTION void every_grain_work(const TeamMember& team, const MemberView& member,
+                                               const MemberConstants<Real>& c, const double* before,
+                                               const double* after) const {
+    const double v = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[1][i]); }) *
+                     member.v_per_row;
+    const double a = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[2][i]); }) *
+                     member.a_per_row;
+    Kokkos::single(Kokkos::PerTeam(team), [&]() {
+      member.drive_work[0] += member.half_dt * (member.drive_power[0] + before[0] * v) +
+                              member.h2_12 * (member.drive_power[1] - (before[1] * v + before[0] * a));
+      member.drive_power[0] = after[0] * v;
+      member.drive_power[1] = after[1] * v + after[0] * a;
+    });
+  }
+
+  // A force on the listed grains: its term on each (after the corrector), its work, then their
+  // observers. F at t_next is the side of [start, end] that holds there (each is 0 outside it).
+  KOKKOS_INLINE_FUNCTION void drive_grains(const TeamMember& team, const MemberView& member,
+                                           const MemberConstants<Real>& c, const Observer& observe, double t_next,
+                                           const double* before, const double* after) const {
+    const double F = t_next < c.drive.end ? after[0] : before[0];
+    const double F_before = before[0], dF_before = before[1], F_after = after[0], dF_after = after[1];
+    // The term and the work in one pass, the observers (branches, scalar) in another.
+    for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+      const int i = member.drive_list[k];
+      Real r[NV];
+      for (int j = 0; j < NV; ++j) r[j] = member.row[j][i];
+      const Real scale = Masses::per_grain ? member.accel_row[i] : member.accel_scale;
+      Method::template correct_more<Masses::damped>(r, Real(F) * scale);
+      for (int j = 0; j < NV; ++j) member.row[j][i] = r[j];
+      // P = F v, P' = F' v + F a
+      const double v = double(r[1]) * member.v_per_row, a = double(r[2]) * member.a_per_row;
+      member.drive_work[k] += member.half_dt * (member.drive_power[2 * k] + F_before * v) +
+                              member.h2_12 * (member.drive_power[2 * k + 1] - (dF_before * v + F_before * a));
+      member.drive_power[2 * k] = F_after * v;
+      member.drive_power[2 * k + 1] = dF_after * v + F_after * a;
+    });
+    if constexpr (TrackPeaks) {
+      team.team_barrier();
+      for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+        observe(member.drive_list[k], member.drive_old[3 * k], member.drive_old[3 * k + 1], member.drive_old[3 * k + 2],
+                true);
+      });
+    }
+  }
+
+  // A moving wall: its power at its new place, P = +-f V, P' = +-(f' V + f V'), f' from the
+  // contact force's last three values (it is continuous where the wall's velocity jumps).
+  KOKKOS_INLINE_FUNCTION void wall_work(const TeamMember& team, const MemberView& member,
+                                        const MemberConstants<Real>& c, std::int64_t step, double t_next,
+                                        const double* before, const double* after) const {
+    const SineDrive& drive = c.drive;
+    if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, t_next, false);
+    Kokkos::single(Kokkos::PerTeam(team), [&]() {
+      const double dt = member.dt, wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
+      double* drive_work = member.drive_work;
+      double* drive_power = member.drive_power;
+      const double f = wall_force(member, c, drive.value(t_next), drive.rate(t_next) * dt);
+      const double f1 = drive_power[2], f2 = drive_power[3];
+      const double df = step == 0 ? (f - f1) / dt : (3 * f - 4 * f1 + f2) / (2 * dt);
+      const double V_before = before[1], A_before = before[2], V_after = after[1], A_after = after[2];
+      drive_work[0] += member.half_dt * (drive_power[0] + wall_sign * f * V_before) +
+                       member.h2_12 * (drive_power[1] - wall_sign * (df * V_before + f * A_before));
+      if (step == 1)  // P'(0) now that f(0), f(h), f(2h) are known: the one-sided difference
+        drive_work[0] += member.h2_12 * wall_sign * (-3 * f2 + 4 * f1 - f) / (2 * dt) * drive.sine(0.0, 1, 1);
+      drive_power[0] = wall_sign * f * V_after;
+      drive_power[1] = wall_sign * (df * V_after + f * A_after);
+      drive_power[3] = f1;
+      drive_power[2] = f;
+    });
+  }
   // The force on grain 0 from above, from the predicted positions: the striker's contact (a free
   // one-sided contact, the member's law), a wall's contact at psi = 0 (the contact law, or the
   // lattice bond), or the ring's bond from the last grain to grain 0 (through the ghost column).
-  KOKKOS_FORCEINLINE_FUNCTION Real top_force(const MemberConstants<Real>& c, const Real* const* r_row, const Real* coef,
-                                             const Real* inv_scale, const Real* striker, Real top_wall) const {
-    const Real bond_k[3] = {c.bond_k[0], c.bond_k[1], c.bond_k[2]};
+  KOKKOS_FORCEINLINE_FUNCTION Real top_force(const MemberConstants<Real>& c, const MemberView& member,
+                                             const Real* striker, Real top_wall) const {
     Real here[NV];
-    for (int k = 0; k < NV; ++k) here[k] = r_row[k][0];
+    for (int k = 0; k < NV; ++k) here[k] = member.row[k][0];
     if (c.periodic) {  // the contact pass computes this bond again (and observes it): the same value
       const int last = c.grains - 1;
       Real above[NV];
-      for (int k = 0; k < NV; ++k) above[k] = r_row[k][last];
+      for (int k = 0; k < NV; ++k) above[k] = member.row[k][last];
       const Real delta = Method::position_predicted(above) - Method::position_predicted(here);
-      return Contact::force(Contact::observed(delta, inv_scale[last]), coef[last], c.p, bond_k);
+      return Contact::force(Contact::observed(delta, member.inv_scale[last]), member.coef[last], member.p,
+                            member.bond_k);
     }
     const Real delta = -Method::position_predicted(here);  // the wall (or the striker's touch) at 0
     if (c.top == MemberConstants<Real>::Striker)
-      return c.striker_coef * Contact::striker_law::power(Method::position_predicted(striker) + delta, c.p);
+      return c.striker_coef * Contact::striker_law::power(Method::position_predicted(striker) + delta, member.p);
     // A driven wall at top_wall (a plain one at 0: delta as it was, bitwise).
     const Real wall_delta = c.drive.kind == SineDrive::TopWall ? top_wall + delta : delta;
-    return Contact::force(Contact::observed(wall_delta, c.top_inverse_scale), c.top_coef, c.p, bond_k);
+    return Contact::force(Contact::observed(wall_delta, c.top_inverse_scale), c.top_coef, member.p, member.bond_k);
   }
 
   // Host (a team is one thread): forces and corrector fused over tiles of grains that stay in L1,
@@ -516,10 +553,9 @@ struct Advance {
   // something did; tiles wholly behind `settled` skip the test and the saving of old values
   // altogether. Bitwise the same as two_passes (tested: run.fused_host_kernel = false runs those
   // on the host).
-  template <class ContactForce, class Corrector, class Observe, class DoneObserving>
   KOKKOS_FORCEINLINE_FUNCTION void fused_tiles(const ContactForce& contact, const Corrector& corrector,
-                                               const Observe& observe, const DoneObserving& done_observing,
-                                               Real* const* w_row, int window, int& settled, Real f_top) const {
+                                               const Observer& observe, const MemberView& member, int window,
+                                               int& settled, Real f_top) const {
     constexpr int tile = 256;  // f_top: force on the tile's first grain from above
     for (int t0 = 0; t0 < window; t0 += tile) {
       const int t1 = t0 + tile < window ? t0 + tile : window;
@@ -543,23 +579,23 @@ struct Advance {
         const int j = i - t0;
         corrector(i, f[j], f[j + 1], psi_old[j], v_old[j], a_old[j]);
         if constexpr (TrackPeaks) {
-          int t = int(a_old[j] > Real(0)) & int(w_row[2][i] <= Real(0));
-          if constexpr (TrackPulse) t |= int(v_old[j] > Real(0)) & int(w_row[1][i] <= Real(0));
+          int t = int(a_old[j] > Real(0)) & int(member.row[2][i] <= Real(0));
+          if constexpr (TrackPulse) t |= int(v_old[j] > Real(0)) & int(member.row[1][i] <= Real(0));
           turned |= t & int(i >= settled);
         }
       }
       if (turned) {
-        for (int i = t0 > settled ? t0 : settled; i < t1; ++i) observe(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
-        while (settled < window && done_observing(settled)) ++settled;
+        for (int i = t0 > settled ? t0 : settled; i < t1; ++i)
+          observe(i, psi_old[i - t0], v_old[i - t0], a_old[i - t0]);
+        while (settled < window && member.done_observing(settled)) ++settled;
       }
     }
   }
 
   // Device: two team-wide passes through the per-grain force array (column 0 stays 0); on the
   // host the straightforward reference of the fused step.
-  template <class ContactForce, class Corrector, class Observe>
   KOKKOS_FORCEINLINE_FUNCTION void two_passes(const TeamMember& team, const ContactForce& contact,
-                                              const Corrector& corrector, const Observe& observe, Real* force,
+                                              const Corrector& corrector, const Observer& observe, Real* force,
                                               int window, bool top_acts, Real f_top) const {
     // Column 0 is the force from above on grain 0: 0 unless something acts there.
     if (top_acts) Kokkos::single(Kokkos::PerTeam(team), [&]() { force[0] = f_top; });
@@ -574,10 +610,10 @@ struct Advance {
 
   // The window grows while the grain `margin` above its end has stirred beyond the threshold.
   // Every thread reads the same values, so the window stays uniform across the team.
-  KOKKOS_INLINE_FUNCTION int grown_window(const MemberConstants<Real>& c, const Real* const* r_row, int window) const {
+  KOKKOS_INLINE_FUNCTION int grown_window(const MemberConstants<Real>& c, const Real* const* row, int window) const {
     while (window < c.grains) {
       const int probe = window > margin ? window - margin : 0;
-      const Real d = math::fabs(r_row[0][probe]), v = math::fabs(r_row[1][probe]);
+      const Real d = math::fabs(row[0][probe]), v = math::fabs(row[1][probe]);
       if (d > c.window_threshold || v > c.window_threshold)
         ++window;
       else

@@ -182,10 +182,10 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
 
 // Velocity and displacement of every grain of every member into (member, grain) Views.
 template <class ExecSpace, class Real>
-void snapshot_members(const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& s,
-                      int members, int max_grains,
-                      const Kokkos::View<double**, Kokkos::LayoutRight, typename ExecSpace::memory_space>& velocity,
-                      const Kokkos::View<double**, Kokkos::LayoutRight, typename ExecSpace::memory_space>& displacement) {
+void snapshot_members(
+    const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& s, int members, int max_grains,
+    const Kokkos::View<double**, Kokkos::LayoutRight, typename ExecSpace::memory_space>& velocity,
+    const Kokkos::View<double**, Kokkos::LayoutRight, typename ExecSpace::memory_space>& displacement) {
   Kokkos::parallel_for(
       "chainsim::snapshot",
       // Grains fastest (Iterate::Right): adjacent threads of a warp copy adjacent grains of the

@@ -243,15 +243,18 @@ template <class ExecSpace, class Real>
 std::unique_ptr<Batch> make_batch(const std::string& method, const std::vector<MemberSpec>& all,
                                   const std::vector<int>& chosen, const BatchOptions& options,
                                   const ExecSpace& space = ExecSpace()) {
-  if (method == method::Gear4::name) return std::make_unique<BatchOf<ExecSpace, Real, method::Gear4>>(all, chosen, options, space);
-  if (method == method::Gear6::name) return std::make_unique<BatchOf<ExecSpace, Real, method::Gear6>>(all, chosen, options, space);
-  if (method == method::Verlet::name) return std::make_unique<BatchOf<ExecSpace, Real, method::Verlet>>(all, chosen, options, space);
+  if (method == method::Gear4::name)
+    return std::make_unique<BatchOf<ExecSpace, Real, method::Gear4>>(all, chosen, options, space);
+  if (method == method::Gear6::name)
+    return std::make_unique<BatchOf<ExecSpace, Real, method::Gear6>>(all, chosen, options, space);
+  if (method == method::Verlet::name)
+    return std::make_unique<BatchOf<ExecSpace, Real, method::Verlet>>(all, chosen, options, space);
   throw std::invalid_argument("make_batch: unknown method '" + method + "'");
 }
 
-// make_batch, hence every kernel, is compiled in two files only: src/ensemble/batches_double.cpp and
-// src/ensemble/batches_float.cpp, for each execution space of this Kokkos (the kernels are most of the
-// build's compile time, and two files share it over two cores). Elsewhere it is extern.
+// make_batch is compiled once per execution space and precision, in the units CMake generates
+// from cmake/batches.cpp.in (they launch the family units' kernels, compiled apart); elsewhere
+// it is extern.
 #define CHAINSIM_MAKE_BATCH(Space, Real)                                                     \
   template std::unique_ptr<Batch> make_batch<Space, Real>(                                   \
       const std::string&, const std::vector<MemberSpec>&, const std::vector<int>&, const BatchOptions&, \

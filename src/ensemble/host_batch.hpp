@@ -4,6 +4,8 @@
 // space.
 #pragma once
 
+#include <utility>
+
 #include "ensemble/batch.hpp"
 #include "kernels/contacts.hpp"
 #include "kernels/force_law.hpp"
@@ -340,6 +342,8 @@ class HostBatch {
     return c;
   }
 
+  using HostRows = std::vector<decltype(Kokkos::create_mirror_view(std::declval<typename State::Grid>()))>;
+
   // Every member at rest in its static equilibrium and its top grain kicked (the exact initial
   // derivatives of the kick), or struck, or started from its [initial] state.
   void initial_state(const std::vector<MemberSpec>& all, const Contacts& t, const std::vector<int>& mass_rows) {
@@ -351,75 +355,24 @@ class HostBatch {
     Kokkos::deep_copy(peak_time, -1.0);
     Kokkos::deep_copy(peak_value, 0.0);
     Kokkos::deep_copy(striker, Real(0));
-    std::vector<decltype(Kokkos::create_mirror_view(state_.r[0]))> r(values_);
+    HostRows r(values_);
     for (int k = 0; k < values_; ++k) {
       r[k] = Kokkos::create_mirror_view(state_.r[k]);
       Kokkos::deep_copy(r[k], Real(0));
     }
-    const double factorial[6] = {1, 1, 2, 6, 24, 120};
     for (int b = 0; b < int(members.size()); ++b) {
       const MemberSpec& s = all[members[b]];
       const int profile = t.profile_of[b];
       constants(b) = constants_of(s, profile, mass_rows[b], damping_rows_[b]);
       constants(b).drive_row = drive_rows_[b];
-      const int margin = options_.advance.window_margin;
-      window(b) = options_.advance.active_window ? std::min(s.grains, 1 + margin) : s.grains;
-      if (constants(b).periodic) window(b) = s.grains;  // a ring has no undisturbed end
-      if (s.initial || s.lattice.potential != Potential::PowerLaw || (s.damping.any() && !s.striker.present)) {
-        // Smooth two-sided forces, a given state, or a kick into losses (the drag acts at
-        // t = 0): derivatives from the forces themselves. A striker starts where all is at rest.
-        const auto d = numeric_derivatives(s, constants(b), t, profile);
-        const int known = values_ < 5 ? values_ : 5;  // d: psi up to the snap
-        int stirred = 0;
-        for (int g = 0; g < s.grains; ++g) {
-          double scale = 1;
-          for (int k = 0; k < known; ++k) {
-            r[k](b, g) = Real(d[k][g] * scale);
-            scale *= s.dt / (k + 1);
-            if (d[k][g] != 0) stirred = g + 1;
-          }
-        }
-        if (options_.advance.active_window) window(b) = std::max(window(b), std::min(s.grains, stirred + margin));
-      } else if (!s.striker.present) {
-        // The kick, with the exact initial derivatives (a zero-jerk start leaves an energy
-        // offset ~ dt^2): only the kicked grain and its two neighbours below have any.
-        const auto d = initial_derivatives(s, t.coef(profile, 0), t.inv(profile, 0),
-                                           s.grains > 1 ? double(t.coef(profile, 1)) : 0.0,
-                                           s.grains > 1 ? double(t.inv(profile, 1)) : 1.0);
-        r[1](b, 0) = Real(s.v_i * s.dt);
-        for (int k = 3; k < values_; ++k) {
-          const double scale = std::pow(s.dt, k) / factorial[k];
-          for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
-        }
-      }
-      if (s.drive.kind == DriveKind::Force) {
-        // The driven grains inside the window from the start, and the drive's own derivatives at
-        // t = 0 in their state (the force, its rate and curvature: F = A sin(phase)).
-        const SineDrive& d = constants(b).drive;
-        const int deepest = s.drive.grains ? s.drive.grains->back() : s.grains - 1;
-        if (options_.advance.active_window) window(b) = std::max(window(b), std::min(s.grains, deepest + 1 + margin));
-        if (d.start == 0) {
-          const double w = d.omega, sin0 = std::sin(d.phase0), cos0 = std::cos(d.phase0);
-          const double force[3] = {d.amplitude * sin0, d.amplitude * cos0 * w,
-                                   d.amplitude * (cos0 * d.chirp - sin0 * w * w)};
-          for (int k = 0; k < forced_grains(s); ++k) {
-            const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
-            for (int j = 0; j < 3 && j + 2 < values_; ++j)
-              r[j + 2](b, g) += Real(force[j] / s.mass_of(g) * std::pow(s.dt, j + 2) / factorial[j + 2]);
-          }
-        }
-      }
-      if (s.drive.kind == DriveKind::BottomWall) window(b) = s.grains;  // the whole chain feels the floor
+      window(b) = start_rows(r, b, s, constants(b), t, profile);
       if (s.striker.present) {
         // Just touching grain 0 where it starts (at rest, or as [initial] puts it): no contact
-        // force yet, only the striker's weight. (Beside an [initial] state it used to keep no
-        // velocity at all.)
+        // force yet, only the striker's weight.
         striker(b, 0) = r[0](b, 0);
         striker(b, 1) = Real(s.striker.velocity * s.dt);
         striker(b, 2) = constants(b).striker_gravity;
       }
-      if (constants(b).periodic)  // the ghost column mirrors grain 0 from the start (the probe reads it)
-        for (int k = 0; k < values_; ++k) r[k](b, s.grains) = r[k](b, 0);
       if (s.v_i > 0) {
         peak_value(b, 0) = s.v_i;  // the kicked grain's leading peak is the kick itself
         peak_time(b, 0) = 0.0;
@@ -431,6 +384,65 @@ class HostBatch {
     Kokkos::deep_copy(state_.peak_value, peak_value);
     Kokkos::deep_copy(state_.peak_time, peak_time);
     Kokkos::deep_copy(state_.striker, striker);
+  }
+
+  // Member b's rows at t = 0 (psi and its scaled derivatives, h^k psi^(k) / k!), and the active
+  // window they start with: what the state, the kick and the drive stir, plus the margin.
+  int start_rows(HostRows& r, int b, const MemberSpec& s, const MemberConstants<Real>& c, const Contacts& t,
+                 int profile) const {
+    static constexpr double factorial[6] = {1, 1, 2, 6, 24, 120};
+    const int margin = options_.advance.window_margin;
+    const bool active = options_.advance.active_window;
+    int window = active ? std::min(s.grains, 1 + margin) : s.grains;
+    if (c.periodic) window = s.grains;  // a ring has no undisturbed end
+    if (s.initial || s.lattice.potential != Potential::PowerLaw || (s.damping.any() && !s.striker.present)) {
+      // Smooth two-sided forces, a given state, or a kick into losses (the drag acts at
+      // t = 0): derivatives from the forces themselves. A striker starts where all is at rest.
+      const auto d = numeric_derivatives(s, c, t, profile);
+      const int known = values_ < 5 ? values_ : 5;  // d: psi up to the snap
+      int stirred = 0;
+      for (int g = 0; g < s.grains; ++g) {
+        double scale = 1;
+        for (int k = 0; k < known; ++k) {
+          r[k](b, g) = Real(d[k][g] * scale);
+          scale *= s.dt / (k + 1);
+          if (d[k][g] != 0) stirred = g + 1;
+        }
+      }
+      if (active) window = std::max(window, std::min(s.grains, stirred + margin));
+    } else if (!s.striker.present) {
+      // The kick, with the exact initial derivatives (a zero-jerk start leaves an energy
+      // offset ~ dt^2): only the kicked grain and its two neighbours below have any.
+      const auto d =
+          initial_derivatives(s, t.coef(profile, 0), t.inv(profile, 0), s.grains > 1 ? double(t.coef(profile, 1)) : 0.0,
+                              s.grains > 1 ? double(t.inv(profile, 1)) : 1.0);
+      r[1](b, 0) = Real(s.v_i * s.dt);
+      for (int k = 3; k < values_; ++k) {
+        const double scale = std::pow(s.dt, k) / factorial[k];
+        for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
+      }
+    }
+    if (s.drive.kind == DriveKind::Force) {
+      // The driven grains inside the window from the start, and the drive's own derivatives at
+      // t = 0 in their state (the force, its rate and curvature: F = A sin(phase)).
+      const SineDrive& d = c.drive;
+      const int deepest = s.drive.grains ? s.drive.grains->back() : s.grains - 1;
+      if (active) window = std::max(window, std::min(s.grains, deepest + 1 + margin));
+      if (d.start == 0) {
+        const double w = d.omega, sin0 = std::sin(d.phase0), cos0 = std::cos(d.phase0);
+        const double force[3] = {d.amplitude * sin0, d.amplitude * cos0 * w,
+                                 d.amplitude * (cos0 * d.chirp - sin0 * w * w)};
+        for (int k = 0; k < forced_grains(s); ++k) {
+          const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
+          for (int j = 0; j < 3 && j + 2 < values_; ++j)
+            r[j + 2](b, g) += Real(force[j] / s.mass_of(g) * std::pow(s.dt, j + 2) / factorial[j + 2]);
+        }
+      }
+    }
+    if (s.drive.kind == DriveKind::BottomWall) window = s.grains;  // the whole chain feels the floor
+    if (c.periodic)  // the ghost column mirrors grain 0 from the start (the probe reads it)
+      for (int k = 0; k < values_; ++k) r[k](b, s.grains) = r[k](b, 0);
+    return window;
   }
 
   // Accelerations of every grain at displacements psi, in double on the host, from the kernel's

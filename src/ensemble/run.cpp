@@ -157,8 +157,9 @@ void check_resumable(const RunResults& from, const Scene& scene, std::size_t sam
   if (!c.present) throw std::runtime_error("resume: the file holds no checkpoint");
   // read_results has checked the checksums; what it could not check against is the scene.
   if (c.unchecked)
-    throw std::invalid_argument("resume: the checkpoint carries no checksums (written by an older chainsim), so nothing "
-                                "vouches for it; rerun with --overwrite");
+    throw std::invalid_argument(
+        "resume: the checkpoint carries no checksums (written by an older chainsim), so nothing "
+        "vouches for it; rerun with --overwrite");
   if (from.scene_text != scene.text)
     throw std::invalid_argument("resume: the scene differs from the one the checkpoint was made with");
   if (from.member_count() != M || c.energy0.size() != M || c.stopped.size() != M)
@@ -169,7 +170,8 @@ void check_resumable(const RunResults& from, const Scene& scene, std::size_t sam
       got.gravity != expect.gravity || got.mass != expect.mass || got.diameter != expect.diameter ||
       got.grains != expect.grains || got.method != expect.method || got.precision != expect.precision ||
       got.law != expect.law)
-    throw std::invalid_argument("resume: the checkpoint's member table differs from the scene's; rerun with --overwrite");
+    throw std::invalid_argument(
+        "resume: the checkpoint's member table differs from the scene's; rerun with --overwrite");
   // The grains a profile file gave: read again from chain.profile.file, they must be the ones
   // the checkpoint ran with (an edited or moved file, or another directory's relative path).
   bool profiled = false;
@@ -194,8 +196,10 @@ void check_resumable(const RunResults& from, const Scene& scene, std::size_t sam
   // Checkpoints are taken before the last sample; 0 is a stop inside the first one (a signal
   // between launches).
   if (c.samples_done < 0 || c.samples_done >= std::int64_t(sample_count))
-    throw std::invalid_argument(fmt::format("resume: the checkpoint's samples_done = {} is outside [0, {}] for this scene; "
-                                            "rerun with --overwrite", c.samples_done, std::int64_t(sample_count) - 1));
+    throw std::invalid_argument(
+        fmt::format("resume: the checkpoint's samples_done = {} is outside [0, {}] for this scene; "
+                    "rerun with --overwrite",
+                    c.samples_done, std::int64_t(sample_count) - 1));
 }
 
 // One run of a scene over its batches: sample by sample, each sample in paced launches, with
@@ -308,8 +312,9 @@ void EnsembleRun::observe(std::size_t sample) {
       const double scale = spec.drive.any() ? std::max(energy0_[m], pr.energy + pr.dissipated) : energy0_[m];
       const double drift = scale > 0 ? (held - energy0_[m]) / scale : held - energy0_[m];
       if (!(std::abs(drift) <= scene_.run.max_energy_drift)) {
-        stop(Status::EnergyDrift, fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})",
-                                              drift, scene_.run.max_energy_drift, steps_[m], t));
+        stop(Status::EnergyDrift,
+             fmt::format("energy drift {:.3g} beyond run.max_energy_drift = {:.3g} at step {} (t = {:.6g})", drift,
+                         scene_.run.max_energy_drift, steps_[m], t));
         continue;
       }
       if (obs.energy) {
@@ -419,7 +424,8 @@ bool EnsembleRun::advance_to_sample(std::size_t s, LaunchPacer& pacer) {
 bool EnsembleRun::checkpoint_due(std::size_t s) const {
   const bool asked = options_.checkpoint_due && options_.checkpoint_due();
   return asked ||
-         (options_.checkpoint_every > 0 && times_[s] - last_checkpoint_time_ >= options_.checkpoint_every * (1 - 1e-12)) ||
+         (options_.checkpoint_every > 0 &&
+          times_[s] - last_checkpoint_time_ >= options_.checkpoint_every * (1 - 1e-12)) ||
          (options_.checkpoint_wall_seconds > 0 && wall() - last_checkpoint_wall_ >= options_.checkpoint_wall_seconds);
 }
 
@@ -487,7 +493,8 @@ RunResults EnsembleRun::run(const std::string& backend) {
 void stamp_provenance(RunResults& res, const std::string& backend) {
   res.chainsim_version = CHAINSIM_VERSION;
   res.git_revision = git_revision();
-  res.kokkos_version = fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
+  res.kokkos_version =
+      fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
   res.backend = backend;
 }
 

@@ -63,6 +63,28 @@ if(NOT CHAINSIM_PYTHON)
   endforeach()
 endif()
 
+# The CUDA compile check (cmake/cuda-compile-check.sh) compiles the device space's units only:
+# the host spaces' kernels are the host builds' code, compiled and tested there; nothing links.
+option(CHAINSIM_DEVICE_KERNELS_ONLY "the device space's kernel units only (compile checks; does not link)" OFF)
+# The kernels of this Kokkos' other host spaces (Serial beside OpenMP), which the kernel tests
+# compare every backend with and the bench measures. OFF: the build's own space only (CI's
+# Kokkos 3.4 stage, where they were a third of the compile time); the tests then compare with
+# the build's space, and there is no bench.
+option(CHAINSIM_HOST_SPACE_KERNELS "compile the kernels of the other host spaces (Serial) for the tests and the bench" ON)
+# Which host spaces have kernels in this build (CHAINSIM_KERNELS_ON_SERIAL, ..., for the tests).
+foreach(_backend serial openmp threads)
+  string(TOUPPER ${_backend} _upper)
+  set(_enable ${_upper})
+  if(_backend STREQUAL "threads" AND Kokkos_VERSION VERSION_LESS 4)
+    set(_enable PTHREAD)
+  endif()
+  if(CHAINSIM_BACKEND STREQUAL _backend OR
+     (Kokkos_ENABLE_${_enable} AND CHAINSIM_HOST_SPACE_KERNELS AND NOT CHAINSIM_DEVICE_KERNELS_ONLY))
+    set(CHAINSIM_KERNELS_ON_${_upper} 1)
+  else()
+    set(CHAINSIM_KERNELS_ON_${_upper} 0)
+  endif()
+endforeach()
 configure_file(cmake/chainsim_config.hpp.in ${PROJECT_BINARY_DIR}/generated/chainsim_config.hpp @ONLY)
 
 # Project code is warning-clean; the flags go on each of chainsim's own targets, PRIVATE, so that
@@ -139,10 +161,6 @@ foreach(_family IN LISTS CHAINSIM_BUILT_FAMILIES)
 endforeach()
 configure_file(cmake/chainsim_families.hpp.in ${PROJECT_BINARY_DIR}/generated/chainsim_families.hpp @ONLY)
 
-# The CUDA compile check (cmake/cuda-compile-check.sh) compiles the device space's units only:
-# the host spaces' kernels are the host builds' code, compiled and tested there; nothing links.
-option(CHAINSIM_DEVICE_KERNELS_ONLY "the device space's kernel units only (compile checks; does not link)" OFF)
-
 # One unit per family and precision, or (CHAINSIM_KERNEL_UNITS=precision) one per precision for
 # every family: the CUDA compile check's, where nvcc's start-up per unit would outweigh the
 # kernels on 2 cores (cmake/cuda-compile-check.sh).
@@ -218,7 +236,7 @@ endif()
 # The other host spaces of this Kokkos (Serial, which the kernel tests compare every backend
 # with): in chainsim_host_spaces, which only the tests and the bench link.
 set(CHAINSIM_HOST_SPACE_UNITS)
-if(NOT CHAINSIM_DEVICE_KERNELS_ONLY)
+if(NOT CHAINSIM_DEVICE_KERNELS_ONLY AND CHAINSIM_HOST_SPACE_KERNELS)
   foreach(_backend serial openmp threads)
     string(TOUPPER ${_backend} _enable)
     if(_backend STREQUAL "threads" AND Kokkos_VERSION VERSION_LESS 4)
@@ -409,8 +427,10 @@ if(TARGET CLI11::CLI11)
   target_link_libraries(chainsim PRIVATE CLI11::CLI11)
 endif()
 
-# The bench: its own binary (plain-loop baselines, measurement), src/bench/.
-add_subdirectory(src/bench)
+# The bench: its own binary (plain-loop baselines, measurement), src/bench/; it measures Serial too.
+if(CHAINSIM_HOST_SPACE_KERNELS)
+  add_subdirectory(src/bench)
+endif()
 
 # Plot scripts and scenes, found by the binaries relative to themselves (src/common/share_files.hpp):
 # copied to share/chainsim of the build tree here, installed to PREFIX/share/chainsim.
@@ -451,7 +471,7 @@ if(CHAINSIM_BUILD_TESTS)
   # The tests run the CLI. Not in the compile-only build: its objects would wait for the link.
   if(NOT CHAINSIM_KOKKOS_SOURCE)
     add_dependencies(chainsim_tests chainsim)
-    if("cli" IN_LIST CHAINSIM_TEST_FOLDERS)  # the cli cases run the bench's binary too
+    if("cli" IN_LIST CHAINSIM_TEST_FOLDERS AND TARGET chainsim-bench)  # the cli cases run the bench's binary too
       add_dependencies(chainsim_tests chainsim-bench)
     endif()
   endif()
@@ -483,7 +503,7 @@ if(CHAINSIM_BUILD_TESTS)
   # update that depends on how the work is split shows as a difference from Serial. Not the
   # instances on Serial itself (index 0 of tests/execution_spaces.hpp's list): no threads there.
   foreach(_name test_kernels test_observers test_chain_kernels)
-    if(_name IN_LIST _seen_names)
+    if(_name IN_LIST _seen_names AND CHAINSIM_KERNELS_ON_SERIAL)
       # (--order decl, the default, only makes its argument hash differ from the call above.)
       catch_discover_tests(chainsim_tests TEST_SPEC "-#" "[#${_name}]~*ExecutionSpaces - 0"
                            EXTRA_ARGS --warn NoTests --order decl TEST_SUFFIX " (3 threads)"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The oldest supported Kokkos (CI): the Catch2 suite's kernels label on Kokkos 3.4.01 (the
 # openmp-kokkos3 preset, build/openmp-kokkos3, which compiles only tests/kernels: every family on
-# every execution space against its host evaluation), then every reference scene (runs/paper-fig2,
+# OpenMP against its host evaluation; no Serial kernels there, the same host code, compared with
+# OpenMP in the test stage on 4.6.01), then every reference scene (runs/paper-fig2,
 # runs/horizontal-soliton, runs/models/*) run by it and by the default build (build/openmp,
 # Kokkos 4.6.01: cmake/workflow.sh test made it), compared dataset by dataset, bitwise
 # (cmake/compare-h5.py). Bitwise outputs on both Kokkos versions stand for the physics label,

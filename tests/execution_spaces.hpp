@@ -15,13 +15,13 @@
 namespace chainsim::test {
 
 using ExecutionSpaces = decltype(std::tuple_cat(
-#ifdef KOKKOS_ENABLE_SERIAL
+#if CHAINSIM_KERNELS_ON_SERIAL
     std::declval<std::tuple<Kokkos::Serial>>(),
 #endif
-#ifdef KOKKOS_ENABLE_OPENMP
+#if CHAINSIM_KERNELS_ON_OPENMP
     std::declval<std::tuple<Kokkos::OpenMP>>(),
 #endif
-#ifdef KOKKOS_ENABLE_THREADS
+#if CHAINSIM_KERNELS_ON_THREADS
     std::declval<std::tuple<Kokkos::Threads>>(),
 #endif
 #ifdef KOKKOS_ENABLE_CUDA
@@ -31,7 +31,7 @@ using ExecutionSpaces = decltype(std::tuple_cat(
 
 // What every backend is compared with: Serial, one thread, the plainest order of work. A Kokkos
 // without Serial (a user's own build) compares with its default host space instead.
-#ifdef KOKKOS_ENABLE_SERIAL
+#if CHAINSIM_KERNELS_ON_SERIAL
 using ReferenceSpace = Kokkos::Serial;
 #else
 using ReferenceSpace = Kokkos::DefaultHostExecutionSpace;

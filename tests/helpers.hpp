@@ -150,13 +150,13 @@ inline constexpr const char* paper_chain = R"(
 // Host backends compiled into this Kokkos, by run_scene_on's names.
 inline std::vector<std::string> host_backends() {
   std::vector<std::string> b;
-#ifdef KOKKOS_ENABLE_SERIAL
+#if CHAINSIM_KERNELS_ON_SERIAL
   b.push_back("serial");
 #endif
-#ifdef KOKKOS_ENABLE_OPENMP
+#if CHAINSIM_KERNELS_ON_OPENMP
   b.push_back("openmp");
 #endif
-#ifdef KOKKOS_ENABLE_THREADS
+#if CHAINSIM_KERNELS_ON_THREADS
   b.push_back("threads");
 #endif
   return b;

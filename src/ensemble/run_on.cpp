@@ -6,13 +6,13 @@
 namespace chainsim {
 
 RunResults run_scene_on(const std::string& backend, const Scene& scene, const RunOptions& options) {
-#ifdef KOKKOS_ENABLE_SERIAL
+#if CHAINSIM_KERNELS_ON_SERIAL
   if (backend == "serial") return run_on<Kokkos::Serial>(scene, options, backend);
 #endif
-#ifdef KOKKOS_ENABLE_OPENMP
+#if CHAINSIM_KERNELS_ON_OPENMP
   if (backend == "openmp") return run_on<Kokkos::OpenMP>(scene, options, backend);
 #endif
-#ifdef KOKKOS_ENABLE_THREADS
+#if CHAINSIM_KERNELS_ON_THREADS
   if (backend == "threads") return run_on<Kokkos::Threads>(scene, options, backend);
 #endif
   if (backend == CHAINSIM_BACKEND_NAME) return run_scene(scene, options);

@@ -13,7 +13,7 @@ endif()
 set(CHAINSIM_BACKEND "openmp" CACHE STRING "Kokkos execution space chainsim runs on: openmp, serial, threads, cuda")
 set_property(CACHE CHAINSIM_BACKEND PROPERTY STRINGS openmp serial threads cuda)
 # Off by default so that an installed chainsim runs on any CPU of its kind; the presets turn it on.
-option(CHAINSIM_NATIVE "Tune for this CPU (-march=native) and let sqrt vectorise (-fno-math-errno)" OFF)
+option(CHAINSIM_NATIVE "Tune for this CPU (-march=native; -fno-math-errno is on in every host build)" OFF)
 option(CHAINSIM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(CHAINSIM_ENABLE_MPI "MPI ranks share an ensemble (Open MPI + Debian's parallel HDF5; cmake/setup-deps.sh openmp mpi)" OFF)
 
@@ -293,7 +293,10 @@ function(chainsim_layer layer kind)
     chainsim_target_flags(${_target})
   endif()
   chainsim_layer_view(_view ${layer})
+  # Installed: <chainsim/model/scene.hpp> from PREFIX/include; the headers' own includes
+  # ("model/...", "kernels/...") from PREFIX/include/chainsim.
   target_include_directories(${_target} ${_scope} $<BUILD_INTERFACE:${_view}>
+                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
   foreach(_below IN LISTS CHAINSIM_LAYER_${layer})
     target_link_libraries(${_target} ${_scope} chainsim_${_below})
@@ -374,7 +377,7 @@ add_library(chainsim::core ALIAS chainsim_core)
 set_target_properties(chainsim_core PROPERTIES EXPORT_NAME core)
 target_include_directories(chainsim_core INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
 target_link_libraries(chainsim_core INTERFACE ${CHAINSIM_LAYER_TARGETS})
 # nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); scene.cpp
 # has no device code, so nvcc_wrapper hands it to the host compiler alone.
@@ -463,6 +466,11 @@ if(CHAINSIM_BUILD_TESTS)
     list(APPEND CHAINSIM_TEST_SOURCES ${_sources})
   endforeach()
   add_executable(chainsim_tests tests/main.cpp ${CHAINSIM_TEST_SOURCES})
+  # main.cpp holds Catch2's runner, the suite's slowest unit (56 s at -O3 on 2 cores, CI): its
+  # speed is not what the tests measure, so it is compiled without optimisation (about half).
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    set_source_files_properties(tests/main.cpp PROPERTIES COMPILE_OPTIONS -O0)
+  endif()
   target_include_directories(chainsim_tests PRIVATE tests)
   target_link_libraries(chainsim_tests PRIVATE chainsim_host_spaces Catch2::Catch2)
   chainsim_target_flags(chainsim_tests)

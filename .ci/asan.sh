@@ -5,10 +5,12 @@
 #   .ci/asan.sh [ctest args...]          preset asan (build/asan): everything instrumented, the
 #                                        kernels at -O1 too (the whole suite: about an hour here)
 #   .ci/asan.sh --host [ctest args...]   preset asan-host (build/asan-host): the host code
-#                                        instrumented, linked with build/openmp's two kernel
+#                                        instrumented, linked with build/openmp's kernel
 #                                        objects (built first; nothing to compile there, the
-#                                        kernels run at full speed); CI's stage, host-code labels
-# e.g. .ci/asan.sh -L kernels, .ci/asan.sh --host -L 'unit|io|cli'
+#                                        kernels run at full speed); CI's stage: the unit and io
+#                                        folders (the cli cases, which run the bench's binary too,
+#                                        run under the full preset only)
+# e.g. .ci/asan.sh -L kernels, .ci/asan.sh --host -L 'unit|io'
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 preset=asan

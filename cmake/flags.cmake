@@ -1,9 +1,17 @@
 # chainsim's own compile flags, set PRIVATE on each of its targets (chainsim_target_flags): a
 # project linking the installed chainsim::core gets none of them, -march=native least of all.
 # CHAINSIM_NATIVE_FLAGS is what the summary and the bench report.
+# -fno-math-errno on every host build, not only the native one: with errno to set, sqrt is a
+# library call and the force loops stay scalar (nothing in chainsim reads errno after a math
+# function). Under nvcc the host compiler keeps its defaults.
 set(CHAINSIM_NATIVE_FLAGS "")
-if(CHAINSIM_NATIVE AND NOT CHAINSIM_BACKEND STREQUAL "cuda")
-  set(CHAINSIM_NATIVE_FLAGS -march=native -fno-math-errno)
+if(NOT CHAINSIM_BACKEND STREQUAL "cuda")
+  if(CHAINSIM_NATIVE)
+    list(APPEND CHAINSIM_NATIVE_FLAGS -march=native)
+  endif()
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    list(APPEND CHAINSIM_NATIVE_FLAGS -fno-math-errno)
+  endif()
 endif()
 
 # Warnings as errors: CI keeps the tree warning-clean (.ci/run sets CHAINSIM_WERROR=ON in the

@@ -6,7 +6,10 @@
 include(CMakePackageConfigHelpers)
 set(CHAINSIM_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/chainsim)
 
-install(TARGETS chainsim chainsim-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS chainsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET chainsim-bench)  # not without the host spaces' kernels (CHAINSIM_HOST_SPACE_KERNELS)
+  install(TARGETS chainsim-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 install(TARGETS chainsim_core ${CHAINSIM_LAYER_TARGETS} EXPORT chainsimTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY src/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim
         FILES_MATCHING PATTERN "*.hpp" PATTERN "bench" EXCLUDE PATTERN "cli" EXCLUDE)

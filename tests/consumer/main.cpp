@@ -4,10 +4,10 @@
 #include <cstdio>
 #include <exception>
 
-#include "chainsim_config.hpp"
-#include "ensemble/run.hpp"
-#include "io/scene_files.hpp"
-#include "model/scene.hpp"
+#include <chainsim/chainsim_config.hpp>
+#include <chainsim/ensemble/run.hpp>
+#include <chainsim/io/scene_files.hpp>
+#include <chainsim/model/scene.hpp>
 
 int main(int argc, char** argv) {
   if (argc != 2) {

@@ -136,7 +136,9 @@ struct Advance {
     const unsigned char* drive_flag;
     Real* drive_old;
     double* drive_work;
-    double* drive_power;
+    double* drive_power;  // per driven grain (a wall: one) P and dP/dt at the last step, then a wall's forces
+    KOKKOS_FORCEINLINE_FUNCTION double* power(int k) const { return drive_power + 2 * k; }  // P, dP/dt
+    KOKKOS_FORCEINLINE_FUNCTION double* wall_forces() const { return drive_power + 2; }     // f(t), f(t - dt)
     Real p, accel_scale, peak_threshold, inverse_dt, gamma_c, gamma_kk;
     Real bond_k[3];
     double dt, half_dt;
@@ -197,7 +199,7 @@ struct Advance {
       for (int k = 0; k < NV; ++k) here[k] = member.row[k][i], below[k] = member.row[k][i + 1];
       const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
       if constexpr (Contact::lossy) {
-        const Real x = Contact::observed_lossy(delta, member.inv_scale[i]);
+        const Real x = Contact::lossy_compression(delta, member.inv_scale[i]);
         if constexpr (TrackPulse)
           member.max_compression[i] = float(x) > member.max_compression[i] ? float(x) : member.max_compression[i];
         const Real v_here = Method::velocity_predicted(here);
@@ -212,7 +214,7 @@ struct Advance {
         member.dissipation_rate[i] = rate_now;
         return f;
       } else {
-        const Real x = Contact::observed(delta, member.inv_scale[i]);
+        const Real x = Contact::compression(delta, member.inv_scale[i]);
         if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
           member.max_compression[i] = float(x) > member.max_compression[i] ? float(x) : member.max_compression[i];
         return Contact::force(x, member.coef[i], member.p, member.bond_k);
@@ -343,7 +345,7 @@ struct Advance {
   // step's trapezoid needs it.
   KOKKOS_INLINE_FUNCTION void start_losses(const TeamMember& team, const MemberView& member, int window) const {
     for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
-      const Real x = Contact::observed_lossy(member.row[0][i] - member.row[0][i + 1], member.inv_scale[i]);
+      const Real x = Contact::lossy_compression(member.row[0][i] - member.row[0][i + 1], member.inv_scale[i]);
       Real power;
       Contact::lossy_force(x, member.row[1][i] - member.row[1][i + 1], member.coef[i], member.static_overlap(i),
                            member.p, member.gamma_c, member.gamma_kk, member.inverse_dt, power, member.bond_k);
@@ -363,7 +365,6 @@ struct Advance {
                                           const MemberConstants<Real>& c) const {
     const SineDrive& drive = c.drive;
     const double dt = member.dt;
-    double* drive_power = member.drive_power;
     if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, 0.0, false);
     if (drive.kind == SineDrive::EveryGrain) {  // P = F sum v, P' = F' sum v + F sum a
       const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
@@ -372,24 +373,27 @@ struct Advance {
       const double a = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[2][i]); }) *
                        (2 / (dt * dt));
       Kokkos::single(Kokkos::PerTeam(team), [&]() {
-        drive_power[0] = F * v;
-        drive_power[1] = dF * v + F * a;
+        double* P = member.power(0);
+        P[0] = F * v;
+        P[1] = dF * v + F * a;
       });
     } else if (drive.kind == SineDrive::Force) {
       const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
       for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
         const int i = member.drive_list[k];
         const double v = double(member.row[1][i]) / dt, a = 2 * double(member.row[2][i]) / (dt * dt);
-        drive_power[2 * k] = F * v;
-        drive_power[2 * k + 1] = dF * v + F * a;
+        double* P = member.power(k);
+        P[0] = F * v;
+        P[1] = dF * v + F * a;
       });
     } else {
       Kokkos::single(Kokkos::PerTeam(team), [&]() {
         const double f = wall_force(member, c, drive.value(0.0), drive.rate(0.0) * dt);
         const double wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
-        drive_power[0] = wall_sign * f * drive.sine(0.0, 1, 1);
-        drive_power[1] = wall_sign * f * drive.sine(0.0, 1, 2);  // df/dt taken as 0 here: corrected at step 2
-        drive_power[2] = drive_power[3] = f;
+        double* P = member.power(0);
+        P[0] = wall_sign * f * drive.sine(0.0, 1, 1);
+        P[1] = wall_sign * f * drive.sine(0.0, 1, 2);  // df/dt taken as 0 here: corrected at step 2
+        member.wall_forces()[0] = member.wall_forces()[1] = f;
       });
     }
     team.team_barrier();
@@ -400,17 +404,17 @@ struct Advance {
   KOKKOS_INLINE_FUNCTION double wall_force(const MemberView& member, const MemberConstants<Real>& c, double X,
                                            double V_dt) const {
     if (c.drive.kind == SineDrive::TopWall)
-      return Contact::force(Contact::observed(Real(X) - member.row[0][0], c.top_inverse_scale), c.top_coef, member.p,
+      return Contact::force(Contact::compression(Real(X) - member.row[0][0], c.top_inverse_scale), c.top_coef, member.p,
                             member.bond_k);
     const int last = c.grains - 1;
     const Real delta = member.row[0][last] - Real(X);
     if constexpr (Contact::lossy) {
       Real power;
-      return Contact::lossy_force(Contact::observed_lossy(delta, member.inv_scale[last]),
+      return Contact::lossy_force(Contact::lossy_compression(delta, member.inv_scale[last]),
                                   member.row[1][last] - Real(V_dt), member.coef[last], member.static_overlap(last),
                                   member.p, member.gamma_c, member.gamma_kk, member.inverse_dt, power, member.bond_k);
     } else {
-      return Contact::force(Contact::observed(delta, member.inv_scale[last]), member.coef[last], member.p,
+      return Contact::force(Contact::compression(delta, member.inv_scale[last]), member.coef[last], member.p,
                             member.bond_k);
     }
   }
@@ -459,10 +463,11 @@ struct Advance {
     const double a = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[2][i]); }) *
                      member.a_per_row;
     Kokkos::single(Kokkos::PerTeam(team), [&]() {
-      member.drive_work[0] += member.half_dt * (member.drive_power[0] + before[0] * v) +
-                              member.h2_12 * (member.drive_power[1] - (before[1] * v + before[0] * a));
-      member.drive_power[0] = after[0] * v;
-      member.drive_power[1] = after[1] * v + after[0] * a;
+      double* P = member.power(0);
+      member.drive_work[0] +=
+          member.half_dt * (P[0] + before[0] * v) + member.h2_12 * (P[1] - (before[1] * v + before[0] * a));
+      P[0] = after[0] * v;
+      P[1] = after[1] * v + after[0] * a;
     });
   }
 
@@ -483,10 +488,11 @@ struct Advance {
       for (int j = 0; j < NV; ++j) member.row[j][i] = r[j];
       // P = F v, P' = F' v + F a
       const double v = double(r[1]) * member.v_per_row, a = double(r[2]) * member.a_per_row;
-      member.drive_work[k] += member.half_dt * (member.drive_power[2 * k] + F_before * v) +
-                              member.h2_12 * (member.drive_power[2 * k + 1] - (dF_before * v + F_before * a));
-      member.drive_power[2 * k] = F_after * v;
-      member.drive_power[2 * k + 1] = dF_after * v + F_after * a;
+      double* P = member.power(k);
+      member.drive_work[k] +=
+          member.half_dt * (P[0] + F_before * v) + member.h2_12 * (P[1] - (dF_before * v + F_before * a));
+      P[0] = F_after * v;
+      P[1] = dF_after * v + F_after * a;
     });
     if constexpr (TrackPeaks) {
       team.team_barrier();
@@ -506,20 +512,21 @@ struct Advance {
     if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, t_next, false);
     Kokkos::single(Kokkos::PerTeam(team), [&]() {
       const double dt = member.dt, wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
-      double* drive_work = member.drive_work;
-      double* drive_power = member.drive_power;
+      double& work = member.drive_work[0];
+      double* P = member.power(0);
+      double* forces = member.wall_forces();  // the contact's force at the last step and the one before
       const double f = wall_force(member, c, drive.value(t_next), drive.rate(t_next) * dt);
-      const double f1 = drive_power[2], f2 = drive_power[3];
+      const double f1 = forces[0], f2 = forces[1];
       const double df = step == 0 ? (f - f1) / dt : (3 * f - 4 * f1 + f2) / (2 * dt);
       const double V_before = before[1], A_before = before[2], V_after = after[1], A_after = after[2];
-      drive_work[0] += member.half_dt * (drive_power[0] + wall_sign * f * V_before) +
-                       member.h2_12 * (drive_power[1] - wall_sign * (df * V_before + f * A_before));
+      work += member.half_dt * (P[0] + wall_sign * f * V_before) +
+              member.h2_12 * (P[1] - wall_sign * (df * V_before + f * A_before));
       if (step == 1)  // P'(0) now that f(0), f(h), f(2h) are known: the one-sided difference
-        drive_work[0] += member.h2_12 * wall_sign * (-3 * f2 + 4 * f1 - f) / (2 * dt) * drive.sine(0.0, 1, 1);
-      drive_power[0] = wall_sign * f * V_after;
-      drive_power[1] = wall_sign * (df * V_after + f * A_after);
-      drive_power[3] = f1;
-      drive_power[2] = f;
+        work += member.h2_12 * wall_sign * (-3 * f2 + 4 * f1 - f) / (2 * dt) * drive.sine(0.0, 1, 1);
+      P[0] = wall_sign * f * V_after;
+      P[1] = wall_sign * (df * V_after + f * A_after);
+      forces[1] = f1;
+      forces[0] = f;
     });
   }
   // The force on grain 0 from above, from the predicted positions: the striker's contact (a free
@@ -534,7 +541,7 @@ struct Advance {
       Real above[NV];
       for (int k = 0; k < NV; ++k) above[k] = member.row[k][last];
       const Real delta = Method::position_predicted(above) - Method::position_predicted(here);
-      return Contact::force(Contact::observed(delta, member.inv_scale[last]), member.coef[last], member.p,
+      return Contact::force(Contact::compression(delta, member.inv_scale[last]), member.coef[last], member.p,
                             member.bond_k);
     }
     const Real delta = -Method::position_predicted(here);  // the wall (or the striker's touch) at 0
@@ -542,7 +549,7 @@ struct Advance {
       return c.striker_coef * Contact::striker_law::power(Method::position_predicted(striker) + delta, member.p);
     // A driven wall at top_wall (a plain one at 0: delta as it was, bitwise).
     const Real wall_delta = c.drive.kind == SineDrive::TopWall ? top_wall + delta : delta;
-    return Contact::force(Contact::observed(wall_delta, c.top_inverse_scale), c.top_coef, member.p, member.bond_k);
+    return Contact::force(Contact::compression(wall_delta, c.top_inverse_scale), c.top_coef, member.p, member.bond_k);
   }
 
   // Host (a team is one thread): forces and corrector fused over tiles of grains that stay in L1,

@@ -16,15 +16,16 @@ struct General;  // a bond's striker contact (laws/general.hpp, which a bond fam
 }  // namespace law
 
 // The force of a contact from its predicted compression delta, as a compile-time variant:
-//   observed(delta, inverse_scale)  the value the pulse observer records (and force() takes)
-//   force(x, coef, p, k)            the force, coef being the contact table's coefficient
+//   compression(delta, inverse_scale)  the law's argument x: delta / delta0 precompressed, else
+//                                      delta itself (the pulse observer records it)
+//   force(x, coef, p, k)               the force, coef being the contact table's coefficient
 // A one-sided power law, precompressed (the excess over the static force) or free.
 template <class Law, bool Precompressed>
 struct PowerLawContact {
   static constexpr bool precompressed = Precompressed, power_law = true, lossy = false;
   using striker_law = Law;
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real inverse_scale) {
+  KOKKOS_FORCEINLINE_FUNCTION static Real compression(Real delta, Real inverse_scale) {
     return Precompressed ? delta * inverse_scale : delta;
   }
   template <class Real>
@@ -42,7 +43,7 @@ struct BondContact {
   static constexpr bool precompressed = false, power_law = false, lossy = false;
   using striker_law = law::General;  // a striker's contact (the scene offers none on lattice chains)
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
+  KOKKOS_FORCEINLINE_FUNCTION static Real compression(Real delta, Real) {
     return delta;
   }
   template <class Real>
@@ -55,26 +56,26 @@ struct BondContact {
 // Kuwabara-Kono term gamma_kk overlap^(1/2), both times d(overlap)/dt, on the elastic force;
 // elastic + dissipative never pulls (clamped where the sum would). Precompressed (the excess over
 // the static force, x the compression over the static overlap delta0) or free (x the overlap), as
-// PowerLawContact. force() and observed() serve the striker's contact, which stays elastic.
+// PowerLawContact. force() and compression() serve the striker's contact, which stays elastic.
 template <class Law, bool Precompressed>
 struct LossyContact {
   static constexpr bool precompressed = Precompressed, power_law = true, lossy = true;
   using striker_law = Law;
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed(Real delta, Real) {
+  KOKKOS_FORCEINLINE_FUNCTION static Real compression(Real delta, Real) {
     return delta;
   }
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
     return coef * Law::power(x, p);
   }
-  // The observed compression: Delta / delta0 precompressed, else the overlap.
+  // The compression x: Delta / delta0 precompressed, else the overlap.
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real inv_scale) {
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_compression(Real delta, Real inv_scale) {
     return Precompressed ? delta * inv_scale : delta;
   }
   // The force the kernel takes (the excess over the static one where precompressed) from the
-  // observed compression x and its rate (the overlap's d/dt times dt), delta0 the contact's static
+  // compression x and its rate (the overlap's d/dt times dt), delta0 the contact's static
   // overlap (precompressed: the overlap is delta0 (1 + x)); `power`: the rate of dissipation,
   // (f - f_elastic) d(overlap)/dt >= 0.
   template <class Real>
@@ -99,13 +100,13 @@ struct LossyContact {
 
 // A lattice bond with a dashpot ([damping] contact): gamma_c times the bond's rate of
 // compression on the elastic force, two-sided as the bond is (no clamp); coef 0 (the bond to a
-// free end) takes both away. BondContact's elastic force and observed compression, and the
+// free end) takes both away. BondContact's elastic force and compression, and the
 // lossy interface of LossyContact; gamma_kk is the Hertz contact's (the scene refuses it here).
 template <class Bond>
 struct LossyBond : BondContact<Bond> {
   static constexpr bool lossy = true;
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real observed_lossy(Real delta, Real) {
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_compression(Real delta, Real) {
     return delta;
   }
   template <class Real>

@@ -460,10 +460,10 @@ class HostBatch {
         using Contact = typename Family<decltype(family)::value>::Contact;
         if constexpr (Contact::lossy) {
           double power;
-          out = Contact::lossy_force(Contact::observed_lossy(delta, inv), rate, coef, 1.0 / inv, s.p, s.damping.contact,
-                                     s.damping.kuwabara_kono, 1.0, power, k);
+          out = Contact::lossy_force(Contact::lossy_compression(delta, inv), rate, coef, 1.0 / inv, s.p,
+                                     s.damping.contact, s.damping.kuwabara_kono, 1.0, power, k);
         } else {
-          out = Contact::force(Contact::observed(delta, inv), coef, s.p, k);
+          out = Contact::force(Contact::compression(delta, inv), coef, s.p, k);
         }
       });
       return out;

@@ -84,6 +84,69 @@ TEST_CASE("fast log1p: within 2.5 ulp from -1 to the largest finite number", "[k
   CHECK(fast::log1p(0.0) == 0.0);
 }
 
+// o^p of a free general-law contact over every overlap a scene reaches (1e-300 .. 1e3, log-spaced;
+// float: from its smallest subnormal), for exponents across (0, 20]; results that underflow count
+// in units of the smallest subnormal, those beyond the largest finite number must be +inf.
+TEST_CASE("fast pow: within 1.25 ulp over overlaps 1e-300 .. 1e3 and p 0.5 .. 20, 0 at and below 0",
+          "[kernels][fast_math]") {
+  Worst all_d, all_f;
+  for (double p : {0.5, 1.0, 1.37, 1.5, 2.5, 7.0, 20.0}) {
+    Worst d, libm_d, f, libm_f;
+    int not_inf = 0;
+    for (double e = -300; e <= 3; e += 2e-3) {
+      const double o = std::pow(10.0, e);
+      const long double exact = std::pow((long double)o, (long double)p);
+      d.see(ulps(fast::pow_positive(o, p), exact), o), libm_d.see(ulps(std::pow(o, p), exact), o);
+    }
+    const float pf = float(p);
+    for (double e = -45.9; e <= 3; e += 5e-4) {
+      const float o = float(std::pow(10.0, e));
+      if (!(o > 0)) continue;
+      const long double exact = std::pow((long double)o, (long double)pf);
+      if (exact > std::numeric_limits<float>::max()) {
+        not_inf += !std::isinf(fast::pow_positive(o, pf));
+        continue;
+      }
+      f.see(ulps(fast::pow_positive(o, pf), exact), o), libm_f.see(ulps(std::pow(o, pf), exact), o);
+    }
+    INFO("p = " << p << ": double " << d.ulps << " ulp at " << d.at << " (glibc " << libm_d.ulps << "), float "
+                << f.ulps << " ulp at " << f.at << " (glibc " << libm_f.ulps << ")");
+    CHECK(not_inf == 0);
+    CHECK(d.ulps < 1.25);
+    CHECK(f.ulps < 1.25);
+    all_d.see(d.ulps, p), all_f.see(f.ulps, p);
+  }
+  // Measured 1.08 (double, worst at p = 20; 0.96-0.98 for p <= 7, 0 at p = 1) and 1.12 (float,
+  // p = 20; 0.96-0.98 below), glibc 0.51 and 0.50.
+  WARN("fast pow: double " << all_d.ulps << " ulp (p = " << all_d.at << "), float " << all_f.ulps
+                           << " ulp (p = " << all_f.at << ")");
+  // No contact, exactly no force; subnormal overlaps as accurate as the rest; +inf and NaN kept.
+  constexpr double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  constexpr double tiny = std::numeric_limits<double>::denorm_min();
+  constexpr float inf_f = std::numeric_limits<float>::infinity(), tiny_f = std::numeric_limits<float>::denorm_min();
+  for (double p : {0.01, 0.5, 1.37, 20.0}) {
+    for (double o : {0.0, -0.0, -1e-300, -2.0, -inf, -nan}) CHECK(fast::to_bits(fast::pow_positive(o, p)) == 0);
+    for (float o : {0.0f, -0.0f, -1e-30f, -2.0f, -inf_f}) CHECK(fast::pow_positive(o, float(p)) == 0.0f);
+    CHECK(fast::pow_positive(1.0, p) == 1.0);
+    CHECK(fast::pow_positive(1.0f, float(p)) == 1.0f);
+    CHECK(std::isinf(fast::pow_positive(inf, p)));
+    CHECK(std::isinf(fast::pow_positive(inf_f, float(p))));
+    CHECK(std::isnan(fast::pow_positive(nan, p)));
+    CHECK(std::isnan(fast::pow_positive(std::numeric_limits<float>::quiet_NaN(), float(p))));
+    for (double o : {tiny, 3 * tiny, 1e-310, 2.2e-308}) {
+      const long double exact = std::pow((long double)o, (long double)p);
+      CHECK(ulps(fast::pow_positive(o, p), exact) < 1.25);
+    }
+    for (float o : {tiny_f, 3 * tiny_f, 1e-40f, 1.1e-38f}) {
+      const long double exact = std::pow((long double)o, (long double)float(p));
+      CHECK(ulps(fast::pow_positive(o, float(p)), exact) < 1.25);
+    }
+  }
+  CHECK(fast::pow_positive(1e-300, 20.0) == 0.0);  // below the smallest subnormal
+  CHECK(std::isinf(fast::pow_positive(1e300, 20.0)));
+  CHECK(std::isinf(fast::pow_positive(1e30f, 2.0f)));
+}
+
 // The bonds on the host: Toda a expm1(b d) and Morse k (1 + e) e take fast::expm1; Lennard-Jones
 // takes no exp or log at all (u - 1 as a polynomial in s/x - 1). Each against the exact force of
 // the same arguments, in eps times the force's own sensitivity to one rounding of them (the

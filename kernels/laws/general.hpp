@@ -20,11 +20,14 @@ struct General {  // any p > 0: expm1(p log1p(x))
     return fast::excess_power(x, p);  // libm's calls would keep the host loop scalar
 #endif
   }
-  // Free contacts keep libm's pow: exp(p log o) vectorises too, but rounding p log o costs
-  // |p log o| eps / 2 (37 eps over overlaps 1e-15 .. 1e3 at p 1.37, measured), pow 0.5 eps.
+  // Free contacts: o^p, 0 for o <= 0. On the host fast::pow_positive (libm's pow kept the loop
+  // scalar): exp(p log o) with log o carried in a double word, so that p log o keeps its bits
+  // (rounded to working precision it would cost |p log o| eps / 2, 37 eps over overlaps 1e-15 ..
+  // 1e3 at p 1.37): within 1.25 ulp against libm's 0.5, over overlaps 1e-300 .. 1e3 and p 0.5 .. 20
+  // (tests/kernels/test_fast_math.cpp). GPUs keep their own pow (fast::pow_in_loop).
   template <class Real>
   KOKKOS_FORCEINLINE_FUNCTION static Real power(Real o, Real p) {
-    return o > Real(0) ? math::pow(o, p) : Real(0);
+    return fast::pow_in_loop(o, p);
   }
 };
 

@@ -128,13 +128,14 @@ struct Excess {
   }
 };
 
-// power(o, p) = o^p of a free contact: libm's pow on both sides, within 1 ulp (glibc) and 2 ulp
-// (CUDA); Hertz's o sqrt(o) and the others correctly rounded operations.
+// power(o, p) = o^p of a free contact: General's is the host's fast::pow_positive (1.25 ulp,
+// tests/kernels/test_fast_math.cpp) and the device's pow (2 ulp, CUDA): 4 eps of |o^p| covers
+// both; Hertz's o sqrt(o) and the others correctly rounded operations.
 template <class Law, class Real>
 struct Power {
   static constexpr int inputs = 1, outputs = 1;
   Real p;
-  static constexpr double bound = 3.0;
+  static constexpr double bound = std::is_same<Law, law::General>::value ? 4.0 : 3.0;
   KOKKOS_INLINE_FUNCTION void operator()(const Real* o, Real* y) const { y[0] = Law::power(o[0], p); }
   double scale(const Real*, const Real* y, int) const { return std::abs(double(y[0])); }
 };

@@ -5,7 +5,9 @@
 #include <cmath>
 #include <limits>
 
+#include "kernels/contacts.hpp"
 #include "kernels/fast_math.hpp"
+#include "kernels/laws/general.hpp"
 #include "kernels/lattice_law.hpp"
 
 using namespace chainsim;
@@ -145,6 +147,49 @@ TEST_CASE("fast pow: within 1.25 ulp over overlaps 1e-300 .. 1e3 and p 0.5 .. 20
   CHECK(fast::pow_positive(1e-300, 20.0) == 0.0);  // below the smallest subnormal
   CHECK(std::isinf(fast::pow_positive(1e300, 20.0)));
   CHECK(std::isinf(fast::pow_positive(1e30f, 2.0f)));
+}
+
+// A free general-law chain's contact forces on the host (the families general_free, its per-grain
+// masses and its losses) against coef * libm's pow: the forces are within 1.25 + 0.51 ulp of the
+// same exact power, times coef rounded alike, so they differ by at most 2.8 ulp of the force.
+TEST_CASE("free general-law contacts: the host's forces agree with libm's pow", "[kernels][fast_math]") {
+  auto check = [](auto real, auto contact) {
+    using Real = decltype(real);
+    using Contact = decltype(contact);
+    const Real* none = nullptr;  // no bond parameters
+    Worst w;
+    for (double p : {0.5, 1.37, 3.0, 7.0, 20.0})
+      for (double coef : {1.0, 3.7e-3, 2.9e5})
+        for (double e = -300; e <= 3; e += 0.01) {
+          const Real o = Real(std::pow(10.0, e)), c = Real(coef), pr = Real(p);
+          const Real power_libm = std::pow(o, pr), libm = c * power_libm;  // both normal numbers
+          if (!(power_libm > std::numeric_limits<Real>::min() && libm > std::numeric_limits<Real>::min()) ||
+              std::isinf(libm))
+            continue;
+          Real power = 0;
+          const Real got = Contact::force(o, c, pr, none);
+          w.see(ulps(got, (long double)libm), o);
+          if constexpr (Contact::lossy) {  // at rest: the elastic force alone, no dissipation
+            CHECK(Contact::lossy_force(o, Real(0), c, Real(1), pr, Real(0.1), Real(0.2), Real(1e3), power, none) ==
+                  got);
+            CHECK(power == 0);
+          }
+        }
+    CHECK(Contact::force(Real(-1e-3), Real(1), Real(1.37), none) == 0);
+    CHECK(Contact::force(Real(0), Real(1), Real(1.37), none) == 0);
+    return w;
+  };
+  constexpr int free = family_index("general_free"), grains = family_index("general_grains_free"),
+                lossy = family_index("general_lossy_free");
+  const Worst d = check(0.0, Family<free>::Contact{}), f = check(0.0f, Family<free>::Contact{});
+  const Worst d_lossy = check(0.0, Family<lossy>::Contact{}), f_lossy = check(0.0f, Family<lossy>::Contact{});
+  static_assert(std::is_same<Family<free>::Contact, Family<grains>::Contact>::value, "");
+  INFO("double " << d.ulps << " ulp at " << d.at << " (lossy " << d_lossy.ulps << "), float " << f.ulps << " ulp at "
+                 << f.at << " (lossy " << f_lossy.ulps << ")");
+  CHECK(d.ulps <= 2.0);  // measured 2 (whole ulps: the difference of two numbers of one binade)
+  CHECK(f.ulps <= 2.0);  // measured 2
+  CHECK(d_lossy.ulps == d.ulps);
+  CHECK(f_lossy.ulps == f.ulps);
 }
 
 // The bonds on the host: Toda a expm1(b d) and Morse k (1 + e) e take fast::expm1; Lennard-Jones

@@ -118,8 +118,8 @@ TEST_CASE("fast pow: within 1.25 ulp over overlaps 1e-300 .. 1e3 and p 0.5 .. 20
     CHECK(f.ulps < 1.25);
     all_d.see(d.ulps, p), all_f.see(f.ulps, p);
   }
-  // Measured 1.08 (double, worst at p = 20; 0.96-0.98 for p <= 7, 0 at p = 1) and 1.12 (float,
-  // p = 20; 0.96-0.98 below), glibc 0.51 and 0.50.
+  // Measured on this grid 1.04 (double, worst at p = 20; 0.94-0.96 for p <= 7, 0 at p = 1) and
+  // 0.96 (float), glibc 0.51 and 0.50; on a 20x finer one 1.08 and 1.12 (both at p = 20).
   WARN("fast pow: double " << all_d.ulps << " ulp (p = " << all_d.at << "), float " << all_f.ulps
                            << " ulp (p = " << all_f.at << ")");
   // No contact, exactly no force; subnormal overlaps as accurate as the rest; +inf and NaN kept.

@@ -5,7 +5,9 @@
 #include <cmath>
 #include <limits>
 
+#include "kernels/contacts.hpp"
 #include "kernels/fast_math.hpp"
+#include "kernels/laws/general.hpp"
 #include "kernels/lattice_law.hpp"
 
 using namespace chainsim;
@@ -82,6 +84,112 @@ TEST_CASE("fast log1p: within 2.5 ulp from -1 to the largest finite number", "[k
   CHECK(d.ulps < 2.5);  // measured 2.17
   CHECK(f.ulps < 2.5);  // measured 2.28
   CHECK(fast::log1p(0.0) == 0.0);
+}
+
+// o^p of a free general-law contact over every overlap a scene reaches (1e-300 .. 1e3, log-spaced;
+// float: from its smallest subnormal), for exponents across (0, 20]; results that underflow count
+// in units of the smallest subnormal, those beyond the largest finite number must be +inf.
+TEST_CASE("fast pow: within 1.25 ulp over overlaps 1e-300 .. 1e3 and p 0.5 .. 20, 0 at and below 0",
+          "[kernels][fast_math]") {
+  Worst all_d, all_f;
+  for (double p : {0.5, 1.0, 1.37, 1.5, 2.5, 7.0, 20.0}) {
+    Worst d, libm_d, f, libm_f;
+    int not_inf = 0;
+    for (double e = -300; e <= 3; e += 2e-3) {
+      const double o = std::pow(10.0, e);
+      const long double exact = std::pow((long double)o, (long double)p);
+      d.see(ulps(fast::pow_positive(o, p), exact), o), libm_d.see(ulps(std::pow(o, p), exact), o);
+    }
+    const float pf = float(p);
+    for (double e = -45.9; e <= 3; e += 5e-4) {
+      const float o = float(std::pow(10.0, e));
+      if (!(o > 0)) continue;
+      const long double exact = std::pow((long double)o, (long double)pf);
+      if (exact > std::numeric_limits<float>::max()) {
+        not_inf += !std::isinf(fast::pow_positive(o, pf));
+        continue;
+      }
+      f.see(ulps(fast::pow_positive(o, pf), exact), o), libm_f.see(ulps(std::pow(o, pf), exact), o);
+    }
+    INFO("p = " << p << ": double " << d.ulps << " ulp at " << d.at << " (glibc " << libm_d.ulps << "), float "
+                << f.ulps << " ulp at " << f.at << " (glibc " << libm_f.ulps << ")");
+    CHECK(not_inf == 0);
+    CHECK(d.ulps < 1.25);
+    CHECK(f.ulps < 1.25);
+    all_d.see(d.ulps, p), all_f.see(f.ulps, p);
+  }
+  // Measured on this grid 1.04 (double, worst at p = 20; 0.94-0.96 for p <= 7, 0 at p = 1) and
+  // 0.96 (float), glibc 0.51 and 0.50; on a 20x finer one 1.08 and 1.12 (both at p = 20).
+  WARN("fast pow: double " << all_d.ulps << " ulp (p = " << all_d.at << "), float " << all_f.ulps
+                           << " ulp (p = " << all_f.at << ")");
+  // No contact, exactly no force; subnormal overlaps as accurate as the rest; +inf and NaN kept.
+  constexpr double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  constexpr double tiny = std::numeric_limits<double>::denorm_min();
+  constexpr float inf_f = std::numeric_limits<float>::infinity(), tiny_f = std::numeric_limits<float>::denorm_min();
+  for (double p : {0.01, 0.5, 1.37, 20.0}) {
+    for (double o : {0.0, -0.0, -1e-300, -2.0, -inf, -nan}) CHECK(fast::to_bits(fast::pow_positive(o, p)) == 0);
+    for (float o : {0.0f, -0.0f, -1e-30f, -2.0f, -inf_f}) CHECK(fast::pow_positive(o, float(p)) == 0.0f);
+    CHECK(fast::pow_positive(1.0, p) == 1.0);
+    CHECK(fast::pow_positive(1.0f, float(p)) == 1.0f);
+    CHECK(std::isinf(fast::pow_positive(inf, p)));
+    CHECK(std::isinf(fast::pow_positive(inf_f, float(p))));
+    CHECK(std::isnan(fast::pow_positive(nan, p)));
+    CHECK(std::isnan(fast::pow_positive(std::numeric_limits<float>::quiet_NaN(), float(p))));
+    for (double o : {tiny, 3 * tiny, 1e-310, 2.2e-308}) {
+      const long double exact = std::pow((long double)o, (long double)p);
+      CHECK(ulps(fast::pow_positive(o, p), exact) < 1.25);
+    }
+    for (float o : {tiny_f, 3 * tiny_f, 1e-40f, 1.1e-38f}) {
+      const long double exact = std::pow((long double)o, (long double)float(p));
+      CHECK(ulps(fast::pow_positive(o, float(p)), exact) < 1.25);
+    }
+  }
+  CHECK(fast::pow_positive(1e-300, 20.0) == 0.0);  // below the smallest subnormal
+  CHECK(std::isinf(fast::pow_positive(1e300, 20.0)));
+  CHECK(std::isinf(fast::pow_positive(1e30f, 2.0f)));
+}
+
+// A free general-law chain's contact forces on the host (the families general_free, its per-grain
+// masses and its losses) against coef * libm's pow: the forces are within 1.25 + 0.51 ulp of the
+// same exact power, times coef rounded alike, so they differ by at most 2.8 ulp of the force.
+TEST_CASE("free general-law contacts: the host's forces agree with libm's pow", "[kernels][fast_math]") {
+  auto check = [](auto real, auto contact) {
+    using Real = decltype(real);
+    using Contact = decltype(contact);
+    const Real* none = nullptr;  // no bond parameters
+    Worst w;
+    for (double p : {0.5, 1.37, 3.0, 7.0, 20.0})
+      for (double coef : {1.0, 3.7e-3, 2.9e5})
+        for (double e = -300; e <= 3; e += 0.01) {
+          const Real o = Real(std::pow(10.0, e)), c = Real(coef), pr = Real(p);
+          const Real power_libm = std::pow(o, pr), libm = c * power_libm;  // both normal numbers
+          if (!(power_libm > std::numeric_limits<Real>::min() && libm > std::numeric_limits<Real>::min()) ||
+              std::isinf(libm))
+            continue;
+          Real power = 0;
+          const Real got = Contact::force(o, c, pr, none);
+          w.see(ulps(got, (long double)libm), o);
+          if constexpr (Contact::lossy) {  // at rest: the elastic force alone, no dissipation
+            CHECK(Contact::lossy_force(o, Real(0), c, Real(1), pr, Real(0.1), Real(0.2), Real(1e3), power, none) ==
+                  got);
+            CHECK(power == 0);
+          }
+        }
+    CHECK(Contact::force(Real(-1e-3), Real(1), Real(1.37), none) == 0);
+    CHECK(Contact::force(Real(0), Real(1), Real(1.37), none) == 0);
+    return w;
+  };
+  constexpr int free = family_index("general_free"), grains = family_index("general_grains_free"),
+                lossy = family_index("general_lossy_free");
+  const Worst d = check(0.0, Family<free>::Contact{}), f = check(0.0f, Family<free>::Contact{});
+  const Worst d_lossy = check(0.0, Family<lossy>::Contact{}), f_lossy = check(0.0f, Family<lossy>::Contact{});
+  static_assert(std::is_same<Family<free>::Contact, Family<grains>::Contact>::value, "");
+  INFO("double " << d.ulps << " ulp at " << d.at << " (lossy " << d_lossy.ulps << "), float " << f.ulps << " ulp at "
+                 << f.at << " (lossy " << f_lossy.ulps << ")");
+  CHECK(d.ulps <= 2.0);  // measured 2 (whole ulps: the difference of two numbers of one binade)
+  CHECK(f.ulps <= 2.0);  // measured 2
+  CHECK(d_lossy.ulps == d.ulps);
+  CHECK(f_lossy.ulps == f.ulps);
 }
 
 // The bonds on the host: Toda a expm1(b d) and Morse k (1 + e) e take fast::expm1; Lennard-Jones

@@ -32,7 +32,8 @@ if(CHAINSIM_ENABLE_MPI AND NOT HDF5_IS_PARALLEL)
                       "Install it with: cmake/setup-deps.sh --install openmp mpi")
 endif()
 find_package(fmt REQUIRED)
-# toml++ (Debian libtomlplusplus-dev), used header-only by src/model/scene.cpp: only its headers are needed.
+# toml++ (Debian libtomlplusplus-dev), used header-only by the scene parser (src/model/scene_toml.hpp):
+# only its headers are needed.
 find_path(TOMLPLUSPLUS_INCLUDE_DIR toml++/toml.h REQUIRED)
 find_package(CLI11 REQUIRED)
 
@@ -293,9 +294,23 @@ target_link_libraries(chainsim_kernels INTERFACE Kokkos::kokkos)
 # model: the scene and the chain's physics; no Kokkos, no HDF5 (the files a scene names are read
 # through the readers its caller gives, io/scene_files.hpp). toml++ is its own, header-only.
 find_package(Threads REQUIRED)  # the scene parser's big stack (pthread)
-chainsim_layer(model STATIC
+# The scene: its TOML layer, sweeps, section readers and checks (CHAINSIM_SCENE_SOURCES, which the
+# fuzzer compiles too); the chain's physics beside them.
+set(CHAINSIM_SCENE_SOURCES
   src/model/scene.cpp
+  src/model/scene_toml.cpp
+  src/model/scene_sweep.cpp
+  src/model/scene_models.cpp
+  src/model/scene_profile.cpp
+  src/model/scene_initial.cpp
+  src/model/scene_damping_drive.cpp
+  src/model/scene_checks.cpp
+  src/model/scene_run.cpp
+)
+chainsim_layer(model STATIC
+  ${CHAINSIM_SCENE_SOURCES}
   src/model/chain.cpp
+  src/model/time_scales.cpp
   src/model/profile.cpp
   src/model/state_file.cpp
   src/model/pulsedyn.cpp
@@ -358,10 +373,10 @@ target_include_directories(chainsim_core INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
 target_link_libraries(chainsim_core INTERFACE ${CHAINSIM_LAYER_TARGETS})
-# nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); scene.cpp
-# has no device code, so nvcc_wrapper hands it to the host compiler alone.
+# nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); the scene's
+# files have no device code, so nvcc_wrapper hands them to the host compiler alone.
 if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
-  set_source_files_properties(src/model/scene.cpp src/model/pulsedyn.cpp PROPERTIES COMPILE_OPTIONS --host-only)
+  set_source_files_properties(${CHAINSIM_SCENE_SOURCES} src/model/pulsedyn.cpp PROPERTIES COMPILE_OPTIONS --host-only)
 endif()
 
 # The other host spaces' kernels and run_scene_on, for the tests and the bench.

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fuzzes the scene parser (tests/fuzz/fuzz_scene.cpp) with libFuzzer under ASan + UBSan. toml++ is
-# header-only (src/model/scene.cpp), so the sanitizers instrument the TOML parser too.
+# header-only (src/model/toml.hpp), so the sanitizers instrument the TOML parser too.
 #   cmake/fuzz.sh [seconds]     (default 60; CI runs a short pass)
 # The corpus in tests/fuzz/corpus grows as the fuzzer finds new paths; crashes land in
 # build/fuzz/ and fail this script.
@@ -9,16 +9,17 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 seconds=${1:-60}
 command -v clang++ >/dev/null || { echo "fuzz: installing clang"; apt-get install -y -qq clang libclang-rt-14-dev >/dev/null; }
 mkdir -p build/fuzz
-# NDEBUG as in the release build: toml++'s asserts are then no-ops (src/model/scene.cpp), as shipped;
+# NDEBUG as in the release build: toml++'s asserts are then no-ops (src/model/toml.hpp), as shipped;
 # a violated precondition that matters shows as a sanitizer report.
-# The parser is src/model (scene, chain, profile) alone, with model's and common's folders its only
-# include path (as the model layer's target has them): no HDF5, no io. Given no readers of the
-# files a scene names, it refuses each such key as it would a missing file.
+# The parser is src/model (the scene's files, chain, time scales, profile) alone, with model's and
+# common's folders its only include path (as the model layer's target has them): no HDF5, no io.
+# Given no readers of the files a scene names, it refuses each such key as it would a missing file.
 mkdir -p build/fuzz/include
 for layer in model common; do ln -sfn "$PWD/src/$layer" "build/fuzz/include/$layer"; done
 flags=(-std=c++17 -O1 -g -DNDEBUG -pthread -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
        -Ibuild/fuzz/include)
-sources=(tests/fuzz/fuzz_scene.cpp src/model/scene.cpp src/model/chain.cpp src/model/profile.cpp)
+sources=(tests/fuzz/fuzz_scene.cpp src/model/scene*.cpp src/model/chain.cpp src/model/time_scales.cpp
+         src/model/profile.cpp)
 fresh=1
 for s in "${sources[@]}" src/model/*.hpp src/common/*.hpp; do [ build/fuzz/fuzz_scene -nt "$s" ] || fresh=0; done
 [ "$fresh" = 1 ] || clang++ "${flags[@]}" "${sources[@]}" -lfmt -o build/fuzz/fuzz_scene

@@ -2,8 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <memory>
+#include <tuple>
 
 namespace chainsim {
 
@@ -70,6 +73,63 @@ bool needs_grain_masses(const MemberSpec& m) {
   for (double x : m.profile->mass)
     if (x != m.profile->mass[0]) return true;
   return m.profile->mass[0] != m.mass;
+}
+
+namespace {
+
+ChainStatics find_statics(const MemberSpec& m) {
+  ChainStatics c;
+  c.lightest = c.heaviest = m.mass;
+  if (m.profile) {
+    c.lightest = *std::min_element(m.profile->mass.begin(), m.profile->mass.end());
+    c.heaviest = *std::max_element(m.profile->mass.begin(), m.profile->mass.end());
+  }
+  if (m.initial)
+    for (double v : m.initial->velocity) c.fastest = std::max(c.fastest, std::abs(v));
+  if (m.lattice.potential != Potential::PowerLaw) return c;
+  const std::vector<double> overlaps = static_overlaps(m);
+  const int contacts = m.bottom == End::Free ? m.grains - 1 : m.grains;
+  for (int i = 0; i < contacts; ++i) {
+    const double eta = contact_eta(m, i);
+    c.eta_max = std::max(c.eta_max, eta);
+    if (overlaps[i] > 0) c.k_linear = std::max(c.k_linear, m.p * eta * std::pow(overlaps[i], m.p - 1));
+    const double reach = m.radius_of(i) + m.radius_of(i + 1 < m.grains ? i + 1 : i);
+    if (c.overlapping < 0 && !(overlaps[i] < reach)) c.overlapping = i;
+  }
+  c.top = overlaps[0];
+  return c;
+}
+
+}  // namespace
+
+ChainStatics statics_of(const MemberSpec& m) {
+  struct Entry {
+    std::weak_ptr<const GrainProfile> profile;  // weak: a profile freed and another made at its address never matches
+    std::weak_ptr<const InitialState> initial;
+    std::tuple<int, double, double, double, double, double, double, End, Potential> chain;
+    ChainStatics statics;
+  };
+  thread_local std::vector<Entry> cache;
+  const auto chain = std::make_tuple(m.grains, m.diameter, m.mass, m.eta, m.p, m.gravity, m.precompression, m.bottom,
+                                     m.lattice.potential);
+  for (const Entry& e : cache)
+    if (e.chain == chain && e.profile.lock() == m.profile && e.initial.lock() == m.initial) return e.statics;
+  if (cache.size() >= 8) cache.clear();
+  cache.push_back({m.profile, m.initial, chain, find_statics(m)});
+  return cache.back().statics;
+}
+
+double striker_overlap(const MemberSpec& m) {
+  const double big = m.striker.mass, small = m.mass_of(0), mu = big * small / (big + small), v = m.striker.velocity;
+  const double eta = striker_eta(m), p = m.p;
+  const double collision = std::pow((p + 1) * mu * v * v / (2 * eta), 1 / (p + 1));
+  return std::max(collision, m.gravity > 0 ? std::pow(big * m.gravity / eta, 1 / p) : 0.0);
+}
+
+double drive_omega_max(const DriveSpec& d, double t_end) {
+  const double until = std::max(0.0, std::min(d.end, t_end > 0 ? t_end : d.end) - d.start);
+  const double f0 = 1 / d.period;
+  return 2 * M_PI * std::max(std::fabs(f0), std::isfinite(until) ? std::fabs(f0 + d.ramp * until) : 0.0);
 }
 
 std::string model_summary(const MemberSpec& m) {

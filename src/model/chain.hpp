@@ -37,6 +37,25 @@ bool needs_grain_masses(const MemberSpec& m);
 // potential and its parameters, the grain profile, the ends, precompression, striker, initial state.
 std::string model_summary(const MemberSpec& m);
 
+// What time_scales (and the scene's overlap check) needs from a member's grains and static chain.
+struct ChainStatics {
+  double lightest = 0, heaviest = 0;  // grain masses
+  double fastest = 0;                 // the initial state's largest |velocity|
+  double k_linear = 0, eta_max = 0;   // power law: the stiffest static contact's p eta delta^(p-1), the largest eta
+  double top = 0;                     // the top contact's static overlap
+  int overlapping = -1;               // the first contact whose static overlap reaches its grains' radii together
+};
+// O(N) to find, so kept for the last few chains of this thread (a sweep over v_i asks for one
+// chain's ~5 times per member).
+ChainStatics statics_of(const MemberSpec& m);
+
+// The striker's contact is Hertz's between two spheres: its overlap, the two-body collision's at
+// the reduced mass or its weight's at rest, whichever is larger.
+double striker_overlap(const MemberSpec& m);
+
+// The drive's fastest angular frequency before run.t_end (or its end).
+double drive_omega_max(const DriveSpec& d, double t_end);
+
 }  // namespace chainsim
 
 namespace chainsim {

@@ -125,7 +125,8 @@ void describe_member(const MemberTable& mt, std::size_t m, MemberAnalysis& a) {
 
 // The fit window (see analysis.hpp) and the member's status: whether it can be fitted, and how
 // its run ended when that was not well.
-void choose_window(const RunResults& r, std::size_t m, const PeakRecord& q, const AnalysisOptions& o, MemberAnalysis& a) {
+void choose_window(const RunResults& r, std::size_t m, const PeakRecord& q, const AnalysisOptions& o,
+                   MemberAnalysis& a) {
   a.usable_depth = std::min(q.deepest, std::max(1, int(std::floor(0.95 * a.grains))));
   const int usable = a.usable_depth;
   a.n_max = std::min(o.n_max, usable);
@@ -259,7 +260,8 @@ void classify_regime(const RunResults& r, std::size_t m, const AnalysisOptions& 
     break;
   }
   if (std::isfinite(a.crossover_depth)) {
-    a.quasisolitary_fraction = std::clamp(std::log(a.crossover_depth / a.n_min) / std::log(double(a.n_max) / a.n_min), 0.0, 1.0);
+    a.quasisolitary_fraction =
+        std::clamp(std::log(a.crossover_depth / a.n_min) / std::log(double(a.n_max) / a.n_min), 0.0, 1.0);
   } else if (contacts >= 1) {
     a.crossover_note = fmt::format("ratio above 1 down to contact {}", contacts);
     a.quasisolitary_fraction = 1;
@@ -323,9 +325,10 @@ std::string json_scaling(const ChainScaling& c) {
   std::string members = "[";
   for (std::size_t i = 0; i < c.members.size(); ++i) members += (i ? ", " : "") + std::to_string(c.members[i]);
   members += "]";
-  return fmt::format(R"({{"relation": {}, "p": {}, "eta": {}, "mass": {}, "gravity": {}, "fit": {}, "expected": {}, "members": {}}})",
-                     json::string(c.relation), json::number(c.p), json::number(c.eta), json::number(c.mass),
-                     json::number(c.gravity), json_fit(c.fit), json::number(c.expected), members);
+  return fmt::format(
+      R"({{"relation": {}, "p": {}, "eta": {}, "mass": {}, "gravity": {}, "fit": {}, "expected": {}, "members": {}}})",
+      json::string(c.relation), json::number(c.p), json::number(c.eta), json::number(c.mass), json::number(c.gravity),
+      json_fit(c.fit), json::number(c.expected), members);
 }
 
 std::string fmt_or_dash(double x, const char* spec) {
@@ -412,16 +415,17 @@ Analysis analyze(const RunResults& r, const AnalysisOptions& o) {
 }
 
 std::string analysis_json(const Analysis& an) {
-  std::string s = fmt::format(R"({{"window_default": [20, 1500], "window_requested": [{}, {}], "top_contacts": [{}, {}], "power_law_spread": {}, "members": [)",
-                              an.options.n_min, an.options.n_max, an.options.top_first, an.options.top_last,
-                              kPowerLawSpread);
+  std::string s = fmt::format(
+      R"({{"window_default": [20, 1500], "window_requested": [{}, {}], "top_contacts": [{}, {}], "power_law_spread": {}, "members": [)",
+      an.options.n_min, an.options.n_max, an.options.top_first, an.options.top_last, kPowerLawSpread);
   for (std::size_t i = 0; i < an.members.size(); ++i) {
     const MemberAnalysis& a = an.members[i];
     std::string checks = "[";
     for (std::size_t k = 0; k < a.width_checks.size(); ++k) {
       const auto& w = a.width_checks[k];
-      checks += fmt::format(R"({}{{"time": {}, "grain": {}, "snapshot_width": {}, "profile_width": {}}})", k ? ", " : "",
-                            json::number(w.time), w.grain, json::number(w.snapshot_width), json::number(w.profile_width));
+      checks +=
+          fmt::format(R"({}{{"time": {}, "grain": {}, "snapshot_width": {}, "profile_width": {}}})", k ? ", " : "",
+                      json::number(w.time), w.grain, json::number(w.snapshot_width), json::number(w.profile_width));
     }
     checks += "]";
     std::string solitary = "null";
@@ -433,8 +437,8 @@ std::string analysis_json(const Analysis& an) {
           json::number(a.solitary.displacement), json::number(a.solitary.width));
     s += fmt::format(
         R"({}{{"index": {}, "v_i": {}, "p": {}, "gravity": {}, "eta": {}, "grains": {}, "status": {}, "exponent": {}, "exponent_stderr": {}, "exponent_systematic": {}, "window": [{}, {}], "usable_depth": {}, "points": {}, "r2": {}, "regime": {}, "top_ratio": {}, "top_ratio_range": [{}, {}], "crossover_depth": {}, "crossover_note": {}, "quasisolitary_fraction": {}, "local_exponents": {}, "properties": {{"speed": {}, "pulse_length": {}, "displacement": {}, "peak_velocity": {}}}, "width_checks": {}, "solitary": {}}})",
-        i ? ", " : "", a.index, json::number(a.v_i), json::number(a.p), json::number(a.gravity), json::number(a.eta), a.grains,
-        json::string(a.status), json::number(a.peak.exponent), json::number(a.peak.exponent_error),
+        i ? ", " : "", a.index, json::number(a.v_i), json::number(a.p), json::number(a.gravity), json::number(a.eta),
+        a.grains, json::string(a.status), json::number(a.peak.exponent), json::number(a.peak.exponent_error),
         json::number(a.systematic), a.n_min, a.n_max, a.usable_depth, a.peak.points, json::number(a.peak.r2),
         json::string(a.regime), json::number(a.top_ratio), json::number(a.top_ratio_min), json::number(a.top_ratio_max),
         json::number(a.crossover_depth), json::string(a.crossover_note), json::number(a.quasisolitary_fraction),
@@ -448,27 +452,61 @@ std::string analysis_json(const Analysis& an) {
   return s + "], \"models\": " + models_json(an) + "}";
 }
 
-void print_analysis(const Analysis& an, std::ostream& os) {
+namespace {
+
+// The leading peak's exponent per member, its regime and crossover depth.
+void print_peak_exponents(const Analysis& an, std::ostream& os) {
   const AnalysisOptions& o = an.options;
-  os << fmt::format("Leading velocity peak v_peak(n) ~ n^k, least squares in log-log over the window "
-                    "({}[{}, {}], clipped to the depth the peak reached);\n"
-                    "regime from the largest Delta_n/delta_n over contacts {}..{} (paper Eq. 7/9), n_c where it falls through 1.\n",
-                    o.window_set ? "" : "default ", o.n_min, o.n_max, o.top_first, o.top_last);
-  os << fmt::format("{:>3} {:>7} {:>4} {:>9} {:>8} {:>7} {:>11} {:>8}  {:<24} {:>9} {:>8}\n", "#", "v_i", "p", "exponent",
-                    "stderr", "drift", "window", "r2", "regime", "top ratio", "n_c");
+  os << fmt::format(
+      "Leading velocity peak v_peak(n) ~ n^k, least squares in log-log over the window "
+      "({}[{}, {}], clipped to the depth the peak reached);\n"
+      "regime from the largest Delta_n/delta_n over contacts {}..{} (paper Eq. 7/9), n_c where it falls through 1.\n",
+      o.window_set ? "" : "default ", o.n_min, o.n_max, o.top_first, o.top_last);
+  os << fmt::format("{:>3} {:>7} {:>4} {:>9} {:>8} {:>7} {:>11} {:>8}  {:<24} {:>9} {:>8}\n", "#", "v_i", "p",
+                    "exponent", "stderr", "drift", "window", "r2", "regime", "top ratio", "n_c");
   for (const auto& a : an.members) {
-    os << fmt::format("{:>3} {:>7.4g} {:>4.3g} {:>9} {:>8} {:>7} {:>11} {:>8}  {:<24} {:>9} {:>8}\n", a.index, a.v_i, a.p,
-                      fmt_or_dash(a.peak.exponent, "{:.4f}"), fmt_or_dash(a.peak.exponent_error, "{:.1e}"),
+    os << fmt::format("{:>3} {:>7.4g} {:>4.3g} {:>9} {:>8} {:>7} {:>11} {:>8}  {:<24} {:>9} {:>8}\n", a.index, a.v_i,
+                      a.p, fmt_or_dash(a.peak.exponent, "{:.4f}"), fmt_or_dash(a.peak.exponent_error, "{:.1e}"),
                       fmt_or_dash(a.systematic, "{:.4f}"), fmt::format("{}-{}", a.n_min, a.n_max),
                       fmt_or_dash(a.peak.r2, "{:.5f}"), a.regime, fmt_or_dash(a.top_ratio, "{:.3g}"),
-                      std::isfinite(a.crossover_depth) ? fmt::format("{:.1f}", a.crossover_depth)
+                      std::isfinite(a.crossover_depth)                ? fmt::format("{:.1f}", a.crossover_depth)
                       : a.crossover_note.rfind("ratio below", 0) == 0 ? std::string("<1")
                       : a.crossover_note.rfind("ratio above", 0) == 0 ? fmt::format(">{}", a.usable_depth)
-                                                                       : std::string("-"));
+                                                                      : std::string("-"));
     if (a.status != "ok") os << "      " << a.status << "\n";
   }
-  os << "(stderr: formal least-squares error; drift: half the difference between the exponents of the window's two halves)\n";
+  os << "(stderr: formal least-squares error; drift: half the difference between the exponents of the window's two "
+        "halves)\n";
+}
 
+// Horizontal chains (gravity 0): the solitary wave over the window, and its speed across kicks.
+void print_horizontal(const Analysis& an, std::ostream& os) {
+  bool any_horizontal = false;
+  for (const auto& a : an.members) any_horizontal |= a.horizontal;
+  if (!any_horizontal) return;
+  os << "\nHorizontal chains (gravity 0), the solitary wave over the window:\n";
+  os << fmt::format("{:>3} {:>7} {:>4} {:>12} {:>12} {:>10} {:>10} {:>10}\n", "#", "v_i", "p", "speed", "v_peak",
+                    "v_peak/v_i", "variation", "width");
+  for (const auto& a : an.members) {
+    if (!a.horizontal) continue;
+    const auto& s = a.solitary;
+    os << fmt::format("{:>3} {:>7.4g} {:>4.3g} {:>12} {:>12} {:>10} {:>10} {:>10}\n", a.index, a.v_i, a.p,
+                      fmt_or_dash(s.speed, "{:.5g}"), fmt_or_dash(s.peak_velocity, "{:.5g}"),
+                      fmt_or_dash(s.peak_ratio, "{:.5f}"), fmt_or_dash(s.peak_variation, "{:.1e}"),
+                      fmt_or_dash(s.width, "{:.3f}"));
+  }
+  os << "(speed in grains per unit time; width = c psi / v_peak in grains, the equivalent rectangular width)\n";
+  for (const auto& c : an.solitary)
+    os << fmt::format("  p = {:.3g}: speed ~ v_peak^{:.5f}{} over {} members; (p - 1)/(p + 1) = {:.5f}\n", c.p,
+                      c.fit.exponent,
+                      std::isfinite(c.fit.exponent_error) ? fmt::format(" +- {:.1e}", c.fit.exponent_error) : "",
+                      c.members.size(), c.expected);
+}
+
+}  // namespace
+
+void print_analysis(const Analysis& an, std::ostream& os) {
+  print_peak_exponents(an, os);
   os << "\nLocal exponents of the leading peak over octaves of depth:\n";
   for (const auto& a : an.members) {
     std::string line = fmt::format("{:>3} {:>7.4g} ", a.index, a.v_i);
@@ -479,18 +517,19 @@ void print_analysis(const Analysis& an, std::ostream& os) {
 
   os << "\nSignal properties as power laws in depth, exponent over the window (* = not a single power law: the local\n"
         "exponents span more than " << kPowerLawSpread << " or more than a third of |exponent|):\n";
-  os << fmt::format("{:>3} {:>7} {:>12} {:>14} {:>14} {:>14}   {}\n", "#", "v_i", "speed", "pulse length", "displacement",
-                    "peak velocity", "pulse length at n_min..n_max [grains], speed [grains/time]");
+  os << fmt::format("{:>3} {:>7} {:>12} {:>14} {:>14} {:>14}   {}\n", "#", "v_i", "speed", "pulse length",
+                    "displacement", "peak velocity", "pulse length at n_min..n_max [grains], speed [grains/time]");
   auto cell = [](const DepthLaw& l) {
     if (!l.fit.ok()) return std::string("-");
     return fmt::format("{:.3f}{}", l.fit.exponent, l.power_law ? " " : "*");
   };
   for (const auto& a : an.members) {
     auto at = [&](const std::vector<double>& q, int n) { return n >= 1 && n <= int(q.size()) ? q[n - 1] : kNaN; };
-    os << fmt::format("{:>3} {:>7.4g} {:>12} {:>14} {:>14} {:>14}   W {}..{}, c {}..{}\n", a.index, a.v_i, cell(a.speed),
-                      cell(a.pulse_length), cell(a.displacement), cell(a.peak_velocity),
-                      fmt_or_dash(at(a.length_profile, a.n_min), "{:.2f}"), fmt_or_dash(at(a.length_profile, a.n_max), "{:.2f}"),
-                      fmt_or_dash(at(a.speed_profile, a.n_min), "{:.1f}"), fmt_or_dash(at(a.speed_profile, a.n_max), "{:.1f}"));
+    os << fmt::format(
+        "{:>3} {:>7.4g} {:>12} {:>14} {:>14} {:>14}   W {}..{}, c {}..{}\n", a.index, a.v_i, cell(a.speed),
+        cell(a.pulse_length), cell(a.displacement), cell(a.peak_velocity),
+        fmt_or_dash(at(a.length_profile, a.n_min), "{:.2f}"), fmt_or_dash(at(a.length_profile, a.n_max), "{:.2f}"),
+        fmt_or_dash(at(a.speed_profile, a.n_min), "{:.1f}"), fmt_or_dash(at(a.speed_profile, a.n_max), "{:.1f}"));
   }
   bool any_check = false;
   double worst = 0;
@@ -501,35 +540,17 @@ void print_analysis(const Analysis& an, std::ostream& os) {
         worst = std::max(worst, std::abs(w.snapshot_width / w.profile_width - 1));
       }
   if (any_check)
-    os << fmt::format("(pulse length W = c psi / v_peak agrees with the snapshots' lobe sums to within {:.1f}%)\n", 100 * worst);
+    os << fmt::format("(pulse length W = c psi / v_peak agrees with the snapshots' lobe sums to within {:.1f}%)\n",
+                      100 * worst);
 
   if (!an.crossover.empty()) {
     os << "\nCrossover depth across kicks (members with n_c >= 2):\n";
     for (const auto& c : an.crossover)
-      os << fmt::format("  p = {:.3g}, eta = {:.5g}: n_c = {:.3g} * v_i^{:.3f} +- {:.3f} over {} members (r2 {:.4f})\n", c.p,
-                        c.eta, c.fit.prefactor, c.fit.exponent, c.fit.exponent_error, c.members.size(), c.fit.r2);
+      os << fmt::format("  p = {:.3g}, eta = {:.5g}: n_c = {:.3g} * v_i^{:.3f} +- {:.3f} over {} members (r2 {:.4f})\n",
+                        c.p, c.eta, c.fit.prefactor, c.fit.exponent, c.fit.exponent_error, c.members.size(), c.fit.r2);
   }
   print_kick_scalings(an, os);
-  bool any_horizontal = false;
-  for (const auto& a : an.members) any_horizontal |= a.horizontal;
-  if (any_horizontal) {
-    os << "\nHorizontal chains (gravity 0), the solitary wave over the window:\n";
-    os << fmt::format("{:>3} {:>7} {:>4} {:>12} {:>12} {:>10} {:>10} {:>10}\n", "#", "v_i", "p", "speed", "v_peak",
-                      "v_peak/v_i", "variation", "width");
-    for (const auto& a : an.members) {
-      if (!a.horizontal) continue;
-      const auto& s = a.solitary;
-      os << fmt::format("{:>3} {:>7.4g} {:>4.3g} {:>12} {:>12} {:>10} {:>10} {:>10}\n", a.index, a.v_i, a.p,
-                        fmt_or_dash(s.speed, "{:.5g}"), fmt_or_dash(s.peak_velocity, "{:.5g}"),
-                        fmt_or_dash(s.peak_ratio, "{:.5f}"), fmt_or_dash(s.peak_variation, "{:.1e}"),
-                        fmt_or_dash(s.width, "{:.3f}"));
-    }
-    os << "(speed in grains per unit time; width = c psi / v_peak in grains, the equivalent rectangular width)\n";
-    for (const auto& c : an.solitary)
-      os << fmt::format("  p = {:.3g}: speed ~ v_peak^{:.5f}{} over {} members; (p - 1)/(p + 1) = {:.5f}\n", c.p,
-                        c.fit.exponent, std::isfinite(c.fit.exponent_error) ? fmt::format(" +- {:.1e}", c.fit.exponent_error) : "",
-                        c.members.size(), c.expected);
-  }
+  print_horizontal(an, os);
   print_models(an, os);
 }
 

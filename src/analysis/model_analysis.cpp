@@ -427,6 +427,44 @@ std::string models_json(const Analysis& an) {
   return s + "]";
 }
 
+namespace {
+
+// The striker at its first separation from the chain, per member with a striker.
+void print_striker_impacts(const Analysis& an, std::ostream& os) {
+  os << "\nStriker at its first separation from the chain (restitution v_after / v_before, < 0: it bounced back):\n";
+  os << fmt::format("{:>3} {:>8} {:>8} {:>12} {:>18} {:>12} {:>9} {:>9} {:>10}\n", "#", "M", "v", "restitution",
+                    "separated in", "E handed", "fraction", "contacts", "v_end / v");
+  for (const auto& a : an.members) {
+    if (!a.model.has_striker) continue;
+    const StrikerImpact& s = a.model.striker;
+    os << fmt::format("{:>3} {:>8.4g} {:>8.4g} {:>12} {:>18} {:>12} {:>9} {:>9} {:>10}\n", a.index, s.mass, s.speed,
+                      cell(s.restitution, "{:+.5f}"),
+                      std::isfinite(s.separated_by) ? fmt::format("({:.4g}, {:.4g}]", s.separated_after, s.separated_by)
+                                                    : std::string("-"),
+                      cell(s.handed_energy, "{:.5g}"), cell(s.handed_fraction, "{:.5f}"), s.contacts,
+                      cell(s.final_ratio, "{:+.4f}"));
+    if (!s.note.empty()) os << "      " << s.note << "\n";
+  }
+}
+
+// The Toda members' leading peak against the exact soliton of its amplitude.
+void print_toda_solitons(const Analysis& an, std::ostream& os) {
+  os << "\nToda members: the exact soliton of the measured leading peak, c = sqrt(ab/m) sinh(kappa) / kappa:\n";
+  for (const auto& a : an.members) {
+    if (!a.model.toda) continue;
+    const TodaSolitonCheck& c = a.model.soliton;
+    if (!c.note.empty()) {
+      os << fmt::format("{:>3} {}\n", a.index, c.note);
+      continue;
+    }
+    os << fmt::format(
+        "{:>3} grains {}-{}: v_peak {:.6g}, kappa {:.6g}, exact speed {:.6g}, measured {:.6g} (relative {:+.2e})\n",
+        a.index, c.grains[0], c.grains[1], c.peak_velocity, c.kappa, c.exact_speed, c.measured_speed, c.relative_error);
+  }
+}
+
+}  // namespace
+
 void print_models(const Analysis& an, std::ostream& os) {
   bool beyond = false;
   for (const auto& a : an.members) beyond |= !a.model.summary.empty();
@@ -476,38 +514,8 @@ void print_models(const Analysis& an, std::ostream& os) {
                         cell(l.dissipated, "{:.5g}"), cell(l.fraction, "{:.4f}"), cell(l.worst_balance, "{:.1e}"));
     }
   }
-  if (any_striker) {
-    os << "\nStriker at its first separation from the chain (restitution v_after / v_before, < 0: it bounced back):\n";
-    os << fmt::format("{:>3} {:>8} {:>8} {:>12} {:>18} {:>12} {:>9} {:>9} {:>10}\n", "#", "M", "v", "restitution",
-                      "separated in", "E handed", "fraction", "contacts", "v_end / v");
-    for (const auto& a : an.members) {
-      if (!a.model.has_striker) continue;
-      const StrikerImpact& s = a.model.striker;
-      os << fmt::format("{:>3} {:>8.4g} {:>8.4g} {:>12} {:>18} {:>12} {:>9} {:>9} {:>10}\n", a.index, s.mass, s.speed,
-                        cell(s.restitution, "{:+.5f}"),
-                        std::isfinite(s.separated_by)
-                            ? fmt::format("({:.4g}, {:.4g}]", s.separated_after, s.separated_by)
-                            : std::string("-"),
-                        cell(s.handed_energy, "{:.5g}"), cell(s.handed_fraction, "{:.5f}"), s.contacts,
-                        cell(s.final_ratio, "{:+.4f}"));
-      if (!s.note.empty()) os << "      " << s.note << "\n";
-    }
-  }
-  if (any_toda) {
-    os << "\nToda members: the exact soliton of the measured leading peak, c = sqrt(ab/m) sinh(kappa) / kappa:\n";
-    for (const auto& a : an.members) {
-      if (!a.model.toda) continue;
-      const TodaSolitonCheck& c = a.model.soliton;
-      if (!c.note.empty()) {
-        os << fmt::format("{:>3} {}\n", a.index, c.note);
-        continue;
-      }
-      os << fmt::format(
-          "{:>3} grains {}-{}: v_peak {:.6g}, kappa {:.6g}, exact speed {:.6g}, measured {:.6g} (relative {:+.2e})\n",
-          a.index, c.grains[0], c.grains[1], c.peak_velocity, c.kappa, c.exact_speed, c.measured_speed,
-          c.relative_error);
-    }
-  }
+  if (any_striker) print_striker_impacts(an, os);
+  if (any_toda) print_toda_solitons(an, os);
 }
 
 }  // namespace chainsim

@@ -128,14 +128,17 @@ std::unique_ptr<RunFiles> claim_files(const std::string& path, const RunFiles::I
 double check_feasible(const Scene& scene, bool force) {
   for (const auto& m : scene.members)
     if (!force && scene.run.t_end / m.dt > kMaxStepsWithoutForce)
-      throw UsageError(fmt::format("integrator.dt = {}: {:.3g} steps to run.t_end = {} for one member, more than {:.0e} "
-                                   "(pass --force to run it anyway)", m.dt, scene.run.t_end / m.dt, scene.run.t_end,
-                                   kMaxStepsWithoutForce));
+      throw UsageError(
+          fmt::format("integrator.dt = {}: {:.3g} steps to run.t_end = {} for one member, more than {:.0e} "
+                      "(pass --force to run it anyway)",
+                      m.dt, scene.run.t_end / m.dt, scene.run.t_end, kMaxStepsWithoutForce));
   const double need = estimated_bytes(scene);
   const long have = available_memory_bytes();
   if (have >= 0 && need > 0.8 * double(have))
-    throw UsageError(fmt::format("the scene needs about {:.3g} GB, more than 80% of the {:.3g} GB available "
-                                 "(fewer members, samples or snapshots, or observe less)", need / 1e9, double(have) / 1e9));
+    throw UsageError(
+        fmt::format("the scene needs about {:.3g} GB, more than 80% of the {:.3g} GB available "
+                    "(fewer members, samples or snapshots, or observe less)",
+                    need / 1e9, double(have) / 1e9));
   return need;
 }
 
@@ -151,8 +154,9 @@ struct ProgressLine {
       last_print = p.wall_seconds;
       const double rate = p.wall_seconds > 0 ? p.grain_steps / p.wall_seconds : 0;
       const double eta = p.time > 0 ? p.wall_seconds * (p.t_end - p.time) / p.time : 0;
-      const std::string line = fmt::format("t = {:.4g}/{:.4g} ({:3.0f}%)  {:.3g} grain-steps/s  ETA {:.1f} s  failed {}",
-                                           p.time, p.t_end, 100 * p.time / p.t_end, rate, eta, p.failed);
+      const std::string line =
+          fmt::format("t = {:.4g}/{:.4g} ({:3.0f}%)  {:.3g} grain-steps/s  ETA {:.1f} s  failed {}", p.time, p.t_end,
+                      100 * p.time / p.t_end, rate, eta, p.failed);
       if (tty)
         print_or_drop(stderr, "\r{}\033[K{}", line, last ? "\n" : "");
       else
@@ -253,6 +257,27 @@ int run_on_ranks(const Scene& scene, RunOptions& options, CheckpointBook& book, 
 }
 #endif
 
+// The run's options: its progress line, a stop on a signal (one process: MPI ranks stop at an
+// agreed sample), where it resumes from, and its checkpoints, written into `files` and booked.
+RunOptions run_options(const Scene& scene, const RunFiles& files, CheckpointBook& book, bool quiet, bool tty, int ranks,
+                       const RunResults* resume_from) {
+  RunOptions options;
+  options.on_sample = ProgressLine{quiet, tty};
+  if (ranks == 1) options.stop_requested = [] { return g_signal != 0; };
+  options.resume = resume_from;
+  options.checkpoint_every = scene.run.checkpoint_every;
+  options.checkpoint_wall_seconds = scene.run.checkpoint_wall_seconds;
+  options.on_checkpoint = [&files, &book](const RunResults& r) {
+    try {
+      files.write_checkpoint(r);
+      book.written(checkpoint_time(r));
+    } catch (const FileError& e) {
+      book.failed(e, checkpoint_time(r));
+    }
+  };
+  return options;
+}
+
 int run_command(const std::string& scene_path, const std::string& output, const std::vector<std::string>& sets,
                 bool overwrite, bool quiet, bool resume, bool force, std::string& complete_file) {
 #if CHAINSIM_ENABLE_MPI
@@ -283,7 +308,8 @@ int run_command(const std::string& scene_path, const std::string& output, const 
 #if CHAINSIM_ENABLE_MPI
   const auto& names = resume_from.checkpoint.blob_names;
   if (resume && ranks == 1 && std::find(names.begin(), names.end(), "mpi/ranks") != names.end())
-    throw UsageError(fmt::format("--resume: {} holds the checkpoint of an MPI run; resume it with mpirun and the same -np", path));
+    throw UsageError(
+        fmt::format("--resume: {} holds the checkpoint of an MPI run; resume it with mpirun and the same -np", path));
 #endif
 
   if (!g_signal) listen_for_stop();  // again: MPI or Kokkos may have set their own since
@@ -294,24 +320,9 @@ int run_command(const std::string& scene_path, const std::string& output, const 
                   scene.swept.empty() ? "no sweep" : fmt::format("sweeping {}", fmt::join(scene.swept, ", ")),
                   scene.run.t_end, CHAINSIM_BACKEND_NAME, need / 1e6, path);
 
-  RunOptions options;
-  options.on_sample = ProgressLine{quiet, tty};
-  if (ranks == 1) options.stop_requested = [] { return g_signal != 0; };
-  if (resume) {
-    options.resume = &resume_from;
-    if (!quiet) print_or_drop(stderr, "{}\n", resumed_from);
-  }
+  if (resume && !quiet) print_or_drop(stderr, "{}\n", resumed_from);
   CheckpointBook book{files, rank == 0, tty && !quiet};
-  options.checkpoint_every = scene.run.checkpoint_every;
-  options.checkpoint_wall_seconds = scene.run.checkpoint_wall_seconds;
-  options.on_checkpoint = [&](const RunResults& r) {
-    try {
-      files.write_checkpoint(r);
-      book.written(checkpoint_time(r));
-    } catch (const FileError& e) {
-      book.failed(e, checkpoint_time(r));
-    }
-  };
+  RunOptions options = run_options(scene, files, book, quiet, tty, ranks, resume ? &resume_from : nullptr);
   RunSummary summary;
 #if CHAINSIM_ENABLE_MPI
   if (ranks > 1) {
@@ -338,6 +349,43 @@ int run_command(const std::string& scene_path, const std::string& output, const 
 
 const char* signal_name(int sig) { return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a signal"; }
 
+// `chainsim run`'s arguments.
+struct RunArguments {
+  std::string scene_path, output, plot_dir;
+  std::vector<std::string> sets;
+  bool overwrite = false, quiet = false, resume = false, force = false;
+};
+
+CLI::App* add_run_command(CLI::App& app, RunArguments& a) {
+  CLI::App* run = app.add_subcommand("run", "run a scene and write its HDF5 file");
+  run->add_option("scene", a.scene_path, "scene file (TOML)")->required();
+  run->add_option("-o,--output", a.output, "output file (overrides output.path)");
+  run->add_option("--set", a.sets, "override a scene key: --set kick.v_i=[0.01,6]")->take_all();
+  run->add_flag("--overwrite", a.overwrite, "replace an existing output file");
+  run->add_flag("-q,--quiet", a.quiet, "no progress on stderr");
+  run->add_flag("--resume", a.resume, "continue an interrupted run from its checkpoint (same scene and --set)");
+  run->add_flag("--force", a.force, "run members of more than 1e10 steps");
+  run->add_option("--plot", a.plot_dir,
+                  "then analyse (writes /analysis) and draw the paper's figures into this folder");
+  return run;
+}
+
+// The run, then --plot once the run has let go of its files (their lock).
+int run_then_plot(const RunArguments& a) {
+  std::string complete_file;
+  const int status =
+      run_command(a.scene_path, a.output, a.sets, a.overwrite, a.quiet, a.resume, a.force, complete_file);
+  if (status == 0 && g_signal && !complete_file.empty()) {
+    // The stop came after the last step (during the final write, say): nothing was cut short.
+    if (g_rank == 0)
+      print_or_drop(stderr, "chainsim: {} came after the run had finished: {} is complete{}\n", signal_name(g_signal),
+                    complete_file, a.plot_dir.empty() ? "" : "; --plot not started");
+    return a.plot_dir.empty() ? 0 : 128 + g_signal;
+  }
+  if (status == 0 && !a.plot_dir.empty() && !complete_file.empty()) analyze_and_plot(complete_file, a.plot_dir);
+  return status;
+}
+
 }  // namespace
 
 int cli_main(int argc, char** argv) {
@@ -350,18 +398,9 @@ int cli_main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string(CHAINSIM_VERSION) + " (" + git_revision() + ")");
 
-  std::string scene_path, output, file, plot_dir;
-  std::vector<std::string> sets;
-  bool overwrite = false, quiet = false, resume = false, force = false;
-  CLI::App* run = app.add_subcommand("run", "run a scene and write its HDF5 file");
-  run->add_option("scene", scene_path, "scene file (TOML)")->required();
-  run->add_option("-o,--output", output, "output file (overrides output.path)");
-  run->add_option("--set", sets, "override a scene key: --set kick.v_i=[0.01,6]")->take_all();
-  run->add_flag("--overwrite", overwrite, "replace an existing output file");
-  run->add_flag("-q,--quiet", quiet, "no progress on stderr");
-  run->add_flag("--resume", resume, "continue an interrupted run from its checkpoint (same scene and --set)");
-  run->add_flag("--force", force, "run members of more than 1e10 steps");
-  run->add_option("--plot", plot_dir, "then analyse (writes /analysis) and draw the paper's figures into this folder");
+  RunArguments run_args;
+  CLI::App* run = add_run_command(app, run_args);
+  std::string file;
 
   CLI::App* info = app.add_subcommand("info", "summarise a chainsim HDF5 file");
   info->add_option("file", file, "HDF5 file")->required();
@@ -402,20 +441,7 @@ int cli_main(int argc, char** argv) {
     if (g_rank == 0)
       for (const auto& line : start.notes()) print_or_drop(stderr, "{}\n", line);
     Kokkos::ScopeGuard kokkos(start.argc(), start.argv());
-    if (*run) {
-      // --plot once the run has let go of its files (their lock).
-      std::string complete_file;
-      const int status = run_command(scene_path, output, sets, overwrite, quiet, resume, force, complete_file);
-      if (status == 0 && g_signal && !complete_file.empty()) {
-        // The stop came after the last step (during the final write, say): nothing was cut short.
-        if (g_rank == 0)
-          print_or_drop(stderr, "chainsim: {} came after the run had finished: {} is complete{}\n",
-                        signal_name(g_signal), complete_file, plot_dir.empty() ? "" : "; --plot not started");
-        return plot_dir.empty() ? 0 : 128 + g_signal;
-      }
-      if (status == 0 && !plot_dir.empty() && !complete_file.empty()) analyze_and_plot(complete_file, plot_dir);
-      return status;
-    }
+    if (*run) return run_then_plot(run_args);
     if (action) return action();
   } catch (const SceneError& e) {
     return say_agreed(e.what(), 2);
@@ -426,7 +452,8 @@ int cli_main(int argc, char** argv) {
   } catch (const FileError& e) {
     return say(e.what(), 1);
   } catch (const std::bad_alloc&) {
-    return say("out of memory (fewer members, grains, samples or snapshots; the run's start line shows its estimate)", 1);
+    return say("out of memory (fewer members, grains, samples or snapshots; the run's start line shows its estimate)",
+               1);
   } catch (const std::exception& e) {
     return say(e.what(), 1);
   }

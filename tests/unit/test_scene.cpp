@@ -596,3 +596,20 @@ TEST_CASE("every scene shipped in runs/ loads and writes under out/", "[scene]")
   }
   CHECK(scenes >= 18);
 }
+
+TEST_CASE("chainsim-bench's scenes load, each sweeping its signal alone", "[scene]") {
+  // src/bench/scenes/*.toml are compiled into the bench, which sets the one sweep's count to a
+  // case's members (src/bench/kernel_cases.cpp, bench_members).
+  int scenes = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(CHAINSIM_SOURCE_DIR) / "src" / "bench" / "scenes")) {
+    if (entry.path().extension() != ".toml") continue;
+    INFO(entry.path().string());
+    Scene s;
+    REQUIRE_NOTHROW(s = load_scene(entry.path().string()));
+    REQUIRE(s.swept.size() == 1);
+    CHECK((s.swept[0] == "kick.v_i" || s.swept[0] == "striker.velocity"));
+    CHECK(s.members.size() == 8);
+    ++scenes;
+  }
+  CHECK(scenes >= 13);
+}

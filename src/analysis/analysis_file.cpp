@@ -36,7 +36,8 @@ void doubles(hid_t loc, const std::string& name, const std::vector<hsize_t>& dim
   }
   Handle dset = dataset_handle(H5Dcreate2(loc, name.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
                                "cannot create " + name);
-  if (total > 0) check(H5Dwrite(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), "cannot write " + name);
+  if (total > 0)
+    check(H5Dwrite(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), "cannot write " + name);
 }
 
 // Fixed-length UTF-8, NUL-padded.
@@ -123,7 +124,8 @@ void write_member_columns(hid_t g, const Analysis& an) {
   strings(g, "status", status);
   doubles(g, "top_ratio", {M}, column(an, [](const MemberAnalysis& a) { return a.top_ratio; }));
   doubles(g, "crossover_depth", {M}, column(an, [](const MemberAnalysis& a) { return a.crossover_depth; }));
-  doubles(g, "quasisolitary_fraction", {M}, column(an, [](const MemberAnalysis& a) { return a.quasisolitary_fraction; }));
+  doubles(g, "quasisolitary_fraction", {M},
+          column(an, [](const MemberAnalysis& a) { return a.quasisolitary_fraction; }));
   std::vector<const std::vector<LocalExponent>*> rows;
   for (const auto& a : an.members) rows.push_back(&a.local);
   write_locals(g, rows);
@@ -134,9 +136,9 @@ void write_properties(hid_t g, const Analysis& an) {
   const hsize_t M = an.members.size();
   Handle props = analysis_group(g, "properties");
   const std::pair<const char*, DepthLaw MemberAnalysis::*> laws[] = {{"speed", &MemberAnalysis::speed},
-                                                                      {"pulse_length", &MemberAnalysis::pulse_length},
-                                                                      {"displacement", &MemberAnalysis::displacement},
-                                                                      {"peak_velocity", &MemberAnalysis::peak_velocity}};
+                                                                     {"pulse_length", &MemberAnalysis::pulse_length},
+                                                                     {"displacement", &MemberAnalysis::displacement},
+                                                                     {"peak_velocity", &MemberAnalysis::peak_velocity}};
   for (const auto& [name, field] : laws) {
     Handle pg = analysis_group(props, name);
     std::vector<double> k, e, r2, spread, pl;
@@ -254,9 +256,10 @@ void write_analysis_group(const Analysis& an, hid_t file) {
   Handle g = analysis_group(file, "analysis");
   text_dataset(g, "json", analysis_json(an));
   fixed_string_attribute(g, "chainsim_version", CHAINSIM_VERSION);
-  fixed_string_attribute(g, "description",
-                         "chainsim analyze: leading-peak power law per member (window, local exponents over octaves), "
-                         "regime from /pulse/max_compression, signal properties as power laws in depth; see src/analysis/analysis.hpp");
+  fixed_string_attribute(
+      g, "description",
+      "chainsim analyze: leading-peak power law per member (window, local exponents over octaves), "
+      "regime from /pulse/max_compression, signal properties as power laws in depth; see src/analysis/analysis.hpp");
   write_member_columns(g, an);
   write_properties(g, an);
   write_depth(g, an);
@@ -313,7 +316,8 @@ void write_analysis_held(const Analysis& an, const std::string& path) {
   const std::string image = read_isolated(path, [&] {
     QuietErrors quiet;
     try {
-      Handle src = file_handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), "cannot open for writing the analysis");
+      Handle src =
+          file_handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), "cannot open for writing the analysis");
       Handle file = copy_without_analysis(src);
       write_analysis_group(an, file);
       const std::vector<unsigned char> bytes = file_image(file);

@@ -49,7 +49,8 @@ bool covariance(const Points& p, double c, double w, std::array<std::array<doubl
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) m[a][b] += p.weight[i] * j[a] * j[b];
   }
-  const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+  const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+                     m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
                      m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
   if (!(std::abs(det) > 0) || !std::isfinite(det)) return false;
   for (int a = 0; a < 3; ++a)
@@ -62,8 +63,8 @@ bool covariance(const Points& p, double c, double w, std::array<std::array<doubl
 
 }  // namespace
 
-AsymptoticFit fit_asymptote(const std::vector<double>& n, const std::vector<double>& k, const std::vector<double>& error,
-                            double tolerance) {
+AsymptoticFit fit_asymptote(const std::vector<double>& n, const std::vector<double>& k,
+                            const std::vector<double>& error, double tolerance) {
   AsymptoticFit f;
   Points p;
   bool weighted = false;
@@ -120,15 +121,16 @@ AsymptoticFit fit_asymptote(const std::vector<double>& n, const std::vector<doub
     f.verdict = fmt::format("no limit: the best w = {:.3g} sits at the edge of [{}, {}] ({})", f.w, kWMin, kWMax,
                             f.w <= kWMin * 1.5 ? "the exponent keeps drifting" : "a step, not a power-law approach");
   } else if (f.drift_chi2_dof <= f.chi2_dof) {
-    f.verdict = fmt::format("no limit: a steady drift k = a + b ln n (b = {:.3g}) fits as well (chi2/dof {:.3g} against {:.3g})",
-                            b, f.drift_chi2_dof, f.chi2_dof);
+    f.verdict = fmt::format(
+        "no limit: a steady drift k = a + b ln n (b = {:.3g}) fits as well (chi2/dof {:.3g} against {:.3g})", b,
+        f.drift_chi2_dof, f.chi2_dof);
   } else if (!(f.k_inf_error <= std::max(spread, tolerance))) {
     f.verdict = fmt::format("no limit: k_inf = {:.4f} +- {:.2g} is not pinned by the data (exponents span {:.3g})",
                             f.k_inf, f.k_inf_error, spread);
   } else {
     f.accepted = true;
-    f.verdict = fmt::format("k_inf = {:.4f} +- {:.4f} (w = {:.2f} +- {:.2f}); within {} of it beyond n = {:.3g}{}", f.k_inf,
-                            f.k_inf_error, f.w, f.w_error, tolerance, f.settle_depth,
+    f.verdict = fmt::format("k_inf = {:.4f} +- {:.4f} (w = {:.2f} +- {:.2f}); within {} of it beyond n = {:.3g}{}",
+                            f.k_inf, f.k_inf_error, f.w, f.w_error, tolerance, f.settle_depth,
                             f.settle_depth > n_last ? " (beyond the deepest octave: extrapolated)" : "");
   }
   return f;

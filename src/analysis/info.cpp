@@ -116,7 +116,8 @@ void print_status_counts(const RunResults& r, std::ostream& os) {
   std::map<int, std::size_t> by_status;
   for (std::size_t i = 0; i < std::min(m, r.status_code.size()); ++i) ++by_status[r.status_code[i]];
   std::string counts;
-  for (const auto& [code, n] : by_status) counts += fmt::format("{}{} {}", counts.empty() ? "" : ", ", n, status_text(code));
+  for (const auto& [code, n] : by_status)
+    counts += fmt::format("{}{} {}", counts.empty() ? "" : ", ", n, status_text(code));
   os << fmt::format("{} member{}{}{}\n", m, m == 1 ? "" : "s", counts.empty() ? "" : ": ", counts);
 }
 
@@ -133,7 +134,8 @@ void print_observers(const RunResults& r, std::ostream& os) {
     if (d.shape == schema::Shape::K)
       observers.push_back(fmt::format("{} at t = {}", group, list_times(*std::get<std::vector<double>*>(f))));
     else if (const Table* const* t = std::get_if<Table*>(&f))
-      observers.push_back(fmt::format("{} ({} {})", group, (*t)->cols, d.shape == schema::Shape::MxS ? "samples" : "grains"));
+      observers.push_back(
+          fmt::format("{} ({} {})", group, (*t)->cols, d.shape == schema::Shape::MxS ? "samples" : "grains"));
     else
       observers.push_back(group);
   }
@@ -146,9 +148,10 @@ void print_checkpoint(const RunResults& r, std::ostream& os) {
   if (!r.checkpoint.present) return;
   // read_results has verified the checksums of a checkpoint that has them (or refused the file).
   const Checkpoint& c = r.checkpoint;
-  os << fmt::format("checkpoint: after sample {}, {} state blob{}; {}\n", c.samples_done, c.blobs.size(),
-                    c.blobs.size() == 1 ? "" : "s",
-                    c.unchecked ? "no checksums (written by an older chainsim): --resume refuses it" : "checksums hold");
+  os << fmt::format(
+      "checkpoint: after sample {}, {} state blob{}; {}\n", c.samples_done, c.blobs.size(),
+      c.blobs.size() == 1 ? "" : "s",
+      c.unchecked ? "no checksums (written by an older chainsim): --resume refuses it" : "checksums hold");
 }
 
 // The member table's observer columns: a one-cell summary of a per-grain or per-sample dataset

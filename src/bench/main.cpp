@@ -25,7 +25,11 @@ void add_bench_options(CLI::App* bench, BenchSettings* s) {
   bench->add_option("--json", s->json_path, "write the results as JSON here");
   bench->add_option("--plot", s->plot_path, "write a PNG plot here (runs/plot_bench.py)");
   bench->add_option("--thread-counts", s->thread_counts, "OpenMP thread counts (default 1 2)")->delimiter(',');
-  bench->add_option("--backends", s->backends, "serial, openmp, device (GPU builds) (quick: openmp; full: serial and openmp; GPU builds add device)")->delimiter(',');
+  bench
+      ->add_option(
+          "--backends", s->backends,
+          "serial, openmp, device (GPU builds) (quick: openmp; full: serial and openmp; GPU builds add device)")
+      ->delimiter(',');
   bench->add_option("--members", s->members, "ensemble sizes M")->delimiter(',');
   bench->add_option("--grains", s->grains, "chain lengths N")->delimiter(',');
   bench->add_option("--exponents", s->exponents, "contact exponents p")->delimiter(',');
@@ -43,7 +47,9 @@ void add_bench_options(CLI::App* bench, BenchSettings* s) {
   bench->add_option("--watch", s->watch, "kernel observer: nothing, peaks (default), pulse")
       ->check(CLI::IsMember({"nothing", "peaks", "pulse"}));
   bench->add_flag("!--no-baseline", s->baseline, "skip the plain C++ loops");
-  bench->add_option("--baselines", s->baselines, "all (default: also the prototypes) or required (three-loop hertz only)")
+  bench
+      ->add_option("--baselines", s->baselines,
+                   "all (default: also the prototypes) or required (three-loop hertz only)")
       ->check(CLI::IsMember({"all", "required"}));
   bench->add_flag("!--no-fig2", s->fig2, "skip the paper-fig2 job (window on vs off)");
   bench->add_option("--fig2-scene", s->fig2_scene, "scene for the window on/off job (default runs/paper-fig2.toml)");

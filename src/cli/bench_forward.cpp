@@ -14,7 +14,8 @@
 namespace chainsim {
 
 void register_bench_command(CLI::App& app, std::function<int()>&) {
-  app.add_subcommand("bench", "kernel throughput against plain C++ loops: runs chainsim-bench (see chainsim-bench --help)")
+  app.add_subcommand("bench",
+                     "kernel throughput against plain C++ loops: runs chainsim-bench (see chainsim-bench --help)")
       ->allow_extras();
 }
 

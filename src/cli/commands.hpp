@@ -1,6 +1,7 @@
 // Subcommands defined outside cli.cpp (each in its own file beside it).
-// Each adds itself to the CLI11 app and, when chosen on the command line, sets `action` to the function that runs it (called inside Kokkos' scope).
-// Errors: throw SceneError / std::invalid_argument for bad input (exit 2), anything else exit 1.
+// Each adds itself to the CLI11 app and, when chosen on the command line, sets `action` to the function that runs it
+// (called inside Kokkos' scope). Errors: throw SceneError / std::invalid_argument for bad input (exit 2), anything else
+// exit 1.
 #pragma once
 
 #include <CLI/CLI.hpp>

@@ -232,12 +232,13 @@ void write_json(const std::string& path, const std::vector<double>& kicks, const
   out << "{\"depths\": [100, 500, 1000], \"kicks\": [" << fmt::format("{}", fmt::join(kicks, ", ")) << "], \"rows\": [";
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
-    out << (i ? ", " : "") << fmt::format("{{\"method\": {}, \"precision\": {}, \"dt\": {}, \"wall_seconds\": {}, "
-                                          "\"grain_steps_per_second\": {}, \"energy_drift\": {}, \"peak_error\": [{}, {}, {}], "
-                                          "\"exponent_error\": {}, \"unstable\": {}}}",
-                                          json::string(r.method), json::string(r.precision), num(r.dt), num(r.wall),
-                                          num(r.rate), num(r.drift), num(r.peak_error[0]), num(r.peak_error[1]),
-                                          num(r.peak_error[2]), num(r.exponent_error), r.unstable);
+    out << (i ? ", " : "")
+        << fmt::format(
+               "{{\"method\": {}, \"precision\": {}, \"dt\": {}, \"wall_seconds\": {}, "
+               "\"grain_steps_per_second\": {}, \"energy_drift\": {}, \"peak_error\": [{}, {}, {}], "
+               "\"exponent_error\": {}, \"unstable\": {}}}",
+               json::string(r.method), json::string(r.precision), num(r.dt), num(r.wall), num(r.rate), num(r.drift),
+               num(r.peak_error[0]), num(r.peak_error[1]), num(r.peak_error[2]), num(r.exponent_error), r.unstable);
   }
   out << "], \"order\": {";
   bool first = true;
@@ -293,7 +294,8 @@ int run_tradeoff(const TradeoffArgs& a) {
 void register_tradeoff_command(CLI::App& app, std::function<int()>& action) {
   auto args = std::make_shared<TradeoffArgs>();
   CLI::App* cmd = app.add_subcommand("tradeoff", "measure speed against accuracy for a scene's chain and kicks");
-  cmd->add_option("scene", args->scene, "scene file (its first member's chain, all its kicks, its dt as the base)")->required();
+  cmd->add_option("scene", args->scene, "scene file (its first member's chain, all its kicks, its dt as the base)")
+      ->required();
   cmd->add_option("--set", args->sets, "override a scene key")->take_all();
   // Each factor a finite number in (0, 1e3]: dt = factor x the scene's dt must be a time step.
   cmd->add_option("--factors", args->factors, "dt multiples of the scene's dt to try (default 4 2 1 0.5 0.25)")

@@ -24,7 +24,8 @@ std::uint64_t row_hash(std::uint64_t row, const void* p, std::size_t n) {
   unsigned char index[8];
   std::memcpy(index, &row, sizeof index);
   uLong crc = crc32_z(0, index, sizeof index), adler = adler32_z(1, index, sizeof index);
-  if (n > 0) crc = crc32_z(crc, static_cast<const Bytef*>(p), n), adler = adler32_z(adler, static_cast<const Bytef*>(p), n);
+  if (n > 0)
+    crc = crc32_z(crc, static_cast<const Bytef*>(p), n), adler = adler32_z(adler, static_cast<const Bytef*>(p), n);
   return (std::uint64_t(crc & 0xffffffffu) << 32) | (adler & 0xffffffffu);
 }
 
@@ -47,7 +48,8 @@ Digest resume_digest(const RunResults& r, const std::vector<std::size_t>* rows, 
     const schema::Field f = d.of(r);
     std::uint64_t sum = 0;
     if (d.split == Split::RankBlobs) {  // the names of every blob of the file, in file order
-      for (std::size_t b = 0; b < blob_names.size(); ++b) sum += row_hash(b, blob_names[b].data(), blob_names[b].size());
+      for (std::size_t b = 0; b < blob_names.size(); ++b)
+        sum += row_hash(b, blob_names[b].data(), blob_names[b].size());
       digest.emplace_back(d.path, lead ? sum : 0);
       continue;
     }
@@ -76,7 +78,8 @@ Digest resume_digest(const RunResults& r, const std::vector<std::size_t>* rows, 
   unsigned char run[32];
   std::memcpy(run, &done, 8), std::memcpy(run + 8, &r.grain_steps, 8), std::memcpy(run + 16, &r.wall_seconds, 8);
   std::memcpy(run + 24, &complete, 8);
-  digest.emplace_back("/checkpoint samples_done, grain_steps, wall_seconds, complete", lead ? row_hash(0, run, sizeof run) : 0);
+  digest.emplace_back("/checkpoint samples_done, grain_steps, wall_seconds, complete",
+                      lead ? row_hash(0, run, sizeof run) : 0);
   return digest;
 }
 

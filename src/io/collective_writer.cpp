@@ -199,10 +199,12 @@ void check_share(const RunResults& r, const FileShare& share) {
   schema::validate(r);
   const std::size_t m = r.member_count();
   if (share.rows.size() != m)
-    throw Failure("inconsistent share: " + std::to_string(share.rows.size()) + " rows for " + std::to_string(m) + " members");
+    throw Failure("inconsistent share: " + std::to_string(share.rows.size()) + " rows for " + std::to_string(m) +
+                  " members");
   for (std::size_t j = 0; j < m; ++j)
     if (share.rows[j] >= share.members || (j > 0 && share.rows[j] <= share.rows[j - 1]))
-      throw Failure("inconsistent share: the rows are not ascending rows of a file of " + std::to_string(share.members));
+      throw Failure("inconsistent share: the rows are not ascending rows of a file of " +
+                    std::to_string(share.members));
   const schema::Extents e = schema::extents_of(r);
   for (const schema::Dataset& d : schema::datasets()) {
     if (!d.present(r) || !schema::has_extent(d.shape, 'N')) continue;
@@ -239,7 +241,8 @@ void check_agreement(const RunResults& r, const FileShare& share) {
   for (std::size_t i = 0; i < presences.size(); ++i)
     if (presences[i]->observer && presences[i]->present(r)) mine[2] += double(1u << i);
   const schema::Extents e = schema::extents_of(r);
-  for (const std::string& g : schema::groups()) names.push_back("the samples of " + g), mine.push_back(double(e.inner(g, 'S')));
+  for (const std::string& g : schema::groups())
+    names.push_back("the samples of " + g), mine.push_back(double(e.inner(g, 'S')));
   names.insert(names.end(), {"the snapshot times", "complete", "wall_seconds", "grain_steps", "a checkpoint",
                              "checkpoint samples_done", "provenance, scene or snapshot times"});
   mine.insert(mine.end(), {double(e.k), double(r.complete), r.wall_seconds, r.grain_steps, double(r.checkpoint.present),
@@ -266,7 +269,8 @@ std::vector<const schema::Dataset*> string_rows(const RunResults& r) {
 }
 
 // Rank 0, after the collective close: the values of the string datasets write_file created.
-void write_strings_serially(const std::string& path, const std::vector<std::pair<std::string, const std::vector<std::string>*>>& sets) {
+void write_strings_serially(const std::string& path,
+                            const std::vector<std::pair<std::string, const std::vector<std::string>*>>& sets) {
   Handle fapl = file_access_plist();
   Handle file = file_handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl), "cannot reopen the file for its strings");
   Handle type = vlen_string_type();
@@ -436,7 +440,8 @@ void write_results_collective(const RunResults& r, const FileShare& share, const
     const auto columns = string_rows(r);
     for (std::size_t i = 0; i < columns.size(); ++i) sets.emplace_back(columns[i]->path, &plan.strings[i]);
     for (const schema::Dataset& d : schema::datasets())  // the blob names: every rank's, in rank order
-      if (d.split == schema::Split::RankBlobs && d.element == schema::Element::String) sets.emplace_back(d.path, &plan.blob_names);
+      if (d.split == schema::Split::RankBlobs && d.element == schema::Element::String)
+        sets.emplace_back(d.path, &plan.blob_names);
     write_strings_serially(staging, sets);
     sync_to_disk(staging);
   });

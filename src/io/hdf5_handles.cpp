@@ -104,7 +104,8 @@ std::vector<unsigned char> file_image(hid_t file) {
 
 Handle create_group(hid_t loc, const std::string& name, bool track_times) {
   if (track_times)
-    return group_handle(H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "cannot create group " + name);
+    return group_handle(H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                        "cannot create group " + name);
   Handle gcpl = plist_handle(H5Pcreate(H5P_GROUP_CREATE), "cannot create group properties");
   check(H5Pset_obj_track_times(gcpl, false), "cannot set group properties");
   return group_handle(H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT), "cannot create /" + name);

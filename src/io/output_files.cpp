@@ -146,7 +146,9 @@ RunFiles::RunFiles(std::string path, const Inputs& inputs, bool overwrite, bool 
   if (!is_directory(dir) && kind_of(dir) == Kind::Absent) {
     std::error_code ec;
     fs::create_directories(parent, ec);
-    if (ec) refuse(path_, fmt::format("cannot write there: cannot create the directory {}: {}", printable(dir), ec.message()));
+    if (ec)
+      refuse(path_,
+             fmt::format("cannot write there: cannot create the directory {}: {}", printable(dir), ec.message()));
   }
   if (!is_directory(dir)) refuse(path_, fmt::format("{} is not a directory", printable(dir)));
   if (::access(dir.c_str(), W_OK | X_OK) != 0)
@@ -168,8 +170,9 @@ RunFiles::RunFiles(std::string path, const Inputs& inputs, bool overwrite, bool 
       refuse(path_, fmt::format("{} has other hard links: chainsim never writes through a link (remove it)",
                                 printable(*name)));
     if (k == Kind::Other)
-      refuse(path_, fmt::format("{} is not a regular file (a device, FIFO or socket): chainsim writes only regular files",
-                                printable(*name)));
+      refuse(path_,
+             fmt::format("{} is not a regular file (a device, FIFO or socket): chainsim writes only regular files",
+                         printable(*name)));
     for (const auto& [what, input] : read)
       if (k == Kind::Regular && st.st_dev == input.st_dev && st.st_ino == input.st_ino)
         refuse(path_, fmt::format("{} is {}; choose another output path", printable(*name),

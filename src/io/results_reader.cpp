@@ -73,7 +73,8 @@ void expect_dims(const std::string& name, const std::vector<hsize_t>& dims, cons
   std::string text;
   for (std::size_t i = 0; i < expected.size(); ++i) {
     ok = ok && (expected[i] < 0 || dims[i] == hsize_t(expected[i]));
-    text += (i ? "x" : "") + (expected[i] >= 0 ? std::to_string(expected[i]) : std::string(i == 1 && expected.size() == 3 ? "K" : "N"));
+    text += (i ? "x" : "") +
+            (expected[i] >= 0 ? std::to_string(expected[i]) : std::string(i == 1 && expected.size() == 3 ? "K" : "N"));
   }
   if (!ok) throw Failure(name + " has shape " + shape_text(dims) + ", expected " + text);
 }
@@ -126,7 +127,8 @@ void read_dataset(hid_t file, const Dataset& d, RunResults& r, Found& f) {
         if constexpr (std::is_same_v<F, std::vector<std::string>>) {
           *field = read_strings(file, path, f, d);
         } else if constexpr (std::is_same_v<F, std::vector<std::vector<unsigned char>>>) {
-          for (hsize_t b = 0; b < f.b; ++b) field->push_back(read_array<unsigned char>(file, path + "/" + std::to_string(b), 1).data);
+          for (hsize_t b = 0; b < f.b; ++b)
+            field->push_back(read_array<unsigned char>(file, path + "/" + std::to_string(b), 1).data);
         } else if constexpr (std::is_same_v<F, Table>) {
           Array<double> a = read_array<double>(file, path, 2);
           expect_dims(path, a.dims, expected_dims(d, f));
@@ -194,20 +196,25 @@ void verify_checkpoint(hid_t file, RunResults& r) {
   const std::string damaged = " fails its checksum: the file is damaged; rerun with --overwrite";
   std::vector<std::string> names;
   {
-    Handle attr = attribute_handle(H5Aopen(g, "checksummed", H5P_DEFAULT), "cannot open /checkpoint attribute checksummed");
+    Handle attr =
+        attribute_handle(H5Aopen(g, "checksummed", H5P_DEFAULT), "cannot open /checkpoint attribute checksummed");
     names = read_string_values(attr, true, "/checkpoint attribute checksummed");
   }
-  const auto sums = read_integer_array_attribute<std::uint64_t>(g, "checksums", H5T_NATIVE_UINT64, "/checkpoint attribute checksums");
-  const auto crcs = read_integer_array_attribute<std::uint32_t>(g, "blob_crc32", H5T_NATIVE_UINT32, "/checkpoint attribute blob_crc32");
+  const auto sums =
+      read_integer_array_attribute<std::uint64_t>(g, "checksums", H5T_NATIVE_UINT64, "/checkpoint attribute checksums");
+  const auto crcs = read_integer_array_attribute<std::uint32_t>(g, "blob_crc32", H5T_NATIVE_UINT32,
+                                                                "/checkpoint attribute blob_crc32");
   if (names.size() != sums.size()) throw Failure("the checkpoint's checksum list" + damaged);
   if (crcs.size() != c.blobs.size()) throw Failure("the checkpoint's blob checksums" + damaged);
   for (const auto& [name, sum] : resume_digest(r, nullptr, true, c.blob_names)) {
     const auto at = std::find(names.begin(), names.end(), name);
-    if (at == names.end()) throw Failure("the checkpoint has no checksum of " + name + ": the file is damaged; rerun with --overwrite");
+    if (at == names.end())
+      throw Failure("the checkpoint has no checksum of " + name + ": the file is damaged; rerun with --overwrite");
     if (sums[std::size_t(at - names.begin())] != sum) throw Failure("checkpoint data " + name + damaged);
   }
   for (std::size_t b = 0; b < c.blobs.size(); ++b)
-    if (crc_of(c.blobs[b].data(), c.blobs[b].size()) != crcs[b]) throw Failure("checkpoint blob " + c.blob_names[b] + damaged);
+    if (crc_of(c.blobs[b].data(), c.blobs[b].size()) != crcs[b])
+      throw Failure("checkpoint blob " + c.blob_names[b] + damaged);
 }
 
 // Plain file checks first, so the common mistakes get plain messages.
@@ -254,7 +261,8 @@ Handle open_file(const std::string& path) {
   if (id < 0) {
     const std::string why = h5::detail();
     const bool truncated = why.find("truncated") != std::string::npos;
-    throw Failure(std::string(truncated ? "truncated HDF5 file" : "cannot open HDF5 file") + (why.empty() ? "" : " (" + why + ")"));
+    throw Failure(std::string(truncated ? "truncated HDF5 file" : "cannot open HDF5 file") +
+                  (why.empty() ? "" : " (" + why + ")"));
   }
   return Handle(id, H5Fclose);
 }

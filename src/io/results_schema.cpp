@@ -320,7 +320,9 @@ std::vector<std::string> groups() {
 
 bool has_extent(Shape shape, char letter) {
   switch (letter) {
-    case 'M': return shape == Shape::M || shape == Shape::MxN || shape == Shape::MxS || shape == Shape::MxK || shape == Shape::MxKxN;
+    case 'M':
+      return shape == Shape::M || shape == Shape::MxN || shape == Shape::MxS || shape == Shape::MxK ||
+             shape == Shape::MxKxN;
     case 'N': return shape == Shape::MxN || shape == Shape::MxKxN;
     case 'S': return shape == Shape::MxS;
     case 'K': return shape == Shape::K || shape == Shape::MxK || shape == Shape::MxKxN;
@@ -342,7 +344,8 @@ Extents extents_of(const RunResults& r) {
     for (char letter : {'N', 'S'}) {
       auto& bound = letter == 'N' ? e.n : e.s;
       const std::string g = d.group();
-      if (!has_extent(d.shape, letter) || std::any_of(bound.begin(), bound.end(), [&](const auto& b) { return b.first == g; }))
+      if (!has_extent(d.shape, letter) ||
+          std::any_of(bound.begin(), bound.end(), [&](const auto& b) { return b.first == g; }))
         continue;
       const Field f = d.of(r);
       std::size_t x = 0;
@@ -401,14 +404,15 @@ void validate(const RunResults& r) {
     if (has_extent(d.shape, 'N') && !(d.shape == Shape::MxKxN && e.m * e.k == 0)) {
       const std::size_t n = e.inner(d.group(), 'N');
       if (n_bound && n != n_max)
-        inconsistent(std::string(d.field) + " has N = " + std::to_string(n) + " grains, an earlier table " + std::to_string(n_max));
+        inconsistent(std::string(d.field) + " has N = " + std::to_string(n) + " grains, an earlier table " +
+                     std::to_string(n_max));
       n_max = n, n_bound = true;
     }
     if (const Table* const* t = std::get_if<Table*>(&f)) {
       const Table& tab = **t;
       if (tab.rows != want[0] || tab.cols != want[1] || tab.data.size() != tab.rows * tab.cols)
-        inconsistent(std::string(d.field) + " is " + std::to_string(tab.rows) + "x" + std::to_string(tab.cols) + " with " +
-                     std::to_string(tab.data.size()) + " values, expected " + std::to_string(want[0]) + "x" +
+        inconsistent(std::string(d.field) + " is " + std::to_string(tab.rows) + "x" + std::to_string(tab.cols) +
+                     " with " + std::to_string(tab.data.size()) + " values, expected " + std::to_string(want[0]) + "x" +
                      std::to_string(want[1]));
       continue;
     }
@@ -419,9 +423,10 @@ void validate(const RunResults& r) {
     if (d.shape == Shape::M)
       inconsistent(std::string(d.field) + " has " + std::to_string(got) + " entries for " + m + " members");
     if (d.shape == Shape::B)
-      inconsistent(std::string(d.field) + " has " + std::to_string(got) + " entries for " + std::to_string(e.b) + " blobs");
-    inconsistent(std::string(d.field) + " has " + std::to_string(got) + " values, not " + h5::shape_text({want.begin(), want.end()}) +
-                 " (M = " + m + ", K = " + std::to_string(e.k) + ")");
+      inconsistent(std::string(d.field) + " has " + std::to_string(got) + " entries for " + std::to_string(e.b) +
+                   " blobs");
+    inconsistent(std::string(d.field) + " has " + std::to_string(got) + " values, not " +
+                 h5::shape_text({want.begin(), want.end()}) + " (M = " + m + ", K = " + std::to_string(e.k) + ")");
   }
 }
 

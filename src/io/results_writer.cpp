@@ -172,7 +172,8 @@ void write_one(hid_t g, const Dataset& d, const RunResults& r, const Part& part)
   const std::vector<hsize_t> dims(x.begin(), x.end());
   const schema::Field f = d.of(r);
   if (d.shape == schema::Shape::Blobs) return write_blobs(g, d, part);
-  if (const auto* strings = std::get_if<std::vector<std::string>*>(&f)) return write_strings(g, d.name(), dims[0], **strings, part);
+  if (const auto* strings = std::get_if<std::vector<std::string>*>(&f))
+    return write_strings(g, d.name(), dims[0], **strings, part);
   const Mine mine = d.split == schema::Split::Rows ? Mine::Rows : part.lead ? Mine::All : Mine::None;
   write_dataset(g, d.name(), dims, file_type(d.element), memory_type(d.element), schema::data_of(f), part, mine);
 }

@@ -120,8 +120,10 @@ RunResults share_of(const RunResults& from, const std::vector<int>& mine, int me
   const Checkpoint& fc = from.checkpoint;
   auto it = std::find(fc.blob_names.begin(), fc.blob_names.end(), "mpi/ranks");
   if (it == fc.blob_names.end())
-    throw std::invalid_argument(fmt::format("resume: the checkpoint was written by a single-process run; resume it without mpirun "
-                                            "(this run has {} ranks)", size()));
+    throw std::invalid_argument(
+        fmt::format("resume: the checkpoint was written by a single-process run; resume it without mpirun "
+                    "(this run has {} ranks)",
+                    size()));
   double ranks = 0;
   std::memcpy(&ranks, fc.blobs[it - fc.blob_names.begin()].data(), sizeof ranks);
   if (int(ranks) != size())
@@ -326,7 +328,8 @@ void report_balance(const double (&row)[5], bool report) {
   MPI_Gather(row, 5, MPI_DOUBLE, rows.data(), 5, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   if (me != 0 || !report) return;
   double total_cost = 0, max_wall = 0, sum_wall = 0;
-  for (int r = 0; r < ranks; ++r) total_cost += rows[5 * r + 1], max_wall = std::max(max_wall, rows[5 * r + 3]), sum_wall += rows[5 * r + 3];
+  for (int r = 0; r < ranks; ++r)
+    total_cost += rows[5 * r + 1], max_wall = std::max(max_wall, rows[5 * r + 3]), sum_wall += rows[5 * r + 3];
   print_or_drop(stderr, "load balance, {} ranks (cost: estimated grain-steps; idle: waiting for the slowest rank):\n",
                 ranks);
   print_or_drop(stderr, "  rank  members   est. cost  share   grain-steps    wall s    idle s\n");

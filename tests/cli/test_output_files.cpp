@@ -119,7 +119,8 @@ TEST_CASE("the output path is checked whole before any work and nothing of the u
   }
   SECTION("the scene is PATH.partial") {
     const fs::path sneaky = write_scene("r.h5.partial", long_scene);
-    refused(run("run " + sneaky.string() + " -o " + scratch("r.h5").string() + " --overwrite"), "is the scene file itself");
+    refused(run("run " + sneaky.string() + " -o " + scratch("r.h5").string() + " --overwrite"),
+            "is the scene file itself");
     CHECK(slurp(sneaky) == long_scene);
     refused(run("run " + sneaky.string() + " -o " + sneaky.string() + " --overwrite"), "is the scene file itself");
     CHECK(slurp(sneaky) == long_scene);
@@ -177,7 +178,8 @@ TEST_CASE("a checkpoint left by kill -9 is neither replaced by a new run nor los
   CHECK_FALSE(fs::exists(out.string() + ".lock"));
 }
 
-TEST_CASE("kill -9 during the final write keeps the last checkpoint and resume completes bitwise", "[output][signals]") {
+TEST_CASE("kill -9 during the final write keeps the last checkpoint and resume completes bitwise",
+          "[output][signals]") {
   const FreshScratch fresh;
   // Large snapshots at the end make the final file (and its write) big, so that the kill lands
   // inside it: the run is killed the moment PATH.tmp appears after the last checkpoint.

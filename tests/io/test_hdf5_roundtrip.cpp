@@ -291,7 +291,8 @@ TEST_CASE("a checkpoint is written in place and marked incomplete", "[hdf5]") {
   CHECK(chainsim::read_results(dir.file("run.h5")).complete);
 }
 
-TEST_CASE("a checkpoint keeps its checksums through a write and a read, and a flipped blob bit fails them", "[hdf5][checksums]") {
+TEST_CASE("a checkpoint keeps its checksums through a write and a read, and a flipped blob bit fails them",
+          "[hdf5][checksums]") {
   TempDir dir;
   RunResults r = make_results();
   r.complete = false;
@@ -325,8 +326,9 @@ TEST_CASE("a checkpoint keeps its checksums through a write and a read, and a fl
   REQUIRE(H5Dwrite(d, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT, blob.data()) >= 0);
   H5Dclose(d);
   H5Fclose(f);
-  REQUIRE_THROWS_WITH(chainsim::read_results(path),
-                      path + ": checkpoint blob batch1/r0 fails its checksum: the file is damaged; rerun with --overwrite");
+  REQUIRE_THROWS_WITH(
+      chainsim::read_results(path),
+      path + ": checkpoint blob batch1/r0 fails its checksum: the file is damaged; rerun with --overwrite");
 }
 
 TEST_CASE("complete files carry no checksums", "[hdf5][checksums]") {
@@ -561,7 +563,8 @@ snapshots = [1.0]
   const std::size_t span = std::min<std::size_t>(bytes.size(), 40 * 1024);
   std::mt19937 rng(20261216);
   constexpr int kCases = 150;
-  const auto limit = std::chrono::seconds(15);  // wall time: a stuck reader ends at 2 s of CPU, later on a loaded machine
+  const auto limit =
+      std::chrono::seconds(15);  // wall time: a stuck reader ends at 2 s of CPU, later on a loaded machine
   int ok[3] = {0, 0, 0};
   std::vector<std::string> bad;
   const std::string path = dir.file("corrupt.h5");

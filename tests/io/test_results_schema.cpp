@@ -60,7 +60,8 @@ RunResults full_results() {
             const std::size_t count = d.shape == schema::Shape::MxKxN ? m * k * n : m;
             for (std::size_t i = 0; i < count; ++i) f->push_back(base + 0.5 * double(i));
           } else if constexpr (std::is_same_v<F, std::vector<std::int64_t>> || std::is_same_v<F, std::vector<int>>) {
-            for (std::size_t i = 0; i < m; ++i) f->push_back(typename F::value_type(base) + typename F::value_type(2 + i));
+            for (std::size_t i = 0; i < m; ++i)
+              f->push_back(typename F::value_type(base) + typename F::value_type(2 + i));
           }
         },
         d.of(r));
@@ -180,7 +181,8 @@ TEST_CASE("every schema entry round-trips through a file, and the file holds not
     INFO(d.path);
     CHECK(same_field(d, written, read));
     if (d.shape == schema::Shape::Blobs)
-      for (std::size_t b = 0; b < written.checkpoint.blobs.size(); ++b) expected.insert(std::string(d.path) + "/" + std::to_string(b));
+      for (std::size_t b = 0; b < written.checkpoint.blobs.size(); ++b)
+        expected.insert(std::string(d.path) + "/" + std::to_string(b));
     else
       expected.insert(d.path);
   }
@@ -253,6 +255,7 @@ TEST_CASE("the checkpoint checksums cover every numeric dataset of the schema", 
     const std::string path = dir.file("nudged.h5");
     chainsim::write_results_partial(full_results(), path);
     nudge(path, d.path, 1);
-    CHECK_THROWS_WITH(chainsim::read_results(path), Contains(std::string("checkpoint data ") + d.path + " fails its checksum"));
+    CHECK_THROWS_WITH(chainsim::read_results(path),
+                      Contains(std::string("checkpoint data ") + d.path + " fails its checksum"));
   }
 }

@@ -101,7 +101,8 @@ TEST_CASE("equilibrium overlaps obey Eq. 4 and the fast force laws equal the pow
     for (Real x : {Real(-1), Real(-1.5), Real(-1e30), -std::numeric_limits<Real>::infinity()})
       CHECK(law::General::excess(x, Real(p)) == Real(-1));
     const double eps = std::numeric_limits<Real>::epsilon();
-    INFO("p = " << p << ", " << sizeof(Real) * 8 << " bit: fast " << fast / eps << " eps, libm " << libm / eps << " eps");
+    INFO("p = " << p << ", " << sizeof(Real) * 8 << " bit: fast " << fast / eps << " eps, libm " << libm / eps
+                << " eps");
     CHECK(fast <= libm + 2 * eps);
   };
   for (double p : {0.01, 0.5, 1.37, 3.0, 7.5}) check_general(double{}, p), check_general(float{}, p);

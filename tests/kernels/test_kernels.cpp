@@ -120,7 +120,8 @@ TEMPLATE_LIST_TEST_CASE("active window on and off give the same peaks, energies 
   double pulse = 0;
   for (std::size_t m = 0; m < on.max_compression.rows; ++m) {
     double scale = 0;
-    for (std::size_t i = 0; i < on.max_compression.cols; ++i) scale = std::max(scale, std::abs(off.max_compression(m, i)));
+    for (std::size_t i = 0; i < on.max_compression.cols; ++i)
+      scale = std::max(scale, std::abs(off.max_compression(m, i)));
     for (std::size_t i = 0; i < on.max_compression.cols; ++i)
       if (scale > 0) pulse = std::max(pulse, std::abs(on.max_compression(m, i) - off.max_compression(m, i)) / scale);
   }
@@ -167,14 +168,16 @@ TEMPLATE_LIST_TEST_CASE("the fused host step, the two-pass step and team scratch
   using Widest = Advance<Kokkos::DefaultHostExecutionSpace, double, method::Gear6, Watch::Pulse, family_index("paper")>;
   AdvanceOptions two_pass_options;
   two_pass_options.fused_host = false;
-  CHECK(Widest(Widest::State(), two_pass_options).scratch_bytes(504) <= std::size_t(Widest::Policy::scratch_size_max(0)));
+  CHECK(Widest(Widest::State(), two_pass_options).scratch_bytes(504) <=
+        std::size_t(Widest::Policy::scratch_size_max(0)));
 
   const std::string backend = chainsim::test::backend_name<TestType>();
   const RunResults fused = run_against_serial<TestType>(scene_from(scene_text));
   auto differences = [](const Table& a, const Table& b) { return test::count_differences(a.data, b.data); };
-  for (const auto& sets : std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
-                                                                {"run.team_scratch=\"on\""},
-                                                                {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
+  for (const auto& sets :
+       std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
+                                             {"run.team_scratch=\"on\""},
+                                             {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
     const RunResults other = run_scene_on(backend, scene_from(scene_text, sets));
     INFO("fused, global rows vs " << sets.front() << (sets.size() > 1 ? ", " + sets.back() : std::string()));
     CHECK(differences(fused.peak_value, other.peak_value) == 0);

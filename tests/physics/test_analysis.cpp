@@ -117,8 +117,9 @@ TEST_CASE("pulse length c psi / v_peak equals the leading lobe's width in the sn
   }
 }
 
-TEST_CASE("horizontal Hertz chain, dt = 5e-4: speed ratio of v_i = 10 and 0.1 is 100^(1/5), the peak holds over 1000 grains",
-          "[analysis][horizontal]") {
+TEST_CASE(
+    "horizontal Hertz chain, dt = 5e-4: speed ratio of v_i = 10 and 0.1 is 100^(1/5), the peak holds over 1000 grains",
+    "[analysis][horizontal]") {
   const Scene scene = scene_from(R"(
     [chain]
     grains = 1150

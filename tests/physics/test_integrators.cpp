@@ -77,13 +77,15 @@ TEST_CASE("velocity Verlet's energy error stays bounded over 1e6 steps", "[integ
   REQUIRE(r.status_step[0] == 1000000);
   double first = 0, second = 0;
   const std::size_t n = r.energy_drift.cols;
-  for (std::size_t s = 1; s < n; ++s) (s < n / 2 ? first : second) = std::max(s < n / 2 ? first : second, std::abs(r.energy_drift(0, s)));
+  for (std::size_t s = 1; s < n; ++s)
+    (s < n / 2 ? first : second) = std::max(s < n / 2 ? first : second, std::abs(r.energy_drift(0, s)));
   INFO("max |drift| first half " << first << ", second half " << second);
   CHECK(second < 8e-4);                 // measured 3.1e-4, then 2.7e-4: symplectic, oscillating, not growing
   CHECK(second < 1.5 * first + 1e-6);   // no secular growth
 }
 
-TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, neighbours unharmed", "[integrators][extremes]") {
+TEST_CASE("extremes in one ensemble: each completes within bounds or is marked, neighbours unharmed",
+          "[integrators][extremes]") {
   // Each member is the scene with its --set values, parsed as a user's run parses it: dt =
   // "auto" is resolved by the parser (the accuracy step and the energy bound), not here.
   const std::string base = R"(
@@ -172,7 +174,8 @@ TEST_CASE("dt = auto meets its accuracy target from v_i = 1e-6 to 1e3", "[integr
         scene_from(chain, {kick, "integrator.method=\"gear6\"", "integrator.dt=" + chainsim::test::number(dt / 16)}));
     REQUIRE(ref.members.dt[0] == dt / 16);  // the reference runs at the dt it is meant to
     double worst = 0;
-    for (int depth : {100, 300, 600}) worst = std::max(worst, std::abs(run.peak_value(0, depth - 1) / ref.peak_value(0, depth - 1) - 1));
+    for (int depth : {100, 300, 600})
+      worst = std::max(worst, std::abs(run.peak_value(0, depth - 1) / ref.peak_value(0, depth - 1) - 1));
     INFO("v_i = " << v << ", dt = " << dt << ", worst peak error " << worst);
     CHECK(worst < 1e-4);
   }

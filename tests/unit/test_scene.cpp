@@ -234,9 +234,11 @@ TEST_CASE("deep nesting is refused, not a stack overflow (toml11 crashed at dept
   check_linear("header", header, 10000, [](const std::string& t) { CHECK_FALSE(scene_error(t, {}).empty()); });
 }
 
-TEST_CASE("long scenes: capped at 1 MiB, and parsed in linear time below it (toml11 was quadratic)", "[scene][hostile]") {
+TEST_CASE("long scenes: capped at 1 MiB, and parsed in linear time below it (toml11 was quadratic)",
+          "[scene][hostile]") {
   // 2 MB on one line (toml11: > 200 s) and 1e6 dotted keys (> 120 s): refused by size, unparsed.
-  const std::string list2mb = std::string(minimal) + "[observe]\nsnapshots = [" + repeat("0.001, ", 300000) + "0.001]\n";
+  const std::string list2mb =
+      std::string(minimal) + "[observe]\nsnapshots = [" + repeat("0.001, ", 300000) + "0.001]\n";
   REQUIRE(list2mb.size() > 2000000);
   check_error("2 MB list", list2mb, {}, {"test-scene: ", "bytes; a scene is at most 1 MiB"});
   std::string keys = std::string(minimal) + "[observe]\n";
@@ -303,9 +305,10 @@ TEST_CASE("numbers the parser cannot hold are refused by key and text, never cla
   check_error("underflow", std::string(minimal) + "[observe]\npeak_threshold = 1e-400\n", {},
               {"observe.peak_threshold = 1e-400: underflows to 0"});
   check_error("underflow in --set", minimal, {"kick.v_i=1e-400"}, {"kick.v_i = 1e-400: underflows to 0"});
-  check_error("negative underflow in a list", minimal, {"kick.v_i=[1.0, -2.5e-400]"}, {"kick.v_i = -2.5e-400: underflows"});
-  check_error("overflow", "[run]\nt_end = 1e400\n" + std::string(minimal).substr(0, std::string(minimal).find("[run]")), {},
-              {"run.t_end = 1e400", "out of range"});
+  check_error("negative underflow in a list", minimal, {"kick.v_i=[1.0, -2.5e-400]"},
+              {"kick.v_i = -2.5e-400: underflows"});
+  check_error("overflow", "[run]\nt_end = 1e400\n" + std::string(minimal).substr(0, std::string(minimal).find("[run]")),
+              {}, {"run.t_end = 1e400", "out of range"});
   check_error("negative overflow", minimal, {"kick.v_i=-1e400"}, {"kick.v_i = -1e400", "out of range"});
   check_error("overflow in [run] is t_end's", std::string(minimal) + "sample_every = 1e-3\n", {"run.t_end=1e400"},
               {"run.t_end = 1e400"});
@@ -313,9 +316,11 @@ TEST_CASE("numbers the parser cannot hold are refused by key and text, never cla
              !Catch::Matchers::Contains("sample_every"));
   check_error("2^63", std::string(minimal) + "max_members = 9223372036854775808\n", {},
               {"run.max_members = 9223372036854775808", "out of range"});
-  check_error("-2^63 - 1", minimal, {"chain.grains=-9223372036854775809"}, {"chain.grains = -9223372036854775809", "out of range"});
+  check_error("-2^63 - 1", minimal, {"chain.grains=-9223372036854775809"},
+              {"chain.grains = -9223372036854775809", "out of range"});
   // Huge floats for whole-number keys: refused by name before any cast.
-  check_error("max_members = 1e300", minimal, {"run.max_members=1e300"}, {"run.max_members = 1e300: must be a whole number"});
+  check_error("max_members = 1e300", minimal, {"run.max_members=1e300"},
+              {"run.max_members = 1e300: must be a whole number"});
   check_error("grains = 1e20", minimal, {"chain.grains=1e20"}, {"chain.grains = 1e20"});
   check_error("window_margin = 1e300", minimal, {"run.window_margin=1e300"}, {"run.window_margin = 1e300"});
   check_error("window_margin = 2.5", minimal, {"run.window_margin=2.5"}, {"run.window_margin = 2.5"});
@@ -323,15 +328,27 @@ TEST_CASE("numbers the parser cannot hold are refused by key and text, never cla
   CHECK(scene_from(minimal, {"run.max_members=2e3"}).run.max_members == 2000);
   // Subnormals are representable (with fewer digits): accepted. A zero written as one is zero.
   CHECK(scene_from(minimal, {"run.window_tolerance=4.9e-324"}).run.window_tolerance == 4.9406564584124654e-324);
-  CHECK(scene_from(minimal, {"run.window_tolerance=2.2e-310"}).run.window_tolerance == std::strtod("2.2e-310", nullptr));
+  CHECK(scene_from(minimal, {"run.window_tolerance=2.2e-310"}).run.window_tolerance ==
+        std::strtod("2.2e-310", nullptr));
   CHECK(scene_from(minimal, {"kick.v_i=0.0e-400"}).members[0].v_i == 0.0);
-  CHECK(scene_from(minimal, {"run.checkpoint_wall_seconds=1.7976931348623157e308"}).run.checkpoint_wall_seconds == DBL_MAX);
+  CHECK(scene_from(minimal, {"run.checkpoint_wall_seconds=1.7976931348623157e308"}).run.checkpoint_wall_seconds ==
+        DBL_MAX);
 }
 
 TEST_CASE("valid numbers parse to the same double as strtod, bit for bit", "[scene]") {
   // As toml11 did (both round correctly): the literal forms of TOML, many exponents.
-  std::vector<std::string> lits = {"0.1", "1e-3", "5e-4", "2.5e-3", "6.02214076e23", "2.2250738585072014e-308",
-                                   "1_000.000_1", "+3.5", "0.30000000000000004", "1E2", "9007199254740993.0", "123456789012345678901234567890.0"};
+  std::vector<std::string> lits = {"0.1",
+                                   "1e-3",
+                                   "5e-4",
+                                   "2.5e-3",
+                                   "6.02214076e23",
+                                   "2.2250738585072014e-308",
+                                   "1_000.000_1",
+                                   "+3.5",
+                                   "0.30000000000000004",
+                                   "1E2",
+                                   "9007199254740993.0",
+                                   "123456789012345678901234567890.0"};
   std::uint64_t state = 12345;
   for (int i = 0; i < 3000; ++i) {
     state = state * 6364136223846793005ULL + 1442695040888963407ULL;
@@ -351,12 +368,14 @@ TEST_CASE("valid numbers parse to the same double as strtod, bit for bit", "[sce
 }
 
 TEST_CASE("step and sample counts must fit: no run of 1e298 steps reported complete", "[scene][hostile]") {
-  check_error("dt = 1e-300", minimal, {"integrator.dt=1e-300"}, {"integrator.dt = 1e-300", "run.t_end = 0.01", "at most 1e15"});
+  check_error("dt = 1e-300", minimal, {"integrator.dt=1e-300"},
+              {"integrator.dt = 1e-300", "run.t_end = 0.01", "at most 1e15"});
   check_error("t_end = 1e30", minimal, {"run.t_end=1e30", "run.sample_every=1e28"},
               {"integrator.dt = 1e-3", "run.t_end = 1e30", "at most 1e15"});
   check_error("auto at accuracy 1e-300", minimal, {"integrator.dt=\"auto\"", "integrator.accuracy=1e-300"},
               {"integrator.dt = \"auto\"", "integrator.accuracy = 1e-300", "at most 1e15"});
-  check_error("one member of a sweep", minimal, {"integrator.dt=[1e-3, 1e-300]"}, {"integrator.dt = 1e-300 for member 1"});
+  check_error("one member of a sweep", minimal, {"integrator.dt=[1e-3, 1e-300]"},
+              {"integrator.dt = 1e-300 for member 1"});
   // The longest member's step count, for the CLI's bound.
   const Scene s = scene_from(minimal, {"integrator.dt=[1e-3, 2.5e-4]"});
   CHECK(s.members[0].steps == 10);
@@ -379,14 +398,16 @@ TEST_CASE("sample_every below a member's dt is refused, naming both", "[scene][h
 
 TEST_CASE("overrides (--set): one line per value, a dotted key, and errors that name the --set", "[scene][hostile]") {
   // toml11 read the first line and stored the rest in the scene's text.
-  check_error("newline", minimal, {"kick.v_i=1.0\nchain.grains=3"}, {"--set = \"kick.v_i=1.0\\nchain.grains=3\"", "control character"});
+  check_error("newline", minimal, {"kick.v_i=1.0\nchain.grains=3"},
+              {"--set = \"kick.v_i=1.0\\nchain.grains=3\"", "control character"});
   check_error("CR", minimal, {"kick.v_i=1.0\r"}, {"--set", "\\r", "control character"});
   check_error("NUL", minimal, {std::string("kick.v_i=1.0\0x", 14)}, {"--set", "\\x00"});
   check_error("escape", minimal, {"output.path=a\x1b[2Jb"}, {"--set", "\\x1B"});
   CHECK(scene_from(minimal, {"kick.v_i=\t2.0"}).members[0].v_i == 2.0);  // a tab is whitespace
   for (const std::string key : {"chain..grains", ".kick", "kick.", "chain grains", "chain.\"p\"", "ch/ain.p", " "})
     check_error("key " + key, minimal, {key + "=3"}, {"--set = \"" + key + "=3\"", "not a dotted key"});
-  check_error("unknown key from --set", minimal, {"chain.grain=10"}, {"chain.grain: unknown key in [chain] (from --set chain.grain=10)"});
+  check_error("unknown key from --set", minimal, {"chain.grain=10"},
+              {"chain.grain: unknown key in [chain] (from --set chain.grain=10)"});
   check_error("number error in --set", minimal, {"chain.p=1e999"}, {"chain.p = 1e999", "--set", "out of range"});
   // The stored text is the scene plus one comment line per --set, as before.
   const Scene s = scene_from(minimal, {"kick.v_i=2.0", "output.path=out/a.h5"});
@@ -398,7 +419,8 @@ TEST_CASE("physically impossible chains are refused before the run, with the rea
   // The bottom's static overlap (m g N / eta)^(1/p) = (1e6 * 2000 / 14142.5)^(2/3) ~ 2700 > D = 100.
   check_error("self-overlapping static chain", minimal, {"chain.grains=2000", "chain.mass=1e6"},
               {"chain: the static chain overlaps itself", "(m g N / eta)^(1/p)", "chain.diameter = 100"});
-  check_error("member of a sweep", minimal, {"chain.mass=[1.0, 1e6]", "chain.grains=2000"}, {"overlaps itself (member 1)"});
+  check_error("member of a sweep", minimal, {"chain.mass=[1.0, 1e6]", "chain.grains=2000"},
+              {"overlaps itself (member 1)"});
   check_error("mass 1e308", minimal, {"chain.mass=1e308"}, {"chain.mass = 1e308", "beyond a double"});
   check_error("mass 1e39 in float", minimal,
               {"chain.mass=1e39", "integrator.precision=\"float\"", "chain.gravity=0", "kick.v_i=0"},
@@ -412,16 +434,21 @@ TEST_CASE("physically impossible chains are refused before the run, with the rea
 }
 
 TEST_CASE("every message is one line with control characters escaped", "[scene][hostile]") {
-  check_error("control character in a key", std::string(minimal) + "\"a\\u0001b\" = 1\n", {}, {"run.a\\x01b: unknown key"});
-  check_error("newline in a string value", minimal, {"integrator.method=\"rk\\n4\""}, {"integrator.method = \"rk\\n4\""});
+  check_error("control character in a key", std::string(minimal) + "\"a\\u0001b\" = 1\n", {},
+              {"run.a\\x01b: unknown key"});
+  check_error("newline in a string value", minimal, {"integrator.method=\"rk\\n4\""},
+              {"integrator.method = \"rk\\n4\""});
   check_error("parse error", "[chain\ngrains = 3\n", {}, {"test-scene:", "not valid TOML"});
   // toml++ 3.3 breaks a precondition of its own on these (an assert, or an assumption: UB).
   for (const std::string bad : {"[[[a]]]\n", "[[ [1]]]\n", "[[[]]\n", "[[=\n"})
     check_error("header " + bad, std::string(minimal) + bad, {}, {"test-scene:", "not valid TOML"});
   // ... and reaches an "unreachable" on non-ASCII where whitespace may stand (UB before the fix).
-  for (const std::string bad : {"gr\xC3\xB6\xC3\x9F" "e = 1\n", "x\xD2\x87 = 1\n", "x = 1 \xE2\xB4\x80\n", "x\xEF\xBB\xBE = 1\n"})
+  for (const std::string bad : {"gr\xC3\xB6\xC3\x9F"
+                                "e = 1\n",
+                                "x\xD2\x87 = 1\n", "x = 1 \xE2\xB4\x80\n", "x\xEF\xBB\xBE = 1\n"})
     check_error("non-ASCII bare key " + bad, std::string(minimal) + bad, {}, {"test-scene:", "not valid TOML"});
-  check_error("long value", minimal, {"integrator.method=\"" + std::string(5000, 'x') + "\""}, {"(5002 bytes)", "unknown method"});
+  check_error("long value", minimal, {"integrator.method=\"" + std::string(5000, 'x') + "\""},
+              {"(5002 bytes)", "unknown method"});
 }
 
 // ---- Issue 14: the chain-model keys. Each rule one line naming the key, the value and the reason.

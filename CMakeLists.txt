@@ -122,7 +122,13 @@ foreach(_line IN LISTS _family_lines)
   endif()
 endforeach()
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kernels/families.hpp)
-set(CHAINSIM_FAMILIES "all" CACHE STRING "the kernel families to build: all, or a list of kernels/families.hpp's names")
+# cover: the families that compile each law, bond and variant once (kCoverFamilies).
+file(READ kernels/families.hpp _families_text)
+string(REGEX MATCH "kCoverFamilies\\[\\] = {([^}]*)}" _cover "${_families_text}")
+string(REGEX REPLACE "[\" \n]" "" _cover "${CMAKE_MATCH_1}")
+string(REPLACE "," ";" CHAINSIM_COVER_FAMILIES "${_cover}")
+set(CHAINSIM_FAMILIES "all" CACHE STRING
+    "the kernel families to build: all, cover (each law, bond and variant once), or a list of kernels/families.hpp's names")
 
 # CHAINSIM_KERNEL_OBJECTS names a build directory of the same sources, compiler and Kokkos whose
 # family objects this build links instead of compiling them: the sanitizer check (preset
@@ -144,6 +150,8 @@ endif()
 
 if(CHAINSIM_FAMILIES STREQUAL "all")
   set(CHAINSIM_BUILT_FAMILIES ${CHAINSIM_ALL_FAMILIES})
+elseif(CHAINSIM_FAMILIES STREQUAL "cover")
+  set(CHAINSIM_BUILT_FAMILIES ${CHAINSIM_COVER_FAMILIES})
 else()
   string(REPLACE "," ";" CHAINSIM_BUILT_FAMILIES "${CHAINSIM_FAMILIES}")
   if(NOT CHAINSIM_BUILT_FAMILIES)

@@ -2,14 +2,15 @@
 # Checks chainsim's Debian packages and builds Kokkos into a cached prefix. Idempotent: a second
 # run with everything in place takes a second or two.
 #
-#   cmake/setup-deps.sh [--install] [--kokkos VERSION] [openmp|threads|cuda|cuda-source|mpi]...
+#   cmake/setup-deps.sh [--install] [--kokkos VERSION] [openmp|threads|cuda|cuda-source|mpi|ccache]...
 #                                                                        (default: openmp)
 # --install     apt-get installs the missing Debian packages (as root, or through sudo); without
 #               it a missing package is named and the script exits 1 (the README's two commands,
 #               cmake/workflow.sh, pass it).
 # --kokkos V    build Kokkos V (4.6.01 or 3.4.01) instead of the newest one a source is found for
 #               (also CHAINSIM_KOKKOS_VERSION).
-# mpi builds nothing: it adds Open MPI and Debian's parallel HDF5 (for the openmp-mpi preset).
+# mpi builds nothing: it adds Open MPI and Debian's parallel HDF5 (for the openmp-mpi preset);
+# ccache only adds the compiler cache (CI shares objects between its stages with it).
 # cuda-source builds nothing either: it only prepares the patched CUDA sources
 # ($CHAINSIM_DEPS/src/kokkos-4.6.01-cuda), all that the compile-only check needs
 # (cmake/cuda-compile-check.sh: the cuda-compile preset configures them as a subproject).
@@ -67,7 +68,11 @@ packages=(build-essential cmake ninja-build pkg-config dpkg-dev patch
           python3-h5py python3-matplotlib python3-numpy python3-xarray python3-pytest python3-tomli-w)
 kokkos_backends=()
 for b in "${backends[@]}"; do
-  if [ "$b" = mpi ]; then packages+=(openmpi-bin libopenmpi-dev libhdf5-openmpi-dev); else kokkos_backends+=("$b"); fi
+  case "$b" in
+    mpi) packages+=(openmpi-bin libopenmpi-dev libhdf5-openmpi-dev) ;;
+    ccache) packages+=(ccache) ;;
+    *) kokkos_backends+=("$b") ;;
+  esac
 done
 missing=()
 for p in "${packages[@]}"; do

@@ -75,6 +75,37 @@ constexpr int family_index(const char* name) {
   return -1;
 }
 
+// CHAINSIM_FAMILIES=cover: the fewest families that still compile every law, every bond and each
+// variant (free and precompressed, per-grain masses or not, lossy or not) at least once. Compile
+// checks take it (CI's CUDA stage): an error in any of the kernels' code paths shows in one of
+// these. CMakeLists.txt reads the names from here; the static_assert below proves the cover.
+inline constexpr const char* kCoverFamilies[] = {
+    "paper", "linear_free", "quadratic", "five_halves_free",   "general", "general_grains_free", "hertz_lossy_free",
+    "fput",  "toda_lossy",  "morse",     "lennard_jones_lossy"};
+
+constexpr unsigned long cover_bit(int k) { return 1ul << k; }
+
+// Whether the cover holds every law, bond and variant: one bit for each it must reach.
+constexpr bool cover_is_complete() {
+  unsigned long reached = 0, wanted = 0;
+  for (int law = 0; law <= int(ForceLaw::General); ++law) wanted |= cover_bit(law);               // bits 0-4: the laws
+  for (int bond = 1; bond <= int(BondKind::LennardJones); ++bond) wanted |= cover_bit(4 + bond);  // 5-8: bonds
+  wanted |= cover_bit(9) | cover_bit(10) | cover_bit(11) | cover_bit(12) | cover_bit(13) | cover_bit(14) |
+            cover_bit(15) | cover_bit(16);  // the variants
+  for (const char* name : kCoverFamilies) {
+    const int f = family_index(name);
+    if (f < 0) return false;
+    const FamilyInfo& i = kFamilies[f];
+    if (i.bond == BondKind::None) {
+      reached |= cover_bit(int(i.law)) | cover_bit(i.precompressed ? 10 : 9) | cover_bit(i.grain_masses ? 12 : 11) |
+                 cover_bit(i.lossy ? 14 : 13);
+    } else {
+      reached |= cover_bit(4 + int(i.bond)) | cover_bit(i.lossy ? 16 : 15);
+    }
+  }
+  return reached == wanted;
+}
+
 // The family of a member's contact, precompression, masses and losses; -1 if none is compiled.
 constexpr int find_family(ForceLaw law, BondKind bond, int precompressed, bool grain_masses, bool lossy) {
   for (int f = 0; f < kFamilyCount; ++f) {
@@ -85,5 +116,7 @@ constexpr int find_family(ForceLaw law, BondKind bond, int precompressed, bool g
   }
   return -1;
 }
+
+static_assert(cover_is_complete(), "kCoverFamilies misses a law, a bond or a variant of the table");
 
 }  // namespace chainsim

@@ -93,6 +93,28 @@ KOKKOS_FORCEINLINE_FUNCTION Real log1p(Real x) {  // x >= -1, finite; x = -1 giv
   return k * B::ln2_hi + ((Real(2) * s + s * R) + (lost + k * B::ln2_lo));
 }
 
+// (e^r - 1 - r) / r^2 for |r| <= ln2 / 2: its Taylor series 1/2! + r/3! + ..., in Horner's form,
+// 13 terms in double (below 2^-53 relative), FloatTerms in float (expm1 takes 6; pow_positive 7,
+// for its 1.25 ulp). Each coefficient is 1 / n! rounded once in Real, n! exact in Real.
+template <int N>
+struct Factorial {
+  static constexpr long long value = N * Factorial<N - 1>::value;
+};
+template <>
+struct Factorial<0> {
+  static constexpr long long value = 1;
+};
+
+template <class Real, int FloatTerms, int J = 0>
+KOKKOS_FORCEINLINE_FUNCTION Real exp_series(Real r) {
+  constexpr int terms = std::is_same<Real, double>::value ? 13 : FloatTerms;
+  constexpr Real c = Real(1) / Real(Factorial<J + 2>::value);
+  if constexpr (J + 1 == terms)
+    return c;
+  else
+    return c + r * exp_series<Real, FloatTerms, J + 1>(r);
+}
+
 // Guarded, over the whole range: e^y below the smallest normal number leaves exactly -1, above
 // the largest +inf (k held to the exponents of normal numbers, r taken from it, grows em
 // instead); a NaN stays NaN, or (sign bit set) gives -1, the state it came from being NaN already.
@@ -110,14 +132,7 @@ KOKKOS_FORCEINLINE_FUNCTION Real expm1(Real y) {
   const I ki = int_min(int_max(I(k_near), I(1 - B::bias)), I(B::bias));       // 2^k stays a normal number
   const Real k = Guarded ? Real(ki) : k_near;
   const Real r = (yc - k * B::ln2_hi) - k * B::ln2_lo;
-  Real q;
-  if constexpr (std::is_same<Real, double>::value)
-    q = 1. / 2 + r * (1. / 6 + r * (1. / 24 + r * (1. / 120 + r * (1. / 720 + r * (1. / 5040 + r * (1. / 40320 +
-        r * (1. / 362880 + r * (1. / 3628800 + r * (1. / 39916800 + r * (1. / 479001600 + r * (1. / 6227020800 +
-        r * (1. / 87178291200))))))))))));
-  else
-    q = 1.f / 2 + r * (1.f / 6 + r * (1.f / 24 + r * (1.f / 120 + r * (1.f / 720 + r * (1.f / 5040)))));
-  const Real em = r + r * r * q;
+  const Real em = r + r * r * exp_series<Real, 6>(r);
   const Real two_k = from_bits<Real>(U(ki + B::bias) << B::mantissa);
   return two_k * em + (two_k - Real(1));
 }
@@ -213,17 +228,7 @@ KOKKOS_FORCEINLINE_FUNCTION Real pow_positive(Real o, Real p) {
   const Real yh = p * hi, yl = fused_multiply_add(p, hi, -yh) + p * lo;
   const Real k = (yh * B::inv_ln2 + B::shift) - B::shift;  // nearest integer
   const Real r = (yh - k * B::ln2_hi) + (yl - k * B::ln2_lo);
-  Real q;
-  // clang-format off
-  if constexpr (std::is_same<Real, double>::value)
-    q = 1. / 2 + r * (1. / 6 + r * (1. / 24 + r * (1. / 120 + r * (1. / 720 + r * (1. / 5040 + r * (1. / 40320 +
-        r * (1. / 362880 + r * (1. / 3628800 + r * (1. / 39916800 + r * (1. / 479001600 + r * (1. / 6227020800 +
-        r * (1. / 87178291200))))))))))));
-  else
-    q = 1.f / 2 + r * (1.f / 6 + r * (1.f / 24 + r * (1.f / 120 + r * (1.f / 720 + r * (1.f / 5040 +
-        r * (1.f / 40320))))));
-  // clang-format on
-  const Real em = r + r * r * q;  // e^r - 1
+  const Real em = r + r * r * exp_series<Real, 7>(r);  // e^r - 1
   // 2^k (1 + em) < 2^(k + 1/2): for k < -(bias + mantissa) below half the smallest subnormal,
   // exactly 0. Those lanes compute with k = 0 and are masked: an underflowing product costs a
   // microcode assist (4x the whole function, measured), and a free chain's open contacts (o = 0)

@@ -83,25 +83,24 @@ inline constexpr const char* kCoverFamilies[] = {
     "paper", "linear_free", "quadratic", "five_halves_free",   "general", "general_grains_free", "hertz_lossy_free",
     "fput",  "toda_lossy",  "morse",     "lennard_jones_lossy"};
 
-constexpr unsigned long cover_bit(int k) { return 1ul << k; }
+constexpr unsigned long long cover_bit(int k) { return 1ull << k; }
 
-// Whether the cover holds every law, bond and variant: one bit for each it must reach.
+// What a family compiles, one bit each: its law (bits 0-15) or bond (16-31), its variant of
+// precompression (32, 33), masses (34, 35) and losses (36, 37; a bond's: 38, 39).
+constexpr unsigned long long code_paths(const FamilyInfo& i) {
+  if (i.bond != BondKind::None) return cover_bit(16 + int(i.bond)) | cover_bit(i.lossy ? 39 : 38);
+  return cover_bit(int(i.law)) | cover_bit(i.precompressed ? 33 : 32) | cover_bit(i.grain_masses ? 35 : 34) |
+         cover_bit(i.lossy ? 37 : 36);
+}
+
+// Whether the cover reaches every code path some family of the table has.
 constexpr bool cover_is_complete() {
-  unsigned long reached = 0, wanted = 0;
-  for (int law = 0; law <= int(ForceLaw::General); ++law) wanted |= cover_bit(law);               // bits 0-4: the laws
-  for (int bond = 1; bond <= int(BondKind::LennardJones); ++bond) wanted |= cover_bit(4 + bond);  // 5-8: bonds
-  wanted |= cover_bit(9) | cover_bit(10) | cover_bit(11) | cover_bit(12) | cover_bit(13) | cover_bit(14) |
-            cover_bit(15) | cover_bit(16);  // the variants
+  unsigned long long wanted = 0, reached = 0;
+  for (const FamilyInfo& i : kFamilies) wanted |= code_paths(i);
   for (const char* name : kCoverFamilies) {
     const int f = family_index(name);
     if (f < 0) return false;
-    const FamilyInfo& i = kFamilies[f];
-    if (i.bond == BondKind::None) {
-      reached |= cover_bit(int(i.law)) | cover_bit(i.precompressed ? 10 : 9) | cover_bit(i.grain_masses ? 12 : 11) |
-                 cover_bit(i.lossy ? 14 : 13);
-    } else {
-      reached |= cover_bit(4 + int(i.bond)) | cover_bit(i.lossy ? 16 : 15);
-    }
+    reached |= code_paths(kFamilies[f]);
   }
   return reached == wanted;
 }

@@ -316,7 +316,8 @@ std::string json_local(const std::vector<LocalExponent>& local) {
 
 std::string json_law(const DepthLaw& l) {
   return fmt::format(
-      R"({{"exponent": {}, "exponent_stderr": {}, "r2": {}, "unit": {}, "power_law": {}, "local_spread": {}, "verdict": {}, "local_exponents": {}}})",
+      R"({{"exponent": {}, "exponent_stderr": {}, "r2": {}, "unit": {}, "power_law": {}, "local_spread": {}, )"
+      R"("verdict": {}, "local_exponents": {}}})",
       json::number(l.fit.exponent), json::number(l.fit.exponent_error), json::number(l.fit.r2), json::string(l.unit),
       l.power_law ? "true" : "false", json::number(l.local_spread), json::string(l.verdict), json_local(l.local));
 }
@@ -416,7 +417,8 @@ Analysis analyze(const RunResults& r, const AnalysisOptions& o) {
 
 std::string analysis_json(const Analysis& an) {
   std::string s = fmt::format(
-      R"({{"window_default": [20, 1500], "window_requested": [{}, {}], "top_contacts": [{}, {}], "power_law_spread": {}, "members": [)",
+      R"({{"window_default": [20, 1500], "window_requested": [{}, {}], "top_contacts": [{}, {}], )"
+      R"("power_law_spread": {}, "members": [)",
       an.options.n_min, an.options.n_max, an.options.top_first, an.options.top_last, kPowerLawSpread);
   for (std::size_t i = 0; i < an.members.size(); ++i) {
     const MemberAnalysis& a = an.members[i];
@@ -431,12 +433,18 @@ std::string analysis_json(const Analysis& an) {
     std::string solitary = "null";
     if (a.horizontal)
       solitary = fmt::format(
-          R"({{"speed": {}, "speed_stderr": {}, "peak_velocity": {}, "peak_ratio": {}, "peak_variation": {}, "displacement": {}, "width": {}}})",
+          R"({{"speed": {}, "speed_stderr": {}, "peak_velocity": {}, "peak_ratio": {}, "peak_variation": {}, )"
+          R"("displacement": {}, "width": {}}})",
           json::number(a.solitary.speed), json::number(a.solitary.speed_error), json::number(a.solitary.peak_velocity),
           json::number(a.solitary.peak_ratio), json::number(a.solitary.peak_variation),
           json::number(a.solitary.displacement), json::number(a.solitary.width));
     s += fmt::format(
-        R"({}{{"index": {}, "v_i": {}, "p": {}, "gravity": {}, "eta": {}, "grains": {}, "status": {}, "exponent": {}, "exponent_stderr": {}, "exponent_systematic": {}, "window": [{}, {}], "usable_depth": {}, "points": {}, "r2": {}, "regime": {}, "top_ratio": {}, "top_ratio_range": [{}, {}], "crossover_depth": {}, "crossover_note": {}, "quasisolitary_fraction": {}, "local_exponents": {}, "properties": {{"speed": {}, "pulse_length": {}, "displacement": {}, "peak_velocity": {}}}, "width_checks": {}, "solitary": {}}})",
+        R"({}{{"index": {}, "v_i": {}, "p": {}, "gravity": {}, "eta": {}, "grains": {}, "status": {}, )"
+        R"("exponent": {}, "exponent_stderr": {}, "exponent_systematic": {}, "window": [{}, {}], )"
+        R"("usable_depth": {}, "points": {}, "r2": {}, "regime": {}, "top_ratio": {}, "top_ratio_range": [{}, {}], )"
+        R"("crossover_depth": {}, "crossover_note": {}, "quasisolitary_fraction": {}, "local_exponents": {}, )"
+        R"("properties": {{"speed": {}, "pulse_length": {}, "displacement": {}, "peak_velocity": {}}}, )"
+        R"("width_checks": {}, "solitary": {}}})",
         i ? ", " : "", a.index, json::number(a.v_i), json::number(a.p), json::number(a.gravity), json::number(a.eta),
         a.grains, json::string(a.status), json::number(a.peak.exponent), json::number(a.peak.exponent_error),
         json::number(a.systematic), a.n_min, a.n_max, a.usable_depth, a.peak.points, json::number(a.peak.r2),

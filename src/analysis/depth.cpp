@@ -193,7 +193,10 @@ std::string depth_json(const Analysis& an) {
     const DepthAsymptote& d = a.asymptote;
     const AsymptoticFit& f = d.fit;
     s += fmt::format(
-        R"({}{{"index": {}, "v_i": {}, "p": {}, "k_inf": {}, "k_inf_error": {}, "k_inf_stat": {}, "k_inf_systematic": {}, "c": {}, "w": {}, "w_error": {}, "chi2_dof": {}, "drift_chi2_dof": {}, "first_octave": {}, "points": {}, "settle_depth": {}, "settled_from": {}, "accepted": {}, "verdict": {}, "wkb": {}}})",
+        R"({}{{"index": {}, "v_i": {}, "p": {}, "k_inf": {}, "k_inf_error": {}, "k_inf_stat": {}, )"
+        R"("k_inf_systematic": {}, "c": {}, "w": {}, "w_error": {}, "chi2_dof": {}, "drift_chi2_dof": {}, )"
+        R"("first_octave": {}, "points": {}, "settle_depth": {}, "settled_from": {}, "accepted": {}, "verdict": {}, )"
+        R"("wkb": {}}})",
         i ? ", " : "", a.index, json::number(a.v_i), json::number(a.p), json::number(f.k_inf), json::number(d.error),
         json::number(f.k_inf_error), json::number(d.systematic), json::number(f.c), json::number(f.w),
         json::number(f.w_error), json::number(f.chi2_dof), json::number(f.drift_chi2_dof), d.first_octave, f.points,
@@ -205,7 +208,9 @@ std::string depth_json(const Analysis& an) {
   for (const auto& c : an.kick_scaling)
     for (const auto& l : c.laws) {
       s += fmt::format(
-          R"({}{{"p": {}, "eta": {}, "depth": {}, "property": {}, "regime": {}, "exponent": {}, "exponent_stderr": {}, "prefactor": {}, "r2": {}, "local_spread": {}, "last_slope": {}, "power_law": {}, "expected": {}, "members": {}}})",
+          R"({}{{"p": {}, "eta": {}, "depth": {}, "property": {}, "regime": {}, "exponent": {}, )"
+          R"("exponent_stderr": {}, "prefactor": {}, "r2": {}, "local_spread": {}, "last_slope": {}, )"
+          R"("power_law": {}, "expected": {}, "members": {}}})",
           first ? "" : ", ", json::number(c.p), json::number(c.eta), l.depth, json::string(l.property),
           json::string(l.regime), json::number(l.fit.exponent), json::number(l.fit.exponent_error),
           json::number(l.fit.prefactor), json::number(l.fit.r2), json::number(l.local_spread),

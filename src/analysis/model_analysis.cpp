@@ -308,7 +308,9 @@ std::string json_member(const MemberAnalysis& a) {
   if (mm.has_striker) {
     const StrikerImpact& i = mm.striker;
     striker = fmt::format(
-        R"({{"mass": {}, "speed": {}, "restitution": {}, "separated_after": {}, "separated_by": {}, "separation_time": {}, "handed_energy": {}, "handed_fraction": {}, "final_ratio": {}, "contacts": {}, "note": {}}})",
+        R"({{"mass": {}, "speed": {}, "restitution": {}, "separated_after": {}, "separated_by": {}, )"
+        R"("separation_time": {}, "handed_energy": {}, "handed_fraction": {}, "final_ratio": {}, "contacts": {}, )"
+        R"("note": {}}})",
         json::number(i.mass), json::number(i.speed), json::number(i.restitution), json::number(i.separated_after),
         json::number(i.separated_by), json::number(i.separation_time), json::number(i.handed_energy),
         json::number(i.handed_fraction), json::number(i.final_ratio), i.contacts, json::string(i.note));
@@ -316,7 +318,8 @@ std::string json_member(const MemberAnalysis& a) {
   if (mm.toda) {
     const TodaSolitonCheck& c = mm.soliton;
     soliton = fmt::format(
-        R"({{"grains": [{}, {}], "peak_velocity": {}, "kappa": {}, "exact_speed": {}, "measured_speed": {}, "relative_error": {}, "note": {}}})",
+        R"({{"grains": [{}, {}], "peak_velocity": {}, "kappa": {}, "exact_speed": {}, "measured_speed": {}, )"
+        R"("relative_error": {}, "note": {}}})",
         c.grains[0], c.grains[1], json::number(c.peak_velocity), json::number(c.kappa), json::number(c.exact_speed),
         json::number(c.measured_speed), json::number(c.relative_error), json::string(c.note));
   }
@@ -331,12 +334,15 @@ std::string json_member(const MemberAnalysis& a) {
                              json::number(mm.drive.work), json::number(mm.drive.worst_balance));
   const FarEnd& f = mm.far_end;
   const std::string far = fmt::format(
-      R"({{"boundary": {}, "arrival_time": {}, "peak_force": {}, "static_force": {}, "input_energy": {}, "transmitted_energy": {}, "transmitted_fraction": {}, "last_grains": {}, "note": {}}})",
+      R"({{"boundary": {}, "arrival_time": {}, "peak_force": {}, "static_force": {}, "input_energy": {}, )"
+      R"("transmitted_energy": {}, "transmitted_fraction": {}, "last_grains": {}, "note": {}}})",
       json::string(f.boundary), json::number(f.arrival_time), json::number(f.peak_force), json::number(f.static_force),
       json::number(f.input_energy), json::number(f.transmitted_energy), json::number(f.transmitted_fraction),
       f.last_grains, json::string(f.note));
   return fmt::format(
-      R"({{"index": {}, "summary": {}, "potential": {}, "top": {}, "bottom": {}, "precompression": {}, "speed_law": {}, "skipped": {}, "striker": {}, "far_end": {}, "toda_soliton": {}, "losses": {}, "drive": {}}})",
+      R"({{"index": {}, "summary": {}, "potential": {}, "top": {}, "bottom": {}, "precompression": {}, )"
+      R"("speed_law": {}, "skipped": {}, "striker": {}, "far_end": {}, "toda_soliton": {}, "losses": {}, )"
+      R"("drive": {}}})",
       a.index, json::string(mm.summary), json::string(s.potential), json::string(s.top), json::string(s.bottom),
       json::number(s.precompression), mm.speed_law ? "true" : "false", json_skipped(mm.skipped), striker, far, soliton,
       loss_json, drive_json);

@@ -302,11 +302,13 @@ function(chainsim_layer layer kind)
     chainsim_target_flags(${_target})
   endif()
   chainsim_layer_view(_view ${layer})
-  # Installed: <chainsim/model/scene.hpp> from PREFIX/include; the headers' own includes
-  # ("model/...", "kernels/...") from PREFIX/include/chainsim.
+  # Installed (cmake/install.cmake): <chainsim/model/scene.hpp> from PREFIX/include; the headers'
+  # own includes ("model/...", "kernels/...") from PREFIX/include/chainsim and, for the private
+  # ones, PREFIX/include/chainsim/detail.
   target_include_directories(${_target} ${_scope} $<BUILD_INTERFACE:${_view}>
                                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
+                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>
+                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim/detail>)
   foreach(_below IN LISTS CHAINSIM_LAYER_${layer})
     target_link_libraries(${_target} ${_scope} chainsim_${_below})
   endforeach()
@@ -400,7 +402,8 @@ add_library(chainsim::core ALIAS chainsim_core)
 set_target_properties(chainsim_core PROPERTIES EXPORT_NAME core)
 target_include_directories(chainsim_core INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>)
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/chainsim/detail>)
 target_link_libraries(chainsim_core INTERFACE ${CHAINSIM_LAYER_TARGETS})
 # nvcc's front end cannot parse toml++ 3.3's headers (generic lambdas in table::for_each); the scene's
 # files have no device code, so nvcc_wrapper hands them to the host compiler alone.

@@ -18,7 +18,7 @@ mv "$scratch/staged" "$scratch/prefix"
 prefix=$scratch/prefix
 for f in bin/chainsim bin/chainsim-bench lib/libchainsim_model.a lib/libchainsim_ensemble.a lib/libchainsim_io.a \
          lib/libchainsim_analysis.a lib/libchainsim_common.a include/chainsim/chainsim_config.hpp \
-         include/chainsim/ensemble/run.hpp include/chainsim/kernels/advance.hpp share/chainsim/plot_paper.py \
+         include/chainsim/ensemble/run.hpp include/chainsim/detail/kernels/advance.hpp share/chainsim/plot_paper.py \
          share/chainsim/paper-fig2.toml lib/cmake/chainsim/chainsimConfig.cmake lib/cmake/chainsim/chainsimConfigVersion.cmake; do
   [ -e "$prefix/$f" ] || { echo "consumer-check: FAILED: $f not installed" >&2; exit 1; }
 done
@@ -26,6 +26,19 @@ if grep -rl "$root" "$prefix/lib/cmake/chainsim" "$prefix/include/chainsim/chain
   echo "consumer-check: FAILED: the files above name the source or build tree" >&2
   exit 1
 fi
+
+# The public headers (PREFIX/include/chainsim outside detail/) include only each other: each
+# compiles alone with PREFIX/include/chainsim, and not detail/, on the include path.
+hdf5_flags=$(pkg-config --cflags hdf5-serial 2>/dev/null || pkg-config --cflags hdf5 2>/dev/null || true)
+public=0
+while IFS= read -r header; do
+  # shellcheck disable=SC2086
+  echo "#include <chainsim/${header#"$prefix/include/chainsim/"}>" |
+    c++ -std=c++17 -fsyntax-only -x c++ -I"$prefix/include" -I"$prefix/include/chainsim" $hdf5_flags - ||
+    { echo "consumer-check: FAILED: public header $header needs a private one (detail/) or another library" >&2; exit 1; }
+  public=$((public + 1))
+done < <(find "$prefix/include/chainsim" -path "$prefix/include/chainsim/detail" -prune -o -name '*.hpp' -print | sort)
+echo "consumer-check: $public public headers compile alone, without detail/"
 
 t0=$SECONDS
 cmake -S tests/consumer -B "$scratch/consumer" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix" \

@@ -1,6 +1,5 @@
 # `cmake --install BUILD --prefix P`: the binaries (P/bin), the library chainsim::core (one static
-# library per layer, chainsim::model and so on, which it links) with its headers (P/include/chainsim,
-# by folder as in the tree), the plot scripts and scenes (P/share/chainsim, found by the binaries
+# library per layer, chainsim::model and so on, which it links) with its headers, the plot scripts and scenes (P/share/chainsim, found by the binaries
 # relative to themselves), and the package config (P/lib/cmake/chainsim) so that another project
 # writes find_package(chainsim) (tests/consumer).
 include(CMakePackageConfigHelpers)
@@ -11,11 +10,36 @@ if(TARGET chainsim-bench)  # not without the host spaces' kernels (CHAINSIM_HOST
   install(TARGETS chainsim-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 install(TARGETS chainsim_core ${CHAINSIM_LAYER_TARGETS} EXPORT chainsimTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY src/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim
-        FILES_MATCHING PATTERN "*.hpp" PATTERN "bench" EXCLUDE PATTERN "cli" EXCLUDE)
-install(DIRECTORY kernels DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim FILES_MATCHING PATTERN "*.hpp")
-install(FILES ${PROJECT_BINARY_DIR}/generated/chainsim_config.hpp ${PROJECT_BINARY_DIR}/generated/chainsim_families.hpp
-        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim)
+# The headers, as Kokkos and ArborX install theirs: the API at P/include/chainsim/LAYER/ (what
+# a program includes as <chainsim/...>: loading a scene, running it, reading and writing results,
+# the analysis), everything else (the kernels, the batches, the TOML and HDF5 layers) under
+# P/include/chainsim/detail/, there for the public headers' templates, not for use. The public
+# set is closed: its headers include only each other (cmake/consumer-check.sh compiles each alone
+# with detail/ off the include path).
+set(CHAINSIM_PUBLIC_HEADERS
+    model/scene.hpp model/scene_files.hpp model/state_file.hpp ensemble/run.hpp ensemble/results.hpp
+    io/scene_files.hpp io/results_reader.hpp io/results_writer.hpp io/results_schema.hpp io/checkpoint_digest.hpp
+    analysis/analysis.hpp analysis/info.hpp analysis/asymptote.hpp analysis/depth.hpp analysis/fit.hpp
+    analysis/model_analysis.hpp)
+file(GLOB_RECURSE _headers RELATIVE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/src/*.hpp)
+file(GLOB_RECURSE _kernel_headers RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels/*.hpp)
+foreach(_header IN LISTS _headers _kernel_headers)
+  if(_header MATCHES "^(bench|cli)/")
+    continue()
+  endif()
+  set(_file ${PROJECT_SOURCE_DIR}/src/${_header})
+  if(_header MATCHES "^kernels/")
+    set(_file ${PROJECT_SOURCE_DIR}/${_header})
+  endif()
+  get_filename_component(_folder ${_header} DIRECTORY)
+  if(_header IN_LIST CHAINSIM_PUBLIC_HEADERS)
+    install(FILES ${_file} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim/${_folder})
+  else()
+    install(FILES ${_file} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim/detail/${_folder})
+  endif()
+endforeach()
+install(FILES ${PROJECT_BINARY_DIR}/generated/chainsim_config.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim)
+install(FILES ${PROJECT_BINARY_DIR}/generated/chainsim_families.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/chainsim/detail)
 install(FILES ${CHAINSIM_SHARE_FILES} DESTINATION ${CMAKE_INSTALL_DATADIR}/chainsim)
 
 # The Python package, where this prefix's interpreter looks (Debian's python3 reads

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A build of one kernel family (CI, issue 24): configures build/families-paper with
+# A build of one kernel family (CI): configures build/families-paper with
 # -DCHAINSIM_FAMILIES=paper (the openmp preset otherwise), builds the chainsim binary, and checks
 # that it runs the paper's fig-2 scene bitwise as the full build does (build/openmp: the test
 # stage made it; every dataset, cmake/compare-h5.py) and refuses a Toda chain before any work:

@@ -118,7 +118,7 @@ struct Advance {
   // constants of its steps, taken once per launch. A table its family or its scene lacks is null.
   struct MemberView {
     Real* row[NV];  // the method's scaled values per grain: psi, v dt, a dt^2 / 2, ...
-    const Real* coef;
+    const Real* force_scale;
     const Real* inv_scale;
     const Real* accel_row;  // per-grain masses: each grain's accel_scale
     double* peak_value;
@@ -160,7 +160,7 @@ struct Advance {
   KOKKOS_INLINE_FUNCTION MemberView member_view(int m, const MemberConstants<Real>& c, Real* const* rows) const {
     MemberView member{};
     for (int k = 0; k < NV; ++k) member.row[k] = rows[k];
-    member.coef = &s.coefficient(c.profile, 0);
+    member.force_scale = &s.force_scale(c.profile, 0);
     member.inv_scale = &s.inverse_scale(c.profile, 0);
     if constexpr (Masses::per_grain) member.accel_row = &s.accel_scale(c.mass_row, 0);
     if constexpr (TrackPeaks) member.peak_value = &s.peak_value(m, 0), member.peak_time = &s.peak_time(m, 0);
@@ -205,8 +205,8 @@ struct Advance {
         const Real v_here = Method::velocity_predicted(here);
         const Real rate = v_here - Method::velocity_predicted(below);
         Real power;
-        const Real f = Contact::lossy_force(x, rate, member.coef[i], member.static_overlap(i), member.p, member.gamma_c,
-                                            member.gamma_kk, member.inverse_dt, power, member.bond_k);
+        const Real f = Contact::lossy_force(x, rate, member.force_scale[i], member.static_overlap(i), member.p,
+                                            member.gamma_c, member.gamma_kk, member.inverse_dt, power, member.bond_k);
         // The dissipation rate at the new step, at the predicted velocity (the corrector's), and
         // its trapezoid: one update a step.
         const Real v = v_here * member.inverse_dt, rate_now = power + member.onsite[i] * v * v;
@@ -217,7 +217,7 @@ struct Advance {
         const Real x = Contact::compression(delta, member.inv_scale[i]);
         if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
           member.max_compression[i] = float(x) > member.max_compression[i] ? float(x) : member.max_compression[i];
-        return Contact::force(x, member.coef[i], member.p, member.bond_k);
+        return Contact::force(x, member.force_scale[i], member.p, member.bond_k);
       }
     }
   };
@@ -347,7 +347,7 @@ struct Advance {
     for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
       const Real x = Contact::lossy_compression(member.row[0][i] - member.row[0][i + 1], member.inv_scale[i]);
       Real power;
-      Contact::lossy_force(x, member.row[1][i] - member.row[1][i + 1], member.coef[i], member.static_overlap(i),
+      Contact::lossy_force(x, member.row[1][i] - member.row[1][i + 1], member.force_scale[i], member.static_overlap(i),
                            member.p, member.gamma_c, member.gamma_kk, member.inverse_dt, power, member.bond_k);
       const Real v = member.row[1][i] * member.inverse_dt;
       member.dissipation_rate[i] = power + member.onsite[i] * v * v;
@@ -404,17 +404,18 @@ struct Advance {
   KOKKOS_INLINE_FUNCTION double wall_force(const MemberView& member, const MemberConstants<Real>& c, double X,
                                            double V_dt) const {
     if (c.drive.kind == SineDrive::TopWall)
-      return Contact::force(Contact::compression(Real(X) - member.row[0][0], c.top_inverse_scale), c.top_coef, member.p,
-                            member.bond_k);
+      return Contact::force(Contact::compression(Real(X) - member.row[0][0], c.top_inverse_scale), c.top_force_scale,
+                            member.p, member.bond_k);
     const int last = c.grains - 1;
     const Real delta = member.row[0][last] - Real(X);
     if constexpr (Contact::lossy) {
       Real power;
       return Contact::lossy_force(Contact::lossy_compression(delta, member.inv_scale[last]),
-                                  member.row[1][last] - Real(V_dt), member.coef[last], member.static_overlap(last),
-                                  member.p, member.gamma_c, member.gamma_kk, member.inverse_dt, power, member.bond_k);
+                                  member.row[1][last] - Real(V_dt), member.force_scale[last],
+                                  member.static_overlap(last), member.p, member.gamma_c, member.gamma_kk,
+                                  member.inverse_dt, power, member.bond_k);
     } else {
-      return Contact::force(Contact::compression(delta, member.inv_scale[last]), member.coef[last], member.p,
+      return Contact::force(Contact::compression(delta, member.inv_scale[last]), member.force_scale[last], member.p,
                             member.bond_k);
     }
   }
@@ -541,15 +542,16 @@ struct Advance {
       Real above[NV];
       for (int k = 0; k < NV; ++k) above[k] = member.row[k][last];
       const Real delta = Method::position_predicted(above) - Method::position_predicted(here);
-      return Contact::force(Contact::compression(delta, member.inv_scale[last]), member.coef[last], member.p,
+      return Contact::force(Contact::compression(delta, member.inv_scale[last]), member.force_scale[last], member.p,
                             member.bond_k);
     }
     const Real delta = -Method::position_predicted(here);  // the wall (or the striker's touch) at 0
     if (c.top == MemberConstants<Real>::Striker)
-      return c.striker_coef * Contact::striker_law::power(Method::position_predicted(striker) + delta, member.p);
-    // A driven wall at top_wall (a plain one at 0: delta as it was, bitwise).
+      return c.striker_force_scale * Contact::striker_law::power(Method::position_predicted(striker) + delta, member.p);
+    // A driven wall at top_wall; a plain one at 0, where delta is used as it is (no + 0: bitwise).
     const Real wall_delta = c.drive.kind == SineDrive::TopWall ? top_wall + delta : delta;
-    return Contact::force(Contact::compression(wall_delta, c.top_inverse_scale), c.top_coef, member.p, member.bond_k);
+    return Contact::force(Contact::compression(wall_delta, c.top_inverse_scale), c.top_force_scale, member.p,
+                          member.bond_k);
   }
 
   // Host (a team is one thread): forces and corrector fused over tiles of grains that stay in L1,

@@ -61,13 +61,13 @@ struct SineDrive {
 template <class Real>
 struct MemberConstants {
   int grains = 0;
-  int profile = 0;               // row of the contact tables (members share equal chains)
+  int profile = 0;  // row of the contact tables (members share equal chains)
   ForceLaw law = ForceLaw::General;
-  int precompressed = 1;         // 0: gravity off, no static overlap (horizontal chain)
+  int precompressed = 1;  // 0: gravity off, no static overlap (horizontal chain)
   Real p = 1.5;
-  Real accel_scale = 0;          // dt^2 / (2 m): turns a force into r2
-  Real window_threshold = 0;     // a grain with |r0| or |r1| above this wakes the window
-  Real peak_threshold = 0;       // r1 a leading peak must exceed (theta * v_i * dt)
+  Real accel_scale = 0;       // dt^2 / (2 m): turns a force into r2
+  Real window_threshold = 0;  // a grain with |r0| or |r1| above this wakes the window
+  Real peak_threshold = 0;    // r1 a leading peak must exceed (theta * v_i * dt)
   double dt = 0;
   double mass = 1;
 
@@ -78,12 +78,12 @@ struct MemberConstants {
   int mass_row = 0;
   int periodic = 0;  // a ring: column `grains` mirrors grain 0 (the ghost)
   enum Top : int { Free = 0, Striker = 1, Wall = 2 };
-  int top = Free;                               // what acts on grain 0 from above
-  Real top_coef = 0, top_inverse_scale = 1;     // the wall's contact, as a contact table column
-  Real striker_coef = 0;                        // eta of the striker's contact with grain 0 (a free contact)
-  Real striker_accel_scale = 0;                 // dt^2 / (2 M)
-  Real striker_gravity = 0;                     // g dt^2 / 2: the striker's own weight
-  double striker_mass = 0, striker_weight = 0;  // M and M g, for the energy
+  int top = Free;                                   // what acts on grain 0 from above
+  Real top_force_scale = 0, top_inverse_scale = 1;  // the wall's contact, as a contact table column
+  Real striker_force_scale = 0;                     // eta of the striker's contact with grain 0 (a free contact)
+  Real striker_accel_scale = 0;                     // dt^2 / (2 M)
+  Real striker_gravity = 0;                         // g dt^2 / 2: the striker's own weight
+  double striker_mass = 0, striker_weight = 0;      // M and M g, for the energy
   // Losses ([damping]): the lossy kernel (LossyContact, DampedMasses) with per-grain masses.
   int lossy = 0;
   int damping_row = 0;                          // row of the on-site damping table
@@ -102,15 +102,19 @@ struct ChainState {
   using ContactTable = Kokkos::View<Real**, Kokkos::LayoutRight, MemorySpace>;  // (profile, contact)
   static constexpr int max_values = 6;
 
-  Grid r[max_values];            // r[k](member, grain), grain N_max = floor
-  Grid contact_force;            // (member, contact + 1) excess force, column 0 stays 0 (device
-                                 // backends only: on the host the kernel fuses it away)
+  Grid r[max_values];  // r[k](member, grain), grain N_max = floor
+  Grid contact_force;  // (member, contact + 1) excess force, column 0 stays 0 (device
+                       // backends only: on the host the kernel fuses it away)
 
-  // Contact tables (profile, contact i between grains i and i+1):
-  //   precompressed: excess = coefficient * law.excess(Delta * inverse_scale)
-  //                  coefficient = eta delta^p (static force), inverse_scale = 1 / delta
-  //   free:          force  = coefficient * law.power(Delta), coefficient = eta
-  ContactTable coefficient, inverse_scale;
+  // Contact tables (profile, contact i between grains i and i+1). force_scale is what the law's
+  // dimensionless shape is multiplied by, inverse_scale what the compression Delta is divided by:
+  //   precompressed: excess = force_scale * law.excess(Delta * inverse_scale)
+  //                  force_scale = eta delta^p (the static force), inverse_scale = 1 / delta
+  //   free:          force  = force_scale * law.power(Delta), force_scale = eta
+  //   lattice bond:  force  = force_scale * bond.force(Delta), force_scale = 1 (the constants are
+  //                  the bond's own)
+  // and force_scale = 0 where there is no contact (below a free bottom).
+  ContactTable force_scale, inverse_scale;
   // The static overlap delta (1 / inverse_scale) of precompressed lossy contacts, whose dashpot
   // takes the whole overlap delta (1 + x); empty in other batches.
   ContactTable static_overlap;

@@ -18,7 +18,7 @@ struct General;  // a bond's striker contact (laws/general.hpp, which a bond fam
 // The force of a contact from its predicted compression delta, as a compile-time variant:
 //   compression(delta, inverse_scale)  the law's argument x: delta / delta0 precompressed, else
 //                                      delta itself (the pulse observer records it)
-//   force(x, coef, p, k)               the force, coef being the contact table's coefficient
+//   force(x, force_scale, p, k)        the force, scaled by the contact table's force_scale
 // A one-sided power law, precompressed (the excess over the static force) or free.
 template <class Law, bool Precompressed>
 struct PowerLawContact {
@@ -29,15 +29,15 @@ struct PowerLawContact {
     return Precompressed ? delta * inverse_scale : delta;
   }
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
+  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real force_scale, Real p, const Real*) {
     if constexpr (Precompressed)
-      return coef * Law::excess(x, p);
+      return force_scale * Law::excess(x, p);
     else
-      return coef * Law::power(x, p);
+      return force_scale * Law::power(x, p);
   }
 };
 
-// A two-sided lattice bond (lattice_law.hpp); coef is 1, or 0 for the bond to a free end.
+// A two-sided lattice bond (lattice_law.hpp); force_scale is 1, or 0 for the bond to a free end.
 template <class Bond>
 struct BondContact {
   static constexpr bool precompressed = false, power_law = false, lossy = false;
@@ -47,8 +47,8 @@ struct BondContact {
     return delta;
   }
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real, const Real* k) {
-    return coef * Bond::force(x, k);
+  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real force_scale, Real, const Real* k) {
+    return force_scale * Bond::force(x, k);
   }
 };
 
@@ -66,8 +66,8 @@ struct LossyContact {
     return delta;
   }
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real coef, Real p, const Real*) {
-    return coef * Law::power(x, p);
+  KOKKOS_FORCEINLINE_FUNCTION static Real force(Real x, Real force_scale, Real p, const Real*) {
+    return force_scale * Law::power(x, p);
   }
   // The compression x: Delta / delta0 precompressed, else the overlap.
   template <class Real>
@@ -79,16 +79,17 @@ struct LossyContact {
   // overlap (precompressed: the overlap is delta0 (1 + x)); `power`: the rate of dissipation,
   // (f - f_elastic) d(overlap)/dt >= 0.
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real delta0, Real p, Real gamma_c,
-                                                      Real gamma_kk, Real inverse_dt, Real& power, const Real*) {
-    const Real elastic = Precompressed ? coef * Law::excess(x, p) : coef * Law::power(x, p);
-    const Real static_force = Precompressed ? coef : Real(0);
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real force_scale, Real delta0, Real p,
+                                                      Real gamma_c, Real gamma_kk, Real inverse_dt, Real& power,
+                                                      const Real*) {
+    const Real elastic = Precompressed ? force_scale * Law::excess(x, p) : force_scale * Law::power(x, p);
+    const Real static_force = Precompressed ? force_scale : Real(0);
     const Real overlap = Precompressed ? (x + Real(1)) * delta0 : x;
     const Real speed = rate * inverse_dt;
-    // coef 0: no contact (the free bottom's); at rest the speed is 0 and so is the dashpot. A
+    // force_scale 0: no contact (the free bottom's); at rest the speed is 0 and so is the dashpot. A
     // contact just touching and closing pushes already (a kick into a free chain, at t = 0). The
     // square root of the clamped overlap is the free Hertz law's own (one sqrt for both).
-    const bool touching = (coef != Real(0)) & ((overlap > Real(0)) | ((overlap == Real(0)) & (speed > Real(0))));
+    const bool touching = (force_scale != Real(0)) & ((overlap > Real(0)) | ((overlap == Real(0)) & (speed > Real(0))));
     const Real overlap_c = overlap > Real(0) ? overlap : Real(0);
     const Real dashpot = touching ? (gamma_c + gamma_kk * math::sqrt(overlap_c)) * speed : Real(0);
     Real f = elastic + dashpot;
@@ -99,7 +100,7 @@ struct LossyContact {
 };
 
 // A lattice bond with a dashpot ([damping] contact): gamma_c times the bond's rate of
-// compression on the elastic force, two-sided as the bond is (no clamp); coef 0 (the bond to a
+// compression on the elastic force, two-sided as the bond is (no clamp); force_scale 0 (the bond to a
 // free end) takes both away. BondContact's elastic force and compression, and the
 // lossy interface of LossyContact; gamma_kk is the Hertz contact's (the scene refuses it here).
 template <class Bond>
@@ -110,11 +111,11 @@ struct LossyBond : BondContact<Bond> {
     return delta;
   }
   template <class Real>
-  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real coef, Real, Real, Real gamma_c, Real,
-                                                      Real inverse_dt, Real& power, const Real* k) {
-    const Real speed = rate * inverse_dt, dashpot = coef * gamma_c * speed;
+  KOKKOS_FORCEINLINE_FUNCTION static Real lossy_force(Real x, Real rate, Real force_scale, Real, Real, Real gamma_c,
+                                                      Real, Real inverse_dt, Real& power, const Real* k) {
+    const Real speed = rate * inverse_dt, dashpot = force_scale * gamma_c * speed;
     power = dashpot * speed;
-    return coef * Bond::force(x, k) + dashpot;
+    return force_scale * Bond::force(x, k) + dashpot;
   }
 };
 

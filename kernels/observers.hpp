@@ -53,7 +53,7 @@ struct MemberProbe {
   double energy = 0;
   double max_overlap = 0;  // largest overlap in the window, absolute (same units as diameter)
   int non_finite = 0;
-  int front = 0;           // grains whose leading peak has passed (deepest index + 1)
+  int front = 0;                                          // grains whose leading peak has passed (deepest index + 1)
   double striker_velocity = 0, striker_displacement = 0;  // members with a striker
   double dissipated = 0;                                  // energy the losses took so far (members with [damping])
   double work = 0;                                        // work the drive did so far (members with [drive])
@@ -102,8 +102,8 @@ struct ProbeReducer {
 };
 
 template <class ExecSpace, class Real>
-void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& s,
-                   int members, bool with_energy, bool with_front,
+void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& s, int members,
+                   bool with_energy, bool with_front,
                    const Kokkos::View<MemberProbe*, typename ExecSpace::memory_space>& out) {
   ProfilingRegion region("chainsim::probe");
   using Policy = Kokkos::TeamPolicy<ExecSpace>;
@@ -118,10 +118,10 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
         const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
         // Energy of a contact (bond) compressed by d beyond its static state; delta is the
         // static overlap of a precompressed contact.
-        auto contact_energy = [&](double d, double coef, double delta) {
-          if (c.bond != BondKind::None) return coef * bond_energy(c.bond, d, k);
-          if (c.precompressed) return coef * delta * excess_energy(d / delta, p);
-          return d > 0 ? coef * math::pow(d, p + 1.0) / (p + 1.0) : 0.0;
+        auto contact_energy = [&](double d, double force_scale, double delta) {
+          if (c.bond != BondKind::None) return force_scale * bond_energy(c.bond, d, k);
+          if (c.precompressed) return force_scale * delta * excess_energy(d / delta, p);
+          return d > 0 ? force_scale * math::pow(d, p + 1.0) / (p + 1.0) : 0.0;
         };
         MemberProbe result;
         Kokkos::parallel_reduce(
@@ -132,16 +132,16 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
               const double d = double(s.r[0](m, i)) - double(s.r[0](m, i + 1));
               const double delta = c.precompressed ? 1.0 / double(s.inverse_scale(c.profile, i)) : 0.0;
               const double o = c.precompressed ? d + delta : d;
-              // A contact of coefficient 0 is none (a free bottom's last): nothing there to overlap.
-              if (o > q.max_overlap && s.coefficient(c.profile, i) != Real(0)) q.max_overlap = o;
+              // A contact of force_scale 0 is none (a free bottom's last): nothing there to overlap.
+              if (o > q.max_overlap && s.force_scale(c.profile, i) != Real(0)) q.max_overlap = o;
               if (with_energy) {
                 const double v = double(s.r[1](m, i)) / dt;
-                const double coef = s.coefficient(c.profile, i);
+                const double force_scale = s.force_scale(c.profile, i);
                 // Written out as before the lattice bonds (not through contact_energy): GCC
                 // contracts the sum into FMAs the same way, so the energies stay bitwise.
-                const double u = c.bond != BondKind::None ? coef * bond_energy(c.bond, d, k)
-                                 : c.precompressed        ? coef * delta * excess_energy(d / delta, p)
-                                 : d > 0                  ? coef * math::pow(d, p + 1.0) / (p + 1.0)
+                const double u = c.bond != BondKind::None ? force_scale * bond_energy(c.bond, d, k)
+                                 : c.precompressed        ? force_scale * delta * excess_energy(d / delta, p)
+                                 : d > 0                  ? force_scale * math::pow(d, p + 1.0) / (p + 1.0)
                                                           : 0.0;
                 const double m_i = c.grain_masses ? s.grain_mass(c.mass_row, i) : mass;
                 q.energy += 0.5 * m_i * v * v + u;
@@ -167,13 +167,13 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
             if (with_energy) {
               const double o = psi - psi0;
               result.energy += 0.5 * c.striker_mass * v * v - c.striker_weight * psi +
-                               (o > 0 ? double(c.striker_coef) * math::pow(o, p + 1.0) / (p + 1.0) : 0.0);
+                               (o > 0 ? double(c.striker_force_scale) * math::pow(o, p + 1.0) / (p + 1.0) : 0.0);
             }
           } else if (c.top == MemberConstants<Real>::Wall && with_energy) {
             const double delta = c.precompressed ? 1.0 / double(c.top_inverse_scale) : 0.0;
             // A driven wall stands at its place at this step's time (a plain one at 0).
             const double d = c.drive.kind == SineDrive::TopWall ? c.drive.value(double(s.step(m)) * dt) - psi0 : -psi0;
-            result.energy += contact_energy(d, double(c.top_coef), delta);
+            result.energy += contact_energy(d, double(c.top_force_scale), delta);
           }
           out(m) = result;
         });

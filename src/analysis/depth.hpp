@@ -1,4 +1,4 @@
-// Beyond the paper's depth (issue 15), two analyses `chainsim analyze` adds to analysis.hpp's:
+// Beyond the paper's depth, two analyses `chainsim analyze` adds to analysis.hpp's:
 //
 // * Where the leading peak's exponent goes. k(n) = k_inf + c n^(-w) is fitted (analysis/asymptote)
 //   to a member's deepest six local exponents over octaves (all of them when there are fewer),

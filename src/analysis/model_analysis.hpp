@@ -1,4 +1,4 @@
-// `chainsim analyze` for the chain models beyond the paper's chain (issue 14, docs/models.md):
+// `chainsim analyze` for the chain models beyond the paper's chain (docs/models.md):
 // what each member is, which of the paper's laws apply to it, a striker's restitution,
 // and what reaches the far end of the chain. analysis.cpp calls describe_model (before a member is
 // fitted) and analyze_model (after); everything else of the models lives here.

@@ -87,7 +87,10 @@ Row decode(const std::string& line) {
 void check_memory(const Axes& a) {
   if (a.members.empty() || a.grains.empty()) return;
   int values = 0;
-  for (const auto& m : a.methods) values = std::max(values, state_values(m));
+  for (const auto& name : a.methods) {
+    Method m = Method::Gear4;
+    if (method_named(name, m)) values = std::max(values, state_values(m));
+  }
   const double members = *std::max_element(a.members.begin(), a.members.end());
   const double grains = *std::max_element(a.grains.begin(), a.grains.end());
   const double need = members * (sizeof(MemberSpec) + grains * (8.0 * (values + 8)));
@@ -130,7 +133,7 @@ Axes axes_for(const BenchSettings& s) {
       throw std::invalid_argument(std::string("bench: --backends: serial") +
                                   (has_device ? ", openmp or device" : " or openmp") + ", not " + b);
   for (const auto& m : a.methods)
-    if (m != "gear4" && m != "gear6" && m != "verlet")
+    if (Method k = Method::Gear4; !method_named(m, k))
       throw std::invalid_argument("bench: --methods: gear4, gear6 or verlet, not " + m);
   for (const auto& p : a.precisions)
     if (p != "double" && p != "float") throw std::invalid_argument("bench: --precisions: double or float, not " + p);

@@ -87,7 +87,7 @@ Row measure_kernel(int members, int grains, double p, const std::string& watch, 
   BatchOptions o;
   o.advance.watch = watch_of(watch);
   o.advance.active_window = false;  // whole chains: grain-steps = M N steps, exactly
-  const std::unique_ptr<Batch> batch = make_batch<Exec, Real>(Method::name, specs, chosen, o);
+  const std::unique_ptr<Batch> batch = make_batch<Exec, Real>(specs.front().method, specs, chosen, o);
   std::vector<std::int64_t> target(members, 0);
   auto run = [&](std::int64_t steps) {
     for (auto& t : target) t += steps;

@@ -168,7 +168,7 @@ void print_checks(std::ostream& o, const Report& rep) {
 
 // The throughput targets (OpenMP, N = 2000), the GPU against the CPU, the memory.
 void print_targets(std::ostream& o, const Report& rep) {
-  o << "targets (issue 5), gear4 N=2000, openmp:\n";
+  o << "throughput targets, gear4 N=2000, openmp:\n";
   for (int members : rep.a.members) {
     if (members < 2) continue;
     const Row* d1 = rep.find_kernel("openmp", 1, "double", 1.5, members, 2000);

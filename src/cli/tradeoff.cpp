@@ -66,7 +66,7 @@ struct Trials {
     chain = base.members.front();
   }
 
-  Scene with(const std::string& method, Precision precision, double dt) const {
+  Scene with(Method method, Precision precision, double dt) const {
     Scene s = base;
     s.members.clear();
     for (double v : kicks) {
@@ -74,7 +74,8 @@ struct Trials {
       m.v_i = v, m.method = method, m.precision = precision, m.dt = dt, m.auto_dt = false;
       s.members.push_back(m);
     }
-    s.text += fmt::format("\n# tradeoff {} {} dt={}", method, precision == Precision::Float ? "float" : "double", dt);
+    s.text += fmt::format("\n# tradeoff {} {} dt={}", method_name(method),
+                          precision == Precision::Float ? "float" : "double", dt);
     return s;
   }
 };
@@ -152,10 +153,10 @@ void check_reference(const Trials& trials, const Reference& ref, double dt) {
 std::vector<Row> measure_rows(const TradeoffArgs& a, const Trials& trials, const Reference& ref) {
   std::vector<Row> rows;
   for (Precision precision : {Precision::Double, Precision::Float})
-    for (const char* method : {"gear4", "gear6", "verlet"})
+    for (Method method : kMethods)
       for (double f : a.factors) {
         Row row;
-        row.method = method;
+        row.method = method_name(method);
         row.precision = precision == Precision::Float ? "float" : "double";
         row.dt = trials.chain.dt * f;
         const Scene scene = trials.with(method, precision, row.dt);
@@ -271,10 +272,10 @@ int run_tradeoff(const TradeoffArgs& a) {
 
   // gear6 at a sixteenth of the smallest dt, itself checked against gear6 at an eighth.
   Reference ref;
-  ref.run = run_scene(trials.with("gear6", Precision::Double, dt_min / 16));
+  ref.run = run_scene(trials.with(Method::Gear6, Precision::Double, dt_min / 16));
   ref.fit = analyze(ref.run, AnalysisOptions{});
   check_reference(trials, ref, dt_min / 16);
-  const RunResults check = run_scene(trials.with("gear6", Precision::Double, dt_min / 8));
+  const RunResults check = run_scene(trials.with(Method::Gear6, Precision::Double, dt_min / 8));
   Row ref_row;
   score(check, analyze(check, AnalysisOptions{}), ref, trials.kicks.size(), ref_row);
   print_or_drop(stderr, "reference converged: gear6 at dt/8 differs from dt/16 by {:.2e} (peaks), {:.2e} (exponent)\n",

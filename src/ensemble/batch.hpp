@@ -102,7 +102,7 @@ class BatchOf final : public Batch {
     };
     for (int k = 0; k < State::max_values; ++k) copy(d.r[k], h.r[k]);
     copy(d.contact_force, h.contact_force);
-    copy(d.coefficient, h.coefficient);
+    copy(d.force_scale, h.force_scale);
     copy(d.inverse_scale, h.inverse_scale);
     copy(d.static_overlap, h.static_overlap);
     copy(d.accel_scale, h.accel_scale);
@@ -213,7 +213,8 @@ class BatchOf final : public Batch {
     for (int k = 0; k < Method::values; ++k) f("r" + std::to_string(k), state_.r[k]);
     f("step", state_.step);
     f("window", state_.window);
-    // Peaks not watched are not state (checkpoints keep them empty, as before they were kept at all).
+    // Peaks not watched are not state: checkpoints keep them empty, so that a checkpoint holds what
+    // the run observes and nothing it does not.
     const bool peaks = options_.advance.watch != Watch::Nothing;
     f("peak_value", peaks ? state_.peak_value : decltype(state_.peak_value)());
     f("peak_time", peaks ? state_.peak_time : decltype(state_.peak_time)());
@@ -240,25 +241,25 @@ class BatchOf final : public Batch {
 
 // One batch of the `chosen` members, all of precision Real, of method `method` and of one family.
 template <class ExecSpace, class Real>
-std::unique_ptr<Batch> make_batch(const std::string& method, const std::vector<MemberSpec>& all,
-                                  const std::vector<int>& chosen, const BatchOptions& options,
-                                  const ExecSpace& space = ExecSpace()) {
-  if (method == method::Gear4::name)
-    return std::make_unique<BatchOf<ExecSpace, Real, method::Gear4>>(all, chosen, options, space);
-  if (method == method::Gear6::name)
-    return std::make_unique<BatchOf<ExecSpace, Real, method::Gear6>>(all, chosen, options, space);
-  if (method == method::Verlet::name)
-    return std::make_unique<BatchOf<ExecSpace, Real, method::Verlet>>(all, chosen, options, space);
-  throw std::invalid_argument("make_batch: unknown method '" + method + "'");
+std::unique_ptr<Batch> make_batch(Method kind, const std::vector<MemberSpec>& all, const std::vector<int>& chosen,
+                                  const BatchOptions& options, const ExecSpace& space = ExecSpace()) {
+  switch (kind) {
+    case Method::Gear4:
+      return std::make_unique<BatchOf<ExecSpace, Real, method::Gear4>>(all, chosen, options, space);
+    case Method::Gear6:
+      return std::make_unique<BatchOf<ExecSpace, Real, method::Gear6>>(all, chosen, options, space);
+    case Method::Verlet:
+      return std::make_unique<BatchOf<ExecSpace, Real, method::Verlet>>(all, chosen, options, space);
+  }
+  throw std::invalid_argument("make_batch: unknown method " + std::to_string(int(kind)));
 }
 
 // make_batch is compiled once per execution space and precision, in the units CMake generates
 // from cmake/batches.cpp.in (they launch the family units' kernels, compiled apart); elsewhere
 // it is extern.
-#define CHAINSIM_MAKE_BATCH(Space, Real)                                                     \
-  template std::unique_ptr<Batch> make_batch<Space, Real>(                                   \
-      const std::string&, const std::vector<MemberSpec>&, const std::vector<int>&, const BatchOptions&, \
-      const Space&);
+#define CHAINSIM_MAKE_BATCH(Space, Real)                                                          \
+  template std::unique_ptr<Batch> make_batch<Space, Real>(Method, const std::vector<MemberSpec>&, \
+                                                          const std::vector<int>&, const BatchOptions&, const Space&);
 #define CHAINSIM_EXTERN_MAKE_BATCH(Space, Real) extern CHAINSIM_MAKE_BATCH(Space, Real)
 #ifdef KOKKOS_ENABLE_SERIAL
 #define CHAINSIM_ON_SERIAL(M, Real) M(Kokkos::Serial, Real)
@@ -290,8 +291,9 @@ CHAINSIM_ON_EACH_SPACE(CHAINSIM_EXTERN_MAKE_BATCH, float)
 template <class ExecSpace>
 std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecSpace& space = ExecSpace()) {
   BatchOptions o;
-  o.advance.watch = scene.observe.pulse ? Watch::Pulse
-                    : scene.observe.leading_peak || scene.observe.front ? Watch::Peaks : Watch::Nothing;
+  o.advance.watch = scene.observe.pulse                                 ? Watch::Pulse
+                    : scene.observe.leading_peak || scene.observe.front ? Watch::Peaks
+                                                                        : Watch::Nothing;
   o.advance.window_margin = scene.run.window_margin;
   o.advance.active_window = scene.run.active_window;
   o.advance.fused_host = scene.run.fused_host_kernel;
@@ -304,18 +306,18 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
   require_built_families(scene);
   std::vector<std::unique_ptr<Batch>> batches;
   for (Precision precision : {Precision::Double, Precision::Float}) {
-    for (const char* name : {"gear4", "gear6", "verlet"}) {
+    for (Method kind : kMethods) {
       for (int family = 0; family < kFamilyCount; ++family) {
         std::vector<int> chosen;
         for (std::size_t m = 0; m < scene.members.size(); ++m) {
           const MemberSpec& s = scene.members[m];
-          if (s.precision == precision && s.method == name && family_of(s, o.grain_masses_always) == family)
+          if (s.precision == precision && s.method == kind && family_of(s, o.grain_masses_always) == family)
             chosen.push_back(int(m));
         }
         if (chosen.empty()) continue;
         batches.push_back(precision == Precision::Double
-                              ? make_batch<ExecSpace, double>(name, scene.members, chosen, o, space)
-                              : make_batch<ExecSpace, float>(name, scene.members, chosen, o, space));
+                              ? make_batch<ExecSpace, double>(kind, scene.members, chosen, o, space)
+                              : make_batch<ExecSpace, float>(kind, scene.members, chosen, o, space));
       }
     }
   }

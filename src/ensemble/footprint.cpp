@@ -7,9 +7,9 @@ namespace chainsim {
 // How many scaled derivatives r_k a method keeps per grain (its state), by scene name: the
 // integrators' `values` (kernels/integrators.hpp, checked against them in test_kernels.cpp),
 // written out so that this host-only unit includes no Kokkos header.
-int state_values(const std::string& method) {
-  if (method == "gear6") return 6;
-  if (method == "verlet") return 3;
+int state_values(Method method) {
+  if (method == Method::Gear6) return 6;
+  if (method == Method::Verlet) return 3;
   return 4;
 }
 

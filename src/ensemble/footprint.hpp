@@ -8,8 +8,8 @@
 
 namespace chainsim {
 
-// How many scaled derivatives r_k a method keeps per grain (its state), by scene name.
-int state_values(const std::string& method);
+// How many scaled derivatives r_k a method keeps per grain (its state).
+int state_values(Method method);
 
 // Everything that grows with members, grains, samples and snapshots, at its peak (the final
 // write), in bytes.

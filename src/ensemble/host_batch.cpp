@@ -1,5 +1,5 @@
-// The host set-up of every batch, compiled once per precision (not per execution space and
-// method, as when it was part of BatchOf: issue 24).
+// The host set-up of every batch, compiled once per precision: nothing in it depends on the
+// execution space or the method, so the (space, method) batch templates share it.
 #include "ensemble/host_batch.hpp"
 
 namespace chainsim {

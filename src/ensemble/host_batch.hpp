@@ -40,7 +40,7 @@ class HostBatch {
   // The host copies of the contact tables and which table each member uses.
   struct Contacts {
     std::vector<int> profile_of;  // per batch member
-    decltype(Kokkos::create_mirror_view(std::declval<typename State::ContactTable>())) coef, inv;
+    decltype(Kokkos::create_mirror_view(std::declval<typename State::ContactTable>())) force_scale, inv;
   };
 
   // The device state, rows padded; observer arrays only for what the batch watches.
@@ -121,12 +121,12 @@ class HostBatch {
       t.profile_of.push_back(int(it - chains.begin()));
       if (it == chains.end()) chains.push_back(key), made_from.push_back(m);
     }
-    state_.coefficient = typename State::ContactTable("chainsim::contacts::coefficient", chains.size(), max_grains);
+    state_.force_scale = typename State::ContactTable("chainsim::contacts::force_scale", chains.size(), max_grains);
     state_.inverse_scale = typename State::ContactTable("chainsim::contacts::inverse_scale", chains.size(), max_grains);
     const bool lossy_precompressed = kFamilies[family_].lossy && kFamilies[family_].precompressed == 1;
     state_.static_overlap = typename State::ContactTable("chainsim::contacts::static_overlap",
                                                          lossy_precompressed ? chains.size() : 0, max_grains);
-    t.coef = Kokkos::create_mirror_view(state_.coefficient);
+    t.force_scale = Kokkos::create_mirror_view(state_.force_scale);
     t.inv = Kokkos::create_mirror_view(state_.inverse_scale);
     auto delta0 = Kokkos::create_mirror_view(state_.static_overlap);
     for (std::size_t c = 0; c < chains.size(); ++c) {
@@ -137,21 +137,21 @@ class HostBatch {
         const bool inside = i < s.grains;
         double delta = 1;  // the static overlap, 1 / inverse_scale
         if (s.lattice.potential != Potential::PowerLaw) {
-          t.coef(c, i) = Real(1);
+          t.force_scale(c, i) = Real(1);
           t.inv(c, i) = Real(1);
         } else if (inside && force[i] > 0) {
-          t.coef(c, i) = Real(force[i]);  // Eq. 4: the static force, exactly
+          t.force_scale(c, i) = Real(force[i]);  // Eq. 4: the static force, exactly
           t.inv(c, i) = Real(1.0 / overlap[i]);
           delta = overlap[i];
         } else {
-          t.coef(c, i) = Real(inside ? contact_eta(s, i) : s.eta);
+          t.force_scale(c, i) = Real(inside ? contact_eta(s, i) : s.eta);
           t.inv(c, i) = Real(1);
         }
         if (lossy_precompressed) delta0(c, i) = Real(delta);
       }
-      if (s.bottom == End::Free) t.coef(c, s.grains - 1) = Real(0);  // nothing below the last grain
+      if (s.bottom == End::Free) t.force_scale(c, s.grains - 1) = Real(0);  // nothing below the last grain
     }
-    Kokkos::deep_copy(state_.coefficient, t.coef);
+    Kokkos::deep_copy(state_.force_scale, t.force_scale);
     Kokkos::deep_copy(state_.inverse_scale, t.inv);
     Kokkos::deep_copy(state_.static_overlap, delta0);
     return t;
@@ -320,7 +320,7 @@ class HostBatch {
     }
     if (s.striker.present) {
       c.top = C::Striker;
-      c.striker_coef = Real(striker_eta(s));
+      c.striker_force_scale = Real(striker_eta(s));
       c.striker_accel_scale = Real(s.dt * s.dt / (2 * s.striker.mass));
       c.striker_gravity = Real(s.gravity * s.dt * s.dt / 2);
       c.striker_mass = s.striker.mass;
@@ -331,12 +331,12 @@ class HostBatch {
       c.top = C::Wall;
       const double eta = s.profile ? s.eta * std::sqrt(s.radius_of(0) / (s.diameter / 2)) : s.eta;
       if (c.bond != BondKind::None) {
-        c.top_coef = Real(1);
+        c.top_force_scale = Real(1);
       } else if (s.precompression > 0) {
-        c.top_coef = Real(s.precompression);
+        c.top_force_scale = Real(s.precompression);
         c.top_inverse_scale = Real(1.0 / std::pow(s.precompression / eta, 1.0 / s.p));
       } else {
-        c.top_coef = Real(eta);
+        c.top_force_scale = Real(eta);
       }
     }
     return c;
@@ -413,9 +413,9 @@ class HostBatch {
     } else if (!s.striker.present) {
       // The kick, with the exact initial derivatives (a zero-jerk start leaves an energy
       // offset ~ dt^2): only the kicked grain and its two neighbours below have any.
-      const auto d =
-          initial_derivatives(s, t.coef(profile, 0), t.inv(profile, 0), s.grains > 1 ? double(t.coef(profile, 1)) : 0.0,
-                              s.grains > 1 ? double(t.inv(profile, 1)) : 1.0);
+      const auto d = initial_derivatives(s, t.force_scale(profile, 0), t.inv(profile, 0),
+                                         s.grains > 1 ? double(t.force_scale(profile, 1)) : 0.0,
+                                         s.grains > 1 ? double(t.inv(profile, 1)) : 1.0);
       r[1](b, 0) = Real(s.v_i * s.dt);
       for (int k = 3; k < values_; ++k) {
         const double scale = std::pow(s.dt, k) / factorial[k];
@@ -454,16 +454,16 @@ class HostBatch {
     std::vector<double> f(n + 1, 0.0);  // f[i + 1]: contact i; f[0]: from above grain 0
     const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
     // The kernel's contact variant itself (kernels/contacts.hpp), evaluated in double.
-    auto contact = [&](double delta, double coef, double inv, double rate) {
+    auto contact = [&](double delta, double force_scale, double inv, double rate) {
       double out = 0;
       with_family(family_, [&](auto family) {
         using Contact = typename Family<decltype(family)::value>::Contact;
         if constexpr (Contact::lossy) {
           double power;
-          out = Contact::lossy_force(Contact::lossy_compression(delta, inv), rate, coef, 1.0 / inv, s.p,
+          out = Contact::lossy_force(Contact::lossy_compression(delta, inv), rate, force_scale, 1.0 / inv, s.p,
                                      s.damping.contact, s.damping.kuwabara_kono, 1.0, power, k);
         } else {
-          out = Contact::force(Contact::compression(delta, inv), coef, s.p, k);
+          out = Contact::force(Contact::compression(delta, inv), force_scale, s.p, k);
         }
       });
       return out;
@@ -471,12 +471,13 @@ class HostBatch {
     for (int i = 0; i < n; ++i) {
       const double below = i + 1 < n ? psi[i + 1] : c.periodic ? psi[0] : 0.0;
       const double v_below = i + 1 < n ? velocity[i + 1] : c.periodic ? velocity[0] : 0.0;
-      f[i + 1] = contact(psi[i] - below, double(t.coef(profile, i)), double(t.inv(profile, i)), velocity[i] - v_below);
+      f[i + 1] =
+          contact(psi[i] - below, double(t.force_scale(profile, i)), double(t.inv(profile, i)), velocity[i] - v_below);
     }
     if (c.periodic)
       f[0] = f[n];
     else if (c.top == MemberConstants<Real>::Wall)
-      f[0] = contact(-psi[0], double(c.top_coef), double(c.top_inverse_scale), -velocity[0]);
+      f[0] = contact(-psi[0], double(c.top_force_scale), double(c.top_inverse_scale), -velocity[0]);
     std::vector<double> a(n);
     for (int i = 0; i < n; ++i) {
       const double drag = c.lossy && s.damping.onsite_at(i) ? s.damping.onsite_gamma(i) * velocity[i] : 0.0;
@@ -534,18 +535,18 @@ class HostBatch {
   // f1, f2, f3 are d^k f / d Delta^k of contact 1 (and f1b of contact 2) at Delta = 0.
   static std::array<std::array<double, 3>, 3> initial_derivatives(const MemberSpec& s, double coef0, double inv0,
                                                                   double coef1, double inv1) {
-    auto contact_derivative = [&](int k, double coef, double inv) {
+    auto contact_derivative = [&](int k, double force_scale, double inv) {
       if (s.gravity > 0 || s.precompression > 0) {  // f_eq ((1 + x)^p - 1), x = Delta / delta
         double falling = 1;
         for (int j = 0; j < k; ++j) falling *= s.p - j;
-        return coef * falling * std::pow(inv, k);
+        return force_scale * falling * std::pow(inv, k);
       }
       // eta max(Delta, 0)^p at Delta = 0+: finite only for p >= k (and zero above it).
       if (s.p > k) return 0.0;
       if (s.p == k) {
         double fact = 1;
         for (int j = 2; j <= k; ++j) fact *= j;
-        return coef * fact;
+        return force_scale * fact;
       }
       return 0.0;  // singular (p < k): the start cannot be exact; the corrector absorbs it
     };

@@ -25,7 +25,7 @@ MemberTable member_table(const Scene& scene) {
     t.mass.push_back(m.mass);
     t.diameter.push_back(m.diameter);
     t.grains.push_back(m.grains);
-    t.method.push_back(m.method);
+    t.method.push_back(method_name(m.method));
     t.precision.push_back(m.precision == Precision::Float ? "float" : "double");
     t.law.push_back(law_name(m));
   }

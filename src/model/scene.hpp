@@ -20,6 +20,19 @@ struct SceneError : std::runtime_error {
 
 enum class Precision { Double, Float };
 
+// integrator.method: the kernels' steps (kernels/integrators.hpp) by the scene's names.
+enum class Method { Gear4, Gear6, Verlet };
+inline constexpr Method kMethods[] = {Method::Gear4, Method::Gear6, Method::Verlet};
+constexpr const char* method_name(Method m) {
+  return m == Method::Gear6 ? "gear6" : m == Method::Verlet ? "verlet" : "gear4";
+}
+// The method of that name; false (m untouched) if there is none.
+inline bool method_named(const std::string& name, Method& m) {
+  for (Method k : kMethods)
+    if (name == method_name(k)) return m = k, true;
+  return false;
+}
+
 // The paper's units and chain (g = 1, diameter 100, mass 1) and its Hertz constant: the potential
 // V = b delta^(5/2), so the force f = eta delta^(3/2) with eta = 5b/2 (paper, after Eq. 3).
 namespace paper {
@@ -45,10 +58,10 @@ struct GrainProfile {
 enum class Potential : int { PowerLaw = 0, Fput = 1, Toda = 2, Morse = 3, LennardJones = 4 };
 struct LatticeSpec {
   Potential potential = Potential::PowerLaw;
-  double k1 = 0, k2 = 0, k3 = 0;       // fput
-  double a = 0, b = 0;                 // toda
-  double depth = 0, alpha = 0;         // morse
-  double epsilon = 0, spacing = 0;     // lennard_jones
+  double k1 = 0, k2 = 0, k3 = 0;    // fput
+  double a = 0, b = 0;              // toda
+  double depth = 0, alpha = 0;      // morse
+  double epsilon = 0, spacing = 0;  // lennard_jones
 };
 
 // What bounds the chain at each end. The floor under a vertical chain is the bottom wall.
@@ -112,20 +125,20 @@ struct MemberSpec {
   int grains = 2000;
   double diameter = 100.0, mass = 1.0, eta = paper::hertz_eta, p = 1.5, gravity = 1.0;
   double v_i = 0.0;
-  std::string method = "gear4";
+  Method method = Method::Gear4;
   Precision precision = Precision::Double;
   double dt = 5e-4;
-  bool auto_dt = false;     // dt = "auto": chosen by auto_time_step from `accuracy`
-  double accuracy = 1e-4;   // target relative error of the leading peak, for dt = "auto"
-  std::int64_t steps = 0;   // llround(run.t_end / dt), at most 1e15: filled once the scene is validated
+  bool auto_dt = false;    // dt = "auto": chosen by auto_time_step from `accuracy`
+  double accuracy = 1e-4;  // target relative error of the leading peak, for dt = "auto"
+  std::int64_t steps = 0;  // llround(run.t_end / dt), at most 1e15: filled once the scene is validated
 
   // Beyond the paper's chain (docs/models.md); the defaults are the paper's.
   std::shared_ptr<const GrainProfile> profile;  // null: uniform grains
-  LatticeSpec lattice;                           // potential = power_law: the contact above
+  LatticeSpec lattice;                          // potential = power_law: the contact above
   End top = End::Free, bottom = End::Wall;
-  double precompression = 0;                     // static force F0 on every contact (gravity = 0)
+  double precompression = 0;  // static force F0 on every contact (gravity = 0)
   StrikerSpec striker;
-  std::shared_ptr<const InitialState> initial;   // null: at rest, the top grain kicked with v_i
+  std::shared_ptr<const InitialState> initial;  // null: at rest, the top grain kicked with v_i
   DampingSpec damping;
   DriveSpec drive;
 
@@ -157,16 +170,16 @@ double energy_time_step(const MemberSpec& m, double t_end, double max_energy_dri
 
 struct RunSpec {
   double t_end = 0;
-  double sample_every = 0;   // 0: t_end / 100
+  double sample_every = 0;  // 0: t_end / 100
   bool active_window = true;
-  bool fused_host_kernel = true;  // false: the device's two-pass step on the host (for checks)
+  bool fused_host_kernel = true;      // false: the device's two-pass step on the host (for checks)
   bool grain_masses_always = false;   // true: every member on the per-grain-mass kernels (for checks)
   std::string team_scratch = "auto";  // state in team scratch: auto (devices, where it fits), on, off
   int window_margin = 16;
   double window_tolerance = 1e-20;  // relative to v_i dt
   long max_members = 100000;
-  double max_energy_drift = 1e-2;   // |E(t) - E(0)| / E(0) beyond this stops a member (energy observer)
-  double checkpoint_every = 0;      // simulated time between checkpoints (0: off)
+  double max_energy_drift = 1e-2;       // |E(t) - E(0)| / E(0) beyond this stops a member (energy observer)
+  double checkpoint_every = 0;          // simulated time between checkpoints (0: off)
   double checkpoint_wall_seconds = 60;  // wall time between checkpoints (0: off)
 };
 
@@ -185,9 +198,9 @@ struct Scene {
   RunSpec run;
   ObserveSpec observe;
   std::string output_path;
-  std::string text;                // the scene as given (after --set), stored in the output
+  std::string text;  // the scene as given (after --set), stored in the output
   std::vector<std::pair<std::string, std::string>> input_files;  // (key, path as named): the files it reads
-  std::vector<std::string> warnings;  // accepted but worth telling the user
+  std::vector<std::string> warnings;                             // accepted but worth telling the user
 };
 
 // Reads a scene file; `overrides` are "key=value" strings (value in TOML syntax, or a bare

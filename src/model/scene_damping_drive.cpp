@@ -123,7 +123,7 @@ void check_damping(MemberSpec& m, Models& md) {
   onsite_values(m, md);
   const DampingSpec& d = m.damping;
   if (!d.any()) return;
-  if (m.method == "verlet")
+  if (m.method == Method::Verlet)
     fail("integrator.method", "\"verlet\"",
          "velocity Verlet cannot take [damping]'s velocity-dependent forces (its second half kick would need the "
          "force at the new velocity, an implicit step): use \"gear4\" or \"gear6\"");

@@ -164,9 +164,7 @@ std::vector<Axis> integrator_axes() {
        [](MemberSpec& m, const std::string& n, const Value& v) {
          const std::string* s = string_of(v);
          if (!s) fail(n, repr(v), "must be a string: \"gear4\", \"gear6\" or \"verlet\"");
-         if (*s != "gear4" && *s != "gear6" && *s != "verlet")
-           fail(n, repr(v), "unknown method (gear4, gear6, verlet)");
-         m.method = *s;
+         if (!method_named(*s, m.method)) fail(n, repr(v), "unknown method (gear4, gear6, verlet)");
        }},
       {"integrator", "precision",
        [](MemberSpec& m, const std::string& n, const Value& v) {

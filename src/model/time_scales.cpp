@@ -125,8 +125,8 @@ double auto_time_step(const MemberSpec& m) {
     double C, q;
   };
   Fit linear{0.8 * 5.1, 4}, kick{0.8 * 1.5, 4};
-  if (m.method == "gear6") linear = {0.8 * 7.8, 5}, kick = {0.8 * 0.43, 4};
-  if (m.method == "verlet") linear = {0.6 * 5.4, 2}, kick = {0.8 * 18, 2};
+  if (m.method == Method::Gear6) linear = {0.8 * 7.8, 5}, kick = {0.8 * 0.43, 4};
+  if (m.method == Method::Verlet) linear = {0.6 * 5.4, 2}, kick = {0.8 * 18, 2};
   auto step = [&](double omega, Fit f) {
     return omega > 0 ? std::min(0.5, f.C * std::pow(m.accuracy, 1 / f.q)) / omega : HUGE_VAL;
   };
@@ -138,10 +138,10 @@ double energy_time_step(const MemberSpec& m, double t_end, double max_energy_dri
   // at dt 2e-3 .. 2.5e-4: |drift| grows linearly in time at c omega (omega dt)^5, gear4 c =
   // 6.5e-3, gear6 1.4e-3. Long chains excite the top mode far less (paper-fig2 at the accuracy
   // step drifted 1.6e-4 where this predicts 1e-1), so the bound costs them steps it need not.
-  if (m.method == "verlet") return HUGE_VAL;  // symplectic: bounded energy error, no drift
+  if (m.method == Method::Verlet) return HUGE_VAL;  // symplectic: bounded energy error, no drift
   const double omega = time_scales(m).linear;
   if (!(omega > 0) || !(t_end > 0)) return HUGE_VAL;
-  const double c = m.method == "gear6" ? 1.4e-3 : 6.5e-3;
+  const double c = m.method == Method::Gear6 ? 1.4e-3 : 6.5e-3;
   return std::pow(0.25 * max_energy_drift / (c * omega * t_end), 0.2) / omega;
 }
 

@@ -72,7 +72,7 @@ TEST_CASE("import-pulsedyn translates each model's constants", "[cli][import_pul
     // PULSEDYN's defaults: periodic ends; (recsteps - 1) printint steps, one record per printint.
     CHECK(m.top == End::Periodic);
     CHECK(m.bottom == End::Periodic);
-    CHECK(m.method == "gear6");
+    CHECK(m.method == Method::Gear6);
     CHECK(m.dt == 0.01);
     CHECK(m.steps == 100);
     CHECK(r.scene.run.sample_every == 0.1);

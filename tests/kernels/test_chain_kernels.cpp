@@ -124,7 +124,7 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
     });
     // Losses ([damping]), Gear steps only (the scene refuses Verlet for them): the lossy Hertz
     // and general-law contacts (LossyContact) and the lossy bonds (LossyBond), a ring's included.
-    if (base.method == "verlet") continue;
+    if (base.method == Method::Verlet) continue;
     add("lossy_hertz", [&](MemberSpec& m) {
       m.gravity = 1.0, m.damping.onsite = 0.05, m.damping.contact = 0.05, m.damping.kuwabara_kono = 0.5;
     });

@@ -102,9 +102,9 @@ RunResults run_against_serial(const Scene& scene) {
 // The memory estimate's state sizes (footprint.cpp, which includes no Kokkos header) are the
 // integrators' own.
 TEST_CASE("the memory estimate counts each method's state values", "[kernels][footprint]") {
-  CHECK(state_values(method::Gear4::name) == method::Gear4::values);
-  CHECK(state_values(method::Gear6::name) == method::Gear6::values);
-  CHECK(state_values(method::Verlet::name) == method::Verlet::values);
+  CHECK(state_values(Method::Gear4) == method::Gear4::values);
+  CHECK(state_values(Method::Gear6) == method::Gear6::values);
+  CHECK(state_values(Method::Verlet) == method::Verlet::values);
 }
 
 TEMPLATE_LIST_TEST_CASE("active window on and off give the same peaks, energies and pulses", "[kernels][window]",

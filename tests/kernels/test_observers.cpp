@@ -19,7 +19,7 @@ namespace chainsim::test {
 
 // What probe_members must give for one member, summed in grain order on the host.
 MemberProbe host_probe(int m, const MemberConstants<double>& c, int window, const std::vector<double>& r0,
-                       const std::vector<double>& r1, const std::vector<double>& coefficient,
+                       const std::vector<double>& r1, const std::vector<double>& force_scale,
                        const std::vector<double>& delta, const std::vector<double>& peak_time, int cols, int grains) {
   MemberProbe p;
   p.max_overlap = std::numeric_limits<double>::lowest();  // Kokkos::Max's identity
@@ -29,7 +29,7 @@ MemberProbe host_probe(int m, const MemberConstants<double>& c, int window, cons
     const double d = x0 - x1;
     const double overlap = c.precompressed ? d + delta[c.profile * grains + i] : d;
     if (overlap > p.max_overlap) p.max_overlap = overlap;
-    const double coef = coefficient[c.profile * grains + i], speed = v / c.dt;
+    const double coef = force_scale[c.profile * grains + i], speed = v / c.dt;
     double u;
     if (c.precompressed) {
       const double scale = delta[c.profile * grains + i];
@@ -57,14 +57,14 @@ void check_probe_against_host_sums() {
   State s;
   s.r[0] = typename State::Grid("test::r0", members, cols);
   s.r[1] = typename State::Grid("test::r1", members, cols);
-  s.coefficient = typename State::ContactTable("test::coefficient", profiles, grains);
+  s.force_scale = typename State::ContactTable("test::force_scale", profiles, grains);
   s.inverse_scale = typename State::ContactTable("test::inverse_scale", profiles, grains);
   s.constants = decltype(s.constants)("test::constants", members);
   s.window = decltype(s.window)("test::window", members);
   s.peak_time = decltype(s.peak_time)("test::peak_time", members, grains);
   auto r0 = Kokkos::create_mirror_view(s.r[0]);
   auto r1 = Kokkos::create_mirror_view(s.r[1]);
-  auto coefficient = Kokkos::create_mirror_view(s.coefficient);
+  auto force_scale = Kokkos::create_mirror_view(s.force_scale);
   auto inverse_scale = Kokkos::create_mirror_view(s.inverse_scale);
   auto constants = Kokkos::create_mirror_view(s.constants);
   auto window = Kokkos::create_mirror_view(s.window);
@@ -75,9 +75,9 @@ void check_probe_against_host_sums() {
       h_delta(profiles * grains), h_peak(members * grains);
   for (int c = 0; c < profiles; ++c)
     for (int i = 0; i < grains; ++i) {
-      coefficient(c, i) = Real(uniform(1.0, 1e3));
+      force_scale(c, i) = Real(uniform(1.0, 1e3));
       inverse_scale(c, i) = Real(1.0 / uniform(1e-3, 1e-1));
-      h_coef[c * grains + i] = double(coefficient(c, i));
+      h_coef[c * grains + i] = double(force_scale(c, i));
       h_delta[c * grains + i] = 1.0 / double(inverse_scale(c, i));
     }
   std::vector<MemberConstants<double>> h_constants(members);
@@ -111,7 +111,7 @@ void check_probe_against_host_sums() {
   }
   Kokkos::deep_copy(s.r[0], r0);
   Kokkos::deep_copy(s.r[1], r1);
-  Kokkos::deep_copy(s.coefficient, coefficient);
+  Kokkos::deep_copy(s.force_scale, force_scale);
   Kokkos::deep_copy(s.inverse_scale, inverse_scale);
   Kokkos::deep_copy(s.constants, constants);
   Kokkos::deep_copy(s.window, window);

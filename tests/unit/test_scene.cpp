@@ -49,8 +49,8 @@ TEST_CASE("a scene expands its sweeps as a Cartesian product, last key fastest",
   CHECK(s.swept == std::vector<std::string>{"chain.p", "kick.v_i", "integrator.method"});
   CHECK(s.members[0].p == 1.5);
   CHECK(s.members[0].v_i == 1e-3);
-  CHECK(s.members[0].method == "gear4");
-  CHECK(s.members[1].method == "verlet");
+  CHECK(s.members[0].method == Method::Gear4);
+  CHECK(s.members[1].method == Method::Verlet);
   CHECK(s.members[2].v_i == Approx(1e-2).epsilon(1e-12));
   CHECK(s.members[9].v_i == 10.0);
   CHECK(s.members[10].p == 2.0);

@@ -85,7 +85,8 @@ struct Advance {
       for (int k = 0; k < NV; ++k) striker[k] = s.striker(m, k);
     if (c.periodic) refresh_ghost(team, c, rows);
 
-    window = steps(team, m, c, rows, force, striker, first, last, window);
+    double grain_steps = 0;
+    window = steps(team, m, c, rows, force, striker, first, last, window, grain_steps);
 
     if (scratch_cols > 0) {
       team.team_barrier();
@@ -98,6 +99,7 @@ struct Advance {
     Kokkos::single(Kokkos::PerTeam(team), [&]() {
       s.step(m) = last;
       s.window(m) = window;
+      s.grain_steps(m) += grain_steps;
       if (c.top == MemberConstants<Real>::Striker)
         for (int k = 0; k < NV; ++k) s.striker(m, k) = striker[k];
     });
@@ -281,8 +283,8 @@ struct Advance {
   // the contact and corrector passes (fused on the host) with the observers, then the drive's
   // term and work, the active window, the striker and the ring's ghost column.
   KOKKOS_INLINE_FUNCTION int steps(const TeamMember& team, int m, const MemberConstants<Real>& c, Real* const* rows,
-                                   Real* force, Real* striker, std::int64_t first, std::int64_t last,
-                                   int window) const {
+                                   Real* force, Real* striker, std::int64_t first, std::int64_t last, int window,
+                                   double& grain_steps) const {
     const MemberView member = member_view(m, c, rows);
     const SineDrive& drive = c.drive;
     if (first == 0 && drive.kind != SineDrive::None) start_drive(team, member, c);
@@ -300,6 +302,7 @@ struct Advance {
       while (settled < window && member.done_observing(settled)) ++settled;
 
     for (std::int64_t step = first; step < last; ++step) {
+      grain_steps += window;  // the grains this step integrates, exactly
       const double t_next = double(step + 1) * member.dt;
       if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, t_next, true);
       if constexpr (TrackPeaks)

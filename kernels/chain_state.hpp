@@ -146,6 +146,8 @@ struct ChainState {
   Kokkos::View<std::int64_t*, MemorySpace> step;         // steps done
   Kokkos::View<std::int64_t*, MemorySpace> step_target;  // advance until here
   Kokkos::View<int*, MemorySpace> window;                // grains integrated (active window)
+  Kokkos::View<double*, MemorySpace> grain_steps;        // the window summed over every step done
+                                                         // here (not in checkpoints: the host adds)
 
   // Leading peak per grain: value (velocity) and time, time < 0 until found.
   Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> peak_value, peak_time;

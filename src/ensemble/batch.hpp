@@ -35,7 +35,9 @@ class Batch {
   virtual void snapshot(std::vector<double>& velocity, std::vector<double>& displacement) = 0;
   virtual void peaks(std::vector<double>& value, std::vector<double>& time) = 0;
   virtual void pulse(std::vector<double>& compression, std::vector<double>& displacement) = 0;
-  virtual void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows) = 0;
+  // Each member's steps done, its window, and the grain-steps it integrated in this process.
+  virtual void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows,
+                        std::vector<double>& grain_steps) = 0;
   virtual std::size_t bytes_per_grain() const = 0;
   // Device state byte for byte, for checkpoints: save appends (name, bytes), load finds by name.
   virtual void save(const std::string& prefix, std::vector<std::string>& names,
@@ -120,6 +122,7 @@ class BatchOf final : public Batch {
     copy(d.step, h.step);
     copy(d.step_target, h.step_target);
     copy(d.window, h.window);
+    copy(d.grain_steps, h.grain_steps);
     copy(d.peak_value, h.peak_value);
     copy(d.peak_time, h.peak_time);
     copy(d.max_compression, h.max_compression);
@@ -168,11 +171,14 @@ class BatchOf final : public Batch {
     displacement.assign(d.data(), d.data() + d.size());
   }
 
-  void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows) override {
+  void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows,
+                std::vector<double>& grain_steps) override {
     auto s = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.step);
     auto w = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.window);
+    auto g = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.grain_steps);
     steps.assign(s.data(), s.data() + s.size());
     windows.assign(w.data(), w.data() + w.size());
+    grain_steps.assign(g.data(), g.data() + g.size());
   }
 
   std::size_t bytes_per_grain() const override {

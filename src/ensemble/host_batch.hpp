@@ -72,6 +72,7 @@ class HostBatch {
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
     state_.window = decltype(state_.window)("chainsim::state::window", count);
+    state_.grain_steps = decltype(state_.grain_steps)("chainsim::state::grain_steps", count);
     // Leading peaks even where nothing is watched: the kernel watches them there too (advance_family).
     const bool pulse = options_.advance.watch == Watch::Pulse;
     state_.peak_value = decltype(state_.peak_value)("chainsim::peaks::value", count, max_grains);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numeric>
 
 #include "chainsim_config.hpp"
 #include "ensemble/batch.hpp"
@@ -215,6 +216,7 @@ class EnsembleRun {
         M_(scene.members.size()), stopped_(M_, 0), energy0_(M_, 0.0), steps_(M_, 0), windows_(M_, 0),
         res_(empty_results(scene, times_.size() + 1)) {  // + t = 0
     for (const auto& m : scene.members) n_max_ = std::max(n_max_, m.grains);
+    member_grain_steps_.assign(M_, 0.0);
     if (options.resume) resume_from(*options.resume);
   }
 
@@ -242,6 +244,7 @@ class EnsembleRun {
   std::vector<double> energy0_;
   std::vector<std::int64_t> steps_;
   std::vector<int> windows_;
+  std::vector<double> member_grain_steps_;  // each member's, counted by its kernel in this process
   double grain_steps_ = 0, wall_before_ = 0;
   std::size_t first_sample_ = 0;
   double last_checkpoint_time_ = 0, last_checkpoint_wall_ = 0;
@@ -265,9 +268,13 @@ void EnsembleRun::resume_from(const RunResults& from) {
 void EnsembleRun::gather_progress() {
   std::vector<std::int64_t> s;
   std::vector<int> w;
+  std::vector<double> g;
   for (auto& b : batches_) {
-    b->progress(s, w);
-    for (std::size_t j = 0; j < b->members.size(); ++j) steps_[b->members[j]] = s[j], windows_[b->members[j]] = w[j];
+    b->progress(s, w, g);
+    for (std::size_t j = 0; j < b->members.size(); ++j) {
+      const int m = b->members[j];
+      steps_[m] = s[j], windows_[m] = w[j], member_grain_steps_[m] = g[j];
+    }
   }
 }
 
@@ -391,14 +398,12 @@ void EnsembleRun::checkpoint(std::size_t samples_done) {
 // its step and window, so the results are bitwise those of one launch per sample. False: a stop
 // was requested before the sample was reached.
 bool EnsembleRun::advance_to_sample(std::size_t s, LaunchPacer& pacer) {
-  const auto before_steps = steps_;
-  const auto before_windows = windows_;
+  const double before = std::accumulate(member_grain_steps_.begin(), member_grain_steps_.end(), 0.0);
   bool stop_now = false, more = true;
   while (more && !stop_now) {
     const auto launch_start = clock::now();
     const std::int64_t chunk = pacer.steps(windows_, stopped_);
-    const auto launch_steps = steps_;
-    const auto launch_windows = windows_;
+    const double launch_before = std::accumulate(member_grain_steps_.begin(), member_grain_steps_.end(), 0.0);
     more = false;
     for (auto& b : batches_) {
       std::vector<std::int64_t> targets;
@@ -410,14 +415,12 @@ bool EnsembleRun::advance_to_sample(std::size_t s, LaunchPacer& pacer) {
       b->advance(targets);
     }
     gather_progress();
-    double work = 0;
-    for (std::size_t m = 0; m < M_; ++m)
-      work += double(steps_[m] - launch_steps[m]) * 0.5 * (launch_windows[m] + windows_[m]);
+    const double work = std::accumulate(member_grain_steps_.begin(), member_grain_steps_.end(), 0.0) - launch_before;
     pacer.measured(work, std::chrono::duration<double>(clock::now() - launch_start).count());
     stop_now = options_.stop_requested && options_.stop_requested();
   }
-  for (std::size_t m = 0; m < M_; ++m)  // steps, windows: as gathered after the last launch
-    grain_steps_ += double(steps_[m] - before_steps[m]) * 0.5 * (before_windows[m] + windows_[m]);
+  // The kernels' counts (integers, exact in a double below 2^53), gathered after the last launch.
+  grain_steps_ += std::accumulate(member_grain_steps_.begin(), member_grain_steps_.end(), 0.0) - before;
   return !more;
 }
 

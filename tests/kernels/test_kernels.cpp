@@ -126,9 +126,9 @@ TEMPLATE_LIST_TEST_CASE("active window on and off give the same peaks, energies 
       if (scale > 0) pulse = std::max(pulse, std::abs(on.max_compression(m, i) - off.max_compression(m, i)) / scale);
   }
   const double energy = worst_relative(on.energy_total, off.energy_total, nan_energy);
-  INFO("worst relative differences: peaks " << peaks << ", times " << times << ", compression " << pulse
-                                           << ", energy " << energy << "; grain-steps " << on.grain_steps
-                                           << " vs " << off.grain_steps);
+  INFO("worst relative differences: peaks " << peaks << ", times " << times << ", compression " << pulse << ", energy "
+                                            << energy << "; grain-steps " << on.grain_steps << " vs "
+                                            << off.grain_steps);
   CHECK(nan_peaks == 0);
   CHECK(nan_pulse == 0);
   // Neglected: a field below 1e-20 v_i beyond the window; the strong kicks' opening contacts
@@ -139,6 +139,25 @@ TEMPLATE_LIST_TEST_CASE("active window on and off give the same peaks, energies 
   CHECK(pulse < 1e-6);  // stored in float
   CHECK(energy < 5e-13);
   CHECK(on.grain_steps < 0.8 * off.grain_steps);  // the window saved work
+}
+
+// grain_steps counts what the kernels integrated: each step's window, summed in the kernel. It
+// is an integer, M N steps without the window, and the same however the run is cut into launches
+// (the trapezoid over a launch's first and last window it replaced was neither: 32035508.5).
+TEST_CASE("grain-steps are counted exactly, whatever the launches", "[kernels][window]") {
+  const Scene scene = scene_from(chain_scene, {"kick.v_i=[0.01, 6.0]", "integrator.method=\"gear4\"", "run.t_end=4.0"});
+  RunOptions few, many;
+  few.launch_seconds = 10;     // a launch per sample
+  many.launch_seconds = 1e-4;  // launches of a step or a few, each growing the window
+  const RunResults a = run_scene(scene, few), b = run_scene(scene, many);
+  INFO("grain-steps " << a.grain_steps << " and " << b.grain_steps);
+  CHECK(a.grain_steps == b.grain_steps);
+  CHECK(a.grain_steps == std::floor(a.grain_steps));
+  CHECK(a.grain_steps < 0.5 * 2 * 2000 * 8000.0);  // the window saved work
+  const RunResults off = run_scene(scene_from(chain_scene, {"kick.v_i=[0.01, 6.0]", "integrator.method=\"gear4\"",
+                                                            "run.t_end=4.0", "run.active_window=false"}),
+                                   many);
+  CHECK(off.grain_steps == 2 * 2000 * 8000.0);  // M N steps, t_end / dt = 8000
 }
 
 TEMPLATE_LIST_TEST_CASE("the fused host step, the two-pass step and team scratch agree bitwise", "[kernels][fused]",

@@ -305,11 +305,11 @@ struct Advance {
       if constexpr (TrackPeaks)
         if (drive.kind == SineDrive::Force) keep_driven_state(team, member, c);
       // The drive at t_next: both sides of a switch there, and a force on every grain, the side
-      // of [start, end] that holds at t_next, in the corrector's acceleration.
+      // before a switch at t_next (step_force), in the corrector's acceleration.
       double before[3] = {0, 0, 0}, after[3] = {0, 0, 0};
       if (drive.kind != SineDrive::None) drive.sides(t_next, before, after);
       const Real f_every =
-          drive.kind == SineDrive::EveryGrain ? Real(t_next < drive.end ? after[0] : before[0]) : Real(-0.0);
+          drive.kind == SineDrive::EveryGrain ? Real(drive.step_force(t_next, before, after)) : Real(-0.0);
       const Real top_wall = drive.kind == SineDrive::TopWall ? Real(drive.value(t_next)) : Real(0);
       const Real f_top = top_acts ? top_force(c, member, striker, top_wall) : Real(0);
 
@@ -472,11 +472,11 @@ struct Advance {
   }
 
   // A force on the listed grains: its term on each (after the corrector), its work, then their
-  // observers. F at t_next is the side of [start, end] that holds there (each is 0 outside it).
+  // observers. F at t_next is the side before a switch there (step_force; each is 0 outside it).
   KOKKOS_INLINE_FUNCTION void drive_grains(const TeamMember& team, const MemberView& member,
                                            const MemberConstants<Real>& c, const Observer& observe, double t_next,
                                            const double* before, const double* after) const {
-    const double F = t_next < c.drive.end ? after[0] : before[0];
+    const double F = c.drive.step_force(t_next, before, after);
     const double F_before = before[0], dF_before = before[1], F_after = after[0], dF_after = after[1];
     // The term and the work in one pass, the observers (branches, scalar) in another.
     for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {

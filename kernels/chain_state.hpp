@@ -30,6 +30,13 @@ struct SineDrive {
     if (t > end) return kind == Force || kind == EveryGrain ? 0.0 : amplitude * math::sin(phase(end));
     return amplitude * math::sin(phase(t));
   }
+  // The force a step ending at t takes where the drive switches at t: the side before the switch.
+  // The run adds the jump to the after side between the steps (ensemble/run.cpp, Batch::switch_drive).
+  // A sine's start is no jump (its value is 0 there) and keeps the after side, as it always has.
+  KOKKOS_INLINE_FUNCTION double step_force(double t, const double* before, const double* after) const {
+    const bool switches_on = t == start && phase0 != 0;
+    return t < end && !switches_on ? after[0] : before[0];
+  }
   // d value / dt (a wall's velocity).
   KOKKOS_INLINE_FUNCTION CHAINSIM_OUT_OF_LINE double rate(double t) const {
     if (!(t >= start) || t > end) return 0;

@@ -132,6 +132,14 @@ double drive_omega_max(const DriveSpec& d, double t_end) {
   return 2 * M_PI * std::max(std::fabs(f0), std::isfinite(until) ? std::fabs(f0 + d.ramp * until) : 0.0);
 }
 
+std::vector<double> drive_switches(const DriveSpec& d, double t_end) {
+  std::vector<double> at;
+  if (!d.any()) return at;
+  if (d.cosine && d.start > 0 && d.start < t_end) at.push_back(d.start);
+  if (d.end < t_end) at.push_back(d.end);
+  return at;
+}
+
 std::string model_summary(const MemberSpec& m) {
   std::vector<std::string> parts;
   const LatticeSpec& l = m.lattice;
@@ -177,8 +185,14 @@ std::string model_summary(const MemberSpec& m) {
                                    ? (d.grains ? "force on " + grain_list_text(*d.grains) : "force on every grain")
                                : d.kind == DriveKind::TopWall ? "top wall"
                                                               : "bottom wall";
-    std::string window = fmt::format(" from t = {}", d.start);
-    if (std::isfinite(d.end)) window += fmt::format(" to {}", d.end);
+    // A switch on a step but for round-off shows the time as the scene gave it; one moved, both.
+    auto when = [&](double run, double given, const char* key) {
+      if (std::isnan(given)) return fmt::format("{}", run);
+      if (std::abs(run - given) <= 1e-9 * m.dt) return fmt::format("{}", given);
+      return fmt::format("{} (drive.{} = {} moved onto a step)", run, key, given);
+    };
+    std::string window = " from t = " + when(d.start, d.start_given, "start");
+    if (std::isfinite(d.end)) window += " to " + when(d.end, d.end_given, "end");
     parts.push_back(fmt::format("drive: {}: {} {}(2 pi t / {}){}{}", target, d.amplitude, d.cosine ? "cos" : "sin",
                                 d.period, d.ramp != 0 ? fmt::format(", frequency ramp {}", d.ramp) : "", window));
   }

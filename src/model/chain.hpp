@@ -56,6 +56,12 @@ double striker_overlap(const MemberSpec& m);
 // The drive's fastest angular frequency before run.t_end (or its end).
 double drive_omega_max(const DriveSpec& d, double t_end);
 
+// The times inside (0, t_end) where the drive's value jumps: a cosine's start, and an end (a force
+// stops mid-cycle, a wall stops at speed). Each lies on a step boundary (place_drive_switches) and
+// the run rebuilds the integrator's history there (ensemble/run.cpp). A sine's start is no jump:
+// its force or place starts at 0.
+std::vector<double> drive_switches(const DriveSpec& d, double t_end);
+
 }  // namespace chainsim
 
 namespace chainsim {

@@ -92,6 +92,10 @@ struct DriveSpec {
   std::shared_ptr<const std::vector<int>> grains;  // Force: 0-based, sorted; null: every grain
   double amplitude = 0, period = 1, start = 0, end = HUGE_VAL, ramp = 0;
   bool cosine = false;
+  // A switch where the value jumps (model/chain.hpp, drive_switches) is moved onto the nearest step
+  // boundary (place_drive_switches): start and end are then as run, these as the scene gave them
+  // (NaN: no switch there).
+  double start_given = NAN, end_given = NAN;
   bool any() const { return kind != DriveKind::None; }
   bool wall() const { return kind == DriveKind::TopWall || kind == DriveKind::BottomWall; }
   // The fastest angular frequency it reaches before run.t_end: dt = "auto" resolves it. (Its

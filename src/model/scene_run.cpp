@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "model/chain.hpp"
 #include "model/scene_sections.hpp"
 
 namespace chainsim {
@@ -108,6 +109,35 @@ void check_drive_start(const Reader& read, Scene& scene) {
       fmt::format("drive.start: {} of {} driven members start at or after run.t_end = {} (the "
                   "first: member {}, drive.start = {}): they run undriven",
                   idle, driven, t_end, first, start_text));
+}
+
+void place_drive_switches(Scene& scene) {
+  std::size_t moved = 0, first = 0;
+  std::string what;
+  for (std::size_t k = 0; k < scene.members.size(); ++k) {
+    MemberSpec& m = scene.members[k];
+    DriveSpec& d = m.drive;
+    for (const double t : drive_switches(d, scene.run.t_end)) {
+      const bool start = t == d.start;                               // a cosine's start; else the end
+      const double on_step = double(std::llround(t / m.dt)) * m.dt;  // as the kernel's t = (step + 1) dt
+      (start ? d.start : d.end) = on_step;
+      (start ? d.start_given : d.end_given) = t;
+      if (std::abs(on_step - t) <= 1e-9 * m.dt) continue;  // on a step but for round-off: not moved
+      if (moved++ == 0)
+        first = k, what = fmt::format("drive.{} = {} is not a whole number of steps of integrator.dt = {}: moved to {}",
+                                      start ? "start" : "end", t, m.dt, on_step);
+    }
+    if (d.any() && !(d.end > d.start))
+      fail("drive.end", fmt::format("{}", std::isnan(d.end_given) ? d.end : d.end_given),
+           fmt::format("within a step of drive.start = {} (integrator.dt = {}): the drive would never act", d.start,
+                       m.dt));
+  }
+  if (moved == 0) return;
+  scene.warnings.push_back(fmt::format(
+      "{}, the nearest step, where the run rebuilds the integrator's history (a jump in the drive between "
+      "steps would cost every method its order); {} switch{} moved in all, the first in member {} (chainsim "
+      "info shows each member's drive as run)",
+      what, moved, moved == 1 ? "" : "es", first));
 }
 
 void read_observe(const Reader& read, Scene& scene) {

@@ -123,6 +123,10 @@ void check_step_counts(const Reader& read, Scene& scene);
 // A drive that starts at or after run.t_end never acts: a mistake, refused; where a sweep leaves
 // it acting in some members, those that it does not are named in a warning.
 void check_drive_start(const Reader& read, Scene& scene);
+// Each switch where a drive's value jumps (model/chain.hpp, drive_switches) moved onto the nearest
+// step boundary of its member, with a warning where one moved; a drive left shorter than a step is
+// refused.
+void place_drive_switches(Scene& scene);
 // [observe]: which observers run, and the snapshot times.
 void read_observe(const Reader& read, Scene& scene);
 

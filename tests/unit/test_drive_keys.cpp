@@ -120,3 +120,38 @@ TEST_CASE("a drive is refused where it cannot act", "[scene][drive]") {
   CHECK_THAT(error({"drive.wall=\"bottom\"", "drive.amplitude=1", "drive.period=1", "drive.shape=\"cosine\""}),
              Contains("drive.shape = \"cosine\"") && Contains("jump"));
 }
+
+TEST_CASE("a switch between steps moves onto the nearest one, and says so", "[scene][drive]") {
+  const std::string chain =
+      "[chain]\ngrains = 20\ngravity = 0.0\npotential = \"fput\"\n[chain.fput]\nk1 = 1.0\n"
+      "[integrator]\ndt = 0.01\n[run]\nt_end = 10.0\n[drive]\ngrains = [1]\namplitude = 0.1\n"
+      "period = 2.0\n";
+  // A sine's start is no jump (its value is 0): left where it is.
+  const Scene sine = scene_from(chain + "start = 1.234\n");
+  CHECK(sine.members[0].drive.start == 1.234);
+  CHECK(sine.warnings.empty());
+  CHECK(drive_switches(sine.members[0].drive, 10.0).empty());
+  // A cosine's start and an end before t_end are: each on a step, the given times kept.
+  const Scene moved = scene_from(chain + "shape = \"cosine\"\nstart = 1.234\nend = 5.6789\n");
+  const DriveSpec& d = moved.members[0].drive;
+  CHECK(d.start == 123 * 0.01);
+  CHECK(d.end == 568 * 0.01);
+  CHECK(d.start_given == 1.234);
+  CHECK(d.end_given == 5.6789);
+  CHECK(drive_switches(d, 10.0) == std::vector<double>{d.start, d.end});
+  REQUIRE(moved.warnings.size() == 1);
+  CHECK_THAT(moved.warnings[0], Catch::Contains("drive.start = 1.234 is not a whole number of steps") &&
+                                    Catch::Contains("moved to 1.23") && Catch::Contains("2 switches moved"));
+  CHECK_THAT(model_summary(moved.members[0]), Catch::Contains("(drive.start = 1.234 moved onto a step)") &&
+                                                  Catch::Contains("(drive.end = 5.6789 moved onto a step)"));
+  // On a step already (but for round-off): not moved, no warning.
+  const Scene on_step = scene_from(chain + "end = 4.57\n");
+  CHECK(on_step.warnings.empty());
+  CHECK(on_step.members[0].drive.end_given == 4.57);
+  CHECK(on_step.members[0].drive.end == 457 * 0.01);  // the kernel's t = (step + 1) dt, exactly
+  CHECK_THAT(model_summary(on_step.members[0]), Catch::EndsWith("to 4.57"));
+  CHECK(std::isnan(on_step.members[0].drive.start_given));  // a sine's start: no switch
+  // Left shorter than a step, the drive would never act.
+  CHECK_THROWS_WITH(scene_from(chain + "shape = \"cosine\"\nstart = 1.0\nend = 1.004\n"),
+                    Catch::Contains("drive.end") && Catch::Contains("within a step of drive.start"));
+}

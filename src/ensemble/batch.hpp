@@ -2,6 +2,8 @@
 // kernel family each), their device Views, contact tables and initial state.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstring>
 #include <limits>
@@ -36,6 +38,9 @@ class Batch {
   virtual void peaks(std::vector<double>& value, std::vector<double>& time) = 0;
   virtual void pulse(std::vector<double>& compression, std::vector<double>& displacement) = 0;
   virtual void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows) = 0;
+  // Member `member` has just stepped to t, where its drive's value jumps (model/chain.hpp,
+  // drive_switches): its integrator's history takes the jump, as a start would have it there.
+  virtual void switch_drive(int member, double t) = 0;
   virtual std::size_t bytes_per_grain() const = 0;
   // Device state byte for byte, for checkpoints: save appends (name, bytes), load finds by name.
   virtual void save(const std::string& prefix, std::vector<std::string>& names,
@@ -63,6 +68,13 @@ ChainState<Real, Kokkos::HostSpace> host_batch_state(const std::vector<MemberSpe
                                                      const std::vector<int>& members, const BatchOptions& options,
                                                      int family, int values, bool fused);
 
+// The jump of member s's psi and its first five time derivatives where its drive switches at t,
+// its grains at psi with `velocity` (host_batch.hpp, HostBatch::switch_jump).
+template <class Real>
+std::array<std::vector<double>, 6> drive_switch_jump(const MemberSpec& s, const BatchOptions& options, int family,
+                                                     int values, const std::vector<double>& psi,
+                                                     const std::vector<double>& velocity, double t);
+
 template <class ExecSpace, class Real, class Method>
 class BatchOf final : public Batch {
  public:
@@ -74,6 +86,7 @@ class BatchOf final : public Batch {
           const ExecSpace& space = ExecSpace())
       : space_(space), options_(options), family_(family_of(all.at(chosen.at(0)), options.grain_masses_always)) {
     members = chosen;
+    for (int m : chosen) specs_.push_back(all[m]);
     method = Method::name;
     for (int m : chosen)
       if (family_of(all[m], options.grain_masses_always) != family_)
@@ -175,6 +188,41 @@ class BatchOf final : public Batch {
     windows.assign(w.data(), w.data() + w.size());
   }
 
+  // The jump of the derivatives (drive_switch_jump) in the rows it reaches, scaled as the rows are
+  // (h^k psi^(k) / k!, up to gear6's crackle), and a force's power at t
+  // from its new acceleration (the work's quadrature starts the next step from it).
+  void switch_drive(int j, double t) override {
+    const MemberSpec& s = specs_.at(j);
+    auto row = [&](int k) { return Kokkos::subview(state_.r[k], j, Kokkos::ALL()); };
+    auto r0 = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), row(0));
+    auto r1 = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), row(1));
+    std::vector<double> psi(s.grains), velocity(s.grains);
+    for (int i = 0; i < s.grains; ++i) psi[i] = double(r0(i)), velocity[i] = double(r1(i)) / s.dt;
+    const auto jump = drive_switch_jump<Real>(s, options_, family_, Method::values, psi, velocity, t);
+    int reached = 0;
+    double scale = s.dt * s.dt / 2;
+    for (int k = 2; k < Method::values; scale *= s.dt / (k + 1), ++k) {
+      auto r = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), row(k));
+      for (int i = 0; i < s.grains; ++i)
+        if (jump[k][i] != 0) r(i) += Real(jump[k][i] * scale), reached = std::max(reached, i + 1);
+      Kokkos::deep_copy(row(k), r);
+    }
+    auto constants = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.constants);
+    const SineDrive& drive = constants(j).drive;
+    if (drive.kind == SineDrive::Force || drive.kind == SineDrive::EveryGrain) {  // P' = F' v + F a: a's jump
+      auto power = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.drive_power);
+      const double F = drive.sine(t, 1, 0);
+      for (int k = 0; k < (s.drive.grains ? int(s.drive.grains->size()) : s.grains); ++k)
+        power(j, drive.kind == SineDrive::Force ? 2 * k + 1 : 1) +=
+            F * jump[2][s.drive.grains ? (*s.drive.grains)[k] : k];
+      Kokkos::deep_copy(state_.drive_power, power);
+    }
+    auto window = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.window);
+    if (options_.advance.active_window)
+      window(j) = std::max(window(j), std::min(s.grains, reached + options_.advance.window_margin));
+    Kokkos::deep_copy(state_.window, window);
+  }
+
   std::size_t bytes_per_grain() const override {
     const Watch w = options_.advance.watch;
     return sizeof(Real) * (Method::values + (options_.advance.fused_on(on_host) ? 0 : 1)) + 2 * sizeof(double) +
@@ -233,6 +281,7 @@ class BatchOf final : public Batch {
   ExecSpace space_;
   BatchOptions options_;
   int family_;  // the members' kernel family (an index of kFamilies)
+  std::vector<MemberSpec> specs_;  // per batch member
   State state_;
   Kokkos::View<MemberProbe*, memory_space> probe_;
   Kokkos::View<double**, Kokkos::LayoutRight, memory_space> snap_v_, snap_d_;

@@ -11,6 +11,20 @@ ChainState<Real, Kokkos::HostSpace> host_batch_state(const std::vector<MemberSpe
   return HostBatch<Real>(all, members, options, family, values, fused).state_;
 }
 
+template <class Real>
+std::array<std::vector<double>, 6> drive_switch_jump(const MemberSpec& s, const BatchOptions& options, int family,
+                                                     int values, const std::vector<double>& psi,
+                                                     const std::vector<double>& velocity, double t) {
+  return HostBatch<Real>({s}, {0}, options, family, values, false).switch_jump(s, 0, psi, velocity, t);
+}
+
+template std::array<std::vector<double>, 6> drive_switch_jump<double>(const MemberSpec&, const BatchOptions&, int, int,
+                                                                      const std::vector<double>&,
+                                                                      const std::vector<double>&, double);
+template std::array<std::vector<double>, 6> drive_switch_jump<float>(const MemberSpec&, const BatchOptions&, int, int,
+                                                                     const std::vector<double>&,
+                                                                     const std::vector<double>&, double);
+
 template ChainState<double, Kokkos::HostSpace> host_batch_state<double>(const std::vector<MemberSpec>&,
                                                                         const std::vector<int>&, const BatchOptions&,
                                                                         int, int, bool);

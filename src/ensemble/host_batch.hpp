@@ -25,22 +25,64 @@ class HostBatch {
       : members(chosen), options_(options), family_(family), values_(values), fused_(fused) {
     for (int m : chosen) max_grains = std::max(max_grains, all[m].grains);
     allocate(all);
-    const Contacts contacts = contact_tables(all);
+    contacts_ = contact_tables(all);
     const std::vector<int> mass_rows = mass_tables(all);
     damping_rows_ = damping_tables(all);
     drive_rows_ = drive_tables(all);
-    initial_state(all, contacts, mass_rows);
+    initial_state(all, contacts_, mass_rows);
   }
 
   std::vector<int> members;
   int max_grains = 0;
   State state_;
 
+  // The jump of batch member b's psi and its first five time derivatives where its drive switches
+  // at t, its grains at psi with `velocity`: the derivatives with the drive as it acts after t less
+  // those with it as it acted before (each side's formula continued across t), both from the
+  // same numeric derivatives as a start from a state: the driven grains' own jump and what their
+  // neighbours feel of it. Exactly 0 on the grains the switch does not reach.
+  std::array<std::vector<double>, 6> switch_jump(const MemberSpec& s, int b, const std::vector<double>& psi,
+                                                 const std::vector<double>& velocity, double t) const {
+    const MemberConstants<Real>& c = state_.constants(b);
+    const DriveSide before(c.drive, t, -1), after(c.drive, t, 1);
+    const int profile = contacts_.profile_of[b];
+    auto jump = derivatives_from(s, c, contacts_, profile, psi, velocity, &after);
+    const auto was = derivatives_from(s, c, contacts_, profile, psi, velocity, &before);
+    for (int k = 0; k < 6; ++k)
+      for (int i = 0; i < s.grains; ++i) jump[k][i] -= was[k][i];
+    return jump;
+  }
+
  private:
   // The host copies of the contact tables and which table each member uses.
   struct Contacts {
     std::vector<int> profile_of;  // per batch member
     decltype(Kokkos::create_mirror_view(std::declval<typename State::ContactTable>())) coef, inv;
+  };
+
+  // One side of a drive's switch at t (side < 0: the drive as it acted before t, > 0: after it),
+  // its formula continued across t: what the drive does at t + tau on that side.
+  struct DriveSide {
+    SineDrive drive;
+    double t;
+    bool on;  // the sinusoid acts on this side; else the force is off, a wall holds its place
+    DriveSide(const SineDrive& d, double at, int side)
+        : drive(d), t(at), on(side < 0 ? at > d.start && at <= d.end : at >= d.start && at < d.end) {}
+    double sine(double tau) const { return drive.amplitude * std::sin(drive.phase(t + tau)); }
+    double force(double tau) const { return on ? sine(tau) : 0.0; }
+    bool forces() const { return drive.kind == SineDrive::Force || drive.kind == SineDrive::EveryGrain; }
+    // d^k force / dt^k at t (k = 1, 2, 3), exactly: phase' = w, phase'' = chirp.
+    double force_rate(int k) const {
+      const double x = drive.phase(t), w = drive.omega + drive.chirp * (t - drive.start), c = drive.chirp;
+      const double sin_x = std::sin(x), cos_x = std::cos(x);
+      const double d[3] = {cos_x * w, cos_x * c - sin_x * w * w, -3 * w * c * sin_x - w * w * w * cos_x};
+      return on ? drive.amplitude * d[k - 1] : 0.0;
+    }
+    double place(double tau) const { return on ? sine(tau) : t >= drive.end ? drive.value(drive.end) : 0.0; }
+    double speed(double tau) const {
+      const double x = t + tau;
+      return on ? drive.amplitude * std::cos(drive.phase(x)) * (drive.omega + drive.chirp * (x - drive.start)) : 0.0;
+    }
   };
 
   // The device state, rows padded; observer arrays only for what the batch watches.
@@ -447,10 +489,15 @@ class HostBatch {
 
   // Accelerations of every grain at displacements psi, in double on the host, from the kernel's
   // own laws and this batch's tables (the ring's bond, a wall and a free bottom included).
+  // With a side of a drive's switch, the drive at tau after it acts too: a force on its grains, a
+  // wall at its place (the top one's contact elastic, as the kernel's).
   std::vector<double> host_accelerations(const MemberSpec& s, const MemberConstants<Real>& c, const Contacts& t,
                                          int profile, const std::vector<double>& psi,
-                                         const std::vector<double>& velocity) const {
+                                         const std::vector<double>& velocity, const DriveSide* side = nullptr,
+                                         double tau = 0) const {
     const int n = s.grains;
+    const bool floor_moves = side && c.drive.kind == SineDrive::BottomWall;
+    const double floor = floor_moves ? side->place(tau) : 0.0, floor_speed = floor_moves ? side->speed(tau) : 0.0;
     std::vector<double> f(n + 1, 0.0);  // f[i + 1]: contact i; f[0]: from above grain 0
     const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
     // The kernel's contact variant itself (kernels/contacts.hpp), evaluated in double.
@@ -469,12 +516,14 @@ class HostBatch {
       return out;
     };
     for (int i = 0; i < n; ++i) {
-      const double below = i + 1 < n ? psi[i + 1] : c.periodic ? psi[0] : 0.0;
-      const double v_below = i + 1 < n ? velocity[i + 1] : c.periodic ? velocity[0] : 0.0;
+      const double below = i + 1 < n ? psi[i + 1] : c.periodic ? psi[0] : floor;
+      const double v_below = i + 1 < n ? velocity[i + 1] : c.periodic ? velocity[0] : floor_speed;
       f[i + 1] = contact(psi[i] - below, double(t.coef(profile, i)), double(t.inv(profile, i)), velocity[i] - v_below);
     }
     if (c.periodic)
       f[0] = f[n];
+    else if (side && c.drive.kind == SineDrive::TopWall)
+      f[0] = elastic_contact(side->place(tau) - psi[0], double(c.top_coef), double(c.top_inverse_scale), s.p, k);
     else if (c.top == MemberConstants<Real>::Wall)
       f[0] = contact(-psi[0], double(c.top_coef), double(c.top_inverse_scale), -velocity[0]);
     std::vector<double> a(n);
@@ -482,7 +531,22 @@ class HostBatch {
       const double drag = c.lossy && s.damping.onsite_at(i) ? s.damping.onsite_gamma(i) * velocity[i] : 0.0;
       a[i] = (f[i] - f[i + 1] - drag) / s.mass_of(i);
     }
+    if (side && (c.drive.kind == SineDrive::Force || c.drive.kind == SineDrive::EveryGrain))
+      for (int k = 0; k < forced_grains(s); ++k) {
+        const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
+        a[g] += side->force(tau) / s.mass_of(g);
+      }
     return a;
+  }
+
+  // The kernel's contact law without losses, in double (a driven top wall's contact).
+  double elastic_contact(double delta, double coef, double inv, double p, const double* k) const {
+    double out = 0;
+    with_family(family_, [&](auto family) {
+      using Contact = typename Family<decltype(family)::value>::Contact;
+      out = Contact::force(Contact::compression(delta, inv), coef, p, k);
+    });
+    return out;
   }
 
   // psi and its first four time derivatives at t = 0 for a member started from a state: the
@@ -494,14 +558,27 @@ class HostBatch {
   // where a kicked contact starts closing from zero overlap, and only t >= 0 is the motion's.
   std::array<std::vector<double>, 5> numeric_derivatives(const MemberSpec& s, const MemberConstants<Real>& c,
                                                          const Contacts& t, int profile) const {
-    const int n = s.grains;
-    std::array<std::vector<double>, 5> d;
-    for (auto& x : d) x.assign(n, 0.0);
+    std::vector<double> psi(s.grains, 0.0), velocity(s.grains, 0.0);
     if (s.initial) {
-      d[0] = s.initial->displacement;
-      d[1] = s.initial->velocity;
+      psi = s.initial->displacement;
+      velocity = s.initial->velocity;
     }
-    d[1][0] += s.v_i;
+    velocity[0] += s.v_i;
+    const auto d = derivatives_from(s, c, t, profile, psi, velocity, nullptr);
+    return {d[0], d[1], d[2], d[3], d[4]};
+  }
+
+  // The same from the grains at psi with `velocity`, at a time where the drive acts as `side` says
+  // (null: as host_accelerations without a drive); with a side, the crackle too (d[5]: gear6's r5).
+  std::array<std::vector<double>, 6> derivatives_from(const MemberSpec& s, const MemberConstants<Real>& c,
+                                                      const Contacts& t, int profile, const std::vector<double>& psi,
+                                                      const std::vector<double>& velocity,
+                                                      const DriveSide* side) const {
+    const int n = s.grains;
+    std::array<std::vector<double>, 6> d;
+    for (auto& x : d) x.assign(n, 0.0);
+    d[0] = psi;
+    d[1] = velocity;
     const double h = s.dt;
     const bool forward = s.damping.any() && c.bond == BondKind::None;  // a bond's dashpot is smooth in t
     auto along = [&](double sign, bool with_jerk, double steps = 1) {
@@ -512,9 +589,9 @@ class HostBatch {
                (with_jerk ? sign * d[3][i] * hk * hk * hk / 6 : 0.0);
         u[i] = d[1][i] + sign * d[2][i] * hk + (with_jerk ? d[3][i] * hk * hk / 2 : 0.0);
       }
-      return host_accelerations(s, c, t, profile, x, u);
+      return host_accelerations(s, c, t, profile, x, u, side, sign * hk);
     };
-    d[2] = host_accelerations(s, c, t, profile, d[0], d[1]);
+    d[2] = host_accelerations(s, c, t, profile, d[0], d[1], side);
     if (forward) {
       const std::vector<double> one = along(1, false);
       for (int i = 0; i < n; ++i) d[3][i] = (one[i] - d[2][i]) / h;
@@ -526,7 +603,35 @@ class HostBatch {
     for (int i = 0; i < n; ++i) d[3][i] = (ahead[i] - behind[i]) / (2 * h);
     const std::vector<double> ahead3 = along(1, true), behind3 = along(-1, true);
     for (int i = 0; i < n; ++i) d[4][i] = (ahead3[i] - 2 * d[2][i] + behind3[i]) / (h * h);
+    if (side) {  // the third central difference along the path with the snap: O(dt^2), as the snap's
+      auto at = [&](double tau) {
+        std::vector<double> x(n), u(n);
+        for (int i = 0; i < n; ++i) {
+          x[i] = d[0][i] + tau * (d[1][i] + tau * (d[2][i] / 2 + tau * (d[3][i] / 6 + tau * d[4][i] / 24)));
+          u[i] = d[1][i] + tau * (d[2][i] + tau * (d[3][i] / 2 + tau * d[4][i] / 6));
+        }
+        return host_accelerations(s, c, t, profile, x, u, side, tau);
+      };
+      const std::vector<double> a1 = at(h), b1 = at(-h), a2 = at(2 * h), b2 = at(-2 * h);
+      for (int i = 0; i < n; ++i) d[5][i] = (a2[i] - 2 * a1[i] + 2 * b1[i] - b2[i]) / (2 * h * h * h);
+      if (side->forces()) exact_drive_terms(s, *side, d);
+    }
     return d;
+  }
+
+  // A force's own part of the differences above (O(dt^2): an error of order dt^4 in the velocity,
+  // below gear6's order) replaced by its exact derivatives: the force enters the accelerations
+  // linearly, so its difference is the same formula taken of F(t + tau) / m.
+  void exact_drive_terms(const MemberSpec& s, const DriveSide& side, std::array<std::vector<double>, 6>& d) const {
+    const double h = s.dt, F0 = side.force(0), F1 = side.force(h), F_1 = side.force(-h);
+    const double F2 = side.force(2 * h), F_2 = side.force(-2 * h);
+    const double differences[3] = {(F1 - F_1) / (2 * h), (F1 - 2 * F0 + F_1) / (h * h),
+                                   (F2 - 2 * F1 + 2 * F_1 - F_2) / (2 * h * h * h)};
+    for (int k = 0; k < 3; ++k)
+      for (int j = 0; j < forced_grains(s); ++j) {
+        const int g = s.drive.grains ? (*s.drive.grains)[j] : j;
+        d[k + 3][g] += (side.force_rate(k + 1) - differences[k]) / s.mass_of(g);
+      }
   }
 
  public:
@@ -565,6 +670,7 @@ class HostBatch {
   int family_;  // the members' kernel family (an index of kFamilies)
   int values_;
   bool fused_;
+  Contacts contacts_;
   std::vector<int> damping_rows_;  // per batch member (damping_tables)
   std::vector<int> drive_rows_;    // per batch member (drive_tables)
 };

@@ -214,7 +214,12 @@ class EnsembleRun {
       : scene_(scene), options_(options), start_(start), times_(sample_times(scene)), batches_(std::move(batches)),
         M_(scene.members.size()), stopped_(M_, 0), energy0_(M_, 0.0), steps_(M_, 0), windows_(M_, 0),
         res_(empty_results(scene, times_.size() + 1)) {  // + t = 0
-    for (const auto& m : scene.members) n_max_ = std::max(n_max_, m.grains);
+    for (const auto& m : scene.members) {
+      n_max_ = std::max(n_max_, m.grains);
+      switches_.emplace_back();
+      for (const double t : drive_switches(m.drive, scene.run.t_end))
+        switches_.back().emplace_back(std::llround(t / m.dt), t);
+    }
     if (options.resume) resume_from(*options.resume);
   }
 
@@ -227,6 +232,8 @@ class EnsembleRun {
   void take_snapshots(double t_sample);
   void checkpoint(std::size_t samples_done);
   bool advance_to_sample(std::size_t s, LaunchPacer& pacer);
+  void launch(Batch& b, std::int64_t chunk, std::size_t s, bool& more);
+  const std::pair<std::int64_t, double>* next_switch(int m) const;
   bool checkpoint_due(std::size_t s) const;
   void finish(bool interrupted);
   double wall() const { return wall_before_ + std::chrono::duration<double>(clock::now() - start_).count(); }
@@ -242,6 +249,9 @@ class EnsembleRun {
   std::vector<double> energy0_;
   std::vector<std::int64_t> steps_;
   std::vector<int> windows_;
+  // Per member, the (step, time) of each switch of its drive where its value jumps
+  // (drive_switches, on step boundaries): launches end there, and the batch takes the jump.
+  std::vector<std::vector<std::pair<std::int64_t, double>>> switches_;
   double grain_steps_ = 0, wall_before_ = 0;
   std::size_t first_sample_ = 0;
   double last_checkpoint_time_ = 0, last_checkpoint_wall_ = 0;
@@ -400,15 +410,7 @@ bool EnsembleRun::advance_to_sample(std::size_t s, LaunchPacer& pacer) {
     const auto launch_steps = steps_;
     const auto launch_windows = windows_;
     more = false;
-    for (auto& b : batches_) {
-      std::vector<std::int64_t> targets;
-      for (int m : b->members) {
-        const std::int64_t target = stopped_[m] ? steps_[m] : std::llround(times_[s] / scene_.members[m].dt);
-        targets.push_back(std::min(target, steps_[m] + chunk));
-        more = more || targets.back() < target;
-      }
-      b->advance(targets);
-    }
+    for (auto& b : batches_) launch(*b, chunk, s, more);
     gather_progress();
     double work = 0;
     for (std::size_t m = 0; m < M_; ++m)
@@ -419,6 +421,33 @@ bool EnsembleRun::advance_to_sample(std::size_t s, LaunchPacer& pacer) {
   for (std::size_t m = 0; m < M_; ++m)  // steps, windows: as gathered after the last launch
     grain_steps_ += double(steps_[m] - before_steps[m]) * 0.5 * (before_windows[m] + windows_[m]);
   return !more;
+}
+
+// One launch of batch b towards sample s, at most `chunk` steps, each member's ending at its next
+// switch, where it takes the jump (so a checkpoint, always between launches, holds it: a resumed
+// run starts after it, bitwise). `more`: some member has not reached the sample.
+void EnsembleRun::launch(Batch& b, std::int64_t chunk, std::size_t s, bool& more) {
+  std::vector<std::int64_t> targets;
+  std::vector<const std::pair<std::int64_t, double>*> switching;
+  for (int m : b.members) {
+    const std::int64_t target = stopped_[m] ? steps_[m] : std::llround(times_[s] / scene_.members[m].dt);
+    std::int64_t until = std::min(target, steps_[m] + chunk);
+    const auto* next = next_switch(m);
+    if (next && next->first <= until) until = next->first;
+    switching.push_back(next && next->first == until ? next : nullptr);
+    targets.push_back(until);
+    more = more || until < target;
+  }
+  b.advance(targets);
+  for (std::size_t j = 0; j < switching.size(); ++j)
+    if (switching[j]) b.switch_drive(int(j), switching[j]->second);
+}
+
+// Member m's first switch after its present step (null: none left).
+const std::pair<std::int64_t, double>* EnsembleRun::next_switch(int m) const {
+  for (const auto& at : switches_[m])
+    if (at.first > steps_[m]) return &at;
+  return nullptr;
 }
 
 bool EnsembleRun::checkpoint_due(std::size_t s) const {

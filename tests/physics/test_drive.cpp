@@ -93,9 +93,8 @@ energy = true
 
 TEST_CASE("an elastic chain driven by a top wall gains what the wall's work says", "[drive][balance][wall]") {
   // A horizontal FPUT chain between two walls, the top one moved (no losses: E - W = E(0)), on
-  // velocity Verlet and Gear. The wall stops at t = 20.25, at rest at its farthest place: a stop
-  // at speed is a kink in the top grain's force that costs the Gear steps their order there (the
-  // balance then converges at second order: 6.0e-7 at dt = 0.005, 1.5e-7 at 0.0025, measured).
+  // velocity Verlet and Gear. The wall stops at t = 20.25, at rest at its farthest place (a stop
+  // at speed is a kink in the top grain's force, rebuilt on its step: test_drive_switch.cpp).
   for (const char* method : {"verlet", "gear4", "gear6"}) {
     const std::string text = std::string(R"(
 [chain]

@@ -99,6 +99,54 @@ TEST_CASE("a resumed run equals the uninterrupted one, bitwise, wherever it stop
   fs::remove_all(scratch("").parent_path());
 }
 
+TEST_CASE("a run resumed where its drive switches equals the one not stopped, bitwise", "[resume][drive]") {
+  // The cosine switches on at 0.5 and off at 1.25, each at a sample (a checkpoint there holds the
+  // history after the jump: Batch::switch_drive), and the force on every grain off between them.
+  const Scene scene = scene_from(R"(
+[chain]
+grains = 24
+gravity = 0.0
+potential = "fput"
+[chain.fput]
+k1 = 1.0
+k3 = 0.5
+[drive]
+grains = [2, 9]
+amplitude = 0.1
+period = 0.8
+shape = "cosine"
+start = 0.5
+end = [1.25, 1.1]
+[integrator]
+method = ["gear6", "verlet"]
+dt = 0.005
+[run]
+t_end = 2.0
+sample_every = 0.25
+[observe]
+energy = true
+snapshots = [1.0, 2.0]
+)");
+  const RunResults whole = run_scene(scene);
+  REQUIRE(whole.complete);
+  const std::size_t samples = sample_times(scene).size();
+  for (std::size_t stop_after = 1; stop_after + 1 < samples; ++stop_after) {
+    INFO("stopped after sample " << stop_after);
+    std::size_t seen = 0;
+    RunOptions stop;
+    stop.on_sample = [&](const RunProgress&) { return ++seen < stop_after; };
+    const RunResults part = run_scene(scene, stop);
+    REQUIRE(part.checkpoint.present);
+    const fs::path file = scratch("drive.h5");
+    write_results(part, file.string());
+    const RunResults back = read_results(file.string());
+    RunOptions resume;
+    resume.resume = &back;
+    require_same(whole, run_scene(scene, resume));
+  }
+  fs::remove_all(scratch("").parent_path());
+}
+
 const char* signal_scene = R"(
 [chain]
 grains = 2000

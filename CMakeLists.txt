@@ -327,6 +327,7 @@ set(CHAINSIM_SCENE_SOURCES
   src/model/scene_damping_drive.cpp
   src/model/scene_checks.cpp
   src/model/scene_run.cpp
+  src/model/scene_observe.cpp
 )
 chainsim_layer(model STATIC
   ${CHAINSIM_SCENE_SOURCES}

@@ -170,13 +170,23 @@ struct RunSpec {
   double checkpoint_wall_seconds = 60;  // wall time between checkpoints (0: off)
 };
 
+// [observe.series]: the time series of chosen grains (PULSEDYN's per-grain output): displacement,
+// velocity, acceleration, kinetic energy and the potential energy of the contact below each.
+struct SeriesSpec {
+  std::vector<int> grains;       // 0-based, in the order given; empty: no series
+  std::int64_t every_steps = 0;  // also every k steps of each member (0: at the samples only)
+  bool any() const { return !grains.empty(); }
+};
+
 struct ObserveSpec {
   bool leading_peak = true;
   bool energy = false;
   bool front = false;
   bool pulse = false;  // largest compression per contact, displacement left by the pulse
   std::vector<double> snapshots;
+  bool snapshot_acceleration = false;  // the acceleration profile in snapshots too
   double peak_threshold = 1e-3;  // a leading peak must exceed this fraction of v_i
+  SeriesSpec series;
 };
 
 struct Scene {

@@ -120,19 +120,24 @@ void read_observe(const Reader& read, Scene& scene) {
   obs.peak_threshold = read.number("observe", "peak_threshold", obs.peak_threshold);
   if (!(obs.peak_threshold > 0 && obs.peak_threshold < 1))
     fail("observe.peak_threshold", read.text("observe", "peak_threshold", obs.peak_threshold), "must lie in (0, 1)");
+  obs.snapshot_acceleration = read.boolean("observe", "snapshot_acceleration", obs.snapshot_acceleration);
   if (const toml::node* snaps = read.find("observe", "snapshots")) {
-    if (!snaps->is_array()) fail("observe.snapshots", repr(*snaps), "must be a list of times");
-    if (snaps->as_array()->size() > 1000000) fail("observe.snapshots", repr(*snaps), "more than 1e6 snapshots");
-    std::vector<double> beyond;  // e.g. --set run.t_end shortened a scene: not an error, but say so (once)
-    for (const auto& t : *snaps->as_array()) {
+    if (!snaps->is_array() && !snaps->is_table())
+      fail("observe.snapshots", repr(*snaps),
+           "must be a list of times, { every = dt } or { linear = [a, b], count = n }");
+    if (snaps->is_array() && snaps->as_array()->size() > 1000000)
+      fail("observe.snapshots", repr(*snaps), "more than 1e6 snapshots");
+    std::vector<double> times;
+    if (snaps->is_table()) times = snapshot_range(*snaps, run.t_end);
+    for (std::size_t k = 0; snaps->is_array() && k < snaps->as_array()->size(); ++k) {
+      const toml::node& t = *snaps->as_array()->get(k);
       const double x = Reader::as_number("observe.snapshots", t);
       if (!(x >= 0) || !std::isfinite(x))
         fail("observe.snapshots", repr(*snaps), fmt::format("time {} must be finite and >= 0", repr(t)));
-      if (x > run.t_end)
-        beyond.push_back(x);
-      else
-        obs.snapshots.push_back(x);
+      times.push_back(x);
     }
+    std::vector<double> beyond;  // e.g. --set run.t_end shortened a scene: not an error, but say so (once)
+    for (double x : times) (x > run.t_end ? beyond : obs.snapshots).push_back(x);
     if (beyond.size() == 1)
       scene.warnings.push_back(
           fmt::format("observe.snapshots: t = {} lies beyond run.t_end = {}, skipped", beyond[0], run.t_end));
@@ -141,6 +146,7 @@ void read_observe(const Reader& read, Scene& scene) {
           "observe.snapshots: {} times (t = {} to {}) lie beyond run.t_end = {}, skipped", beyond.size(),
           *std::min_element(beyond.begin(), beyond.end()), *std::max_element(beyond.begin(), beyond.end()), run.t_end));
   }
+  read_series(read, scene);
 }
 
 }  // namespace detail

@@ -125,6 +125,10 @@ void check_step_counts(const Reader& read, Scene& scene);
 void check_drive_start(const Reader& read, Scene& scene);
 // [observe]: which observers run, and the snapshot times.
 void read_observe(const Reader& read, Scene& scene);
+// observe.snapshots as a range, { every = dt } or { linear = [a, b], count = n } (scene_observe.cpp).
+std::vector<double> snapshot_range(const toml::node& v, double t_end);
+// [observe.series]: the grains (a list, or { first, last }), every_steps; after the snapshots.
+void read_series(const Reader& read, Scene& scene);
 
 }  // namespace detail
 }  // namespace chainsim

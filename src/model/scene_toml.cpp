@@ -214,7 +214,9 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
        {"t_end", "sample_every", "active_window", "fused_host_kernel", "grain_masses_always", "team_scratch",
         "window_margin", "window_tolerance", "max_members", "max_energy_drift", "checkpoint_every",
         "checkpoint_wall_seconds"}},
-      {"observe", {"leading_peak", "energy", "front", "pulse", "snapshots", "peak_threshold"}},
+      {"observe",
+       {"leading_peak", "energy", "front", "pulse", "snapshots", "snapshot_acceleration", "peak_threshold", "series"}},
+      {"observe.series", {"grains", "every_steps"}},
       {"output", {"path"}},
   };
   return keys;

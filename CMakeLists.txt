@@ -342,6 +342,7 @@ target_link_libraries(chainsim_model PRIVATE Threads::Threads)
 # ensemble: batches, the build space's kernel units, the run.
 chainsim_layer(ensemble STATIC
   src/ensemble/run.cpp
+  src/ensemble/series.cpp
   src/ensemble/footprint.cpp
   src/ensemble/host_batch.cpp
   ${CHAINSIM_FAMILY_UNITS}

@@ -195,6 +195,13 @@ void for_each_real_output(const RunResults& a, const RunResults& b, Compare comp
   compare("snapshots/time", a.snapshot_time.data, b.snapshot_time.data, false);
   compare("snapshots/velocity", a.snapshot_velocity, b.snapshot_velocity, false);
   compare("snapshots/displacement", a.snapshot_displacement, b.snapshot_displacement, false);
+  compare("snapshots/acceleration", a.snapshot_acceleration, b.snapshot_acceleration, false);
+  compare("series/time", a.series_time.data, b.series_time.data, false);
+  compare("series/displacement", a.series_displacement, b.series_displacement, false);
+  compare("series/velocity", a.series_velocity, b.series_velocity, false);
+  compare("series/acceleration", a.series_acceleration, b.series_acceleration, false);
+  compare("series/kinetic_energy", a.series_kinetic, b.series_kinetic, false);
+  compare("series/potential_energy", a.series_potential, b.series_potential, false);
 }
 
 // Every result of two runs, bitwise (NaN equals NaN): "name: k of n differ" for each output that

@@ -121,6 +121,19 @@ void print_status_counts(const RunResults& r, std::ostream& os) {
   os << fmt::format("{} member{}{}{}\n", m, m == 1 ? "" : "s", counts.empty() ? "" : ": ", counts);
 }
 
+// observe.series: its grains (a range where they are one) and its stops.
+std::string series_text(const RunResults& r) {
+  const std::vector<std::int64_t>& g = r.series_grains;
+  bool range = g.size() > 2;
+  for (std::size_t k = 1; k < g.size(); ++k) range = range && g[k] == g[k - 1] + 1;
+  std::string grains;
+  if (range)
+    grains = fmt::format("{} to {}", g.front(), g.back());
+  else
+    for (std::size_t k = 0; k < g.size(); ++k) grains += fmt::format("{}{}", k ? ", " : "", g[k]);
+  return fmt::format("series (grain{} {}; {} stops)", g.size() == 1 ? "" : "s", grains, r.series_time.cols);
+}
+
 // The observers present, from the schema: each observer's group with its extent (the first
 // dataset's columns: grains or samples; the snapshot times).
 void print_observers(const RunResults& r, std::ostream& os) {
@@ -132,7 +145,10 @@ void print_observers(const RunResults& r, std::ostream& os) {
     const std::string group = d.group().substr(1);
     const schema::Field f = d.of(r);
     if (d.shape == schema::Shape::K)
-      observers.push_back(fmt::format("{} at t = {}", group, list_times(*std::get<std::vector<double>*>(f))));
+      observers.push_back(fmt::format("{} at t = {}{}", group, list_times(*std::get<std::vector<double>*>(f)),
+                                      r.has_snapshot_acceleration ? ", with acceleration" : ""));
+    else if (d.shape == schema::Shape::G)
+      observers.push_back(series_text(r));
     else if (const Table* const* t = std::get_if<Table*>(&f))
       observers.push_back(
           fmt::format("{} ({} {})", group, (*t)->cols, d.shape == schema::Shape::MxS ? "samples" : "grains"));

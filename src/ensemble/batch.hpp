@@ -13,6 +13,7 @@
 #include "chainsim_families.hpp"
 #include "kernels/contacts.hpp"
 #include "kernels/launch.hpp"
+#include "kernels/grain_series.hpp"
 #include "kernels/observers.hpp"
 #include "ensemble/laws.hpp"
 #include "ensemble/run.hpp"
@@ -33,6 +34,9 @@ class Batch {
   virtual void advance(const std::vector<std::int64_t>& targets) = 0;
   virtual void probe(bool energy, bool front, std::vector<MemberProbe>& out) = 0;
   virtual void snapshot(std::vector<double>& velocity, std::vector<double>& displacement) = 0;
+  virtual void snapshot_acceleration(std::vector<double>& acceleration) = 0;  // (member, grain)
+  // observe.series: (member, chosen grain, SeriesQuantity), row-major; nothing without series grains.
+  virtual void series(std::vector<double>& values) = 0;
   virtual void peaks(std::vector<double>& value, std::vector<double>& time) = 0;
   virtual void pulse(std::vector<double>& compression, std::vector<double>& displacement) = 0;
   virtual void progress(std::vector<std::int64_t>& steps, std::vector<int>& windows) = 0;
@@ -53,6 +57,7 @@ struct BatchOptions {
   bool grain_masses_always = false;  // every member on the per-grain-mass kernels (for checks)
   double window_tolerance = 1e-20;
   double peak_threshold = 1e-3;
+  std::vector<int> series_grains;  // observe.series, 0-based: its Views exist only when given
 };
 
 // A batch's whole initial state, built in host memory (host_batch.cpp: once per precision).
@@ -90,6 +95,12 @@ class BatchOf final : public Batch {
     probe_ = decltype(probe_)("chainsim::probe", chosen.size());
     snap_v_ = decltype(snap_v_)("chainsim::snapshot::velocity", chosen.size(), max_grains);
     snap_d_ = decltype(snap_d_)("chainsim::snapshot::displacement", chosen.size(), max_grains);
+    if (!options.series_grains.empty()) {
+      Kokkos::View<int*, Kokkos::HostSpace> g("chainsim::series::grains", options.series_grains.size());
+      for (std::size_t k = 0; k < options.series_grains.size(); ++k) g(k) = options.series_grains[k];
+      series_grains_ = Kokkos::create_mirror_view_and_copy(memory_space(), g, g.label());
+      series_ = decltype(series_)("chainsim::series", chosen.size(), g.extent(0), kSeriesQuantities);
+    }
   }
 
  private:
@@ -152,6 +163,22 @@ class BatchOf final : public Batch {
     auto d = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap_d_);
     velocity.assign(v.data(), v.data() + v.size());
     displacement.assign(d.data(), d.data() + d.size());
+  }
+
+  void snapshot_acceleration(std::vector<double>& acceleration) override {
+    if (snap_a_.extent(0) == 0)
+      snap_a_ = decltype(snap_a_)("chainsim::snapshot::acceleration", members.size(), max_grains);
+    snapshot_acceleration_members<ExecSpace, Real>(space_, state_, int(members.size()), max_grains, snap_a_);
+    auto a = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), snap_a_);
+    acceleration.assign(a.data(), a.data() + a.size());
+  }
+
+  void series(std::vector<double>& values) override {
+    values.clear();
+    if (series_.extent(0) == 0) return;
+    grain_series_members<ExecSpace, Real>(space_, state_, int(members.size()), series_grains_, series_);
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), series_);
+    values.assign(h.data(), h.data() + h.size());
   }
 
   void peaks(std::vector<double>& value, std::vector<double>& time) override {
@@ -235,7 +262,9 @@ class BatchOf final : public Batch {
   int family_;  // the members' kernel family (an index of kFamilies)
   State state_;
   Kokkos::View<MemberProbe*, memory_space> probe_;
-  Kokkos::View<double**, Kokkos::LayoutRight, memory_space> snap_v_, snap_d_;
+  Kokkos::View<double**, Kokkos::LayoutRight, memory_space> snap_v_, snap_d_, snap_a_;
+  Kokkos::View<int*, memory_space> series_grains_;
+  Kokkos::View<double***, Kokkos::LayoutRight, memory_space> series_;
 };
 
 // One batch of the `chosen` members, all of precision Real, of method `method` and of one family.
@@ -301,6 +330,7 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
   o.window_tolerance = scene.run.window_tolerance;
   o.grain_masses_always = scene.run.grain_masses_always;
   o.peak_threshold = scene.observe.peak_threshold;
+  o.series_grains = scene.observe.series.grains;
   require_built_families(scene);
   std::vector<std::unique_ptr<Batch>> batches;
   for (Precision precision : {Precision::Double, Precision::Float}) {

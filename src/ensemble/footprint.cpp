@@ -28,9 +28,15 @@ double estimated_bytes(const Scene& scene) {
     // the leading peaks' arrays whatever is watched (the kernel watches them always)
     device += 2 * state + (m.grains + 1) * (16 + 8 * o.pulse) + m.grains * K * 2 * 8;
   }
-  const double per_grain = 2 * o.leading_peak + 2 * o.pulse + 2 * K;     // tables M x N_max
+  const double per_grain = 2 * o.leading_peak + 2 * o.pulse + (2 + o.snapshot_acceleration) * K;  // M x N_max
   const double per_sample = 3 * o.energy + 3 * o.front;                  // tables M x S
-  const double tables = 8 * M * (n_max * per_grain + S * per_sample + K + 64);
+  double tables = 8 * M * (n_max * per_grain + S * per_sample + K + 64);
+  if (o.series.any()) {  // M x T stops x G grains, five quantities and the times: at most
+    double T = S;
+    for (const auto& m : scene.members)
+      T = std::max(T, S + (o.series.every_steps > 0 ? double(m.steps / o.series.every_steps) : 0.0));
+    tables += 8 * M * T * (5 * double(o.series.grains.size()) + 1);
+  }
   return device + 2 * tables + 2 * n_max * 8 * 4 * o.leading_peak;  // + the gathers' copies
 }
 

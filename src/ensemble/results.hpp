@@ -83,6 +83,17 @@ struct RunResults {
   std::vector<double> snapshot_request;  // the K times asked for
   Table snapshot_time;                   // M x K, the actual times (a whole number of steps)
   std::vector<double> snapshot_velocity, snapshot_displacement;  // M*K*N_max, row-major
+  // /snapshots/acceleration: 2 r2 / dt^2 at each snapshot (observe.snapshot_acceleration).
+  bool has_snapshot_acceleration = false;
+  std::vector<double> snapshot_acceleration;  // M*K*N_max
+
+  // /series: the chosen grains' time series (observe.series) at each member's T stops (the
+  // samples, t = 0 first, and every_steps): G grain numbers (1-based), the stops' times (M x T,
+  // NaN past a member's last) and five quantities (M*T*G, row-major); NaN where not reached.
+  bool has_series = false;
+  std::vector<std::int64_t> series_grains;
+  Table series_time;
+  std::vector<double> series_displacement, series_velocity, series_acceleration, series_kinetic, series_potential;
 
   // /grains: each member's per-grain mass and radius (M x N_max), when a member has a profile
   // (members without one get their uniform values).

@@ -8,6 +8,7 @@
 
 #include "chainsim_config.hpp"
 #include "ensemble/batch.hpp"
+#include "ensemble/series.hpp"
 #include "model/chain.hpp"
 #include "common/revision.hpp"
 
@@ -79,8 +80,12 @@ class LaunchPacer {
       if (!stopped[m]) w += windows[m], g += growth_[m];
     const double budget = rate_ * seconds_;
     const double k = g > 0 ? (std::sqrt(w * w + 4 * g * budget) - w) / (2 * g) : w > 0 ? budget / w : 1e18;
-    return last_ = std::clamp<std::int64_t>(std::int64_t(std::min(k, 8.0 * double(last_))), 1, std::int64_t(1) << 40);
+    last_ = std::clamp<std::int64_t>(std::int64_t(std::min(k, 8.0 * double(last_))), 1, std::int64_t(1) << 40);
+    return most_ ? last_ = std::max<std::int64_t>(1, std::min(last_, most_())) : last_;
   }
+
+  // A bound on every launch besides the pacing (observe.series.every_steps: its stops).
+  void limit(std::function<std::int64_t()> most) { most_ = std::move(most); }
 
   void measured(double grain_steps, double seconds) {
     if (grain_steps > 0 && seconds > 0) rate_ = grain_steps / seconds;
@@ -91,6 +96,7 @@ class LaunchPacer {
   std::vector<double> growth_;  // grains per step, at most
   double rate_ = 0;
   std::int64_t last_ = 1;
+  std::function<std::int64_t()> most_;
 };
 
 // The results of a fresh run before any step: every table the scene's observers fill, NaN.
@@ -142,6 +148,8 @@ RunResults empty_results(const Scene& scene, std::size_t samples) {
   res.snapshot_time = Table(M, K, NAN);
   res.snapshot_velocity.assign(M * K * n_max, NAN);
   res.snapshot_displacement.assign(M * K * n_max, NAN);
+  res.has_snapshot_acceleration = obs.snapshot_acceleration && K > 0;
+  if (res.has_snapshot_acceleration) res.snapshot_acceleration.assign(M * K * n_max, NAN);
   res.status_code.assign(M, int(Status::Running));
   res.status_step.assign(M, 0);
   res.status_time.assign(M, 0.0);
@@ -215,6 +223,8 @@ class EnsembleRun {
         M_(scene.members.size()), stopped_(M_, 0), energy0_(M_, 0.0), steps_(M_, 0), windows_(M_, 0),
         res_(empty_results(scene, times_.size() + 1)) {  // + t = 0
     for (const auto& m : scene.members) n_max_ = std::max(n_max_, m.grains);
+    series_ = SeriesRecorder(scene, times_);
+    series_.allocate(res_);
     if (options.resume) resume_from(*options.resume);
   }
 
@@ -246,6 +256,7 @@ class EnsembleRun {
   std::size_t first_sample_ = 0;
   double last_checkpoint_time_ = 0, last_checkpoint_wall_ = 0;
   RunResults res_;
+  SeriesRecorder series_;
 };
 
 void EnsembleRun::resume_from(const RunResults& from) {
@@ -269,6 +280,7 @@ void EnsembleRun::gather_progress() {
     b->progress(s, w);
     for (std::size_t j = 0; j < b->members.size(); ++j) steps_[b->members[j]] = s[j], windows_[b->members[j]] = w[j];
   }
+  if (series_.on()) series_.record(batches_, steps_, stopped_, res_);  // wherever a launch ends on a stop
 }
 
 // Sample: health, energy and front for every member.
@@ -349,9 +361,10 @@ void EnsembleRun::take_snapshots(double t_sample) {
   const std::size_t K = wanted.size();
   for (std::size_t k = 0; k < K; ++k) {
     if (std::abs(wanted[k] - t_sample) > 1e-12 * scene_.run.t_end) continue;
-    std::vector<double> v, d;
+    std::vector<double> v, d, a;
     for (auto& b : batches_) {
       b->snapshot(v, d);
+      if (res_.has_snapshot_acceleration) b->snapshot_acceleration(a);
       for (std::size_t j = 0; j < b->members.size(); ++j) {
         const int m = b->members[j];
         if (stopped_[m]) continue;
@@ -359,6 +372,8 @@ void EnsembleRun::take_snapshots(double t_sample) {
         for (int i = 0; i < scene_.members[m].grains; ++i) {
           res_.snapshot_velocity[(m * K + k) * n_max_ + i] = v[j * b->max_grains + i];
           res_.snapshot_displacement[(m * K + k) * n_max_ + i] = d[j * b->max_grains + i];
+          if (res_.has_snapshot_acceleration)
+            res_.snapshot_acceleration[(m * K + k) * n_max_ + i] = a[j * b->max_grains + i];
         }
       }
     }
@@ -457,6 +472,7 @@ RunResults EnsembleRun::run(const std::string& backend) {
   last_checkpoint_time_ = first_sample_ ? times_[first_sample_ - 1] : 0.0;
   last_checkpoint_wall_ = wall();
   LaunchPacer pacer(scene_, options_.launch_seconds);
+  if (scene_.observe.series.every_steps > 0) pacer.limit([this] { return series_.steps_to_next(steps_, stopped_); });
   for (std::size_t s = first_sample_; s < times_.size(); ++s) {
     if (!advance_to_sample(s, pacer)) {  // stopped mid-sample: sample s is not done
       interrupted = true;

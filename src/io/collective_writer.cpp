@@ -225,11 +225,10 @@ double fingerprint(const RunResults& r) {
     const schema::AttributeField f = a.of(r);
     if (const auto* s = std::get_if<std::string*>(&f)) mix((*s)->c_str(), (*s)->size() + 1);
   }
+  const schema::Extents e = schema::extents_of(r);
   for (const schema::Dataset& d : schema::datasets())
-    if (d.split == schema::Split::Lead) {
-      const auto* v = std::get<std::vector<double>*>(d.of(r));
-      mix(v->data(), v->size() * sizeof(double));
-    }
+    if (d.split == schema::Split::Lead)  // the snapshot times, the series' grains
+      mix(schema::data_of(d.of(r)), schema::dims(d, e)[0] * schema::element_size(d.element));
   return double(h >> 11);
 }
 
@@ -243,10 +242,10 @@ void check_agreement(const RunResults& r, const FileShare& share) {
   const schema::Extents e = schema::extents_of(r);
   for (const std::string& g : schema::groups())
     names.push_back("the samples of " + g), mine.push_back(double(e.inner(g, 'S')));
-  names.insert(names.end(), {"the snapshot times", "complete", "wall_seconds", "grain_steps", "a checkpoint",
-                             "checkpoint samples_done", "provenance, scene or snapshot times"});
-  mine.insert(mine.end(), {double(e.k), double(r.complete), r.wall_seconds, r.grain_steps, double(r.checkpoint.present),
-                           double(r.checkpoint.samples_done), fingerprint(r)});
+  names.insert(names.end(), {"the series stops", "the snapshot times", "complete", "wall_seconds", "grain_steps",
+                             "a checkpoint", "checkpoint samples_done", "provenance, scene or snapshot times"});
+  mine.insert(mine.end(), {double(e.t), double(e.k), double(r.complete), r.wall_seconds, r.grain_steps,
+                           double(r.checkpoint.present), double(r.checkpoint.samples_done), fingerprint(r)});
   const int n = int(mine.size());
   std::vector<double> lo(mine.size()), hi(mine.size());
   MPI_Allreduce(mine.data(), lo.data(), n, MPI_DOUBLE, MPI_MIN, g_comm);

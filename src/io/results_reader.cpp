@@ -63,7 +63,7 @@ Array<T> read_array(hid_t file, const std::string& name, std::size_t rank) {
 // The extents found so far: M by the first dataset, K by /snapshots/requested, B by the blob
 // names, N and S by the first dataset of each group that has them.
 struct Found {
-  hsize_t m = 0, k = 0, b = 0;
+  hsize_t m = 0, k = 0, b = 0, g = 0, t = 0;  // g: by /series/grains, t: by /series/time
   long long n = -1, s = -1;  // of the group being read; -1: not yet
 };
 
@@ -88,7 +88,15 @@ std::vector<long long> expected_dims(const Dataset& d, const Found& f) {
     case Shape::MxS: return {m, f.s};
     case Shape::MxK: return {m, k};
     case Shape::MxKxN: return {m, k, f.n};
-    case Shape::K: case Shape::B: case Shape::Blobs: return {-1};
+    case Shape::K:
+    case Shape::B:
+    case Shape::Blobs:
+    case Shape::G:
+      return {-1};
+    case Shape::MxT:
+      return {m, -1};
+    case Shape::MxTxG:
+      return {m, (long long)f.t, (long long)f.g};
   }
   return {};
 }
@@ -101,7 +109,16 @@ void bind(const Dataset& d, const std::vector<hsize_t>& dims, Found& f) {
     case Shape::MxKxN: f.n = (long long)dims[2]; break;
     case Shape::K: f.k = dims[0]; break;
     case Shape::B: f.b = dims[0]; break;
-    case Shape::MxK: case Shape::Blobs: break;
+    case Shape::G:
+      f.g = dims[0];
+      break;
+    case Shape::MxT:
+      f.t = dims[1];
+      break;
+    case Shape::MxK:
+    case Shape::Blobs:
+    case Shape::MxTxG:
+      break;
   }
 }
 
@@ -289,8 +306,15 @@ RunResults read_file(const std::string& path) {
       read_attributes(g, group, r);
     }
     found.n = found.s = -1;
-    for (auto d = first; d != all.end(); ++d)
-      if (d->group() == group) read_dataset(file, *d, r, found);
+    for (auto d = first; d != all.end(); ++d) {
+      if (d->group() != group) continue;
+      // A dataset of its own presence inside another's group (/snapshots/acceleration): where it is.
+      if (d->presence != &presence) {
+        if (!link_exists(file, d->path)) continue;
+        if (d->presence->mark) d->presence->mark(r);
+      }
+      read_dataset(file, *d, r, found);
+    }
     if (first == all.begin()) read_attributes(file, "/", r);
   }
   if (r.checkpoint.present) verify_checkpoint(file, r);

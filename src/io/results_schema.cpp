@@ -23,6 +23,13 @@ constexpr Presence kFront{"observe.front", [](const RunResults& r) { return r.ha
 // Present with a snapshot time; reading /snapshots/requested is what marks it.
 constexpr Presence kSnapshots{"observe.snapshots", [](const RunResults& r) { return !r.snapshot_request.empty(); },
                               [](RunResults&) {}, true};
+// /snapshots/acceleration, within the snapshots' group: a dataset whose presence is not its group's
+// is read where it exists (results_reader.cpp).
+constexpr Presence kAcceleration{"observe.snapshot_acceleration",
+                                 [](const RunResults& r) { return r.has_snapshot_acceleration; },
+                                 [](RunResults& r) { r.has_snapshot_acceleration = true; }, false, true};
+constexpr Presence kSeries{"[observe.series]", [](const RunResults& r) { return r.has_series; },
+                           [](RunResults& r) { r.has_series = true; }, true, true};
 constexpr Presence kGrains{"chain.profile (a grain profile)", [](const RunResults& r) { return r.has_grains; },
                            [](RunResults& r) { r.has_grains = true; }, false, true};
 constexpr Presence kStriker{"[striker]", [](const RunResults& r) { return r.has_striker; },
@@ -77,6 +84,14 @@ const std::vector<Dataset> kDatasets = {
   {"/snapshots/time",                S::MxK,    E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_time)},
   {"/snapshots/velocity",            S::MxKxN,  E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_velocity)},
   {"/snapshots/displacement",        S::MxKxN,  E::F64,    &kSnapshots,  P::Rows,      CHAINSIM_FIELD(snapshot_displacement)},
+  {"/snapshots/acceleration",       S::MxKxN,  E::F64,  &kAcceleration, P::Rows, CHAINSIM_FIELD(snapshot_acceleration)},
+  {"/series/grains",                 S::G,      E::I64,    &kSeries,     P::Lead,      CHAINSIM_FIELD(series_grains)},
+  {"/series/time",                   S::MxT,    E::F64,    &kSeries,     P::Rows,      CHAINSIM_FIELD(series_time)},
+  {"/series/displacement",           S::MxTxG,  E::F64,    &kSeries,     P::Rows, CHAINSIM_FIELD(series_displacement)},
+  {"/series/velocity",               S::MxTxG,  E::F64,    &kSeries,     P::Rows,      CHAINSIM_FIELD(series_velocity)},
+  {"/series/acceleration",           S::MxTxG,  E::F64,    &kSeries,     P::Rows, CHAINSIM_FIELD(series_acceleration)},
+  {"/series/kinetic_energy",         S::MxTxG,  E::F64,    &kSeries,     P::Rows,      CHAINSIM_FIELD(series_kinetic)},
+  {"/series/potential_energy",       S::MxTxG,  E::F64,    &kSeries,     P::Rows, CHAINSIM_FIELD(series_potential)},
   {"/grains/mass",                   S::MxN,    E::F64,    &kGrains,     P::Rows,      CHAINSIM_FIELD(grain_mass)},
   {"/grains/radius",                 S::MxN,    E::F64,    &kGrains,     P::Rows,      CHAINSIM_FIELD(grain_radius)},
   {"/striker/mass",                  S::M,      E::F64,    &kStriker,    P::Rows,      CHAINSIM_FIELD(striker_mass)},
@@ -144,6 +159,19 @@ const std::vector<Meaning> kMeanings = {
   {"/snapshots/velocity", "snapshot_velocity", "data", "program velocity", "velocity profile v(n) at each snapshot"},
   {"/snapshots/displacement", "snapshot_displacement", "data", "program length",
    "displacement profile from equilibrium at each snapshot"},
+  {"/snapshots/acceleration", "snapshot_acceleration", "data", "program acceleration",
+   "acceleration profile at each snapshot: the integrator's 2 r2 / dt^2 (the force at the step's predicted positions)"},
+  {"/series/grains", "series_grain", "index", "1", "the chosen grains (observe.series.grains), grain 1 on top"},
+  {"/series/time", "series_time", "coordinate", "program time",
+   "time of each stop: every sample (t = 0 first) and every observe.series.every_steps steps; NaN past the last"},
+  {"/series/displacement", "series_displacement", "data", "program length", "displacement psi of each chosen grain"},
+  {"/series/velocity", "series_velocity", "data", "program velocity", "velocity of each chosen grain"},
+  {"/series/acceleration", "series_acceleration", "data", "program acceleration",
+   "acceleration of each chosen grain: the integrator's, 2 r2 / dt^2 (the force at the step's predicted positions)"},
+  {"/series/kinetic_energy", "series_kinetic_energy", "data", "program energy", "m v^2 / 2 of each chosen grain"},
+  {"/series/potential_energy", "series_potential_energy", "data", "program energy",
+   "energy of the contact (bond) below each chosen grain, grain 1's with the wall or striker above it: summed "
+   "over every grain, with the kinetic energy, /energy/total (a striker's own energy aside)"},
   {"/grains/mass", "grain_mass", "data", "program mass", "mass of grain n (a grain profile)"},
   {"/grains/radius", "grain_radius", "data", "program length", "radius of grain n (a grain profile)"},
   {"/striker/mass", "striker_mass", "data", "program mass", "mass of the striker; NaN for members without"},
@@ -204,7 +232,13 @@ int Dataset::rank() const {
   switch (shape) {
     case Shape::M: case Shape::K: case Shape::B: case Shape::Blobs: return 1;
     case Shape::MxN: case Shape::MxS: case Shape::MxK: return 2;
-    case Shape::MxKxN: return 3;
+    case Shape::G:
+      return 1;
+    case Shape::MxT:
+      return 2;
+    case Shape::MxKxN:
+    case Shape::MxTxG:
+      return 3;
   }
   return 0;
 }
@@ -228,6 +262,8 @@ const std::vector<Dimension>& dimensions() {
       {"sample", 'S', -1, "output sample, t = 0 first"},
       {"snapshot", 'K', -1, "snapshot time"},
       {"blob", 'B', -1, "a checkpoint's state blob"},
+      {"series_grain", 'G', -1, "a chosen grain of observe.series (its number: /series/grains)"},
+      {"series_stop", 'T', -1, "a stop of observe.series: a sample (t = 0 first) or every_steps steps"},
   };
   return kDimensions;
 }
@@ -250,6 +286,12 @@ std::vector<std::string> dimension_names(const Dataset& d) {
     case Shape::B:
     case Shape::Blobs:
       return {"blob"};
+    case Shape::G:
+      return {"series_grain"};
+    case Shape::MxT:
+      return {"member", "series_stop"};
+    case Shape::MxTxG:
+      return {"member", "series_stop", "series_grain"};
   }
   return {};
 }
@@ -272,6 +314,12 @@ const char* shape_name(Shape s) {
       return "B";
     case Shape::Blobs:
       return "Blobs";
+    case Shape::G:
+      return "G";
+    case Shape::MxT:
+      return "MxT";
+    case Shape::MxTxG:
+      return "MxTxG";
   }
   return "";
 }
@@ -322,10 +370,14 @@ bool has_extent(Shape shape, char letter) {
   switch (letter) {
     case 'M':
       return shape == Shape::M || shape == Shape::MxN || shape == Shape::MxS || shape == Shape::MxK ||
-             shape == Shape::MxKxN;
+             shape == Shape::MxKxN || shape == Shape::MxT || shape == Shape::MxTxG;
     case 'N': return shape == Shape::MxN || shape == Shape::MxKxN;
     case 'S': return shape == Shape::MxS;
     case 'K': return shape == Shape::K || shape == Shape::MxK || shape == Shape::MxKxN;
+    case 'G':
+      return shape == Shape::G || shape == Shape::MxTxG;
+    case 'T':
+      return shape == Shape::MxT || shape == Shape::MxTxG;
   }
   return false;
 }
@@ -339,6 +391,7 @@ std::size_t Extents::inner(const std::string& group, char letter) const {
 Extents extents_of(const RunResults& r) {
   Extents e;
   e.m = r.member_count(), e.k = r.snapshot_request.size(), e.b = r.checkpoint.blobs.size();
+  e.g = r.series_grains.size(), e.t = r.series_time.cols;
   for (const Dataset& d : kDatasets) {
     if (!d.present(r)) continue;
     for (char letter : {'N', 'S'}) {
@@ -369,6 +422,12 @@ std::vector<std::size_t> dims(const Dataset& d, const Extents& e) {
     case Shape::MxKxN: return {e.m, e.k, e.inner(g, 'N')};
     case Shape::K: return {e.k};
     case Shape::B: case Shape::Blobs: return {e.b};
+    case Shape::G:
+      return {e.g};
+    case Shape::MxT:
+      return {e.m, e.t};
+    case Shape::MxTxG:
+      return {e.m, e.t, e.g};
   }
   return {};
 }
@@ -426,7 +485,9 @@ void validate(const RunResults& r) {
       inconsistent(std::string(d.field) + " has " + std::to_string(got) + " entries for " + std::to_string(e.b) +
                    " blobs");
     inconsistent(std::string(d.field) + " has " + std::to_string(got) + " values, not " +
-                 h5::shape_text({want.begin(), want.end()}) + " (M = " + m + ", K = " + std::to_string(e.k) + ")");
+                 h5::shape_text({want.begin(), want.end()}) + " (M = " + m + ", K = " + std::to_string(e.k) +
+                 (has_extent(d.shape, 'T') ? ", T = " + std::to_string(e.t) + ", G = " + std::to_string(e.g) : "") +
+                 ")");
   }
 }
 

@@ -20,6 +20,10 @@
 //   /snapshots/requested                            double [K]        only if K > 0
 //   /snapshots/time                                 double [M][K]
 //   /snapshots/{velocity,displacement}              double [M][K][N]
+//   /snapshots/acceleration                         double [M][K][N]  only if snapshot_acceleration
+//   /series/grains                                  int64  [G]        only if has_series (G chosen grains)
+//   /series/time                                    double [M][T]     (T stops: the samples, every_steps)
+//   /series/{displacement,velocity,acceleration,kinetic_energy,potential_energy}  double [M][T][G]
 //   /grains/{mass,radius}                           double [M][N]     only if has_grains
 //   /striker/{mass,speed}                           double [M]        only if has_striker
 //   /striker/{time,velocity,displacement}           double [M][S]
@@ -57,8 +61,8 @@ namespace chainsim::schema {
 
 // The extents of a dataset. N and S are each bound by the first dataset of a group that has
 // them (every table of a group has the same columns; writing also requires every N of the file
-// to be the same, N_max); M, K and B are the file's.
-enum class Shape { M, MxN, MxS, MxK, MxKxN, K, B, Blobs };  // Blobs: B datasets of bytes, any length
+// to be the same, N_max); M, K, B, and the series' G (chosen grains) and T (stops) are the file's.
+enum class Shape { M, MxN, MxS, MxK, MxKxN, K, B, Blobs, G, MxT, MxTxG };  // Blobs: B datasets of bytes, any length
 enum class Element { F64, I64, I32, String, Bytes };
 // How MPI ranks share a dataset: each writes its members' rows; rank 0 writes it; each writes its
 // own checkpoint blobs (in rank order).
@@ -145,11 +149,11 @@ struct Meaning {
 const Meaning& meaning(const Dataset& d);
 const Meaning& meaning(const Attribute& a);
 // The names of d's dimensions, outermost first: member (M), grain or contact (N), sample (S),
-// snapshot (K), blob (B).
+// snapshot (K), blob (B), series_grain (G), series_stop (T).
 std::vector<std::string> dimension_names(const Dataset& d);
 struct Dimension {
   const char* name;
-  char letter;        // the extent it has: 'M', 'N', 'S', 'K' or 'B'
+  char letter;        // the extent it has: 'M', 'N', 'S', 'K', 'B', 'G' or 'T'
   int numbered_from;  // the number of its first element (grain 1 on top), or -1: not numbered
   const char* description;
 };
@@ -165,7 +169,7 @@ std::vector<std::string> groups();
 // The extents of r's datasets: M, K, B, and N and S per group; found from the fields (N of an
 // [M][K][N] dataset from its size; with no members, max_grains()).
 struct Extents {
-  std::size_t m = 0, k = 0, b = 0;
+  std::size_t m = 0, k = 0, b = 0, g = 0, t = 0;
   // The extent of `letter` ('N' or 'S') in `group`, bound by its first dataset that has it.
   std::size_t inner(const std::string& group, char letter) const;
   std::vector<std::pair<std::string, std::size_t>> n, s;  // group, extent
@@ -180,7 +184,7 @@ std::size_t row_elements(const Dataset& d, const Extents& e);
 // The bytes of one element in memory (native); 0 for strings.
 std::size_t element_size(Element e);
 
-// Whether `shape` has the extent `letter` ('M', 'N', 'S', 'K').
+// Whether `shape` has the extent `letter` ('M', 'N', 'S', 'K', 'G', 'T').
 bool has_extent(Shape shape, char letter);
 
 // Throws h5::Failure("inconsistent results: ...") unless every present dataset's field has the

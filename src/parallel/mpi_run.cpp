@@ -18,6 +18,7 @@
 #include <variant>
 
 #include "common/process.hpp"
+#include "ensemble/series.hpp"
 #include "io/results_schema.hpp"
 
 namespace chainsim::mpi {
@@ -50,12 +51,27 @@ void widen(const schema::Dataset& d, RunResults& r, std::size_t n_max) {
   v = std::move(w);
 }
 
-// This rank's results as its rows of the whole file: N_max wide, the root attributes agreed by
-// every rank (collective), checkpoint blobs under rank<r>/ (rank 0 adds mpi/ranks first).
-RankResults file_part(const std::vector<int>& mine, RunResults local, std::size_t members, int n_max) {
+// The series `stops` long (a rank's members may have fewer than the ensemble's longest).
+void widen_series(RunResults& r, std::size_t stops) {
+  const std::size_t t = r.series_time.cols, G = r.series_grains.size(), M = r.member_count();
+  if (!r.has_series || t == stops) return;
+  widen(r.series_time, stops);
+  for (auto* v :
+       {&r.series_displacement, &r.series_velocity, &r.series_acceleration, &r.series_kinetic, &r.series_potential}) {
+    std::vector<double> w(M * stops * G, NAN);
+    for (std::size_t j = 0; j < M; ++j) std::copy_n(v->data() + j * t * G, t * G, w.data() + j * stops * G);
+    *v = std::move(w);
+  }
+}
+
+// This rank's results as its rows of the whole file: N_max wide (the series `stops` long), the root
+// attributes agreed by every rank (collective), checkpoint blobs under rank<r>/ (rank 0 adds mpi/ranks first).
+RankResults file_part(const std::vector<int>& mine, RunResults local, std::size_t members, int n_max,
+                      std::size_t stops) {
   const int me = rank();
   for (const schema::Dataset& d : schema::datasets())
     if (d.present(local) && schema::has_extent(d.shape, 'N')) widen(d, local, std::size_t(n_max));
+  widen_series(local, stops);
   const double own_grain_steps = local.grain_steps;
   int complete = local.complete ? 1 : 0, failed = 0;
   for (int c : local.status_code) failed += c != int(Status::Ok) && c != int(Status::Interrupted);
@@ -101,6 +117,11 @@ void pick_rows(const schema::Dataset& d, const RunResults& from, RunResults& to,
         } else if constexpr (std::is_same_v<T, std::vector<double>>) {
           if (d.shape == schema::Shape::M) {
             for (int m : mine) dst->push_back((*src)[std::size_t(m)]);
+            return;
+          }
+          if (d.shape == schema::Shape::MxTxG) {  // [M][T][G]: whole rows
+            const std::size_t row = e.t * e.g;
+            for (int m : mine) dst->insert(dst->end(), src->begin() + m * row, src->begin() + (m + 1) * row);
             return;
           }
           const std::size_t K = e.k, N = e.inner(d.group(), 'N');  // [M][K][N]
@@ -351,6 +372,7 @@ RankResults run_scene_ranks(const Scene& scene, const RunOptions& options, const
   const Scene local_scene = subset(scene, mine);
   int n_max = 0;
   for (const auto& m : scene.members) n_max = std::max(n_max, m.grains);
+  const std::size_t stops = series_stop_count(scene, sample_times(scene));
 
   RankCoupling coupling(options, int(scene.members.size()));
   RunOptions o;
@@ -360,7 +382,7 @@ RankResults run_scene_ranks(const Scene& scene, const RunOptions& options, const
   o.checkpoint_due = [&] { return coupling.checkpoint_due(); };
   if (write_checkpoint)
     o.on_checkpoint = [&](const RunResults& r) {
-      RankResults part = file_part(mine, r, scene.members.size(), n_max);
+      RankResults part = file_part(mine, r, scene.members.size(), n_max, stops);
       write_checkpoint(part.local, part.share);
       coupling.checkpoint_written();
     };
@@ -380,7 +402,7 @@ RankResults run_scene_ranks(const Scene& scene, const RunOptions& options, const
   double cost = 0;
   for (const auto& m : local_scene.members) cost += estimated_cost(scene, m);
   report_balance({double(mine.size()), cost, local.grain_steps, wall, idle}, report);
-  return file_part(mine, std::move(local), scene.members.size(), n_max);
+  return file_part(mine, std::move(local), scene.members.size(), n_max, stops);
 }
 
 }  // namespace chainsim::mpi

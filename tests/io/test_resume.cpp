@@ -70,8 +70,20 @@ int run_and_signal(const std::string& args, const fs::path& ready, std::chrono::
 
 }  // namespace
 
+// The same with every observer of issue 28: the grains' series (every 700 steps, so stops fall
+// inside samples and a stop mid-sample lands between them) and snapshot accelerations.
+const char* series_extra = R"(
+snapshot_acceleration = true
+[observe.series]
+grains = { first = 1, last = 40 }
+every_steps = 700
+)";
+
 TEST_CASE("a resumed run equals the uninterrupted one, bitwise, wherever it stopped", "[resume]") {
-  const Scene scene = scene_from(resume_scene);
+  const bool series = GENERATE(false, true);
+  INFO((series ? "with" : "without") << " observe.series");
+  const Scene scene = scene_from(std::string(resume_scene) + (series ? series_extra : ""));
+  REQUIRE(scene.observe.series.any() == series);
   const RunResults whole = run_scene(scene);
   REQUIRE(whole.complete);
   std::mt19937 rng(20261213);
@@ -95,6 +107,29 @@ TEST_CASE("a resumed run equals the uninterrupted one, bitwise, wherever it stop
     const RunResults rest = run_scene(scene, resume);
     CHECK(rest.complete);
     require_same(whole, rest);
+    if (series) CHECK(rest.series_velocity.size() == whole.series_velocity.size());
+  }
+  fs::remove_all(scratch("").parent_path());
+}
+
+TEST_CASE("a run stopped between launches, mid-sample, resumes bitwise with its series", "[resume][series]") {
+  // stop_requested is asked between launches: with every_steps the launches end at the series'
+  // stops, so the stop lands inside a sample with some of its stops recorded, others not.
+  const Scene scene = scene_from(std::string(resume_scene) + series_extra);
+  const RunResults whole = run_scene(scene);
+  for (int launches : {3, 11}) {
+    INFO("stopped after launch " << launches);
+    int asked = 0;
+    RunOptions stop;
+    stop.stop_requested = [&] { return ++asked >= launches; };
+    const RunResults part = run_scene(scene, stop);
+    REQUIRE(part.checkpoint.present);
+    const fs::path file = scratch("mid.h5");
+    write_results(part, file.string());
+    const RunResults back = read_results(file.string());
+    RunOptions resume;
+    resume.resume = &back;
+    require_same(whole, run_scene(scene, resume));
   }
   fs::remove_all(scratch("").parent_path());
 }

@@ -35,7 +35,10 @@ def files(tmp_path_factory):
         "paper": chainsim.run(PAPER, set={"run.t_end": 2, "observe.snapshots": [1, 1.5, 2]}, output=out / "paper.h5",
                               **quiet),
         "model": chainsim.run(MODEL, output=out / "model.h5", **quiet),
-        "driven": chainsim.run(DRIVEN, set={"run.t_end": 10, "chain.grains": 50, "observe.snapshots": [5, 10]},
+        "driven": chainsim.run(DRIVEN, set={"run.t_end": 10, "chain.grains": 50, "observe.snapshots": [5, 10],
+                                            "observe.snapshot_acceleration": True,
+                                            "observe.series.grains": {"first": 1, "last": 10},
+                                            "observe.series.every_steps": 100},
                                output=out / "driven.h5", **quiet),
     }
     return paths

@@ -47,7 +47,8 @@ def test_schema_describes_every_dataset():
     sch = chainsim.schema()
     assert sch["chainsim_version"]
     dims = {d["name"]: d for d in sch["dimensions"]}
-    letters = {"M": "M", "MxN": "MN", "MxS": "MS", "MxK": "MK", "MxKxN": "MKN", "K": "K", "B": "B", "Blobs": "B"}
+    letters = {"M": "M", "MxN": "MN", "MxS": "MS", "MxK": "MK", "MxKxN": "MKN", "K": "K", "B": "B", "Blobs": "B",
+               "G": "G", "MxT": "MT", "MxTxG": "MTG"}
     variables = set()
     for e in sch["datasets"]:
         assert e["description"] and "units" in e, e["path"]
@@ -225,3 +226,13 @@ def test_set_values_as_toml():
     assert chainsim.toml_value(True) == "true"
     assert chainsim.toml_value(np.float64(0.5)) == "0.5"
     assert chainsim.toml_value({"from": 1, "to": 2}) == "{from = 1, to = 2}"
+
+
+def test_series_and_snapshot_acceleration(files):
+    ds = chainsim.open_results(files["driven"])
+    assert ds.series_velocity.dims == ("member", "series_stop", "series_grain")
+    assert list(ds.series_grain.values) == list(range(1, 11))
+    assert ds.series_time.dims == ("member", "series_stop")
+    assert ds.snapshot_acceleration.dims == ("member", "snapshot", "grain")
+    # Stops every 100 steps of dt = 0.005 (0.5) and every sample (2.0): t = 0, 0.5, ..., 10.
+    assert ds.sizes["series_stop"] == 21

@@ -32,10 +32,10 @@ struct TempDir : chainsim::test::TempDir {
   TempDir() : chainsim::test::TempDir("schema") {}
 };
 
-// Distinct values in every field the schema lists (M = 3, N = 4, S = 5, K = 2, B = 2), every
+// Distinct values in every field the schema lists (M = 3, N = 4, S = 5, K = 2, B = 2, T = 6, G = 3), every
 // group present, a checkpoint included: each value a function of (dataset, index).
 RunResults full_results() {
-  const std::size_t m = 3, n = 4, s = 5, k = 2;
+  const std::size_t m = 3, n = 4, s = 5, k = 2, t = 6, g = 3;
   RunResults r;
   for (const schema::Presence* p : schema::presences())  // every optional group, a new one too
     if (p->mark) p->mark(r);
@@ -49,7 +49,10 @@ RunResults full_results() {
         [&](auto* f) {
           using F = std::remove_pointer_t<decltype(f)>;
           if constexpr (std::is_same_v<F, Table>) {
-            const std::size_t cols = d.shape == schema::Shape::MxS ? s : d.shape == schema::Shape::MxK ? k : n;
+            const std::size_t cols = d.shape == schema::Shape::MxS   ? s
+                                     : d.shape == schema::Shape::MxK ? k
+                                     : d.shape == schema::Shape::MxT ? t
+                                                                     : n;
             *f = Table(m, cols, 0.0);
             for (std::size_t i = 0; i < f->data.size(); ++i) f->data[i] = base + 0.25 * double(i);
           } else if constexpr (std::is_same_v<F, std::vector<std::string>>) {
@@ -57,10 +60,12 @@ RunResults full_results() {
             for (std::size_t i = 0; i < count; ++i) f->push_back(std::string(d.field) + "#" + std::to_string(i));
           } else if constexpr (std::is_same_v<F, std::vector<double>>) {
             if (d.shape == schema::Shape::K) return;  // the snapshot times, above
-            const std::size_t count = d.shape == schema::Shape::MxKxN ? m * k * n : m;
+            const std::size_t count = d.shape == schema::Shape::MxKxN   ? m * k * n
+                                      : d.shape == schema::Shape::MxTxG ? m * t * g
+                                                                        : m;
             for (std::size_t i = 0; i < count; ++i) f->push_back(base + 0.5 * double(i));
           } else if constexpr (std::is_same_v<F, std::vector<std::int64_t>> || std::is_same_v<F, std::vector<int>>) {
-            for (std::size_t i = 0; i < m; ++i)
+            for (std::size_t i = 0; i < (d.shape == schema::Shape::G ? g : m); ++i)
               f->push_back(typename F::value_type(base) + typename F::value_type(2 + i));
           }
         },
@@ -215,6 +220,14 @@ TEST_CASE("a file missing a dataset of the schema does not read, naming it", "[s
     REQUIRE(f >= 0);
     REQUIRE(H5Ldelete(f, d.path, H5P_DEFAULT) >= 0);
     H5Fclose(f);
+    // A dataset of its own presence inside another's group (/snapshots/acceleration) is optional
+    // there: the file reads without it.
+    const auto& all = schema::datasets();
+    const auto first = std::find_if(all.begin(), all.end(), [&](const auto& e) { return e.group() == d.group(); });
+    if (first->presence != d.presence) {
+      CHECK_FALSE(d.present(chainsim::read_results(path)));
+      continue;
+    }
     CHECK_THROWS_WITH(chainsim::read_results(path), Contains(std::string("no ") + d.path));
   }
 }
@@ -233,7 +246,8 @@ TEST_CASE("a field whose size does not fit its shape is refused before writing, 
             f->pop_back();
         },
         d.of(r));
-    if (d.shape == schema::Shape::K) continue;  // fewer snapshot times: the other shapes are wrong then
+    // Fewer snapshot times or series grains: the other shapes are wrong then.
+    if (d.shape == schema::Shape::K || d.shape == schema::Shape::G) continue;
     if (d.shape == schema::Shape::Blobs) {
       CHECK_THROWS_WITH(chainsim::write_results_partial(r, dir.file("bad.h5")), Contains("checkpoint.blob_names"));
       continue;

@@ -19,7 +19,7 @@ using chainsim::test::scene_from;
 namespace {
 
 // The paper's chain, short: precompressed Hertz contacts, a floor, a kicked top grain.
-const char* paper = R"(
+const char* hertz_chain = R"(
 [chain]
 grains = 60
 [kick]
@@ -148,7 +148,7 @@ double at(const std::vector<double>& v, const RunResults& r, std::size_t m, std:
 }  // namespace
 
 TEST_CASE("the grains' kinetic and potential energies sum to /energy/total at every sample", "[physics][series]") {
-  const std::string scene = GENERATE(paper, fput_walls, toda_ring, struck, wall_driven);
+  const std::string scene = GENERATE(as<std::string>{}, hertz_chain, fput_walls, toda_ring, struck, wall_driven);
   const RunResults r = run_scene(scene_from(scene));
   REQUIRE(r.complete);
   REQUIRE(r.has_series);
@@ -170,17 +170,20 @@ TEST_CASE("the grains' kinetic and potential energies sum to /energy/total at ev
       scale += 0.5 * r.striker_mass[0] * v * v;
     }
     INFO("sample " << s << ": sum " << sum << ", /energy/total " << r.energy_total(0, s));
-    REQUIRE(scale > 0);
+    if (scale == 0) {  // at rest (the driven wall's chain at t = 0): nothing anywhere
+      CHECK(r.energy_total(0, s) == 0);
+      continue;
+    }
     worst = std::max(worst, std::abs(sum - r.energy_total(0, s)) / scale);
   }
-  // Measured at most 5e-16 on these chains (the sums' order differs): 3e-15 allows it 6x.
+  // Measured at most 4.4e-16 on these chains (the sums' order differs): 1.2e-15 allows 2.7x.
   INFO("largest relative difference " << worst);
-  CHECK(worst <= 3e-15);
+  CHECK(worst <= 1.2e-15);
 }
 
 TEST_CASE("at a snapshot the series' velocity, displacement and acceleration are the snapshot's, bitwise",
           "[physics][series]") {
-  const RunResults r = run_scene(scene_from(paper));
+  const RunResults r = run_scene(scene_from(hertz_chain));
   REQUIRE(r.has_snapshot_acceleration);
   const std::size_t K = r.snapshot_request.size(), N = r.max_grains();
   REQUIRE(K == 1);
@@ -205,7 +208,7 @@ TEST_CASE("the recorded acceleration is the bonds' force over the mass at the re
   // F(d) = k1 d - k2 d^2 + k3 d^3 at compression d = psi_i - psi_i+1 (kernels/bonds/fput.hpp);
   // the walls stand at psi = 0. Verlet evaluates the force at the positions it keeps; Gear at its
   // predicted ones, which the corrector then moves by 3/20 of the step's acceleration error.
-  const std::string method = GENERATE("verlet", "gear6");
+  const std::string method = GENERATE(as<std::string>{}, "verlet", "gear6");
   const RunResults r = run_scene(scene_from(fput_walls, {"integrator.method=" + method}));
   REQUIRE(r.complete);
   auto force = [](double d) { return d * (1.0 - 0.3 * d + 0.5 * d * d); };
@@ -222,24 +225,25 @@ TEST_CASE("the recorded acceleration is the bonds' force over the mass at the re
     }
   INFO(method << ": largest difference " << worst << " of accelerations up to " << scale);
   REQUIRE(scale > 0.1);
-  // Measured: verlet 3e-16 (round-off), gear6 4e-9 at dt = 2e-3 (the corrector's move).
-  CHECK(worst <= (method == "verlet" ? 1e-15 : 1e-8) * scale);
+  // Measured 2.6e-16 (verlet) and 6.4e-16 (gear6: its corrector's move is below round-off on this
+  // smooth chain at dt = 2e-3) of the largest acceleration: 3x that.
+  CHECK(worst <= (method == "verlet" ? 8e-16 : 2e-15) * scale);
 }
 
 TEST_CASE("a grain range is the explicit list; a list keeps its order", "[scene][series]") {
-  const Scene range = scene_from(paper, {"observe.series.grains={ first = 3, last = 7 }"});
-  const Scene list = scene_from(paper, {"observe.series.grains=[3, 4, 5, 6, 7]"});
+  const Scene range = scene_from(hertz_chain, {"observe.series.grains={ first = 3, last = 7 }"});
+  const Scene list = scene_from(hertz_chain, {"observe.series.grains=[3, 4, 5, 6, 7]"});
   CHECK(range.observe.series.grains == std::vector<int>{2, 3, 4, 5, 6});
   CHECK(list.observe.series.grains == range.observe.series.grains);
-  CHECK(scene_from(paper, {"observe.series.grains=[9, 1, 4]"}).observe.series.grains == std::vector<int>{8, 0, 3});
+  CHECK(scene_from(hertz_chain, {"observe.series.grains=[9, 1, 4]"}).observe.series.grains == std::vector<int>{8, 0, 3});
   const RunResults a = run_scene(range), b = run_scene(list);
   CHECK(a.series_grains == std::vector<std::int64_t>{3, 4, 5, 6, 7});
   CHECK(chainsim::test::differing_outputs(a, b).empty());
 }
 
 TEST_CASE("every_steps records every k steps and leaves every other output bitwise as it was", "[physics][series]") {
-  const Scene plain = scene_from(paper, {"observe.series.grains=[1, 2, 30]"});
-  const Scene every = scene_from(paper, {"observe.series.grains=[1, 2, 30]", "observe.series.every_steps=7"});
+  const Scene plain = scene_from(hertz_chain, {"observe.series.grains=[1, 2, 30]"});
+  const Scene every = scene_from(hertz_chain, {"observe.series.grains=[1, 2, 30]", "observe.series.every_steps=7"});
   const RunResults a = run_scene(plain), b = run_scene(every);
   // The observers the launches could disturb: bitwise the same (the launches end every 7 steps).
   CHECK(chainsim::test::count_differences(a.energy_total.data, b.energy_total.data) == 0);
@@ -260,7 +264,7 @@ TEST_CASE("every_steps records every k steps and leaves every other output bitwi
         std::size_t(std::find(steps.begin(), steps.end(), std::llround(a.series_time(0, s) / 1e-3)) - steps.begin());
     REQUIRE(j < T(b));
     for (std::size_t g = 0; g < G(a); ++g)
-      for (const auto* q :
+      for (std::vector<double> RunResults::*q :
            {&RunResults::series_displacement, &RunResults::series_velocity, &RunResults::series_acceleration,
             &RunResults::series_kinetic, &RunResults::series_potential})
         differ += at(a.*q, a, 0, s, g) != at(b.*q, b, 0, j, g);
@@ -270,7 +274,7 @@ TEST_CASE("every_steps records every k steps and leaves every other output bitwi
 
 TEST_CASE("members of different steps each stop at their own multiples of every_steps", "[physics][series]") {
   const RunResults r = run_scene(
-      scene_from(paper, {"integrator.dt=[1e-3, 4e-4]", "observe.series.grains=[1]", "observe.series.every_steps=9"}));
+      scene_from(hertz_chain, {"integrator.dt=[1e-3, 4e-4]", "observe.series.grains=[1]", "observe.series.every_steps=9"}));
   REQUIRE(r.member_count() == 2);
   for (std::size_t m = 0; m < 2; ++m) {
     const double dt = r.members.dt[m];
@@ -292,27 +296,27 @@ TEST_CASE("members of different steps each stop at their own multiples of every_
 }
 
 TEST_CASE("snapshot times as ranges: { every = dt } and { linear = [a, b], count = n }", "[scene][series]") {
-  const Scene every = scene_from(paper, {"observe.snapshots={ every = 0.25 }"});
+  const Scene every = scene_from(hertz_chain, {"observe.snapshots={ every = 0.25 }"});
   CHECK(every.observe.snapshots == std::vector<double>{0.0, 0.25, 0.5, 0.75, 1.0});
-  const Scene linear = scene_from(paper, {"observe.snapshots={ linear = [0.2, 0.8], count = 4 }"});
+  const Scene linear = scene_from(hertz_chain, {"observe.snapshots={ linear = [0.2, 0.8], count = 4 }"});
   REQUIRE(linear.observe.snapshots.size() == 4);
   CHECK(linear.observe.snapshots.front() == 0.2);
   CHECK(linear.observe.snapshots.back() == 0.8);
   CHECK(linear.observe.snapshots[1] == Approx(0.4).epsilon(1e-15));
   // Beyond t_end: skipped with the list's warning.
-  const Scene beyond = scene_from(paper, {"observe.snapshots={ linear = [0.5, 1.5], count = 3 }"});
+  const Scene beyond = scene_from(hertz_chain, {"observe.snapshots={ linear = [0.5, 1.5], count = 3 }"});
   CHECK(beyond.observe.snapshots == std::vector<double>{0.5, 1.0});
   CHECK_FALSE(beyond.warnings.empty());
   // A range runs as the list of its times.
-  const RunResults a = run_scene(scene_from(paper, {"observe.snapshots={ every = 0.25 }"}));
-  const RunResults b = run_scene(scene_from(paper, {"observe.snapshots=[0.0, 0.25, 0.5, 0.75, 1.0]"}));
+  const RunResults a = run_scene(scene_from(hertz_chain, {"observe.snapshots={ every = 0.25 }"}));
+  const RunResults b = run_scene(scene_from(hertz_chain, {"observe.snapshots=[0.0, 0.25, 0.5, 0.75, 1.0]"}));
   CHECK(chainsim::test::differing_outputs(a, b).empty());
 }
 
 TEST_CASE("the series and snapshot accelerations survive the file, info and analyze", "[io][series]") {
   chainsim::test::TempDir dir("series");
   const std::string path = dir.file("series.h5");
-  const RunResults r = run_scene(scene_from(paper, {"observe.series.every_steps=50"}));
+  const RunResults r = run_scene(scene_from(hertz_chain, {"observe.series.every_steps=50"}));
   write_results(r, path);
   const RunResults back = read_results(path);
   CHECK(back.has_series);

@@ -235,7 +235,8 @@ TEST_CASE("a grain range is the explicit list; a list keeps its order", "[scene]
   const Scene list = scene_from(hertz_chain, {"observe.series.grains=[3, 4, 5, 6, 7]"});
   CHECK(range.observe.series.grains == std::vector<int>{2, 3, 4, 5, 6});
   CHECK(list.observe.series.grains == range.observe.series.grains);
-  CHECK(scene_from(hertz_chain, {"observe.series.grains=[9, 1, 4]"}).observe.series.grains == std::vector<int>{8, 0, 3});
+  CHECK(scene_from(hertz_chain, {"observe.series.grains=[9, 1, 4]"}).observe.series.grains ==
+        std::vector<int>{8, 0, 3});
   const RunResults a = run_scene(range), b = run_scene(list);
   CHECK(a.series_grains == std::vector<std::int64_t>{3, 4, 5, 6, 7});
   CHECK(chainsim::test::differing_outputs(a, b).empty());
@@ -273,8 +274,8 @@ TEST_CASE("every_steps records every k steps and leaves every other output bitwi
 }
 
 TEST_CASE("members of different steps each stop at their own multiples of every_steps", "[physics][series]") {
-  const RunResults r = run_scene(
-      scene_from(hertz_chain, {"integrator.dt=[1e-3, 4e-4]", "observe.series.grains=[1]", "observe.series.every_steps=9"}));
+  const RunResults r = run_scene(scene_from(
+      hertz_chain, {"integrator.dt=[1e-3, 4e-4]", "observe.series.grains=[1]", "observe.series.every_steps=9"}));
   REQUIRE(r.member_count() == 2);
   for (std::size_t m = 0; m < 2; ++m) {
     const double dt = r.members.dt[m];

@@ -337,6 +337,7 @@ set(CHAINSIM_SCENE_SOURCES
   src/model/scene_damping_drive.cpp
   src/model/scene_checks.cpp
   src/model/scene_run.cpp
+  src/model/scene_observe.cpp
 )
 chainsim_layer(model STATIC
   ${CHAINSIM_SCENE_SOURCES}
@@ -351,6 +352,7 @@ target_link_libraries(chainsim_model PRIVATE Threads::Threads)
 # ensemble: batches, the build space's kernel units, the run.
 chainsim_layer(ensemble STATIC
   src/ensemble/run.cpp
+  src/ensemble/series.cpp
   src/ensemble/footprint.cpp
   src/ensemble/host_batch.cpp
   ${CHAINSIM_FAMILY_UNITS}

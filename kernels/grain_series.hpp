@@ -25,10 +25,10 @@ KOKKOS_INLINE_FUNCTION double contact_energy_of(const ChainState<Real, MemorySpa
   const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
   const double d = double(s.r[0](m, i)) - double(s.r[0](m, i + 1));
   const double delta = c.precompressed ? 1.0 / double(s.inverse_scale(c.profile, i)) : 0.0;
-  const double coef = s.coefficient(c.profile, i);
-  return c.bond != BondKind::None ? coef * bond_energy(c.bond, d, k)
-         : c.precompressed        ? coef * delta * excess_energy(d / delta, p)
-         : d > 0                  ? coef * math::pow(d, p + 1.0) / (p + 1.0)
+  const double scale = s.force_scale(c.profile, i);
+  return c.bond != BondKind::None ? scale * bond_energy(c.bond, d, k)
+         : c.precompressed        ? scale * delta * excess_energy(d / delta, p)
+         : d > 0                  ? scale * math::pow(d, p + 1.0) / (p + 1.0)
                                   : 0.0;
 }
 
@@ -40,15 +40,15 @@ KOKKOS_INLINE_FUNCTION double top_energy_of(const ChainState<Real, MemorySpace>&
   const double p = c.p, psi0 = s.r[0](m, 0);
   if (c.top == MemberConstants<Real>::Striker) {
     const double o = double(s.striker(m, 0)) - psi0;
-    return o > 0 ? double(c.striker_coef) * math::pow(o, p + 1.0) / (p + 1.0) : 0.0;
+    return o > 0 ? double(c.striker_force_scale) * math::pow(o, p + 1.0) / (p + 1.0) : 0.0;
   }
   if (c.top != MemberConstants<Real>::Wall) return 0;
-  const double coef = c.top_coef, delta = c.precompressed ? 1.0 / double(c.top_inverse_scale) : 0.0;
+  const double scale = c.top_force_scale, delta = c.precompressed ? 1.0 / double(c.top_inverse_scale) : 0.0;
   const double d = c.drive.kind == SineDrive::TopWall ? c.drive.value(double(s.step(m)) * c.dt) - psi0 : -psi0;
   const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
-  if (c.bond != BondKind::None) return coef * bond_energy(c.bond, d, k);
-  if (c.precompressed) return coef * delta * excess_energy(d / delta, p);
-  return d > 0 ? coef * math::pow(d, p + 1.0) / (p + 1.0) : 0.0;
+  if (c.bond != BondKind::None) return scale * bond_energy(c.bond, d, k);
+  if (c.precompressed) return scale * delta * excess_energy(d / delta, p);
+  return d > 0 ? scale * math::pow(d, p + 1.0) / (p + 1.0) : 0.0;
 }
 
 // The quantities of the chosen grains (0-based) of every member: out(member, g, quantity).

@@ -230,7 +230,7 @@ TEST_CASE("the recorded acceleration is the bonds' force over the mass at the re
   CHECK(worst <= (method == "verlet" ? 8e-16 : 2e-15) * scale);
 }
 
-TEST_CASE("a grain range is the explicit list; a list keeps its order", "[scene][series]") {
+TEST_CASE("a grain range is the explicit list and a list keeps its order", "[scene][series]") {
   const Scene range = scene_from(hertz_chain, {"observe.series.grains={ first = 3, last = 7 }"});
   const Scene list = scene_from(hertz_chain, {"observe.series.grains=[3, 4, 5, 6, 7]"});
   CHECK(range.observe.series.grains == std::vector<int>{2, 3, 4, 5, 6});

@@ -519,7 +519,8 @@ class HostBatch {
     for (int i = 0; i < n; ++i) {
       const double below = i + 1 < n ? psi[i + 1] : c.periodic ? psi[0] : floor;
       const double v_below = i + 1 < n ? velocity[i + 1] : c.periodic ? velocity[0] : floor_speed;
-      f[i + 1] = contact(psi[i] - below, double(t.force_scale(profile, i)), double(t.inv(profile, i)), velocity[i] - v_below);
+      f[i + 1] =
+          contact(psi[i] - below, double(t.force_scale(profile, i)), double(t.inv(profile, i)), velocity[i] - v_below);
     }
     if (c.periodic)
       f[0] = f[n];

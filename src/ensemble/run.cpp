@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <numeric>
 
 #include "chainsim_config.hpp"
 #include "ensemble/batch.hpp"
@@ -229,7 +228,6 @@ class EnsembleRun {
       for (const double t : drive_switches(m.drive, scene.run.t_end))
         switches_.back().emplace_back(std::llround(t / m.dt), t);
     }
-    member_grain_steps_.assign(M_, 0.0);
     series_ = SeriesRecorder(scene, times_);
     series_.allocate(res_);
     if (options.resume) resume_from(*options.resume);
@@ -261,7 +259,7 @@ class EnsembleRun {
   std::vector<double> energy0_;
   std::vector<std::int64_t> steps_;
   std::vector<int> windows_;
-  std::vector<double> member_grain_steps_;  // each member's, counted by its kernel in this process
+  double kernel_grain_steps_ = 0;  // what the kernels counted in this process, all members
   // Per member, the (step, time) of each switch of its drive where its value jumps
   // (drive_switches, on step boundaries): launches end there, and the batch takes the jump.
   std::vector<std::vector<std::pair<std::int64_t, double>>> switches_;
@@ -290,13 +288,15 @@ void EnsembleRun::gather_progress() {
   std::vector<std::int64_t> s;
   std::vector<int> w;
   std::vector<double> g;
+  double counted = 0;  // integers, exact in any order below 2^53
   for (auto& b : batches_) {
     b->progress(s, w, g);
     for (std::size_t j = 0; j < b->members.size(); ++j) {
       const int m = b->members[j];
-      steps_[m] = s[j], windows_[m] = w[j], member_grain_steps_[m] = g[j];
+      steps_[m] = s[j], windows_[m] = w[j], counted += g[j];
     }
   }
+  kernel_grain_steps_ = counted;
   if (series_.on()) series_.record(batches_, steps_, stopped_, res_);  // wherever a launch ends on a stop
 }
 
@@ -423,21 +423,21 @@ void EnsembleRun::checkpoint(std::size_t samples_done) {
 // its step and window, so the results are bitwise those of one launch per sample. False: a stop
 // was requested before the sample was reached.
 bool EnsembleRun::advance_to_sample(std::size_t s, LaunchPacer& pacer) {
-  const double before = std::accumulate(member_grain_steps_.begin(), member_grain_steps_.end(), 0.0);
+  const double before = kernel_grain_steps_;
   bool stop_now = false, more = true;
   while (more && !stop_now) {
     const auto launch_start = clock::now();
     const std::int64_t chunk = pacer.steps(windows_, stopped_);
-    const double launch_before = std::accumulate(member_grain_steps_.begin(), member_grain_steps_.end(), 0.0);
+    const double launch_before = kernel_grain_steps_;
     more = false;
     for (auto& b : batches_) launch(*b, chunk, s, more);
     gather_progress();
-    const double work = std::accumulate(member_grain_steps_.begin(), member_grain_steps_.end(), 0.0) - launch_before;
+    const double work = kernel_grain_steps_ - launch_before;
     pacer.measured(work, std::chrono::duration<double>(clock::now() - launch_start).count());
     stop_now = options_.stop_requested && options_.stop_requested();
   }
   // The kernels' counts (integers, exact in a double below 2^53), gathered after the last launch.
-  grain_steps_ += std::accumulate(member_grain_steps_.begin(), member_grain_steps_.end(), 0.0) - before;
+  grain_steps_ += kernel_grain_steps_ - before;
   return !more;
 }
 

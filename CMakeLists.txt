@@ -128,7 +128,13 @@ string(REGEX MATCH "kCoverFamilies\\[\\] = {([^}]*)}" _cover "${_families_text}"
 string(REGEX REPLACE "[\" \n]" "" _cover "${CMAKE_MATCH_1}")
 string(REPLACE "," ";" CHAINSIM_COVER_FAMILIES "${_cover}")
 set(CHAINSIM_FAMILIES "all" CACHE STRING
-    "the kernel families to build: all, cover (each law, bond and variant once), or a list of kernels/families.hpp's names")
+    "the kernel families to build: all, cover (each law, bond and variant once), or a list of kernels/families.hpp's names (cover may be one of them)")
+# The other host spaces' kernels (Serial: the kernel tests' reference, the bench's one thread)
+# need only reach every code path once: a difference from Serial in any family's code shows in
+# the cover's. With the paper's chain laid flat (hertz_free: the tests' solitary waves). Of the
+# families CHAINSIM_FAMILIES builds; all for a Serial reference of each.
+set(CHAINSIM_HOST_SPACE_FAMILIES "cover,hertz_free" CACHE STRING
+    "the kernel families of the other host spaces (Serial), of those CHAINSIM_FAMILIES builds: cover, all or a list")
 
 # CHAINSIM_KERNEL_OBJECTS names a build directory of the same sources, compiler and Kokkos whose
 # family objects this build links instead of compiling them: the sanitizer check (preset
@@ -137,36 +143,62 @@ set(CHAINSIM_FAMILIES "all" CACHE STRING
 # the same objects serve any of these builds, and their families are that build's.
 set(CHAINSIM_KERNEL_OBJECTS "" CACHE PATH "a build directory whose kernel objects to link instead of compiling them")
 if(CHAINSIM_KERNEL_OBJECTS)  # the objects must come from this compiler and this Kokkos
-  load_cache(${CHAINSIM_KERNEL_OBJECTS} READ_WITH_PREFIX _kernels_ CMAKE_CXX_COMPILER Kokkos_DIR CHAINSIM_FAMILIES)
+  load_cache(${CHAINSIM_KERNEL_OBJECTS} READ_WITH_PREFIX _kernels_ CMAKE_CXX_COMPILER Kokkos_DIR CHAINSIM_FAMILIES
+             CHAINSIM_HOST_SPACE_FAMILIES)
   if(NOT _kernels_CMAKE_CXX_COMPILER STREQUAL CMAKE_CXX_COMPILER OR NOT _kernels_Kokkos_DIR STREQUAL Kokkos_DIR)
     message(FATAL_ERROR "CHAINSIM_KERNEL_OBJECTS: ${CHAINSIM_KERNEL_OBJECTS} was built by "
                         "${_kernels_CMAKE_CXX_COMPILER} with the Kokkos of ${_kernels_Kokkos_DIR}, this build uses "
                         "${CMAKE_CXX_COMPILER} and ${Kokkos_DIR}")
   endif()
-  if(_kernels_CHAINSIM_FAMILIES)
-    set(CHAINSIM_FAMILIES "${_kernels_CHAINSIM_FAMILIES}" CACHE STRING "" FORCE)
-  endif()
-endif()
-
-if(CHAINSIM_FAMILIES STREQUAL "all")
-  set(CHAINSIM_BUILT_FAMILIES ${CHAINSIM_ALL_FAMILIES})
-elseif(CHAINSIM_FAMILIES STREQUAL "cover")
-  set(CHAINSIM_BUILT_FAMILIES ${CHAINSIM_COVER_FAMILIES})
-else()
-  string(REPLACE "," ";" CHAINSIM_BUILT_FAMILIES "${CHAINSIM_FAMILIES}")
-  if(NOT CHAINSIM_BUILT_FAMILIES)
-    message(FATAL_ERROR "CHAINSIM_FAMILIES is empty: all, or a list of kernels/families.hpp's names")
-  endif()
-  foreach(_family IN LISTS CHAINSIM_BUILT_FAMILIES)
-    if(NOT _family IN_LIST CHAINSIM_ALL_FAMILIES)
-      string(REPLACE ";" ", " _names "${CHAINSIM_ALL_FAMILIES}")
-      message(FATAL_ERROR "CHAINSIM_FAMILIES: no family '${_family}' in kernels/families.hpp (all, or of: ${_names})")
+  foreach(_option CHAINSIM_FAMILIES CHAINSIM_HOST_SPACE_FAMILIES)
+    if(_kernels_${_option})
+      set(${_option} "${_kernels_${_option}}" CACHE STRING "" FORCE)
     endif()
   endforeach()
 endif()
-set(CHAINSIM_BUILT_FAMILY_NAMES)
-foreach(_family IN LISTS CHAINSIM_BUILT_FAMILIES)
-  string(APPEND CHAINSIM_BUILT_FAMILY_NAMES "\"${_family}\", ")
+
+# The families a CHAINSIM_FAMILIES-style value names (all, cover, or a list of names and cover).
+function(chainsim_family_list out option)
+  set(_names)
+  string(REPLACE "," ";" _items "${${option}}")
+  if(NOT _items)
+    message(FATAL_ERROR "${option} is empty: all, cover, or a list of kernels/families.hpp's names")
+  endif()
+  foreach(_item IN LISTS _items)
+    if(_item STREQUAL "all")
+      list(APPEND _names ${CHAINSIM_ALL_FAMILIES})
+    elseif(_item STREQUAL "cover")
+      list(APPEND _names ${CHAINSIM_COVER_FAMILIES})
+    elseif(_item IN_LIST CHAINSIM_ALL_FAMILIES)
+      list(APPEND _names ${_item})
+    else()
+      string(REPLACE ";" ", " _all "${CHAINSIM_ALL_FAMILIES}")
+      message(FATAL_ERROR "${option}: no family '${_item}' in kernels/families.hpp (all, cover, or of: ${_all})")
+    endif()
+  endforeach()
+  # (in the table's order, each once)
+  set(_ordered)
+  foreach(_family IN LISTS CHAINSIM_ALL_FAMILIES)
+    if(_family IN_LIST _names)
+      list(APPEND _ordered ${_family})
+    endif()
+  endforeach()
+  set(${out} ${_ordered} PARENT_SCOPE)
+endfunction()
+chainsim_family_list(CHAINSIM_BUILT_FAMILIES CHAINSIM_FAMILIES)
+chainsim_family_list(_host_space_wanted CHAINSIM_HOST_SPACE_FAMILIES)
+set(CHAINSIM_HOST_SPACE_BUILT_FAMILIES)
+foreach(_family IN LISTS _host_space_wanted)
+  if(_family IN_LIST CHAINSIM_BUILT_FAMILIES)
+    list(APPEND CHAINSIM_HOST_SPACE_BUILT_FAMILIES ${_family})
+  endif()
+endforeach()
+# As C string lists for chainsim_families.hpp, each ending in nullptr (a list may be empty).
+foreach(_list BUILT HOST_SPACE_BUILT)
+  set(CHAINSIM_${_list}_FAMILY_NAMES)
+  foreach(_family IN LISTS CHAINSIM_${_list}_FAMILIES)
+    string(APPEND CHAINSIM_${_list}_FAMILY_NAMES "\"${_family}\", ")
+  endforeach()
 endforeach()
 configure_file(cmake/chainsim_families.hpp.in ${PROJECT_BINARY_DIR}/generated/chainsim_families.hpp @ONLY)
 
@@ -179,13 +211,13 @@ set_property(CACHE CHAINSIM_KERNEL_UNITS PROPERTY STRINGS family precision)
 # The units of one execution space, in generated/DIR: each built family's kernels per precision
 # (FAMILIES_OUT; objects of CHAINSIM_KERNEL_OBJECTS instead where given) and the batches' host
 # set-up per precision (BATCHES_OUT). configure_file rewrites only what changed.
-function(chainsim_kernel_units families_out batches_out dir space)
+function(chainsim_kernel_units families_out batches_out dir space built)
   set(_families)
   set(_batches)
   set(CHAINSIM_SPACE ${space})
   foreach(CHAINSIM_REAL double float)
     set(_all)
-    foreach(_family IN LISTS CHAINSIM_BUILT_FAMILIES)
+    foreach(_family IN LISTS ${built})
       set(_lines)
       foreach(_method Gear4 Gear6 Verlet)
         string(APPEND _lines "CHAINSIM_ADVANCE_FAMILY(${space}, ${CHAINSIM_REAL}, method::${_method}, "
@@ -232,7 +264,7 @@ function(chainsim_kernel_objects out target)
 endfunction()
 
 # The build's own execution space: in chainsim_ensemble (the user binary holds these).
-chainsim_kernel_units(CHAINSIM_FAMILY_UNITS CHAINSIM_BATCH_UNITS kernels ${CHAINSIM_EXECUTION_SPACE})
+chainsim_kernel_units(CHAINSIM_FAMILY_UNITS CHAINSIM_BATCH_UNITS kernels ${CHAINSIM_EXECUTION_SPACE} CHAINSIM_BUILT_FAMILIES)
 if(CHAINSIM_KERNEL_OBJECTS)
   chainsim_kernel_objects(CHAINSIM_FAMILY_UNITS chainsim_ensemble ${CHAINSIM_FAMILY_UNITS})
 endif()
@@ -252,7 +284,7 @@ if(NOT CHAINSIM_DEVICE_KERNELS_ONLY AND CHAINSIM_HOST_SPACE_KERNELS)
       set(_enable PTHREAD)
     endif()
     if(Kokkos_ENABLE_${_enable} AND NOT _backend STREQUAL CHAINSIM_BACKEND)
-      chainsim_kernel_units(_families _batches kernels-${_backend} ${_space_${_backend}})
+      chainsim_kernel_units(_families _batches kernels-${_backend} ${_space_${_backend}} CHAINSIM_HOST_SPACE_BUILT_FAMILIES)
       if(CHAINSIM_KERNEL_OBJECTS)
         chainsim_kernel_objects(_families chainsim_host_spaces ${_families})
       endif()
@@ -519,6 +551,13 @@ if(CHAINSIM_BUILD_TESTS)
   set(_timeout_physics 300)
   set(_timeout_io 400)
   set(_timeout_cli 600)
+  # ctest -j: a case takes one of its slots, the cli cases two (alone on 2 cores): they time a
+  # chainsim process (a signal mid-run, a timeout, a reader that stalls) that a second case beside
+  # it would slow.
+  foreach(_folder unit kernels physics io)
+    set(_processors_${_folder} 1)
+  endforeach()
+  set(_processors_cli 2)
   set(_seen_names)
   foreach(_source ${CHAINSIM_TEST_SOURCES})
     get_filename_component(_name ${_source} NAME_WE)
@@ -533,7 +572,7 @@ if(CHAINSIM_BUILD_TESTS)
     # SKIP_RETURN_CODE: a case that cannot run here reports as skipped (tests/skip.hpp).
     catch_discover_tests(chainsim_tests TEST_SPEC "-#" "[#${_name}]" EXTRA_ARGS --warn NoTests
                          PROPERTIES LABELS ${_folder} TIMEOUT ${_timeout_${_folder}} ENVIRONMENT "OMP_PROC_BIND=false"
-                         SKIP_RETURN_CODE 77)
+                                    PROCESSORS ${_processors_${_folder}} SKIP_RETURN_CODE 77)
   endforeach()
   # The kernel cases once more at 3 threads (2 is the suite's default): a reduction or a window
   # update that depends on how the work is split shows as a difference from Serial. Not the

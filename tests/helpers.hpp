@@ -22,6 +22,8 @@
 #include <thread>
 #include <vector>
 
+#include "chainsim_config.hpp"
+#include "ensemble/laws.hpp"
 #include "ensemble/run.hpp"
 #include "execution_spaces.hpp"
 #include "io/scene_files.hpp"
@@ -271,6 +273,33 @@ inline void require_same(const RunResults& a, const RunResults& b) {
   const std::string differences = across ? outputs_beyond_device_bound(a, b) : differing_outputs(a, b);
   INFO((across ? "host against device (" + a.backend + ", " + b.backend + "): " : std::string()) << differences);
   CHECK(differences.empty());
+}
+
+// Which of the build's family lists a backend's kernels come from (ensemble/laws.hpp): the
+// build's own space has every family it builds, the other host spaces (Serial) the cover.
+inline SpaceRole role_of(const std::string& backend) {
+  return backend == CHAINSIM_BACKEND_NAME ? SpaceRole::Own : SpaceRole::OtherHost;
+}
+
+// The scene with only the members whose kernel family this build compiles on each of `backends`
+// (elsewhere a run refuses them), its text naming the families kept (cached_run's key).
+inline Scene members_built_on(Scene scene, const std::vector<std::string>& backends) {
+  std::vector<MemberSpec> kept;
+  std::vector<bool> family_kept(kFamilyCount, false);
+  for (const MemberSpec& m : scene.members) {
+    const int f = family_of(m, scene.run.grain_masses_always);
+    bool built = true;
+    for (const std::string& b : backends) built = built && (f < 0 || family_built(f, role_of(b)));
+    if (!built) continue;
+    kept.push_back(m);
+    if (f >= 0) family_kept[f] = true;
+  }
+  if (kept.size() == scene.members.size()) return scene;
+  scene.members = kept;
+  scene.text += "\n# tests: the members of the families";
+  for (int f = 0; f < kFamilyCount; ++f)
+    if (family_kept[f]) scene.text += std::string(" ") + kFamilies[f].name;
+  return scene;
 }
 
 // The scene on Kokkos::Serial-or-whatever `backend` names, once per process and scene text: the

@@ -10,8 +10,10 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include "chainsim_config.hpp"
 #include "chainsim_families.hpp"
 #include "kernels/contacts.hpp"
 #include "kernels/launch.hpp"
@@ -27,6 +29,11 @@ namespace chainsim {
 inline double equilibrium_overlap(double mass, double gravity, double eta, double p, int n) {
   return std::pow(mass * gravity * n / eta, 1.0 / p);
 }
+
+// Which list of built families a space's kernels come from (ensemble/laws.hpp).
+template <class ExecSpace>
+inline constexpr SpaceRole space_role =
+    std::is_same<ExecSpace, CHAINSIM_EXECUTION_SPACE>::value ? SpaceRole::Own : SpaceRole::OtherHost;
 
 // A batch as the run loop sees it. Indices are the batch's own (0..size-1); `members` maps them
 // to ensemble indices.
@@ -101,7 +108,8 @@ class BatchOf final : public Batch {
     bool takes = false;
     with_family(family_, [&](auto f) { takes = family_takes<decltype(f)::value, Method>; });
     if (!takes) throw std::invalid_argument(std::string("BatchOf: ") + Method::name + " cannot step these members");
-    if (!family_built(family_)) throw std::invalid_argument(family_missing(family_));
+    if (!family_built(family_, space_role<ExecSpace>))
+      throw std::invalid_argument(family_missing(family_, space_role<ExecSpace>));
     family = kFamilies[family_].name;
     precision = std::is_same<Real, float>::value ? "float" : "double";
     for (int m : chosen) max_grains = std::max(max_grains, all[m].grains);
@@ -161,7 +169,7 @@ class BatchOf final : public Batch {
     Kokkos::deep_copy(state_.step_target, t);
     with_family(family_, [&](auto f) {  // only the built families' kernels exist (the constructor checks)
       constexpr int F = decltype(f)::value;
-      if constexpr (family_built(F) && family_takes<F, Method>)
+      if constexpr (family_built(F, space_role<ExecSpace>) && family_takes<F, Method>)
         advance_family<ExecSpace, Real, Method, F>(space_, state_, int(members.size()), options_.advance);
     });
     space_.fence();
@@ -388,7 +396,7 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
   o.grain_masses_always = scene.run.grain_masses_always;
   o.peak_threshold = scene.observe.peak_threshold;
   o.series_grains = scene.observe.series.grains;
-  require_built_families(scene);
+  require_built_families(scene, space_role<ExecSpace>);
   std::vector<std::unique_ptr<Batch>> batches;
   for (Precision precision : {Precision::Double, Precision::Float}) {
     for (Method kind : kMethods) {

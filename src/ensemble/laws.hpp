@@ -52,27 +52,35 @@ inline int family_of(const MemberSpec& m, bool grain_masses_always = false) {
   return f >= 0 || bond != BondKind::None ? f : find_family(ForceLaw::General, bond, precompressed, grains, lossy);
 }
 
-// Whether this build compiles family F (CHAINSIM_FAMILIES; chainsim_families.hpp is generated).
-constexpr bool family_built(int f) {
-  for (const char* name : kBuiltFamilies)
-    if (same_name(name, kFamilies[f].name)) return true;
+// Which of the build's lists a space's kernels come from: its own execution space's
+// (CHAINSIM_FAMILIES) or that of the other host spaces of its Kokkos (Serial beside OpenMP, for the
+// tests and the bench: CHAINSIM_HOST_SPACE_FAMILIES). chainsim_families.hpp is generated.
+enum class SpaceRole { Own, OtherHost };
+
+// Whether this build compiles family F on a space of that role.
+constexpr bool family_built(int f, SpaceRole role = SpaceRole::Own) {
+  for (const char* const* name = role == SpaceRole::Own ? kBuiltFamilies : kHostSpaceFamilies; *name; ++name)
+    if (same_name(*name, kFamilies[f].name)) return true;
   return false;
 }
 
 // The one line that refuses a member of family F in a build without it.
-inline std::string family_missing(int f) {
-  return std::string("this chainsim has no kernels for the '") + kFamilies[f].name +
-         "' family (built with CHAINSIM_FAMILIES=" + CHAINSIM_FAMILIES_OPTION +
-         "): configure with -DCHAINSIM_FAMILIES=all or add " + kFamilies[f].name;
+inline std::string family_missing(int f, SpaceRole role = SpaceRole::Own) {
+  const bool own = role == SpaceRole::Own;
+  const std::string option = own ? "CHAINSIM_FAMILIES" : "CHAINSIM_HOST_SPACE_FAMILIES";
+  return std::string("this chainsim has no kernels for the '") + kFamilies[f].name + "' family" +
+         (own ? "" : " on its other host spaces (Serial)") + " (built with " + option + "=" +
+         (own ? CHAINSIM_FAMILIES_OPTION : CHAINSIM_HOST_SPACE_FAMILIES_OPTION) + "): configure with -D" + option +
+         "=all or add " + kFamilies[f].name;
 }
 
 // Refuses (invalid_argument: exit 2, before any work) a scene with a member whose family this
-// build leaves out, naming the first such member and family.
-inline void require_built_families(const Scene& scene) {
+// build leaves out on a space of that role, naming the first such member and family.
+inline void require_built_families(const Scene& scene, SpaceRole role = SpaceRole::Own) {
   for (std::size_t m = 0; m < scene.members.size(); ++m) {
     const int f = family_of(scene.members[m], scene.run.grain_masses_always);
-    if (f >= 0 && !family_built(f))
-      throw std::invalid_argument("member " + std::to_string(m) + ": " + family_missing(f));
+    if (f >= 0 && !family_built(f, role))
+      throw std::invalid_argument("member " + std::to_string(m) + ": " + family_missing(f, role));
   }
 }
 

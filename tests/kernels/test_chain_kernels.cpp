@@ -19,6 +19,7 @@
 using namespace chainsim;
 using chainsim::test::ExecutionSpaces;
 using chainsim::test::ReferenceSpace;
+using chainsim::test::members_built_on;
 using chainsim::test::scene_from;
 
 namespace {
@@ -176,12 +177,12 @@ const std::vector<std::string> all_but_the_ring = {"toda",
 // The device's two passes (run on the host), team scratch, and both: each must equal the fused
 // host step on global rows, bitwise.
 void require_step_paths_agree(const std::string& backend, const std::vector<std::string>& models) {
-  const RunResults fused = run_scene_on(backend, chain_model_scene({}, models));
+  const RunResults fused = run_scene_on(backend, members_built_on(chain_model_scene({}, models), {backend}));
   for (const auto& sets :
        std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
                                              {"run.team_scratch=\"on\""},
                                              {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
-    const RunResults other = run_scene_on(backend, chain_model_scene(sets, models));
+    const RunResults other = run_scene_on(backend, members_built_on(chain_model_scene(sets, models), {backend}));
     for (std::size_t m = 0; m < fused.member_count(); ++m)
       if (fused.status_code[m] != other.status_code[m])
         FAIL_CHECK("member " << m << ": " << fused.status_message[m] << " | " << sets.front() << ": "
@@ -199,9 +200,9 @@ TEMPLATE_LIST_TEST_CASE(
     "[kernels][chain_models]", ExecutionSpaces) {
   const std::string backend = chainsim::test::backend_name<TestType>();
   const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
-  const Scene scene = chain_model_scene();
+  // (the families the reference space has kernels for: the cover on Serial beside OpenMP)
+  const Scene scene = members_built_on(chain_model_scene(), {reference, backend});
   const RunResults& serial = chainsim::test::cached_run(reference, scene);
-  REQUIRE(serial.member_count() == 22 * 6 + 8 * 4);  // 22 models x 6, 8 lossy x 4 (no Verlet)
   for (std::size_t m = 0; m < serial.member_count(); ++m) {
     int found = 0;
     for (std::size_t i = 0; i < serial.peak_value.cols; ++i) found += std::isfinite(serial.peak_value(m, i));
@@ -228,21 +229,28 @@ TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise with te
   require_step_paths_agree(chainsim::test::backend_name<TestType>(), {"ring", "lossy_ring"});
 }
 
-// Every family of the table has members here, so the case above runs each on every backend of
-// the build (a family no test runs is dead code); `chainsim info` names each member's family.
+// Every family of the table has members here, so the cases above run each on every backend of
+// the build that has its kernels (a family no test runs is dead code: the build's own space has
+// all it builds, Serial the cover); `chainsim info` names each member's family.
 TEST_CASE("chain models: every kernel family has members, and info names them", "[kernels][families]") {
-  const Scene scene = chain_model_scene();
+  const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
+  const Scene all = chain_model_scene();
+  REQUIRE(all.members.size() == 22 * 6 + 8 * 4);  // 22 models x 6, 8 lossy x 4 (no Verlet)
+  const Scene scene = members_built_on(all, {reference});
   std::vector<int> count(kFamilyCount, 0);
   for (const MemberSpec& m : scene.members) {
     const int f = family_of(m, scene.run.grain_masses_always);
     REQUIRE(f >= 0);
     ++count[f];
   }
+  std::vector<int> all_count(kFamilyCount, 0);
+  for (const MemberSpec& m : all.members) ++all_count[family_of(m, all.run.grain_masses_always)];
   for (int f = 0; f < kFamilyCount; ++f) {
     INFO(kFamilies[f].name);
-    CHECK(count[f] >= (kFamilies[f].lossy ? 4 : 6));  // each method and precision the family takes
+    CHECK(all_count[f] >= (kFamilies[f].lossy ? 4 : 6));  // each method and precision the family takes
+    CHECK(count[f] == (family_built(f, chainsim::test::role_of(reference)) ? all_count[f] : 0));
   }
-  const RunResults& r = chainsim::test::cached_run(chainsim::test::backend_name<ReferenceSpace>(), scene);
+  const RunResults& r = chainsim::test::cached_run(reference, scene);
   std::ostringstream os;
   print_info(r, os);
   std::istringstream lines(os.str());

@@ -13,6 +13,7 @@
 
 using namespace chainsim;
 using chainsim::test::ExecutionSpaces;
+using chainsim::test::members_built_on;
 using chainsim::test::scene_from;
 
 namespace {
@@ -85,15 +86,22 @@ std::vector<double> plain_gear4_peaks(const MemberSpec& s, double t_end) {
   return peak;
 }
 
-// Space's run of the scene, checked bitwise against Serial's (itself, on Serial).
+// Space's run of the scene's members whose families it has kernels for (all the build has, on its
+// own space), checked bitwise against Serial's where Serial has them too (the cover's: itself, on
+// Serial).
 template <class Space>
 RunResults run_against_serial(const Scene& scene) {
   using chainsim::test::ReferenceSpace;
   const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
-  if (std::is_same<Space, ReferenceSpace>::value) return chainsim::test::cached_run(reference, scene);
-  RunResults r = run_scene_on(chainsim::test::backend_name<Space>(), scene);
-  INFO(chainsim::test::backend_name<Space>() << " against " << reference);
-  chainsim::test::require_same(chainsim::test::cached_run(reference, scene), r);
+  const std::string backend = chainsim::test::backend_name<Space>();
+  const Scene mine = members_built_on(scene, {backend});
+  if (std::is_same<Space, ReferenceSpace>::value) return chainsim::test::cached_run(reference, mine);
+  RunResults r = run_scene_on(backend, mine);
+  const Scene both = members_built_on(scene, {reference, backend});
+  INFO(backend << " against " << reference << " (" << both.members.size() << " of " << mine.members.size()
+               << " members)");
+  chainsim::test::require_same(chainsim::test::cached_run(reference, both),
+                               both.members.size() == mine.members.size() ? r : run_scene_on(backend, both));
   return r;
 }
 
@@ -197,7 +205,7 @@ TEMPLATE_LIST_TEST_CASE("the fused host step, the two-pass step and team scratch
        std::vector<std::vector<std::string>>{{"run.fused_host_kernel=false"},
                                              {"run.team_scratch=\"on\""},
                                              {"run.team_scratch=\"on\"", "run.fused_host_kernel=false"}}) {
-    const RunResults other = run_scene_on(backend, scene_from(scene_text, sets));
+    const RunResults other = run_scene_on(backend, members_built_on(scene_from(scene_text, sets), {backend}));
     INFO("fused, global rows vs " << sets.front() << (sets.size() > 1 ? ", " + sets.back() : std::string()));
     CHECK(differences(fused.peak_value, other.peak_value) == 0);
     CHECK(differences(fused.peak_time, other.peak_time) == 0);
@@ -207,7 +215,8 @@ TEMPLATE_LIST_TEST_CASE("the fused host step, the two-pass step and team scratch
     CHECK(differences(fused.window_grains, other.window_grains) == 0);
     CHECK(test::count_differences(fused.snapshot_velocity, other.snapshot_velocity) == 0);
   }
-  CHECK(fused.member_count() == 72);
+  REQUIRE(scene_from(scene_text).members.size() == 72);
+  CHECK(fused.member_count() == members_built_on(scene_from(scene_text), {backend}).members.size());
   int peaks = 0;
   for (double v : fused.peak_value.data) peaks += !std::isnan(v);
   CHECK(peaks > 10000);  // the observers had something to see

@@ -29,5 +29,5 @@ cmake --preset "$preset" > "build/$preset.configure.log" 2>&1 || { cat "build/$p
 t0=$SECONDS
 cmake --build --preset "$preset" "${targets[@]}"
 t1=$SECONDS
-ctest --preset "$preset" -j1 "$@"
+ctest --preset "$preset" -j "${CHAINSIM_TEST_JOBS:-$(nproc)}" "$@"  # (as cmake/workflow.sh test)
 echo "asan ($preset): build $((t1 - t0)) s, suite $((SECONDS - t1)) s"

@@ -32,7 +32,9 @@ case "$job" in
   build) build ;;
   test)
     build
-    OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} ctest --preset "$preset" -j1
+    # Two cases at a time on 2 cores: many wait on a process or a file, and the docs' commands
+    # (a minute) run beside the rest; the cli cases, which time a process, run alone (PROCESSORS).
+    OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} ctest --preset "$preset" -j "${CHAINSIM_TEST_JOBS:-$(nproc)}"
     # The Python package (python/chainsim) with this build's binary, then the docs' example.
     # pytest exits 5 when it collects no test: a failure here, as any other non-zero status.
     export CHAINSIM_BINARY="$PWD/build/$preset/chainsim" PYTHONPATH="$PWD/python" PYTHONDONTWRITEBYTECODE=1

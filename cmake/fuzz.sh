@@ -22,7 +22,12 @@ sources=(tests/fuzz/fuzz_scene.cpp src/model/scene*.cpp src/model/chain.cpp src/
          src/model/profile.cpp)
 fresh=1
 for s in "${sources[@]}" src/model/*.hpp src/common/*.hpp; do [ build/fuzz/fuzz_scene -nt "$s" ] || fresh=0; done
-[ "$fresh" = 1 ] || clang++ "${flags[@]}" "${sources[@]}" -lfmt -o build/fuzz/fuzz_scene
+if [ "$fresh" = 0 ]; then  # one compile per source, on every core, then the link
+  rm -rf build/fuzz/objects && mkdir -p build/fuzz/objects
+  printf '%s\n' "${sources[@]}" |
+    xargs -P "$(nproc)" -I{} sh -c 'exec clang++ "$@" -c {} -o "build/fuzz/objects/$(basename {} .cpp).o"' sh "${flags[@]}"
+  clang++ "${flags[@]}" build/fuzz/objects/*.o -lfmt -o build/fuzz/fuzz_scene
+fi
 # Work on a copy: new inputs go to build/fuzz/corpus; the committed seeds stay small.
 rm -rf build/fuzz/corpus && cp -r tests/fuzz/corpus build/fuzz/corpus
 cd build/fuzz

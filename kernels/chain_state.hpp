@@ -165,4 +165,36 @@ struct ChainState {
   Kokkos::View<float**, Kokkos::LayoutRight, MemorySpace> max_compression, pulse_displacement;
 };
 
+// Every View of two states, pairwise: f(a's, b's), in declaration order. A copy between memory
+// spaces walks this one list; tests/kernels/test_engine.cpp checks that it names every member
+// (a View left out would be empty on the device).
+template <class StateA, class StateB, class F>
+void for_each_view_pair(StateA& a, StateB& b, F&& f) {
+  for (int k = 0; k < StateA::max_values; ++k) f(a.r[k], b.r[k]);
+  f(a.contact_force, b.contact_force);
+  f(a.force_scale, b.force_scale);
+  f(a.inverse_scale, b.inverse_scale);
+  f(a.static_overlap, b.static_overlap);
+  f(a.accel_scale, b.accel_scale);
+  f(a.grain_mass, b.grain_mass);
+  f(a.striker, b.striker);
+  f(a.onsite_damping, b.onsite_damping);
+  f(a.dissipated, b.dissipated);
+  f(a.dissipation_rate, b.dissipation_rate);
+  f(a.drive_grains, b.drive_grains);
+  f(a.drive_flags, b.drive_flags);
+  f(a.drive_work, b.drive_work);
+  f(a.drive_power, b.drive_power);
+  f(a.drive_old, b.drive_old);
+  f(a.constants, b.constants);
+  f(a.step, b.step);
+  f(a.step_target, b.step_target);
+  f(a.window, b.window);
+  f(a.grain_steps, b.grain_steps);
+  f(a.peak_value, b.peak_value);
+  f(a.peak_time, b.peak_time);
+  f(a.max_compression, b.max_compression);
+  f(a.pulse_displacement, b.pulse_displacement);
+}
+
 }  // namespace chainsim

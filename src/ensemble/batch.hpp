@@ -134,31 +134,7 @@ class BatchOf final : public Batch {
     auto copy = [](auto& to, const auto& from) {
       to = Kokkos::create_mirror_view_and_copy(memory_space(), from, from.label());
     };
-    for (int k = 0; k < State::max_values; ++k) copy(d.r[k], h.r[k]);
-    copy(d.contact_force, h.contact_force);
-    copy(d.force_scale, h.force_scale);
-    copy(d.inverse_scale, h.inverse_scale);
-    copy(d.static_overlap, h.static_overlap);
-    copy(d.accel_scale, h.accel_scale);
-    copy(d.grain_mass, h.grain_mass);
-    copy(d.striker, h.striker);
-    copy(d.onsite_damping, h.onsite_damping);
-    copy(d.dissipated, h.dissipated);
-    copy(d.dissipation_rate, h.dissipation_rate);
-    copy(d.drive_grains, h.drive_grains);
-    copy(d.drive_flags, h.drive_flags);
-    copy(d.drive_work, h.drive_work);
-    copy(d.drive_power, h.drive_power);
-    copy(d.drive_old, h.drive_old);
-    copy(d.constants, h.constants);
-    copy(d.step, h.step);
-    copy(d.step_target, h.step_target);
-    copy(d.window, h.window);
-    copy(d.grain_steps, h.grain_steps);
-    copy(d.peak_value, h.peak_value);
-    copy(d.peak_time, h.peak_time);
-    copy(d.max_compression, h.max_compression);
-    copy(d.pulse_displacement, h.pulse_displacement);
+    for_each_view_pair(d, h, copy);
     return d;
   }
 

@@ -228,3 +228,16 @@ pulse = true
   }
   chainsim::test::require_same(runs[0], runs[1]);
 }
+
+// A batch copies its host-built state to its space View by View (for_each_view_pair): the list
+// must name every member of ChainState, or that member is empty on a device. Their sizes add up
+// to the struct's exactly when none is left out (each is a View, 8-byte aligned: no padding).
+TEST_CASE("the state's list of Views names every member of ChainState", "[engine][state]") {
+  auto listed_bytes = [](auto state) {
+    std::size_t bytes = 0;
+    for_each_view_pair(state, state, [&](auto& view, auto&) { bytes += sizeof(view); });
+    return bytes;
+  };
+  CHECK(listed_bytes(ChainState<double, Kokkos::HostSpace>()) == sizeof(ChainState<double, Kokkos::HostSpace>));
+  CHECK(listed_bytes(ChainState<float, Kokkos::HostSpace>()) == sizeof(ChainState<float, Kokkos::HostSpace>));
+}

@@ -554,10 +554,15 @@ if(CHAINSIM_BUILD_TESTS)
   # ctest -j: a case takes one of its slots, the cli cases two (alone on 2 cores): they time a
   # chainsim process (a signal mid-run, a timeout, a reader that stalls) that a second case beside
   # it would slow.
+  # The longest cases start first (COST; a clean build has no ctest timings of its own yet):
+  # the io folder's (corrupt files, signals: two minutes under ASan), then the rest beside them.
   foreach(_folder unit kernels physics io)
     set(_processors_${_folder} 1)
+    set(_cost_${_folder} 0)
   endforeach()
   set(_processors_cli 2)
+  set(_cost_cli 0)
+  set(_cost_io 10)
   set(_seen_names)
   foreach(_source ${CHAINSIM_TEST_SOURCES})
     get_filename_component(_name ${_source} NAME_WE)
@@ -572,7 +577,8 @@ if(CHAINSIM_BUILD_TESTS)
     # SKIP_RETURN_CODE: a case that cannot run here reports as skipped (tests/skip.hpp).
     catch_discover_tests(chainsim_tests TEST_SPEC "-#" "[#${_name}]" EXTRA_ARGS --warn NoTests
                          PROPERTIES LABELS ${_folder} TIMEOUT ${_timeout_${_folder}} ENVIRONMENT "OMP_PROC_BIND=false"
-                                    PROCESSORS ${_processors_${_folder}} SKIP_RETURN_CODE 77)
+                                    PROCESSORS ${_processors_${_folder}} COST ${_cost_${_folder}}
+                                    SKIP_RETURN_CODE 77)
   endforeach()
   # The kernel cases once more at 3 threads (2 is the suite's default): a reduction or a window
   # update that depends on how the work is split shows as a difference from Serial. Not the
@@ -649,7 +655,8 @@ if(CHAINSIM_BUILD_TESTS)
     add_test(NAME docs_commands
              COMMAND ${CHAINSIM_PYTHON} ${PROJECT_SOURCE_DIR}/tests/docs/run_doc_commands.py
                      --build ${PROJECT_BINARY_DIR} --timeout ${_doc_block_timeout})
-    set_tests_properties(docs_commands PROPERTIES LABELS docs TIMEOUT 1200 ENVIRONMENT "OMP_PROC_BIND=false")
+    # (the suite's longest case: first, beside the others)
+    set_tests_properties(docs_commands PROPERTIES LABELS docs TIMEOUT 1200 ENVIRONMENT "OMP_PROC_BIND=false" COST 1000)
   endif()
 endif()
 

@@ -1,5 +1,6 @@
 // Power-law analysis of a run (the computing; analysis_file.cpp writes /analysis); see analysis.hpp.
 #include "analysis/analysis.hpp"
+#include "analysis/missing.hpp"
 
 #include <fmt/format.h>
 
@@ -15,8 +16,6 @@
 
 namespace chainsim {
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double median(std::vector<double> v) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
@@ -330,10 +329,6 @@ std::string json_scaling(const ChainScaling& c) {
       R"({{"relation": {}, "p": {}, "eta": {}, "mass": {}, "gravity": {}, "fit": {}, "expected": {}, "members": {}}})",
       json::string(c.relation), json::number(c.p), json::number(c.eta), json::number(c.mass), json::number(c.gravity),
       json_fit(c.fit), json::number(c.expected), members);
-}
-
-std::string fmt_or_dash(double x, const char* spec) {
-  return std::isfinite(x) ? fmt::format(spec, x) : std::string("-");
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "analysis/analysis.hpp"
+#include "analysis/missing.hpp"
 #include "analysis/model_analysis_file.hpp"
 #include "chainsim_config.hpp"
 #include "io/hdf5_file.hpp"
@@ -15,8 +16,6 @@ namespace chainsim {
 namespace {
 
 using namespace h5;  // NOLINT: the handle layer is this file's vocabulary
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 Handle analysis_group(hid_t loc, const std::string& name) { return create_group(loc, name, true); }
 

@@ -10,18 +10,14 @@
 #include <tuple>
 
 #include "analysis/analysis.hpp"
+#include "analysis/missing.hpp"
 #include "io/json.hpp"
 
 namespace chainsim {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // How far beyond the deepest octave a limit may lie: one decade of extrapolation, no more.
 constexpr double kReach = 10;
-
-std::string fmt_or_dash(double x, const char* spec) {
-  return std::isfinite(x) ? fmt::format(spec, x) : std::string("-");
-}
 
 // The four properties of analysis.hpp at grain n of member m (NaN where not measured).
 double property_at(const RunResults& r, const MemberAnalysis& a, const std::string& property, int n) {

@@ -10,13 +10,12 @@
 #include <ostream>
 
 #include "analysis/analysis.hpp"
+#include "analysis/missing.hpp"
 #include "analysis/fit.hpp"
 #include "io/json.hpp"
 
 namespace chainsim {
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::vector<std::string> split_parts(const std::string& summary) {
   std::vector<std::string> parts;

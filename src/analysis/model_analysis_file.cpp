@@ -39,7 +39,7 @@ void strings(hid_t loc, const char* name, const std::vector<std::string>& v) {
 }
 
 template <class Get>
-std::vector<double> column(const Analysis& an, Get get) {
+std::vector<double> model_column(const Analysis& an, Get get) {
   std::vector<double> v;
   for (const auto& a : an.members) v.push_back(double(get(a.model)));
   return v;
@@ -61,27 +61,30 @@ void write_model_analysis(hid_t analysis_group, const Analysis& an) {
   strings(g, "bottom", bottom);
   strings(g, "skipped_laws", skipped);
   using M = const MemberModel&;
-  doubles(g, "far_peak_force", column(an, [](M m) { return m.far_end.peak_force; }));
-  doubles(g, "far_static_force", column(an, [](M m) { return m.far_end.static_force; }));
-  doubles(g, "far_arrival_time", column(an, [](M m) { return m.far_end.arrival_time; }));
-  doubles(g, "far_energy", column(an, [](M m) { return m.far_end.transmitted_energy; }));
-  doubles(g, "input_energy", column(an, [](M m) { return m.far_end.input_energy; }));
-  doubles(g, "far_energy_fraction", column(an, [](M m) { return m.far_end.transmitted_fraction; }));
-  doubles(g, "striker_restitution", column(an, [](M m) { return m.has_striker ? m.striker.restitution : NAN; }));
+  doubles(g, "far_peak_force", model_column(an, [](M m) { return m.far_end.peak_force; }));
+  doubles(g, "far_static_force", model_column(an, [](M m) { return m.far_end.static_force; }));
+  doubles(g, "far_arrival_time", model_column(an, [](M m) { return m.far_end.arrival_time; }));
+  doubles(g, "far_energy", model_column(an, [](M m) { return m.far_end.transmitted_energy; }));
+  doubles(g, "input_energy", model_column(an, [](M m) { return m.far_end.input_energy; }));
+  doubles(g, "far_energy_fraction", model_column(an, [](M m) { return m.far_end.transmitted_fraction; }));
+  doubles(g, "striker_restitution", model_column(an, [](M m) { return m.has_striker ? m.striker.restitution : NAN; }));
   doubles(g, "striker_separation_time",
-          column(an, [](M m) { return m.has_striker ? m.striker.separation_time : NAN; }));
+          model_column(an, [](M m) { return m.has_striker ? m.striker.separation_time : NAN; }));
   doubles(g, "striker_separated_after",
-          column(an, [](M m) { return m.has_striker ? m.striker.separated_after : NAN; }));
-  doubles(g, "striker_separated_by", column(an, [](M m) { return m.has_striker ? m.striker.separated_by : NAN; }));
-  doubles(g, "striker_handed_energy", column(an, [](M m) { return m.has_striker ? m.striker.handed_energy : NAN; }));
+          model_column(an, [](M m) { return m.has_striker ? m.striker.separated_after : NAN; }));
+  doubles(g, "striker_separated_by",
+          model_column(an, [](M m) { return m.has_striker ? m.striker.separated_by : NAN; }));
+  doubles(g, "striker_handed_energy",
+          model_column(an, [](M m) { return m.has_striker ? m.striker.handed_energy : NAN; }));
   doubles(g, "striker_handed_fraction",
-          column(an, [](M m) { return m.has_striker ? m.striker.handed_fraction : NAN; }));
-  doubles(g, "striker_contacts", column(an, [](M m) { return m.has_striker ? double(m.striker.contacts) : NAN; }));
-  doubles(g, "dissipated", column(an, [](M m) { return m.has_losses ? m.losses.dissipated : NAN; }));
-  doubles(g, "dissipated_fraction", column(an, [](M m) { return m.has_losses ? m.losses.fraction : NAN; }));
-  doubles(g, "drive_work", column(an, [](M m) { return m.has_drive ? m.drive.work : NAN; }));
-  doubles(g, "toda_exact_speed", column(an, [](M m) { return m.toda ? m.soliton.exact_speed : NAN; }));
-  doubles(g, "toda_speed_error", column(an, [](M m) { return m.toda ? m.soliton.relative_error : NAN; }));
+          model_column(an, [](M m) { return m.has_striker ? m.striker.handed_fraction : NAN; }));
+  doubles(g, "striker_contacts",
+          model_column(an, [](M m) { return m.has_striker ? double(m.striker.contacts) : NAN; }));
+  doubles(g, "dissipated", model_column(an, [](M m) { return m.has_losses ? m.losses.dissipated : NAN; }));
+  doubles(g, "dissipated_fraction", model_column(an, [](M m) { return m.has_losses ? m.losses.fraction : NAN; }));
+  doubles(g, "drive_work", model_column(an, [](M m) { return m.has_drive ? m.drive.work : NAN; }));
+  doubles(g, "toda_exact_speed", model_column(an, [](M m) { return m.toda ? m.soliton.exact_speed : NAN; }));
+  doubles(g, "toda_speed_error", model_column(an, [](M m) { return m.toda ? m.soliton.relative_error : NAN; }));
 }
 
 }  // namespace chainsim

@@ -101,7 +101,9 @@ std::vector<long long> expected_dims(const Dataset& d, const Found& f) {
   return {};
 }
 
-void bind(const Dataset& d, const std::vector<hsize_t>& dims, Found& f) {
+// The extents dataset d's dims fix (not named `bind`: a call with a std::vector argument finds
+// std::bind by ADL wherever <functional> is in the unit, and the exact template wins).
+void learn_extents(const Dataset& d, const std::vector<hsize_t>& dims, Found& f) {
   switch (d.shape) {
     case Shape::M: f.m = dims[0]; break;
     case Shape::MxN: f.n = (long long)dims[1]; break;
@@ -129,7 +131,7 @@ std::vector<std::string> read_strings(hid_t file, const std::string& name, Found
     const std::vector<hsize_t> dims = dims_of(space, name);
     if (d.shape == Shape::B && dims.size() != 1) throw Failure(name + " is not 1-D");
     expect_dims(name, dims, d.shape == Shape::B ? std::vector<long long>{-1} : expected_dims(d, f));
-    bind(d, dims, f);
+    learn_extents(d, dims, f);
   }
   return read_string_values(dset, false, name);
 }
@@ -149,12 +151,12 @@ void read_dataset(hid_t file, const Dataset& d, RunResults& r, Found& f) {
         } else if constexpr (std::is_same_v<F, Table>) {
           Array<double> a = read_array<double>(file, path, 2);
           expect_dims(path, a.dims, expected_dims(d, f));
-          bind(d, a.dims, f);
+          learn_extents(d, a.dims, f);
           field->rows = a.dims[0], field->cols = a.dims[1], field->data = std::move(a.data);
         } else {
           Array<typename F::value_type> a = read_array<typename F::value_type>(file, path, std::size_t(d.rank()));
           if (!first) expect_dims(path, a.dims, expected_dims(d, f));
-          bind(d, a.dims, f);
+          learn_extents(d, a.dims, f);
           *field = std::move(a.data);
         }
       },

@@ -490,6 +490,18 @@ if(TARGET CLI11::CLI11)
   target_link_libraries(chainsim PRIVATE CLI11::CLI11)
 endif()
 
+# The host layers above the kernels' (model, io, analysis) and the CLI each compile as one unit
+# (CMake's unity build): their files parse toml++, HDF5, fmt, CLI11 and Kokkos once per target
+# instead of once per file, which halves these targets' compile time. A name in an anonymous
+# namespace must then be unique within its target (the build says so where it is not). OFF
+# compiles each file alone: an edit to one recompiles it, not its target. Not for nvcc, which
+# must pass the scene's files to the host compiler alone (above).
+option(CHAINSIM_UNITY_HOST "compile each host layer (model, io, analysis, cli) as one unit" ON)
+if(CHAINSIM_UNITY_HOST AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
+  set_target_properties(chainsim_model chainsim_io chainsim_analysis chainsim PROPERTIES UNITY_BUILD ON
+                                                                                      UNITY_BUILD_BATCH_SIZE 0)
+endif()
+
 # The bench: its own binary (plain-loop baselines, measurement), src/bench/; it measures Serial too.
 if(CHAINSIM_HOST_SPACE_KERNELS)
   add_subdirectory(src/bench)

@@ -544,6 +544,13 @@ if(CHAINSIM_BUILD_TESTS)
     set_source_files_properties(tests/main.cpp PROPERTIES COMPILE_OPTIONS -O0)
   endif()
   target_include_directories(chainsim_tests PRIVATE tests)
+  # Every test file parses Catch2 and Kokkos: once, from a precompiled header (not main.cpp,
+  # Catch2's runner, compiled with its own options above).
+  if(CHAINSIM_PRECOMPILED_KERNELS AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper" AND
+     CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_precompile_headers(chainsim_tests PRIVATE <catch2/catch.hpp> <Kokkos_Core.hpp>)
+    set_source_files_properties(tests/main.cpp TARGET_DIRECTORY chainsim_tests PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  endif()
   target_link_libraries(chainsim_tests PRIVATE chainsim_host_spaces Catch2::Catch2)
   chainsim_target_flags(chainsim_tests)
   target_compile_definitions(chainsim_tests PRIVATE

@@ -61,6 +61,23 @@ export PATH
 export CMAKE_BUILD_PARALLEL_LEVEL=${CMAKE_BUILD_PARALLEL_LEVEL:-$(nproc)}
 deps=${CHAINSIM_DEPS:-${XDG_CACHE_HOME:-$HOME/.cache}/chainsim}
 
+# The objects, by this build's names (CMakeFiles/TARGET.dir/SOURCE.o), of the files build/openmp
+# compiles inside a unity unit (CHAINSIM_UNITY_HOST: its dependency log names the unit, not
+# them) that include Kokkos: each file run through that unit's preprocessor command alone.
+kokkos_users() {
+  local unit target command source
+  for unit in $(ninja -C build/openmp -t targets all | sed -n 's/^\(CMakeFiles\/[a-z_-]*\.dir\/Unity\/unity_[0-9]*_cxx\.cxx\.o\): .*/\1/p'); do
+    target=${unit#CMakeFiles/}
+    target=${target%%.dir/*}
+    command=$(ninja -C build/openmp -t commands "$unit" | tail -1 | sed -E 's/^(ccache )?//; s/ -MD -MT [^ ]+ -MF [^ ]+//; s/ -o [^ ]+ -c [^ ]+$//')
+    for source in $(sed -n 's/^#include "\(.*\)"$/\1/p' "build/openmp/${unit%.o}"); do
+      if (cd build/openmp && eval "$command -M '$source'" 2> /dev/null) | grep '/Kokkos_Core\.hpp' > /dev/null; then
+        echo "CMakeFiles/$target.dir/${source#"$root"/}.o"
+      fi
+    done
+  done
+}
+
 t0=$SECONDS
 if [ "$mode" = full ]; then cmake/setup-deps.sh --install cuda; else cmake/setup-deps.sh --install cuda-source; fi
 t_deps=$((SECONDS - t0))
@@ -90,9 +107,11 @@ else
   mapfile -t objects < <(ninja -C "$b" -t targets all |
                          sed -n 's/^\(\(src\/bench\/\)\{0,1\}CMakeFiles\/chainsim[a-z_-]*\.dir\/[^:]*\.o\): .*/\1/p')
   if [ -f build/openmp/build.ninja ]; then
-    # (+ the kernel units, generated per precision here: CHAINSIM_KERNEL_UNITS=precision)
-    mapfile -t objects < <({ ninja -C build/openmp -t deps |
-                             awk '/^[^ ].*\.o: /{o=$1; sub(":$", "", o)} /\/Kokkos_Core\.hpp$/{print o}' |
+    # (+ the kernel units, generated per precision here: CHAINSIM_KERNEL_UNITS=precision; + the
+    # files build/openmp compiles in a unity unit that include Kokkos, as kokkos_users says)
+    mapfile -t objects < <({ { ninja -C build/openmp -t deps |
+                               awk '/^[^ ].*\.o: /{o=$1; sub(":$", "", o)} /\/Kokkos_Core\.hpp$/{print o}'
+                             kokkos_users; } |
                              sort -u | comm -12 - <(printf '%s\n' "${objects[@]}" | sort)
                            printf '%s\n' "${objects[@]}" | grep '/generated/kernels/'; } | sort -u |
                            grep -v -E '^CMakeFiles/chainsim_tests\.dir/tests/(unit|physics|io|cli|main)')

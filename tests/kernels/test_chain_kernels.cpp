@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "analysis/info.hpp"
+#include "chainsim_config.hpp"
 #include "ensemble/laws.hpp"
 #include "execution_spaces.hpp"
 #include "helpers.hpp"
@@ -267,4 +268,26 @@ TEST_CASE("chain models: every kernel family has members, and info names them", 
     ++member;
   }
   CHECK(member == scene.members.size());
+}
+
+// Serial holds the kernels of CHAINSIM_HOST_SPACE_FAMILIES only (the cover and hertz_free by
+// default): a Serial run of another family the build has is refused before any work, naming the
+// option, where a missing kernel would otherwise leave its members unstepped.
+TEST_CASE("a Serial run of a family Serial has no kernels for is refused, naming the option", "[kernels][families]") {
+  const Scene all = chain_model_scene();
+  int missing = -1;
+  for (int f = 0; f < kFamilyCount && missing < 0; ++f)
+    if (family_built(f) && !family_built(f, SpaceRole::OtherHost)) missing = f;
+  if (!CHAINSIM_KERNELS_ON_SERIAL || std::string(CHAINSIM_BACKEND_NAME) == "serial" || missing < 0)
+    return;  // (Serial is the build's own space, or it has every family the build has)
+  Scene scene = all;
+  scene.members.clear();
+  for (const MemberSpec& m : all.members)
+    if (family_of(m, all.run.grain_masses_always) == missing) scene.members.push_back(m);
+  REQUIRE(!scene.members.empty());
+  INFO("family " << kFamilies[missing].name);
+  CHECK_THROWS_WITH(run_scene_on("serial", scene),
+                    Catch::Matchers::Contains(std::string("no kernels for the '") + kFamilies[missing].name) &&
+                        Catch::Matchers::Contains("CHAINSIM_HOST_SPACE_FAMILIES"));
+  CHECK_NOTHROW(run_scene_on(CHAINSIM_BACKEND_NAME, scene));  // the build's own space has it
 }

@@ -356,7 +356,7 @@ TEST_CASE("analyze reads and rewrites under the run's lock, and leaves a run's c
     CHECK(status == 2);
     CHECK(slurp(printed).empty());
     CHECK_THAT(err, Contains("another chainsim run is writing it"));
-    CHECK_THAT(err, !Contains("-o"));
+    CHECK_THAT(err, !Contains("another -o"));  // the run's advice, not analyze's (a path may hold "-o")
   }
   SECTION("analyze PATH.partial leaves the checkpoint as the run wrote it") {
     const pid_t pid = chainsim::test::start_cli("run " + scene + " -o " + out);

@@ -157,7 +157,8 @@ if(CHAINSIM_KERNEL_OBJECTS)  # the objects must come from this compiler and this
   endforeach()
 endif()
 
-# The families a CHAINSIM_FAMILIES-style value names (all, cover, or a list of names and cover).
+# The families a CHAINSIM_FAMILIES-style value names (all, cover, or a list of names and cover),
+# in the table's order, each once; of those ARGN lists where given.
 function(chainsim_family_list out option)
   set(_names)
   string(REPLACE "," ";" _items "${${option}}")
@@ -176,9 +177,12 @@ function(chainsim_family_list out option)
       message(FATAL_ERROR "${option}: no family '${_item}' in kernels/families.hpp (all, cover, or of: ${_all})")
     endif()
   endforeach()
-  # (in the table's order, each once)
+  set(_within ${CHAINSIM_ALL_FAMILIES})
+  if(ARGN)
+    set(_within ${ARGN})
+  endif()
   set(_ordered)
-  foreach(_family IN LISTS CHAINSIM_ALL_FAMILIES)
+  foreach(_family IN LISTS _within)
     if(_family IN_LIST _names)
       list(APPEND _ordered ${_family})
     endif()
@@ -186,13 +190,7 @@ function(chainsim_family_list out option)
   set(${out} ${_ordered} PARENT_SCOPE)
 endfunction()
 chainsim_family_list(CHAINSIM_BUILT_FAMILIES CHAINSIM_FAMILIES)
-chainsim_family_list(_host_space_wanted CHAINSIM_HOST_SPACE_FAMILIES)
-set(CHAINSIM_HOST_SPACE_BUILT_FAMILIES)
-foreach(_family IN LISTS _host_space_wanted)
-  if(_family IN_LIST CHAINSIM_BUILT_FAMILIES)
-    list(APPEND CHAINSIM_HOST_SPACE_BUILT_FAMILIES ${_family})
-  endif()
-endforeach()
+chainsim_family_list(CHAINSIM_HOST_SPACE_BUILT_FAMILIES CHAINSIM_HOST_SPACE_FAMILIES ${CHAINSIM_BUILT_FAMILIES})
 # As C string lists for chainsim_families.hpp, each ending in nullptr (a list may be empty).
 foreach(_list BUILT HOST_SPACE_BUILT)
   set(CHAINSIM_${_list}_FAMILY_NAMES)
@@ -455,7 +453,12 @@ chainsim_target_flags(chainsim_host_spaces)
 # byte for byte the same. (Not kernels/advance.hpp too: a batch unit would then instantiate the
 # kernels it only declares.) The other sources of these targets do without it. Not for
 # nvcc (no precompiled headers), nor where the units are another build's objects.
-option(CHAINSIM_PRECOMPILED_KERNELS "the kernel units parse Kokkos once, from a precompiled header" ON)
+option(CHAINSIM_PRECOMPILED_KERNELS "the kernel units (and the test files) parse Kokkos once, from a precompiled header" ON)
+set(CHAINSIM_PRECOMPILE OFF)  # where precompiled headers work: g++ and clang, not nvcc
+if(CHAINSIM_PRECOMPILED_KERNELS AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper" AND
+   CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set(CHAINSIM_PRECOMPILE ON)
+endif()
 function(chainsim_precompiled_kernels target)
   get_target_property(_sources ${target} SOURCES)
   set(_with)
@@ -470,8 +473,7 @@ function(chainsim_precompiled_kernels target)
     target_precompile_headers(${target} PRIVATE <Kokkos_Core.hpp>)
   endif()
 endfunction()
-if(CHAINSIM_PRECOMPILED_KERNELS AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper" AND
-   CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+if(CHAINSIM_PRECOMPILE)
   chainsim_precompiled_kernels(chainsim_ensemble ${CHAINSIM_FAMILY_UNITS} ${CHAINSIM_BATCH_UNITS})
   chainsim_precompiled_kernels(chainsim_host_spaces ${CHAINSIM_HOST_SPACE_UNITS})
 endif()
@@ -546,8 +548,7 @@ if(CHAINSIM_BUILD_TESTS)
   target_include_directories(chainsim_tests PRIVATE tests)
   # Every test file parses Catch2 and Kokkos: once, from a precompiled header (not main.cpp,
   # Catch2's runner, compiled with its own options above).
-  if(CHAINSIM_PRECOMPILED_KERNELS AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper" AND
-     CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  if(CHAINSIM_PRECOMPILE)
     target_precompile_headers(chainsim_tests PRIVATE <catch2/catch.hpp> <Kokkos_Core.hpp>)
     set_source_files_properties(tests/main.cpp TARGET_DIRECTORY chainsim_tests PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
   endif()
@@ -575,12 +576,11 @@ if(CHAINSIM_BUILD_TESTS)
   # it would slow.
   # The longest cases start first (COST; a clean build has no ctest timings of its own yet):
   # the io folder's (corrupt files, signals: two minutes under ASan), then the rest beside them.
-  foreach(_folder unit kernels physics io)
+  foreach(_folder unit kernels physics io cli)
     set(_processors_${_folder} 1)
     set(_cost_${_folder} 0)
   endforeach()
   set(_processors_cli 2)
-  set(_cost_cli 0)
   set(_cost_io 10)
   set(_seen_names)
   foreach(_source ${CHAINSIM_TEST_SOURCES})

@@ -1,6 +1,5 @@
 // Power-law analysis of a run (the computing; analysis_file.cpp writes /analysis); see analysis.hpp.
 #include "analysis/analysis.hpp"
-#include "analysis/missing.hpp"
 
 #include <fmt/format.h>
 
@@ -12,6 +11,7 @@
 #include <tuple>
 #include <utility>
 
+#include "analysis/missing.hpp"
 #include "io/json.hpp"
 
 namespace chainsim {

@@ -10,8 +10,8 @@
 #include <ostream>
 
 #include "analysis/analysis.hpp"
-#include "analysis/missing.hpp"
 #include "analysis/fit.hpp"
+#include "analysis/missing.hpp"
 #include "io/json.hpp"
 
 namespace chainsim {

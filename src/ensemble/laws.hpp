@@ -68,10 +68,10 @@ constexpr bool family_built(int f, SpaceRole role = SpaceRole::Own) {
 inline std::string family_missing(int f, SpaceRole role = SpaceRole::Own) {
   const bool own = role == SpaceRole::Own;
   const std::string option = own ? "CHAINSIM_FAMILIES" : "CHAINSIM_HOST_SPACE_FAMILIES";
-  return std::string("this chainsim has no kernels for the '") + kFamilies[f].name + "' family" +
-         (own ? "" : " on its other host spaces (Serial)") + " (built with " + option + "=" +
-         (own ? CHAINSIM_FAMILIES_OPTION : CHAINSIM_HOST_SPACE_FAMILIES_OPTION) + "): configure with -D" + option +
-         "=all or add " + kFamilies[f].name;
+  const std::string value = own ? CHAINSIM_FAMILIES_OPTION : CHAINSIM_HOST_SPACE_FAMILIES_OPTION;
+  const std::string where = own ? "" : " on its other host spaces (Serial)";
+  return std::string("this chainsim has no kernels for the '") + kFamilies[f].name + "' family" + where +
+         " (built with " + option + "=" + value + "): configure with -D" + option + "=all or add " + kFamilies[f].name;
 }
 
 // Refuses (invalid_argument: exit 2, before any work) a scene with a member whose family this

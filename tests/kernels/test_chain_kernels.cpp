@@ -204,6 +204,7 @@ TEMPLATE_LIST_TEST_CASE(
   // (the families the reference space has kernels for: the cover on Serial beside OpenMP)
   const Scene scene = members_built_on(chain_model_scene(), {reference, backend});
   const RunResults& serial = chainsim::test::cached_run(reference, scene);
+  REQUIRE(serial.member_count() == scene.members.size());
   for (std::size_t m = 0; m < serial.member_count(); ++m) {
     int found = 0;
     for (std::size_t i = 0; i < serial.peak_value.cols; ++i) found += std::isfinite(serial.peak_value(m, i));

@@ -91,7 +91,7 @@ struct Advance {
     if (scratch_cols > 0) {
       team.team_barrier();
       // A ring's ghost column goes back too, and a moving floor: the probe reads them between launches.
-      const int floor_moves = c.drive.kind == SineDrive::BottomWall;
+      const int floor_moves = c.bottom_drive >= 0;
       for_each_grain<ExecSpace>(team, 0, c.grains + (c.periodic | floor_moves), [&](int i) {
         for (int k = 0; k < NV; ++k) s.r[k](m, i) = local(k, i);
       });
@@ -133,14 +133,20 @@ struct Advance {
     double* dissipated;
     Real* dissipation_rate;
     const Real* delta0;
-    // [drive]: the driven grains, their flags and state before the step; the work and the power.
+    // Drives: the member's entries of the drive table; the listed driven grains of all its forces,
+    // their flags and state before the step; the work and the power.
+    const SineDrive* drives;
     const int* drive_list;
     const unsigned char* drive_flag;
     Real* drive_old;
     double* drive_work;
     double* drive_power;  // per driven grain (a wall: one) P and dP/dt at the last step, then a wall's forces
-    KOKKOS_FORCEINLINE_FUNCTION double* power(int k) const { return drive_power + 2 * k; }  // P, dP/dt
-    KOKKOS_FORCEINLINE_FUNCTION double* wall_forces() const { return drive_power + 2; }     // f(t), f(t - dt)
+    KOKKOS_FORCEINLINE_FUNCTION double* power(const SineDrive& d, int k) const {  // P, dP/dt
+      return drive_power + d.power + 2 * k;
+    }
+    KOKKOS_FORCEINLINE_FUNCTION double* wall_forces(const SineDrive& d) const {  // f(t), f(t - dt)
+      return drive_power + d.power + 2;
+    }
     Real p, accel_scale, peak_threshold, inverse_dt, gamma_c, gamma_kk;
     Real bond_k[3];
     double dt, half_dt;
@@ -176,13 +182,15 @@ struct Advance {
       member.dissipation_rate = &s.dissipation_rate(m, 0);
     }
     if constexpr (Contact::lossy && Contact::precompressed) member.delta0 = &s.static_overlap(c.profile, 0);
-    if (c.drive.kind == SineDrive::Force) {
+    if (c.drive_count > 0) {
       member.drive_list = &s.drive_grains(c.drive_row, 0);
       member.drive_flag = &s.drive_flags(c.drive_row, 0);
       member.drive_old = &s.drive_old(m, 0);
     }
-    if (c.drive.kind != SineDrive::None)
+    if (c.drives > 0) {
+      member.drives = &s.drives(c.drive_first);
       member.drive_work = &s.drive_work(m, 0), member.drive_power = &s.drive_power(m, 0);
+    }
     member.p = c.p, member.accel_scale = c.accel_scale, member.peak_threshold = c.peak_threshold;
     member.inverse_dt = c.inverse_dt, member.gamma_c = c.contact_damping, member.gamma_kk = c.kuwabara_kono;
     for (int k = 0; k < 3; ++k) member.bond_k[k] = c.bond_k[k];
@@ -286,8 +294,8 @@ struct Advance {
                                    Real* force, Real* striker, std::int64_t first, std::int64_t last, int window,
                                    double& grain_steps) const {
     const MemberView member = member_view(m, c, rows);
-    const SineDrive& drive = c.drive;
-    if (first == 0 && drive.kind != SineDrive::None) start_drive(team, member, c);
+    const bool driven = c.drives > 0;
+    if (first == 0 && driven) start_drives(team, member, c);
     if constexpr (Contact::lossy)
       if (first == 0) start_losses(team, member, window);
     // Something acts on grain 0 from above (a striker, a wall, the ring's last bond): computed
@@ -304,16 +312,13 @@ struct Advance {
     for (std::int64_t step = first; step < last; ++step) {
       grain_steps += window;  // the grains this step integrates, exactly
       const double t_next = double(step + 1) * member.dt;
-      if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, t_next, true);
+      if (c.bottom_drive >= 0) place_floor(team, member, c, member.drives[c.bottom_drive], t_next, true);
       if constexpr (TrackPeaks)
-        if (drive.kind == SineDrive::Force) keep_driven_state(team, member, c);
-      // The drive at t_next: both sides of a switch there, and a force on every grain, the side
-      // before a switch at t_next (step_force), in the corrector's acceleration.
-      double before[3] = {0, 0, 0}, after[3] = {0, 0, 0};
-      if (drive.kind != SineDrive::None) drive.sides(t_next, before, after);
-      const Real f_every =
-          drive.kind == SineDrive::EveryGrain ? Real(drive.step_force(t_next, before, after)) : Real(-0.0);
-      const Real top_wall = drive.kind == SineDrive::TopWall ? Real(drive.value(t_next)) : Real(0);
+        if (c.drive_count > 0) keep_driven_state(team, member, c);
+      // The drives at t_next: a force on every grain, the side before a switch at t_next
+      // (step_force), in the corrector's acceleration; the top wall's place.
+      const Real f_every = driven ? every_grain_force(member, c, t_next) : Real(-0.0);
+      const Real top_wall = c.top_drive >= 0 ? Real(member.drives[c.top_drive].value(t_next)) : Real(0);
       const Real f_top = top_acts ? top_force(c, member, striker, top_wall) : Real(0);
 
       const ContactForce contact{member};
@@ -330,8 +335,8 @@ struct Advance {
         two_passes(team, contact, corrector, observe, force, window, top_acts, f_top);
       }
       team.team_barrier();
-      if (drive.kind != SineDrive::None) {
-        drive_step(team, member, c, observe, step, t_next, before, after);
+      if (driven) {
+        drive_step(team, member, c, observe, step, t_next);
         team.team_barrier();
       }
       window = grown_window(c, member.row, window);
@@ -364,49 +369,70 @@ struct Advance {
   // order), h (P0 + P1) / 2 + h^2 (P0' - P1') / 12, with P and P' one-sided where it switches.
 
   // P and P' at t = 0, from the state after it: the first step's trapezoid starts from them.
-  KOKKOS_INLINE_FUNCTION void start_drive(const TeamMember& team, const MemberView& member,
-                                          const MemberConstants<Real>& c) const {
-    const SineDrive& drive = c.drive;
+  KOKKOS_INLINE_FUNCTION void start_drives(const TeamMember& team, const MemberView& member,
+                                           const MemberConstants<Real>& c) const {
     const double dt = member.dt;
-    if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, 0.0, false);
-    if (drive.kind == SineDrive::EveryGrain) {  // P = F sum v, P' = F' sum v + F sum a
-      const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
-      const double v =
-          sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[1][i]); }) / dt;
-      const double a = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[2][i]); }) *
-                       (2 / (dt * dt));
-      Kokkos::single(Kokkos::PerTeam(team), [&]() {
-        double* P = member.power(0);
-        P[0] = F * v;
-        P[1] = dF * v + F * a;
-      });
-    } else if (drive.kind == SineDrive::Force) {
-      const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
-      for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
-        const int i = member.drive_list[k];
-        const double v = double(member.row[1][i]) / dt, a = 2 * double(member.row[2][i]) / (dt * dt);
-        double* P = member.power(k);
-        P[0] = F * v;
-        P[1] = dF * v + F * a;
-      });
-    } else {
-      Kokkos::single(Kokkos::PerTeam(team), [&]() {
-        const double f = wall_force(member, c, drive.value(0.0), drive.rate(0.0) * dt);
-        const double wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
-        double* P = member.power(0);
-        P[0] = wall_sign * f * drive.sine(0.0, 1, 1);
-        P[1] = wall_sign * f * drive.sine(0.0, 1, 2);  // df/dt taken as 0 here: corrected at step 2
-        member.wall_forces()[0] = member.wall_forces()[1] = f;
-      });
+    if (c.bottom_drive >= 0) place_floor(team, member, c, member.drives[c.bottom_drive], 0.0, false);
+    for (int e = 0; e < c.drives; ++e) {
+      const SineDrive& drive = member.drives[e];
+      if (drive.kind == SineDrive::EveryGrain) {  // P = F sum v, P' = F' sum v + F sum a
+        const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
+        const double v =
+            sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[1][i]); }) / dt;
+        const double a =
+            sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[2][i]); }) *
+            (2 / (dt * dt));
+        Kokkos::single(Kokkos::PerTeam(team), [&]() {
+          double* P = member.power(drive, 0);
+          P[0] = F * v;
+          P[1] = dF * v + F * a;
+        });
+      } else if (drive.kind == SineDrive::Force) {
+        const double F = drive.sine(0.0, 1, 0), dF = drive.sine(0.0, 1, 1);
+        const int* list = &s.drive_grains(drive.row, 0);
+        for_each_grain<ExecSpace>(team, 0, drive.count, [&](int k) {
+          const int i = list[k];
+          const double v = double(member.row[1][i]) / dt, a = 2 * double(member.row[2][i]) / (dt * dt);
+          double* P = member.power(drive, k);
+          P[0] = F * v;
+          P[1] = dF * v + F * a;
+        });
+      } else {
+        Kokkos::single(Kokkos::PerTeam(team), [&]() {
+          const double f = wall_force(member, c, drive, drive.value(0.0), drive.rate(0.0) * dt);
+          const double wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
+          double* P = member.power(drive, 0);
+          P[0] = wall_sign * f * drive.sine(0.0, 1, 1);
+          P[1] = wall_sign * f * drive.sine(0.0, 1, 2);  // df/dt taken as 0 here: corrected at step 2
+          member.wall_forces(drive)[0] = member.wall_forces(drive)[1] = f;
+        });
+      }
     }
     team.team_barrier();
   }
 
+  // The force on every grain at t: the sum of the drives on every grain, each the side before a
+  // switch at t (-0 where there is none, which the corrector adds bitwise as nothing).
+  KOKKOS_INLINE_FUNCTION Real every_grain_force(const MemberView& member, const MemberConstants<Real>& c,
+                                                double t) const {
+    double F = -0.0;
+    bool any = false;
+    for (int e = 0; e < c.drives; ++e) {
+      const SineDrive& drive = member.drives[e];
+      if (drive.kind != SineDrive::EveryGrain) continue;
+      double before[3], after[3];
+      drive.sides(t, before, after);
+      F += drive.step_force(t, before, after);
+      any = true;
+    }
+    return any ? Real(F) : Real(-0.0);
+  }
+
   // The force of a driven wall's contact (>= 0: compressed) from the member's present rows, the
   // wall at X moving at V dt. Its power is f V on the top grain, -f V on the bottom one.
-  KOKKOS_INLINE_FUNCTION double wall_force(const MemberView& member, const MemberConstants<Real>& c, double X,
-                                           double V_dt) const {
-    if (c.drive.kind == SineDrive::TopWall)
+  KOKKOS_INLINE_FUNCTION double wall_force(const MemberView& member, const MemberConstants<Real>& c,
+                                           const SineDrive& wall, double X, double V_dt) const {
+    if (wall.kind == SineDrive::TopWall)
       return Contact::force(Contact::compression(Real(X) - member.row[0][0], c.top_inverse_scale), c.top_force_scale,
                             member.p, member.bond_k);
     const int last = c.grains - 1;
@@ -426,9 +452,10 @@ struct Advance {
   // A moving floor's column: its place and velocity at t (after a step, and for the probe), or
   // the values whose prediction is its place and velocity at t (before the step).
   KOKKOS_INLINE_FUNCTION void place_floor(const TeamMember& team, const MemberView& member,
-                                          const MemberConstants<Real>& c, double t, bool for_prediction) const {
+                                          const MemberConstants<Real>& c, const SineDrive& floor, double t,
+                                          bool for_prediction) const {
     Kokkos::single(Kokkos::PerTeam(team), [&]() {
-      const Real V = Real(c.drive.rate(t) * member.dt), X = Real(c.drive.value(t));
+      const Real V = Real(floor.rate(t) * member.dt), X = Real(floor.value(t));
       member.row[0][c.grains] = for_prediction ? X - V : X;
       member.row[1][c.grains] = V;
       for (int k = 2; k < NV; ++k) member.row[k][c.grains] = Real(0);
@@ -445,81 +472,116 @@ struct Advance {
     team.team_barrier();
   }
 
-  // The drive's step after the passes: a force's term and work, or a wall's work at its new place.
+  // The drives' step after the passes: every force's term, then the works (a force's, every
+  // grain's, a wall's at its new place: each from the state with every term in it), then the
+  // driven grains' observers. A lone drive's force books its work in its term's pass.
   KOKKOS_INLINE_FUNCTION void drive_step(const TeamMember& team, const MemberView& member,
                                          const MemberConstants<Real>& c, const Observer& observe, std::int64_t step,
-                                         double t_next, const double* before, const double* after) const {
-    if (c.drive.kind == SineDrive::EveryGrain)
-      every_grain_work(team, member, c, before, after);
-    else if (c.drive.kind == SineDrive::Force)
-      drive_grains(team, member, c, observe, t_next, before, after);
-    else
-      wall_work(team, member, c, step, t_next, before, after);
+                                         double t_next) const {
+    const bool alone = c.drives == 1;
+    for (int e = 0; e < c.drives; ++e)
+      if (member.drives[e].kind == SineDrive::Force) {
+        force_term(team, member, member.drives[e], t_next, alone);
+        if (!alone) team.team_barrier();
+      }
+    for (int e = 0; e < c.drives; ++e) {
+      const SineDrive& drive = member.drives[e];
+      if (drive.kind == SineDrive::EveryGrain)
+        every_grain_work(team, member, c, drive, t_next);
+      else if (drive.kind == SineDrive::Force && !alone)
+        force_work(team, member, drive, t_next);
+      else if (drive.kind != SineDrive::Force)
+        wall_work(team, member, c, drive, step, t_next);
+    }
+    if constexpr (TrackPeaks) {
+      if (c.drive_count > 0) {
+        team.team_barrier();
+        for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+          observe(member.drive_list[k], member.drive_old[3 * k], member.drive_old[3 * k + 1],
+                  member.drive_old[3 * k + 2], true);
+        });
+      }
+    }
   }
 
   // A force on every grain (in the corrector already): its work from the sums over the grains (F
   // is every grain's), P = F sum v, P' = F' sum v + F sum a, one-sided at the switches.
   KOKKOS_INLINE_FUNCTION void every_grain_work(const TeamMember& team, const MemberView& member,
-                                               const MemberConstants<Real>& c, const double* before,
-                                               const double* after) const {
+                                               const MemberConstants<Real>& c, const SineDrive& drive,
+                                               double t_next) const {
+    double before[3], after[3];
+    drive.sides(t_next, before, after);
     const double v = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[1][i]); }) *
                      member.v_per_row;
     const double a = sum_over_grains<ExecSpace>(team, 0, c.grains, [&](int i) { return double(member.row[2][i]); }) *
                      member.a_per_row;
     Kokkos::single(Kokkos::PerTeam(team), [&]() {
-      double* P = member.power(0);
-      member.drive_work[0] +=
+      double* P = member.power(drive, 0);
+      member.drive_work[drive.work] +=
           member.half_dt * (P[0] + before[0] * v) + member.h2_12 * (P[1] - (before[1] * v + before[0] * a));
       P[0] = after[0] * v;
       P[1] = after[1] * v + after[0] * a;
     });
   }
 
-  // A force on the listed grains: its term on each (after the corrector), its work, then their
-  // observers. F at t_next is the side before a switch there (step_force; each is 0 outside it).
-  KOKKOS_INLINE_FUNCTION void drive_grains(const TeamMember& team, const MemberView& member,
-                                           const MemberConstants<Real>& c, const Observer& observe, double t_next,
-                                           const double* before, const double* after) const {
-    const double F = c.drive.step_force(t_next, before, after);
-    const double F_before = before[0], dF_before = before[1], F_after = after[0], dF_after = after[1];
-    // The term and the work in one pass, the observers (branches, scalar) in another.
-    for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
-      const int i = member.drive_list[k];
+  // A force's work over the step on its driven grain k at its new v and a (scaled rows r1, r2):
+  // P = F v, P' = F' v + F a, the sides of t_next one-sided at a switch there.
+  KOKKOS_FORCEINLINE_FUNCTION void book_force_work(const MemberView& member, const SineDrive& drive, int k, Real r1,
+                                                   Real r2, const double* before, const double* after) const {
+    const double v = double(r1) * member.v_per_row, a = double(r2) * member.a_per_row;
+    double* P = member.power(drive, k);
+    member.drive_work[drive.work + k] +=
+        member.half_dt * (P[0] + before[0] * v) + member.h2_12 * (P[1] - (before[1] * v + before[0] * a));
+    P[0] = after[0] * v;
+    P[1] = after[1] * v + after[0] * a;
+  }
+
+  // A force on its listed grains: its term on each (after the corrector; F at t_next is the side
+  // before a switch there, step_force), and where it is the member's only drive its work too.
+  KOKKOS_INLINE_FUNCTION void force_term(const TeamMember& team, const MemberView& member, const SineDrive& drive,
+                                         double t_next, bool with_work) const {
+    double before[3], after[3];
+    drive.sides(t_next, before, after);
+    const double F = drive.step_force(t_next, before, after);
+    const int* list = &s.drive_grains(drive.row, 0);
+    for_each_grain<ExecSpace>(team, 0, drive.count, [&](int k) {
+      const int i = list[k];
       Real r[NV];
       for (int j = 0; j < NV; ++j) r[j] = member.row[j][i];
       const Real scale = Masses::per_grain ? member.accel_row[i] : member.accel_scale;
       Method::template correct_more<Masses::damped>(r, Real(F) * scale);
       for (int j = 0; j < NV; ++j) member.row[j][i] = r[j];
-      // P = F v, P' = F' v + F a
-      const double v = double(r[1]) * member.v_per_row, a = double(r[2]) * member.a_per_row;
-      double* P = member.power(k);
-      member.drive_work[k] +=
-          member.half_dt * (P[0] + F_before * v) + member.h2_12 * (P[1] - (dF_before * v + F_before * a));
-      P[0] = F_after * v;
-      P[1] = dF_after * v + F_after * a;
+      if (with_work) book_force_work(member, drive, k, r[1], r[2], before, after);
     });
-    if constexpr (TrackPeaks) {
-      team.team_barrier();
-      for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
-        observe(member.drive_list[k], member.drive_old[3 * k], member.drive_old[3 * k + 1], member.drive_old[3 * k + 2],
-                true);
-      });
-    }
+  }
+
+  // A force's work where the member has more drives: after every term (a grain two forces drive
+  // takes both before either books its power).
+  KOKKOS_INLINE_FUNCTION void force_work(const TeamMember& team, const MemberView& member, const SineDrive& drive,
+                                         double t_next) const {
+    double before[3], after[3];
+    drive.sides(t_next, before, after);
+    const int* list = &s.drive_grains(drive.row, 0);
+    for_each_grain<ExecSpace>(team, 0, drive.count, [&](int k) {
+      const int i = list[k];
+      book_force_work(member, drive, k, member.row[1][i], member.row[2][i], before, after);
+    });
   }
 
   // A moving wall: its power at its new place, P = +-f V, P' = +-(f' V + f V'), f' from the
   // contact force's last three values (it is continuous where the wall's velocity jumps).
   KOKKOS_INLINE_FUNCTION void wall_work(const TeamMember& team, const MemberView& member,
-                                        const MemberConstants<Real>& c, std::int64_t step, double t_next,
-                                        const double* before, const double* after) const {
-    const SineDrive& drive = c.drive;
-    if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, t_next, false);
+                                        const MemberConstants<Real>& c, const SineDrive& drive, std::int64_t step,
+                                        double t_next) const {
+    if (drive.kind == SineDrive::BottomWall) place_floor(team, member, c, drive, t_next, false);
+    double before[3], after[3];
+    drive.sides(t_next, before, after);
     Kokkos::single(Kokkos::PerTeam(team), [&]() {
       const double dt = member.dt, wall_sign = drive.kind == SineDrive::TopWall ? 1.0 : -1.0;
-      double& work = member.drive_work[0];
-      double* P = member.power(0);
-      double* forces = member.wall_forces();  // the contact's force at the last step and the one before
-      const double f = wall_force(member, c, drive.value(t_next), drive.rate(t_next) * dt);
+      double& work = member.drive_work[drive.work];
+      double* P = member.power(drive, 0);
+      double* forces = member.wall_forces(drive);  // the contact's force at the last step and the one before
+      const double f = wall_force(member, c, drive, drive.value(t_next), drive.rate(t_next) * dt);
       const double f1 = forces[0], f2 = forces[1];
       const double df = step == 0 ? (f - f1) / dt : (3 * f - 4 * f1 + f2) / (2 * dt);
       const double V_before = before[1], A_before = before[2], V_after = after[1], A_after = after[2];
@@ -552,7 +614,7 @@ struct Advance {
     if (c.top == MemberConstants<Real>::Striker)
       return c.striker_force_scale * Contact::striker_law::power(Method::position_predicted(striker) + delta, member.p);
     // A driven wall at top_wall; a plain one at 0, where delta is used as it is (no + 0: bitwise).
-    const Real wall_delta = c.drive.kind == SineDrive::TopWall ? top_wall + delta : delta;
+    const Real wall_delta = c.top_drive >= 0 ? top_wall + delta : delta;
     return Contact::force(Contact::compression(wall_delta, c.top_inverse_scale), c.top_force_scale, member.p,
                           member.bond_k);
   }

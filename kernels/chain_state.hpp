@@ -10,14 +10,19 @@
 
 namespace chainsim {
 
-// A member's [drive] (model/scene.hpp's DriveSpec) as the kernel evaluates it, once per step, in
-// double: a sinusoid of angular frequency omega + chirp (t - start), switched on at `start`; a
-// force on listed grains (off after `end`) or a wall's displacement (held after `end`).
+// One of a member's drives (model/scene.hpp's DriveSpec) as the kernel evaluates it, once per step,
+// in double: a sinusoid of angular frequency omega + chirp (t - start), switched on at `start` at
+// phase phase0 (both phase conventions: model/chain.hpp, drive_start_phase); a force on listed
+// grains (off after `end`) or a wall's displacement (held after `end`).
 struct SineDrive {
   // = DriveKind, and EveryGrain: a force on every grain (the host's choice for a Force with no
   // grain list), folded into the corrector's acceleration instead of a pass of its own.
   enum Kind : int { None = 0, Force = 1, TopWall = 2, BottomWall = 3, EveryGrain = 4 };
   int kind = None;
+  // A force's grains: row `row` of the drive tables, `count` of them; its first column of the
+  // member's work (one per listed grain, else one) and of its power (two per work column, a wall
+  // two more: its contact's last two forces).
+  int row = 0, count = 0, work = 0, power = 0;
   double amplitude = 0, omega = 0, chirp = 0, phase0 = 0, start = 0, end = 0;
 
   KOKKOS_INLINE_FUNCTION double phase(double t) const {
@@ -96,9 +101,11 @@ struct MemberConstants {
   int damping_row = 0;                          // row of the on-site damping table
   Real contact_damping = 0, kuwabara_kono = 0;  // gamma_c, gamma_kk
   Real inverse_dt = 0;                          // 1 / dt: r1 / dt is the velocity
-  // [drive]: a force on the grains of row `drive_row` of the drive tables (drive_count of them),
-  // or a moving wall; outside the vector loops (Advance::steps).
-  SineDrive drive = {};
+  // Drives, outside the vector loops (Advance::steps): entries [drive_first, drive_first + drives)
+  // of the drive table (ChainState::drives), the one of them that moves each wall (-1: none), the
+  // columns of work they book (drive_slots), and the listed grains of all their forces, row
+  // `drive_row` of the drive tables (drive_count of them: their observers run after the terms).
+  int drive_first = 0, drives = 0, top_drive = -1, bottom_drive = -1, drive_slots = 0;
   int drive_row = 0, drive_count = 0;
 };
 
@@ -139,11 +146,14 @@ struct ChainState {
   Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> dissipated;
   Grid dissipation_rate;
 
-  // Driving, where a member of the batch has a [drive]: the driven grains (drive row, k) and a
-  // flag per grain (drive row, grain: their observers run after the drive's term), and per
-  // member the work done so far on driven grain k (a wall: k = 0); the power P and dP/dt at the
-  // last step (2k, 2k + 1: the work's quadrature; a wall's contact force there and one step
-  // before, 2 and 3); and each driven grain's psi, v dt, a dt^2/2 before the step (3k + j).
+  // Driving, where a member of the batch has a drive: every member's drives, one after another
+  // (MemberConstants::drive_first); the driven grains (drive row, k) and a flag per grain (drive
+  // row, grain: their observers run after the drives' terms), and per member the work done so far
+  // on each driven grain (a drive's columns from SineDrive::work; a wall's or every grain's: one);
+  // the power P and dP/dt at the last step (from SineDrive::power, 2k and 2k + 1: the work's
+  // quadrature; a wall's contact force there and one step before, 2 and 3); and each driven
+  // grain's psi, v dt, a dt^2/2 before the step (3k + j, k in the member's list of them).
+  Kokkos::View<SineDrive*, MemorySpace> drives;
   Kokkos::View<int**, Kokkos::LayoutRight, MemorySpace> drive_grains;
   Kokkos::View<unsigned char**, Kokkos::LayoutRight, MemorySpace> drive_flags;
   Kokkos::View<double**, Kokkos::LayoutRight, MemorySpace> drive_work, drive_power;
@@ -181,6 +191,7 @@ void for_each_view_pair(StateA& a, StateB& b, F&& f) {
   f(a.onsite_damping, b.onsite_damping);
   f(a.dissipated, b.dissipated);
   f(a.dissipation_rate, b.dissipation_rate);
+  f(a.drives, b.drives);
   f(a.drive_grains, b.drive_grains);
   f(a.drive_flags, b.drive_flags);
   f(a.drive_work, b.drive_work);

@@ -44,7 +44,8 @@ KOKKOS_INLINE_FUNCTION double top_energy_of(const ChainState<Real, MemorySpace>&
   }
   if (c.top != MemberConstants<Real>::Wall) return 0;
   const double scale = c.top_force_scale, delta = c.precompressed ? 1.0 / double(c.top_inverse_scale) : 0.0;
-  const double d = c.drive.kind == SineDrive::TopWall ? c.drive.value(double(s.step(m)) * c.dt) - psi0 : -psi0;
+  const double d =
+      c.top_drive >= 0 ? s.drives(c.drive_first + c.top_drive).value(double(s.step(m)) * c.dt) - psi0 : -psi0;
   const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
   if (c.bond != BondKind::None) return scale * bond_energy(c.bond, d, k);
   if (c.precompressed) return scale * delta * excess_energy(d / delta, p);

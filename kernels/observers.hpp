@@ -150,8 +150,8 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
               if (with_front && s.peak_time(m, i) >= 0 && i + 1 > q.front) q.front = i + 1;
             },
             ProbeReducer(result));
-        // The drive's work, summed over its driven grains (a wall's is one value).
-        const int driven = c.drive.kind == SineDrive::Force ? c.drive_count : c.drive.kind != SineDrive::None ? 1 : 0;
+        // The drives' work, summed over their driven grains (a wall's is one value).
+        const int driven = c.drive_slots;
         double work = 0;
         if (driven > 0)
           Kokkos::parallel_reduce(
@@ -172,7 +172,8 @@ void probe_members(const ExecSpace& space, const ChainState<Real, typename ExecS
           } else if (c.top == MemberConstants<Real>::Wall && with_energy) {
             const double delta = c.precompressed ? 1.0 / double(c.top_inverse_scale) : 0.0;
             // A driven wall stands at its place at this step's time (a plain one at 0).
-            const double d = c.drive.kind == SineDrive::TopWall ? c.drive.value(double(s.step(m)) * dt) - psi0 : -psi0;
+            const double d =
+                c.top_drive >= 0 ? s.drives(c.drive_first + c.top_drive).value(double(s.step(m)) * dt) - psi0 : -psi0;
             result.energy += contact_energy(d, double(c.top_force_scale), delta);
           }
           out(m) = result;

@@ -107,6 +107,17 @@ inline Scene horizontal_scene(int grains, const std::string& method, double dt, 
                     "\"\ndt = " + number(dt) + "\n[run]\nt_end = " + number(t_end) + "\n[observe]\n" + observe + "\n");
 }
 
+// The driven chain of the drive tests: a horizontal FPUT chain (k1 = 1, k2 = 0.3, k3 = 0.5) of 40
+// grains between two walls, driven as `drives` says ([drive] or [[drive]] tables, as TOML), on
+// `method` at `dt` (a TOML value: one, or a list that sweeps), to t = 30, its energy sampled every 1.
+inline Scene fput_between_walls(const std::string& drives, const std::string& method, const std::string& dt) {
+  return scene_from(
+      "[chain]\ngrains = 40\ngravity = 0.0\npotential = \"fput\"\ntop = \"wall\"\nbottom = \"wall\"\n"
+      "[chain.fput]\nk1 = 1.0\nk2 = 0.3\nk3 = 0.5\n" +
+      drives + "[integrator]\nmethod = \"" + method + "\"\ndt = " + dt +
+      "\n[run]\nt_end = 30.0\nsample_every = 1.0\n[observe]\nenergy = true\n");
+}
+
 // Snapshot k of member m (the M x K x N_max layout of RunResults), grain i.
 struct Snapshots {
   const RunResults& r;
@@ -191,6 +202,7 @@ void for_each_real_output(const RunResults& a, const RunResults& b, Compare comp
   compare("energy/time", a.energy_time.data, b.energy_time.data, false);
   compare("energy/total", a.energy_total.data, b.energy_total.data, false);
   compare("energy/drift", a.energy_drift.data, b.energy_drift.data, false);
+  compare("drive/work", a.drive_work.data, b.drive_work.data, false);
   compare("front/time", a.front_time.data, b.front_time.data, false);
   compare("front/grain", a.front_grain.data, b.front_grain.data, true);
   compare("front/window_grains", a.window_grains.data, b.window_grains.data, true);

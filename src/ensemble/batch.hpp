@@ -225,15 +225,18 @@ class BatchOf final : public Batch {
       Kokkos::deep_copy(row(k), r);
     }
     auto constants = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.constants);
-    const SineDrive& drive = constants(j).drive;
-    if (drive.kind == SineDrive::Force || drive.kind == SineDrive::EveryGrain) {  // P' = F' v + F a: a's jump
-      auto power = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.drive_power);
+    auto drives = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.drives);
+    auto power = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.drive_power);
+    for (int e = 0; e < constants(j).drives; ++e) {  // every force's P' = F' v + F a: a's jump
+      const SineDrive& drive = drives(constants(j).drive_first + e);
+      const DriveSpec& d = s.drives.at(std::size_t(e));
+      if (drive.kind != SineDrive::Force && drive.kind != SineDrive::EveryGrain) continue;
       const double F = drive.sine(t, 1, 0);
-      for (int k = 0; k < (s.drive.grains ? int(s.drive.grains->size()) : s.grains); ++k)
-        power(j, drive.kind == SineDrive::Force ? 2 * k + 1 : 1) +=
-            F * jump[2][s.drive.grains ? (*s.drive.grains)[k] : k];
-      Kokkos::deep_copy(state_.drive_power, power);
+      for (int k = 0; k < (d.grains ? int(d.grains->size()) : s.grains); ++k)
+        power(j, drive.power + (drive.kind == SineDrive::Force ? 2 * k + 1 : 1)) +=
+            F * jump[2][d.grains ? (*d.grains)[k] : k];
     }
+    Kokkos::deep_copy(state_.drive_power, power);
     auto window = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), state_.window);
     if (options_.advance.active_window)
       window(j) = std::max(window(j), std::min(s.grains, reached + options_.advance.window_margin));

@@ -4,12 +4,14 @@
 // space.
 #pragma once
 
+#include <algorithm>
 #include <utility>
 
 #include "ensemble/batch.hpp"
 #include "kernels/contacts.hpp"
 #include "kernels/force_law.hpp"
 #include "kernels/lattice_law.hpp"
+#include "model/chain.hpp"
 
 namespace chainsim {
 
@@ -28,7 +30,7 @@ class HostBatch {
     contacts_ = contact_tables(all);
     const std::vector<int> mass_rows = mass_tables(all);
     damping_rows_ = damping_tables(all);
-    drive_rows_ = drive_tables(all);
+    drive_tables(all);
     initial_state(all, contacts_, mass_rows);
   }
 
@@ -36,15 +38,19 @@ class HostBatch {
   int max_grains = 0;
   State state_;
 
-  // The jump of batch member b's psi and its first five time derivatives where its drive switches
-  // at t, its grains at psi with `velocity`: the derivatives with the drive as it acts after t less
-  // those with it as it acted before (each side's formula continued across t), both from the
-  // same numeric derivatives as a start from a state: the driven grains' own jump and what their
-  // neighbours feel of it. Exactly 0 on the grains the switch does not reach.
+  // The jump of batch member b's psi and its first five time derivatives where its drives switch
+  // at t, its grains at psi with `velocity`: the derivatives with every drive as it acts after t
+  // less those with each as it acted before (each side's formula continued across t), both from
+  // the same numeric derivatives as a start from a state: the driven grains' own jump and what
+  // their neighbours feel of it. Exactly 0 on the grains the switch does not reach (a lone drive's).
   std::array<std::vector<double>, 6> switch_jump(const MemberSpec& s, int b, const std::vector<double>& psi,
                                                  const std::vector<double>& velocity, double t) const {
     const MemberConstants<Real>& c = state_.constants(b);
-    const DriveSide before(c.drive, t, -1), after(c.drive, t, 1);
+    std::vector<DriveSide> before, after;
+    for (std::size_t e = 0; e < s.drives.size(); ++e) {
+      before.emplace_back(s.drives[e], state_.drives(c.drive_first + int(e)), t, -1);
+      after.emplace_back(s.drives[e], state_.drives(c.drive_first + int(e)), t, 1);
+    }
     const int profile = contacts_.profile_of[b];
     auto jump = derivatives_from(s, c, contacts_, profile, psi, velocity, &after);
     const auto was = derivatives_from(s, c, contacts_, profile, psi, velocity, &before);
@@ -63,11 +69,12 @@ class HostBatch {
   // One side of a drive's switch at t (side < 0: the drive as it acted before t, > 0: after it),
   // its formula continued across t: what the drive does at t + tau on that side.
   struct DriveSide {
+    const DriveSpec* spec;  // its grains
     SineDrive drive;
     double t;
     bool on;  // the sinusoid acts on this side; else the force is off, a wall holds its place
-    DriveSide(const SineDrive& d, double at, int side)
-        : drive(d), t(at), on(side < 0 ? at > d.start && at <= d.end : at >= d.start && at < d.end) {}
+    DriveSide(const DriveSpec& given, const SineDrive& d, double at, int side)
+        : spec(&given), drive(d), t(at), on(side < 0 ? at > d.start && at <= d.end : at >= d.start && at < d.end) {}
     double sine(double tau) const { return drive.amplitude * std::sin(drive.phase(t + tau)); }
     double force(double tau) const { return on ? sine(tau) : 0.0; }
     bool forces() const { return drive.kind == SineDrive::Force || drive.kind == SineDrive::EveryGrain; }
@@ -103,13 +110,22 @@ class HostBatch {
     for (int m : members) losses |= all[m].damping.any();
     state_.dissipated = decltype(state_.dissipated)("chainsim::losses::dissipated", losses ? count : 0, cols);
     state_.dissipation_rate = typename State::Grid("chainsim::losses::rate", losses ? count : 0, cols);
-    // Driving: per member a slot per driven grain (a wall's: one), sized for the most driven.
-    int driven = 0;
+    // Driving: per member a work slot per driven grain of each drive (a wall's, every grain's:
+    // one), two power values per slot and two more per wall, sized for the most driven.
+    int slots = 0, powers = 0, listed = 0;
     bool drives = false;
-    for (int m : members) drives |= all[m].drive.any(), driven = std::max(driven, driven_count(all[m]));
-    state_.drive_work = decltype(state_.drive_work)("chainsim::drive::work", drives ? count : 0, driven);
-    state_.drive_power = decltype(state_.drive_power)("chainsim::drive::power", drives ? count : 0, 2 * driven + 2);
-    state_.drive_old = typename State::Grid("chainsim::drive::old", drives ? count : 0, 3 * driven);
+    for (int m : members) {
+      drives |= all[m].driven();
+      int work = 0, power = 0;
+      for (const DriveSpec& d : all[m].drives) work += driven_count(all[m], d), power += power_count(all[m], d);
+      slots = std::max(slots, work), powers = std::max(powers, power);
+      listed = std::max(listed, int(listed_grains(all[m]).size()));
+    }
+    state_.drive_work = decltype(state_.drive_work)("chainsim::drive::work", drives ? count : 0, slots);
+    // (at least 2 slots + 2, as a batch of lone drives always had: their checkpoints keep their shape)
+    powers = std::max(powers, 2 * slots + 2);
+    state_.drive_power = decltype(state_.drive_power)("chainsim::drive::power", drives ? count : 0, powers);
+    state_.drive_old = typename State::Grid("chainsim::drive::old", drives ? count : 0, 3 * listed);
     state_.constants = decltype(state_.constants)("chainsim::state::constants", count);
     state_.step = decltype(state_.step)("chainsim::state::step", count);
     state_.step_target = decltype(state_.step_target)("chainsim::state::step_target", count);
@@ -270,48 +286,89 @@ class HostBatch {
 
   // A force on every grain (no grain list): the kernel folds it into the corrector
   // (SineDrive::EveryGrain) and books its work in one slot.
-  static bool drives_every_grain(const MemberSpec& s) { return s.drive.kind == DriveKind::Force && !s.drive.grains; }
-  // How many slots a member's drive keeps: one per listed driven grain, one for a wall or every grain.
-  static int driven_count(const MemberSpec& s) {
-    if (s.drive.kind == DriveKind::Force && s.drive.grains) return int(s.drive.grains->size());
-    return s.drive.any() ? 1 : 0;
+  static bool drives_every_grain(const DriveSpec& d) { return d.kind == DriveKind::Force && !d.grains; }
+  static bool drives_listed(const DriveSpec& d) { return d.kind == DriveKind::Force && d.grains; }
+  // How many work slots a drive keeps: one per listed driven grain, one for a wall or every grain;
+  // and its power values: two per slot, a wall two more (its contact's last two forces).
+  static int driven_count(const MemberSpec&, const DriveSpec& d) {
+    return drives_listed(d) ? int(d.grains->size()) : d.any() ? 1 : 0;
   }
-  // The grains a force drives (all of them without a list).
-  static int forced_grains(const MemberSpec& s) { return s.drive.grains ? int(s.drive.grains->size()) : s.grains; }
+  static int power_count(const MemberSpec& s, const DriveSpec& d) {
+    return 2 * driven_count(s, d) + (d.wall() ? 2 : 0);
+  }
+  // The grains a force drives (all of them without a list), and the k-th of them.
+  static int forced_grains(const MemberSpec& s, const DriveSpec& d) {
+    return d.grains ? int(d.grains->size()) : s.grains;
+  }
+  static int forced_grain(const DriveSpec& d, int k) { return d.grains ? (*d.grains)[k] : k; }
+  // The listed grains of all the member's forces, sorted, each once (their observers run after the terms).
+  static std::vector<int> listed_grains(const MemberSpec& s) {
+    std::vector<int> out;
+    for (const DriveSpec& d : s.drives)
+      if (drives_listed(d)) out.insert(out.end(), d.grains->begin(), d.grains->end());
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    return out;
+  }
 
-  // The driven grains of the members whose drive is a force, one row per distinct (list, chain
-  // length), and a flag per grain. Returns each batch member's row (0 where none).
-  std::vector<int> drive_tables(const std::vector<MemberSpec>& all) {
-    std::vector<int> rows, row_of;  // rows: the member each row is made from
-    int widest = 0;
+  // The driven grains of the forces with a list, one row per distinct list, and a flag per grain:
+  // each member's rows (drive_rows_: all its listed grains; drive_entry_rows_: each drive's own, 0
+  // where it has none).
+  void drive_tables(const std::vector<MemberSpec>& all) {
+    std::vector<std::vector<int>> rows;
+    auto row_of = [&](std::vector<int> list) {
+      auto it = std::find(rows.begin(), rows.end(), list);
+      if (it != rows.end()) return int(it - rows.begin());
+      rows.push_back(std::move(list));
+      return int(rows.size() - 1);
+    };
+    drive_rows_.clear(), drive_entry_rows_.clear();
     for (int m : members) {
       const MemberSpec& s = all[m];
-      if (s.drive.kind != DriveKind::Force || drives_every_grain(s)) {
-        row_of.push_back(0);
-        continue;
-      }
-      auto same = [&](int r) { return all[r].drive.grains == s.drive.grains && all[r].grains == s.grains; };
-      auto it = std::find_if(rows.begin(), rows.end(), same);
-      row_of.push_back(int(it - rows.begin()));
-      if (it == rows.end()) rows.push_back(m), widest = std::max(widest, driven_count(s));
+      const std::vector<int> listed = listed_grains(s);
+      drive_entry_rows_.emplace_back();
+      for (const DriveSpec& d : s.drives) drive_entry_rows_.back().push_back(drives_listed(d) ? row_of(*d.grains) : 0);
+      drive_rows_.push_back(listed.empty() ? 0 : row_of(listed));
     }
+    std::size_t widest = 0;
+    for (const auto& r : rows) widest = std::max(widest, r.size());
     state_.drive_grains = decltype(state_.drive_grains)("chainsim::drive::grains", rows.size(), widest);
     state_.drive_flags =
         decltype(state_.drive_flags)("chainsim::drive::flags", rows.size(), rows.empty() ? 0 : max_grains);
     auto list = Kokkos::create_mirror_view(state_.drive_grains);
     auto flags = Kokkos::create_mirror_view(state_.drive_flags);
     Kokkos::deep_copy(flags, 0);
-    for (std::size_t r = 0; r < rows.size(); ++r) {
-      const MemberSpec& s = all[rows[r]];
-      for (int k = 0; k < driven_count(s); ++k) {
-        const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
-        list(r, k) = g;
-        flags(r, g) = 1;
+    for (std::size_t r = 0; r < rows.size(); ++r)
+      for (std::size_t k = 0; k < rows[r].size(); ++k) {
+        list(r, k) = rows[r][k];
+        flags(r, rows[r][k]) = 1;
       }
-    }
     Kokkos::deep_copy(state_.drive_grains, list);
     Kokkos::deep_copy(state_.drive_flags, flags);
-    return row_of;
+  }
+
+  // Member b's drives as the kernel takes them (both phase conventions in one formula: phase0 and
+  // omega at start, model/chain.hpp), each with its grains' row and its work and power columns.
+  std::vector<SineDrive> sine_drives(const MemberSpec& s, int b) const {
+    std::vector<SineDrive> out;
+    int work = 0, power = 0;
+    for (std::size_t e = 0; e < s.drives.size(); ++e) {
+      const DriveSpec& d = s.drives[e];
+      SineDrive k;
+      k.kind = drives_every_grain(d) ? SineDrive::EveryGrain : int(d.kind);
+      k.amplitude = d.amplitude;
+      k.omega = d.absolute_phase && d.ramp != 0 ? 2 * M_PI * drive_start_frequency(d) : 2 * M_PI / d.period;
+      k.chirp = 2 * M_PI * d.ramp;
+      k.phase0 = drive_start_phase(d);
+      k.start = d.start;
+      k.end = d.end;
+      k.row = drive_entry_rows_[b][e];
+      k.count = drives_listed(d) ? int(d.grains->size()) : 0;
+      k.work = work, k.power = power;
+      work += driven_count(s, d), power += power_count(s, d);
+      out.push_back(k);
+    }
+    return out;
   }
 
   // The speed that scales a member's thresholds: the kick's or the striker's, else the fastest
@@ -350,17 +407,14 @@ class HostBatch {
       c.kuwabara_kono = Real(s.damping.kuwabara_kono);
     }
     c.periodic = s.top == End::Periodic && s.bottom == End::Periodic;
-    if (s.drive.any()) {
-      const DriveSpec& d = s.drive;
-      c.drive.kind = drives_every_grain(s) ? SineDrive::EveryGrain : int(d.kind);
-      c.drive.amplitude = d.amplitude;
-      c.drive.omega = 2 * M_PI / d.period;
-      c.drive.chirp = 2 * M_PI * d.ramp;
-      c.drive.phase0 = d.cosine ? M_PI / 2 : 0.0;
-      c.drive.start = d.start;
-      c.drive.end = d.end;
-      c.drive_count = driven_count(s);
+    c.drives = int(s.drives.size());
+    for (std::size_t e = 0; e < s.drives.size(); ++e) {
+      const DriveSpec& d = s.drives[e];
+      if (d.kind == DriveKind::TopWall) c.top_drive = int(e);
+      if (d.kind == DriveKind::BottomWall) c.bottom_drive = int(e);
+      c.drive_slots += driven_count(s, d);
     }
+    c.drive_count = int(listed_grains(s).size());
     if (s.striker.present) {
       c.top = C::Striker;
       c.striker_force_scale = Real(striker_eta(s));
@@ -403,12 +457,16 @@ class HostBatch {
       r[k] = Kokkos::create_mirror_view(state_.r[k]);
       Kokkos::deep_copy(r[k], Real(0));
     }
+    std::vector<SineDrive> drives;
     for (int b = 0; b < int(members.size()); ++b) {
       const MemberSpec& s = all[members[b]];
       const int profile = t.profile_of[b];
       constants(b) = constants_of(s, profile, mass_rows[b], damping_rows_[b]);
       constants(b).drive_row = drive_rows_[b];
-      window(b) = start_rows(r, b, s, constants(b), t, profile);
+      constants(b).drive_first = int(drives.size());
+      const std::vector<SineDrive> mine = sine_drives(s, b);
+      drives.insert(drives.end(), mine.begin(), mine.end());
+      window(b) = start_rows(r, b, s, constants(b), mine, t, profile);
       if (s.striker.present) {
         // Just touching grain 0 where it starts (at rest, or as [initial] puts it): no contact
         // force yet, only the striker's weight.
@@ -422,6 +480,8 @@ class HostBatch {
       }
     }
     for (int k = 0; k < values_; ++k) Kokkos::deep_copy(state_.r[k], r[k]);
+    state_.drives = decltype(state_.drives)("chainsim::drive::drives", drives.size());
+    for (std::size_t e = 0; e < drives.size(); ++e) state_.drives(e) = drives[e];
     Kokkos::deep_copy(state_.constants, constants);
     Kokkos::deep_copy(state_.window, window);
     Kokkos::deep_copy(state_.peak_value, peak_value);
@@ -431,8 +491,8 @@ class HostBatch {
 
   // Member b's rows at t = 0 (psi and its scaled derivatives, h^k psi^(k) / k!), and the active
   // window they start with: what the state, the kick and the drive stir, plus the margin.
-  int start_rows(HostRows& r, int b, const MemberSpec& s, const MemberConstants<Real>& c, const Contacts& t,
-                 int profile) const {
+  int start_rows(HostRows& r, int b, const MemberSpec& s, const MemberConstants<Real>& c,
+                 const std::vector<SineDrive>& drives, const Contacts& t, int profile) const {
     static constexpr double factorial[6] = {1, 1, 2, 6, 24, 120};
     const int margin = options_.advance.window_margin;
     const bool active = options_.advance.active_window;
@@ -465,24 +525,26 @@ class HostBatch {
         for (int g = 0; g < 3 && g < s.grains; ++g) r[k](b, g) = Real(d[k - 3][g] * scale);
       }
     }
-    if (s.drive.kind == DriveKind::Force) {
+    for (std::size_t e = 0; e < s.drives.size(); ++e) {
+      const DriveSpec& given = s.drives[e];
+      if (given.kind != DriveKind::Force) continue;
       // The driven grains inside the window from the start, and the drive's own derivatives at
       // t = 0 in their state (the force, its rate and curvature: F = A sin(phase)).
-      const SineDrive& d = c.drive;
-      const int deepest = s.drive.grains ? s.drive.grains->back() : s.grains - 1;
+      const SineDrive& d = drives[e];
+      const int deepest = given.grains ? given.grains->back() : s.grains - 1;
       if (active) window = std::max(window, std::min(s.grains, deepest + 1 + margin));
       if (d.start == 0) {
         const double w = d.omega, sin0 = std::sin(d.phase0), cos0 = std::cos(d.phase0);
         const double force[3] = {d.amplitude * sin0, d.amplitude * cos0 * w,
                                  d.amplitude * (cos0 * d.chirp - sin0 * w * w)};
-        for (int k = 0; k < forced_grains(s); ++k) {
-          const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
+        for (int k = 0; k < forced_grains(s, given); ++k) {
+          const int g = forced_grain(given, k);
           for (int j = 0; j < 3 && j + 2 < values_; ++j)
             r[j + 2](b, g) += Real(force[j] / s.mass_of(g) * std::pow(s.dt, j + 2) / factorial[j + 2]);
         }
       }
     }
-    if (s.drive.kind == DriveKind::BottomWall) window = s.grains;  // the whole chain feels the floor
+    if (c.bottom_drive >= 0) window = s.grains;  // the whole chain feels the floor
     if (c.periodic)  // the ghost column mirrors grain 0 from the start (the probe reads it)
       for (int k = 0; k < values_; ++k) r[k](b, s.grains) = r[k](b, 0);
     return window;
@@ -490,15 +552,17 @@ class HostBatch {
 
   // Accelerations of every grain at displacements psi, in double on the host, from the kernel's
   // own laws and this batch's tables (the ring's bond, a wall and a free bottom included).
-  // With a side of a drive's switch, the drive at tau after it acts too: a force on its grains, a
-  // wall at its place (the top one's contact elastic, as the kernel's).
+  // With the sides of the drives' switches, each drive at tau after it acts too: a force on its
+  // grains, a wall at its place (the top one's contact elastic, as the kernel's).
   std::vector<double> host_accelerations(const MemberSpec& s, const MemberConstants<Real>& c, const Contacts& t,
                                          int profile, const std::vector<double>& psi,
-                                         const std::vector<double>& velocity, const DriveSide* side = nullptr,
-                                         double tau = 0) const {
+                                         const std::vector<double>& velocity,
+                                         const std::vector<DriveSide>* sides = nullptr, double tau = 0) const {
     const int n = s.grains;
-    const bool floor_moves = side && c.drive.kind == SineDrive::BottomWall;
-    const double floor = floor_moves ? side->place(tau) : 0.0, floor_speed = floor_moves ? side->speed(tau) : 0.0;
+    const DriveSide* floor_side = sides && c.bottom_drive >= 0 ? &(*sides)[c.bottom_drive] : nullptr;
+    const DriveSide* top_side = sides && c.top_drive >= 0 ? &(*sides)[c.top_drive] : nullptr;
+    const double floor = floor_side ? floor_side->place(tau) : 0.0;
+    const double floor_speed = floor_side ? floor_side->speed(tau) : 0.0;
     std::vector<double> f(n + 1, 0.0);  // f[i + 1]: contact i; f[0]: from above grain 0
     const double k[3] = {double(c.bond_k[0]), double(c.bond_k[1]), double(c.bond_k[2])};
     // The kernel's contact variant itself (kernels/contacts.hpp), evaluated in double.
@@ -524,8 +588,9 @@ class HostBatch {
     }
     if (c.periodic)
       f[0] = f[n];
-    else if (side && c.drive.kind == SineDrive::TopWall)
-      f[0] = elastic_contact(side->place(tau) - psi[0], double(c.top_force_scale), double(c.top_inverse_scale), s.p, k);
+    else if (top_side)
+      f[0] = elastic_contact(top_side->place(tau) - psi[0], double(c.top_force_scale), double(c.top_inverse_scale), s.p,
+                             k);
     else if (c.top == MemberConstants<Real>::Wall)
       f[0] = contact(-psi[0], double(c.top_force_scale), double(c.top_inverse_scale), -velocity[0]);
     std::vector<double> a(n);
@@ -533,11 +598,13 @@ class HostBatch {
       const double drag = c.lossy && s.damping.onsite_at(i) ? s.damping.onsite_gamma(i) * velocity[i] : 0.0;
       a[i] = (f[i] - f[i + 1] - drag) / s.mass_of(i);
     }
-    if (side && (c.drive.kind == SineDrive::Force || c.drive.kind == SineDrive::EveryGrain))
-      for (int k = 0; k < forced_grains(s); ++k) {
-        const int g = s.drive.grains ? (*s.drive.grains)[k] : k;
-        a[g] += side->force(tau) / s.mass_of(g);
-      }
+    if (sides)
+      for (const DriveSide& side : *sides)
+        if (side.forces())
+          for (int k = 0; k < forced_grains(s, *side.spec); ++k) {
+            const int g = forced_grain(*side.spec, k);
+            a[g] += side.force(tau) / s.mass_of(g);
+          }
     return a;
   }
 
@@ -570,12 +637,12 @@ class HostBatch {
     return {d[0], d[1], d[2], d[3], d[4]};
   }
 
-  // The same from the grains at psi with `velocity`, at a time where the drive acts as `side` says
-  // (null: as host_accelerations without a drive); with a side, the crackle too (d[5]: gear6's r5).
+  // The same from the grains at psi with `velocity`, at a time where the drives act as `side` says
+  // (null: as host_accelerations without a drive); with sides, the crackle too (d[5]: gear6's r5).
   std::array<std::vector<double>, 6> derivatives_from(const MemberSpec& s, const MemberConstants<Real>& c,
                                                       const Contacts& t, int profile, const std::vector<double>& psi,
                                                       const std::vector<double>& velocity,
-                                                      const DriveSide* side) const {
+                                                      const std::vector<DriveSide>* side) const {
     const int n = s.grains;
     std::array<std::vector<double>, 6> d;
     for (auto& x : d) x.assign(n, 0.0);
@@ -616,7 +683,8 @@ class HostBatch {
       };
       const std::vector<double> a1 = at(h), b1 = at(-h), a2 = at(2 * h), b2 = at(-2 * h);
       for (int i = 0; i < n; ++i) d[5][i] = (a2[i] - 2 * a1[i] + 2 * b1[i] - b2[i]) / (2 * h * h * h);
-      if (side->forces()) exact_drive_terms(s, *side, d);
+      for (const DriveSide& one : *side)
+        if (one.forces()) exact_drive_terms(s, one, d);
     }
     return d;
   }
@@ -630,8 +698,8 @@ class HostBatch {
     const double differences[3] = {(F1 - F_1) / (2 * h), (F1 - 2 * F0 + F_1) / (h * h),
                                    (F2 - 2 * F1 + 2 * F_1 - F_2) / (2 * h * h * h)};
     for (int k = 0; k < 3; ++k)
-      for (int j = 0; j < forced_grains(s); ++j) {
-        const int g = s.drive.grains ? (*s.drive.grains)[j] : j;
+      for (int j = 0; j < forced_grains(s, *side.spec); ++j) {
+        const int g = forced_grain(*side.spec, j);
         d[k + 3][g] += (side.force_rate(k + 1) - differences[k]) / s.mass_of(g);
       }
   }
@@ -674,7 +742,8 @@ class HostBatch {
   bool fused_;
   Contacts contacts_;
   std::vector<int> damping_rows_;  // per batch member (damping_tables)
-  std::vector<int> drive_rows_;    // per batch member (drive_tables)
+  std::vector<int> drive_rows_;    // per batch member: its listed grains' row (drive_tables)
+  std::vector<std::vector<int>> drive_entry_rows_;  // per batch member and drive: its grains' row
 };
 
 }  // namespace chainsim

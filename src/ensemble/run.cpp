@@ -122,7 +122,7 @@ RunResults empty_results(const Scene& scene, std::size_t samples) {
     res.has_grains |= bool(spec.profile);
     res.has_striker |= spec.striker.present;
     res.has_losses |= spec.damping.any();
-    res.has_drive |= spec.drive.any();
+    res.has_drive |= spec.driven();
     res.has_model |= !model_summary(spec).empty();
   }
   if (res.has_grains) {
@@ -225,7 +225,7 @@ class EnsembleRun {
     for (const auto& m : scene.members) {
       n_max_ = std::max(n_max_, m.grains);
       switches_.emplace_back();
-      for (const double t : drive_switches(m.drive, scene.run.t_end))
+      for (const double t : drive_switches(m, scene.run.t_end))
         switches_.back().emplace_back(std::llround(t / m.dt), t);
     }
     series_ = SeriesRecorder(scene, times_);
@@ -260,7 +260,7 @@ class EnsembleRun {
   std::vector<std::int64_t> steps_;
   std::vector<int> windows_;
   double kernel_grain_steps_ = 0;  // what the kernels counted in this process, all members
-  // Per member, the (step, time) of each switch of its drive where its value jumps
+  // Per member, the (step, time) of each switch of its drives where a value jumps
   // (drive_switches, on step boundaries): launches end there, and the batch takes the jump.
   std::vector<std::vector<std::pair<std::int64_t, double>>> switches_;
   double grain_steps_ = 0, wall_before_ = 0;
@@ -338,7 +338,7 @@ void EnsembleRun::observe(std::size_t sample) {
       // work done on it, is what it started with. A driven chain's scale is what it has held (it
       // may start at rest): E + D = E(0) + W.
       const double held = pr.energy + pr.dissipated - pr.work;
-      const double scale = spec.drive.any() ? std::max(energy0_[m], pr.energy + pr.dissipated) : energy0_[m];
+      const double scale = spec.driven() ? std::max(energy0_[m], pr.energy + pr.dissipated) : energy0_[m];
       const double drift = scale > 0 ? (held - energy0_[m]) / scale : held - energy0_[m];
       if (!(std::abs(drift) <= scene_.run.max_energy_drift)) {
         stop(Status::EnergyDrift,
@@ -355,7 +355,7 @@ void EnsembleRun::observe(std::size_t sample) {
         res_.losses_time(m, sample) = t;
         res_.dissipated(m, sample) = pr.dissipated;
       }
-      if (spec.drive.any()) {
+      if (spec.driven()) {
         res_.drive_time(m, sample) = t;
         res_.drive_work(m, sample) = pr.work;
       }

@@ -128,17 +128,62 @@ double striker_overlap(const MemberSpec& m) {
 
 double drive_omega_max(const DriveSpec& d, double t_end) {
   const double until = std::max(0.0, std::min(d.end, t_end > 0 ? t_end : d.end) - d.start);
-  const double f0 = 1 / d.period;
+  const double f0 = drive_start_frequency(d);
   return 2 * M_PI * std::max(std::fabs(f0), std::isfinite(until) ? std::fabs(f0 + d.ramp * until) : 0.0);
+}
+
+double drive_start_phase(const DriveSpec& d) {
+  double phase = d.cosine ? M_PI / 2 : 0.0;
+  if (d.absolute_phase) {
+    const double cycles = d.start / d.period + d.ramp * d.start * d.start / 2;
+    phase += 2 * M_PI * (cycles - std::floor(cycles));
+  }
+  return phase;
+}
+
+double drive_start_frequency(const DriveSpec& d) {
+  return d.absolute_phase && d.ramp != 0 ? 1 / d.period + d.ramp * d.start : 1 / d.period;
 }
 
 std::vector<double> drive_switches(const DriveSpec& d, double t_end) {
   std::vector<double> at;
   if (!d.any()) return at;
-  if (d.cosine && d.start > 0 && d.start < t_end) at.push_back(d.start);
+  if (drive_start_phase(d) != 0 && d.start > 0 && d.start < t_end) at.push_back(d.start);
   if (d.end < t_end) at.push_back(d.end);
   return at;
 }
+
+std::vector<double> drive_switches(const MemberSpec& m, double t_end) {
+  std::vector<double> at;
+  for (const DriveSpec& d : m.drives)
+    for (const double t : drive_switches(d, t_end)) at.push_back(t);
+  std::sort(at.begin(), at.end());
+  at.erase(std::unique(at.begin(), at.end()), at.end());
+  return at;
+}
+
+namespace {
+
+// One drive for the model line: what it drives, its sinusoid and its window as run.
+std::string drive_summary(const DriveSpec& d, double dt) {
+  const std::string target = d.kind == DriveKind::Force
+                                 ? (d.grains ? "force on " + grain_list_text(*d.grains) : "force on every grain")
+                             : d.kind == DriveKind::TopWall ? "top wall"
+                                                            : "bottom wall";
+  // A switch on a step but for round-off shows the time as the scene gave it; one moved, both.
+  auto when = [&](double run, double given, const char* key) {
+    if (std::isnan(given)) return fmt::format("{}", run);
+    if (std::abs(run - given) <= 1e-9 * dt) return fmt::format("{}", given);
+    return fmt::format("{} (drive.{} = {} moved onto a step)", run, key, given);
+  };
+  std::string window = " from t = " + when(d.start, d.start_given, "start");
+  if (std::isfinite(d.end)) window += " to " + when(d.end, d.end_given, "end");
+  return fmt::format("drive: {}: {} {}(2 pi t / {}){}{}{}", target, d.amplitude, d.cosine ? "cos" : "sin", d.period,
+                     d.ramp != 0 ? fmt::format(", frequency ramp {}", d.ramp) : "",
+                     d.absolute_phase ? ", absolute phase (t from 0)" : "", window);
+}
+
+}  // namespace
 
 std::string model_summary(const MemberSpec& m) {
   std::vector<std::string> parts;
@@ -179,23 +224,7 @@ std::string model_summary(const MemberSpec& m) {
     if (d.kuwabara_kono > 0) losses += fmt::format(" kuwabara_kono {}", d.kuwabara_kono);
     parts.push_back("damping" + losses);
   }
-  if (m.drive.any()) {
-    const DriveSpec& d = m.drive;
-    const std::string target = d.kind == DriveKind::Force
-                                   ? (d.grains ? "force on " + grain_list_text(*d.grains) : "force on every grain")
-                               : d.kind == DriveKind::TopWall ? "top wall"
-                                                              : "bottom wall";
-    // A switch on a step but for round-off shows the time as the scene gave it; one moved, both.
-    auto when = [&](double run, double given, const char* key) {
-      if (std::isnan(given)) return fmt::format("{}", run);
-      if (std::abs(run - given) <= 1e-9 * m.dt) return fmt::format("{}", given);
-      return fmt::format("{} (drive.{} = {} moved onto a step)", run, key, given);
-    };
-    std::string window = " from t = " + when(d.start, d.start_given, "start");
-    if (std::isfinite(d.end)) window += " to " + when(d.end, d.end_given, "end");
-    parts.push_back(fmt::format("drive: {}: {} {}(2 pi t / {}){}{}", target, d.amplitude, d.cosine ? "cos" : "sin",
-                                d.period, d.ramp != 0 ? fmt::format(", frequency ramp {}", d.ramp) : "", window));
-  }
+  for (const DriveSpec& d : m.drives) parts.push_back(drive_summary(d, m.dt));
   std::string out;
   for (const std::string& p : parts) out += (out.empty() ? "" : "; ") + p;
   return out;

@@ -56,11 +56,20 @@ double striker_overlap(const MemberSpec& m);
 // The drive's fastest angular frequency before run.t_end (or its end).
 double drive_omega_max(const DriveSpec& d, double t_end);
 
-// The times inside (0, t_end) where the drive's value jumps: a cosine's start, and an end (a force
-// stops mid-cycle, a wall stops at speed). Each lies on a step boundary (place_drive_switches) and
-// the run rebuilds the integrator's history there (ensemble/run.cpp). A sine's start is no jump:
-// its force or place starts at 0.
+// The drive's phase at its start, in radians, as the kernel takes it (SineDrive::phase0): pi/2 for
+// a cosine, plus with phase = "absolute" 2 pi (start / period + ramp start^2 / 2) less its whole
+// cycles; and its frequency there (1 / period, + ramp start with phase = "absolute"). The kernel's
+// phase then counts from start with these: one formula for both conventions.
+double drive_start_phase(const DriveSpec& d);
+double drive_start_frequency(const DriveSpec& d);
+
+// The times inside (0, t_end) where the drive's value jumps: a start at a phase other than 0 (a
+// cosine's, or an absolute phase's), and an end (a force stops mid-cycle, a wall stops at speed).
+// Each lies on a step boundary (place_drive_switches) and the run rebuilds the integrator's history
+// there (ensemble/run.cpp). A sine's start at phase 0 is no jump: its force or place starts at 0.
 std::vector<double> drive_switches(const DriveSpec& d, double t_end);
+// Every drive's of the member, sorted, each time once: the run takes every jump there at once.
+std::vector<double> drive_switches(const MemberSpec& m, double t_end);
 
 }  // namespace chainsim
 

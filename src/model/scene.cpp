@@ -119,7 +119,7 @@ Scene parse_here(const std::string& text, const std::string& origin, const std::
   read_run(read, scene);
   check_step_counts(read, scene);
   check_drive_start(read, scene);
-  place_drive_switches(scene);
+  place_drive_switches(read, scene);
   read_observe(read, scene);
   scene.output_path = read.string("output", "path", "");
   return scene;

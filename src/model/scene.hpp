@@ -93,18 +93,21 @@ struct DampingSpec {
   double onsite_gamma(int grain) const;  // the drag coefficient on this grain (0 where none)
 };
 
-// [drive]: a sinusoid switched on at `start` and off at `end`, its frequency ramped linearly,
-//   phase(t) = 2 pi ((t - start) / period + ramp (t - start)^2 / 2)   (+ pi/2 for "cosine")
+// [drive] (one table) or [[drive]] (any number): each a sinusoid switched on at `start` and off at
+// `end`, its frequency ramped linearly; with phase = "start" (the default) the phase counts from start,
+//   phase(t) = 2 pi ((t - start) / period + ramp (t - start)^2 / 2)   (+ pi/2 for "cosine"),
+// with phase = "absolute" from t = 0 (PULSEDYN's), phase(t) = 2 pi (t / period + ramp t^2 / 2) (+ pi/2),
 // either a force amplitude sin(phase) on `grains` (1-based in the scene, or every grain) or the
 // displacement amplitude sin(phase) of a wall, top or bottom (a wall holds its place after
-// `end`). PULSEDYN's forcing (PULSEDYN has no moving boundary). The work W it does is booked: the energy
-// observer's balance is E + D - W = E(0).
+// `end`; at most one per end). PULSEDYN's forcing (PULSEDYN has no moving boundary). The work W
+// they do is booked: the energy observer's balance is E + D - W = E(0).
 enum class DriveKind : int { None = 0, Force = 1, TopWall = 2, BottomWall = 3 };
 struct DriveSpec {
   DriveKind kind = DriveKind::None;
   std::shared_ptr<const std::vector<int>> grains;  // Force: 0-based, sorted; null: every grain
   double amplitude = 0, period = 1, start = 0, end = HUGE_VAL, ramp = 0;
   bool cosine = false;
+  bool absolute_phase = false;  // phase = "absolute": the phase counts from t = 0, not from start
   // A switch where the value jumps (model/chain.hpp, drive_switches) is moved onto the nearest step
   // boundary (place_drive_switches): start and end are then as run, these as the scene gave them
   // (NaN: no switch there).
@@ -144,8 +147,9 @@ struct MemberSpec {
   StrikerSpec striker;
   std::shared_ptr<const InitialState> initial;  // null: at rest, the top grain kicked with v_i
   DampingSpec damping;
-  DriveSpec drive;
+  std::vector<DriveSpec> drives;  // [drive] or [[drive]]: every drive of the member, in the scene's order
 
+  bool driven() const { return !drives.empty(); }
   double mass_of(int grain) const { return profile ? profile->mass[grain] : mass; }
   double radius_of(int grain) const { return profile ? profile->radius[grain] : diameter / 2; }
   // The speed the signal starts with: the striker's or the kick's (it scales the thresholds).

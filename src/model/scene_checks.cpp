@@ -262,6 +262,30 @@ void check_physics(const MemberSpec& m, std::size_t index, bool swept, const std
                      c.member, bottom, m.diameter, m.mass, m.gravity, m.grains, m.eta, m.p));
 }
 
+// The drives' keys a time scale comes from: each drive's period and ramp ([drive]'s as written,
+// a [[drive]] entry's by its place).
+template <class Add>
+void drive_suspects(const Models& md, const MemberSpec& m, Add& add, std::vector<Suspect>& out) {
+  const double t_end = md.t_end;
+  for (std::size_t k = 0; k < m.drives.size(); ++k) {
+    const DriveSpec& d = m.drives[k];
+    auto reset = [t_end, k](double DriveSpec::*key, double value) {
+      return [t_end, k, key, value](MemberSpec& c) {
+        c.drives[k].*key = value;
+        c.drives[k].omega_max = drive_omega_max(c.drives[k], t_end);
+      };
+    };
+    if (md.drive != DriveKind::None) {  // the [drive] table: its keys as written
+      add("drive.period", d.period, reset(&DriveSpec::period, 1));
+      add("drive.ramp", d.ramp, reset(&DriveSpec::ramp, 0));
+      continue;
+    }
+    const std::string name = fmt::format("drive[{}]", k + 1);
+    out.push_back({name + ".period", fmt::format("{}", d.period), d.period, reset(&DriveSpec::period, 1)});
+    if (d.ramp != 0) out.push_back({name + ".ramp", fmt::format("{}", d.ramp), d.ramp, reset(&DriveSpec::ramp, 0)});
+  }
+}
+
 std::vector<Suspect> suspects_of(const Reader& read, const Models& md, const Stiffness& stiffness, const MemberSpec& m,
                                  const KeyText& text) {
   std::vector<Suspect> out;
@@ -326,15 +350,7 @@ std::vector<Suspect> suspects_of(const Reader& read, const Models& md, const Sti
   });
   add("damping.contact", m.damping.contact, [](MemberSpec& c) { c.damping.contact = 0; });
   add("damping.kuwabara_kono", m.damping.kuwabara_kono, [](MemberSpec& c) { c.damping.kuwabara_kono = 0; });
-  const double t_end = md.t_end;
-  add("drive.period", m.drive.period, [t_end](MemberSpec& c) {
-    c.drive.period = 1;
-    c.drive.omega_max = drive_omega_max(c.drive, t_end);
-  });
-  add("drive.ramp", m.drive.ramp, [t_end](MemberSpec& c) {
-    c.drive.ramp = 0;
-    c.drive.omega_max = drive_omega_max(c.drive, t_end);
-  });
+  drive_suspects(md, m, add, out);
   return out;
 }
 

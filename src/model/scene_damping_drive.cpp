@@ -55,34 +55,105 @@ void read_onsite_table(const Reader& read, OnsiteRecipe& r) {
       fail(name + ".grains", repr(*t.get("grains")), fmt::format("grain {} is given twice: give each grain once", g));
 }
 
-// [drive]: what it drives (drive.grains: a force; drive.wall: a wall's displacement) and its
-// shape; its numbers are sweep axes, checked per member in check_drive.
-void read_drive(const Reader& read, Models& md) {
-  if (!read.table("drive")) return;
-  const toml::node* grains = read.find("drive", "grains");
-  const toml::node* wall = read.find("drive", "wall");
+namespace {
+
+// What a drive drives: a force on grains (`grains`: a list, or "all": every grain) or a wall.
+DriveKind drive_target(const std::string& name, const toml::node* grains, const toml::node* wall,
+                       std::vector<long long>& list) {
   if (bool(grains) == bool(wall))
-    fail("drive", "",
-         "give drive.grains (a force on those grains, or \"all\") or drive.wall (\"top\" or \"bottom\": a "
-         "moving wall), one of the two");
+    fail(name, "",
+         "give " + name + ".grains (a force on those grains, or \"all\") or " + name +
+             ".wall (\"top\" or \"bottom\": a moving wall), one of the two");
+  if (grains) {
+    if (!(grains->is_string() && grains->as_string()->get() == "all")) list = grain_list(name + ".grains", *grains);
+    return DriveKind::Force;
+  }
+  if (!wall->is_string()) fail(name + ".wall", repr(*wall), "must be a string, not " + type_name(*wall));
+  const std::string w = wall->as_string()->get();
+  if (w != "top" && w != "bottom") fail(name + ".wall", repr(*wall), "must be \"top\" or \"bottom\"");
+  return w == "top" ? DriveKind::TopWall : DriveKind::BottomWall;
+}
+
+// A drive's shape and phase convention: "sine" or "cosine", "start" or "absolute".
+void drive_shape(const std::string& name, const toml::node* shape, const toml::node* phase, DriveKind kind,
+                 bool& cosine, bool& absolute) {
+  auto word = [&](const char* key, const toml::node* v, const char* fallback, const char* a, const char* b) {
+    if (!v) return std::string(fallback);
+    if (!v->is_string()) fail(name + "." + key, repr(*v), "must be a string, not " + type_name(*v));
+    const std::string x = v->as_string()->get();
+    if (x != a && x != b) fail(name + "." + key, repr(*v), fmt::format("must be \"{}\" or \"{}\"", a, b));
+    return x;
+  };
+  cosine = word("shape", shape, "sine", "sine", "cosine") == "cosine";
+  absolute = word("phase", phase, "start", "start", "absolute") == "absolute";
+  if (cosine && kind != DriveKind::Force)
+    fail(name + ".shape", "\"cosine\"",
+         "a wall driven by a cosine would jump by its amplitude at " + name + ".start: walls take \"sine\"");
+}
+
+// One [[drive]] entry's number: one value (a sweep is a single [drive] table's), checked as the
+// [drive] table's sweep axes check theirs.
+double drive_number(const toml::table& t, const std::string& name, const char* key, double fallback, bool zero_ok,
+                    bool any_sign = false) {
+  const toml::node* v = t.get(key);
+  if (!v) return fallback;
+  const std::string full = name + "." + key;
+  if (v->is_array() || v->is_table())
+    fail(full, repr(*v), "a [[drive]] entry takes one value: sweeps are for a single [drive] table");
+  const double x = Reader::as_number(full, *v);
+  if (!std::isfinite(x) || (!any_sign && !(zero_ok ? x >= 0 : x > 0)))
+    fail(full, repr(*v),
+         any_sign  ? "must be a finite number"
+         : zero_ok ? "must be a finite number >= 0"
+                   : "must be a finite number > 0");
+  return x;
+}
+
+// The [[drive]] entries, each whole; at most one moving wall per end.
+void read_drive_entries(const toml::array& entries, Models& md) {
+  int walls[2] = {0, 0};  // the entry (from 1) that moves the top wall, the bottom wall
+  for (std::size_t k = 0; k < entries.size(); ++k) {
+    Models::DriveEntry e;
+    e.name = fmt::format("drive[{}]", k + 1);
+    const toml::table& t = *entries.get(k)->as_table();
+    DriveSpec& d = e.spec;
+    d.kind = drive_target(e.name, t.get("grains"), t.get("wall"), e.grains);
+    for (const char* key : {"amplitude", "period"})
+      if (!t.get(key)) fail(e.name + "." + key, "", "missing: every [[drive]] entry needs it");
+    drive_shape(e.name, t.get("shape"), t.get("phase"), d.kind, d.cosine, d.absolute_phase);
+    if (d.wall()) {
+      int& first = walls[d.kind == DriveKind::TopWall ? 0 : 1];
+      if (first > 0)
+        fail(e.name + ".wall", repr(*t.get("wall")),
+             fmt::format("drive[{}] moves this wall already: each end takes one moving wall", first));
+      first = int(k + 1);
+    }
+    d.amplitude = drive_number(t, e.name, "amplitude", 0, false);
+    d.period = drive_number(t, e.name, "period", 1, false);
+    d.start = drive_number(t, e.name, "start", 0, true);
+    d.end = drive_number(t, e.name, "end", HUGE_VAL, false);
+    d.ramp = drive_number(t, e.name, "ramp", 0, false, true);
+    md.drive_entries.push_back(std::move(e));
+  }
+}
+
+}  // namespace
+
+// [drive] (what it drives, drive.grains: a force; drive.wall: a wall's displacement, and its
+// shape; its numbers are sweep axes, checked per member in check_drive) or [[drive]], each entry
+// whole (reject_unknown has checked that each is a table of known keys).
+void read_drive(const Reader& read, Models& md) {
+  md.t_end = read.number("run", "t_end", 0);
+  if (const toml::node* all = read.find("", "drive"); all && all->is_array()) {
+    read_drive_entries(*all->as_array(), md);
+    return;
+  }
+  if (!read.table("drive")) return;
+  md.drive = drive_target("drive", read.find("drive", "grains"), read.find("drive", "wall"), md.drive_grains);
   for (const char* key : {"amplitude", "period"})
     if (!read.find("drive", key)) fail(std::string("drive.") + key, "", "missing: [drive] needs it");
-  if (grains) {
-    md.drive = DriveKind::Force;
-    if (!(grains->is_string() && grains->as_string()->get() == "all"))
-      md.drive_grains = grain_list("drive.grains", *grains);
-  } else {
-    const std::string w = read.string("drive", "wall", "");
-    if (w != "top" && w != "bottom") fail("drive.wall", repr(*wall), "must be \"top\" or \"bottom\"");
-    md.drive = w == "top" ? DriveKind::TopWall : DriveKind::BottomWall;
-  }
-  const std::string shape = read.string("drive", "shape", "sine");
-  if (shape != "sine" && shape != "cosine") fail("drive.shape", "\"" + shape + "\"", "must be \"sine\" or \"cosine\"");
-  md.drive_cosine = shape == "cosine";
-  if (md.drive_cosine && md.drive != DriveKind::Force)
-    fail("drive.shape", "\"cosine\"",
-         "a wall driven by a cosine would jump by its amplitude at drive.start: walls take \"sine\"");
-  md.t_end = read.number("run", "t_end", 0);
+  drive_shape("drive", read.find("drive", "shape"), read.find("drive", "phase"), md.drive, md.drive_cosine,
+              md.drive_absolute);
 }
 
 namespace {
@@ -156,26 +227,31 @@ void check_damping(MemberSpec& m, Models& md) {
   m.damping.onsite_grains = slot;
 }
 
-// [drive] against the rest of the member: its window, the wall it moves, its grains in this chain.
-void check_drive(MemberSpec& m, Models& md) {
-  if (md.drive == DriveKind::None) return;
-  DriveSpec& d = m.drive;
-  d.kind = md.drive;
-  d.cosine = md.drive_cosine;
+namespace {
+
+// One drive against the rest of the member: its window, the wall it moves, its grains in this chain
+// (`grains` 1-based, resolved once per chain length into `lists`).
+void check_one_drive(MemberSpec& m, DriveSpec& d, const std::string& name, const std::vector<long long>& grains,
+                     std::map<int, std::shared_ptr<const std::vector<int>>>& lists, double t_end) {
   if (!(d.end > d.start))
-    fail("drive.end", fmt::format("{}", d.end), fmt::format("must be after drive.start = {}", d.start));
+    fail(name + ".end", fmt::format("{}", d.end), fmt::format("must be after {}.start = {}", name, d.start));
   if (d.kind == DriveKind::TopWall && m.top != End::Wall)
-    fail("drive.wall", "\"top\"", "moves the top wall: it needs chain.top = \"wall\"");
+    fail(name + ".wall", "\"top\"", "moves the top wall: it needs chain.top = \"wall\"");
   if (d.kind == DriveKind::BottomWall && m.bottom != End::Wall)
-    fail("drive.wall", "\"bottom\"", "moves the bottom wall: it needs chain.bottom = \"wall\"");
-  d.omega_max = drive_omega_max(d, md.t_end);
-  if (md.drive_grains.empty()) return;
-  auto& slot = md.drive_lists[m.grains];
+    fail(name + ".wall", "\"bottom\"", "moves the bottom wall: it needs chain.bottom = \"wall\"");
+  if (d.wall() && drive_start_phase(d) != 0)
+    fail(name + ".phase", "\"absolute\"",
+         fmt::format("the wall would jump at {}.start = {}, where its absolute phase is not a whole number of "
+                     "cycles: start it there, or take phase = \"start\"",
+                     name, d.start));
+  d.omega_max = drive_omega_max(d, t_end);
+  if (grains.empty()) return;
+  auto& slot = lists[m.grains];
   if (!slot) {
     auto list = std::make_shared<std::vector<int>>();
-    for (long long g : md.drive_grains) {
+    for (long long g : grains) {
       if (g > m.grains)
-        fail("drive.grains", fmt::format("{}", g), fmt::format("is beyond the chain's {} grains", m.grains));
+        fail(name + ".grains", fmt::format("{}", g), fmt::format("is beyond the chain's {} grains", m.grains));
       list->push_back(int(g - 1));
     }
     std::sort(list->begin(), list->end());
@@ -183,6 +259,27 @@ void check_drive(MemberSpec& m, Models& md) {
     slot = list;
   }
   d.grains = slot;
+}
+
+}  // namespace
+
+// [drive] (its numbers set by the sweep axes on the member's one drive) or [[drive]] against the
+// rest of the member.
+void check_drive(MemberSpec& m, Models& md) {
+  if (md.drive != DriveKind::None) {
+    m.drives.resize(1);
+    DriveSpec& d = m.drives[0];
+    d.kind = md.drive;
+    d.cosine = md.drive_cosine;
+    d.absolute_phase = md.drive_absolute;
+    check_one_drive(m, d, "drive", md.drive_grains, md.drive_lists, md.t_end);
+    return;
+  }
+  m.drives.clear();
+  for (Models::DriveEntry& e : md.drive_entries) {
+    m.drives.push_back(e.spec);
+    check_one_drive(m, m.drives.back(), e.name, e.grains, e.lists, md.t_end);
+  }
 }
 
 }  // namespace detail

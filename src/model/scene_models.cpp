@@ -109,7 +109,7 @@ Models read_models(const Reader& read, bool kick_given, const SceneFiles& files)
   if (md.has_striker && read.table("kick"))
     fail("striker", "", "give [kick] or [striker], not both: the striker replaces the kick");
   if (md.has_striker && !read.find("striker", "velocity")) fail("striker.velocity", "", "missing: the striker's speed");
-  if (!md.has_striker && !md.has_initial && !kick_given && md.drive == DriveKind::None)
+  if (!md.has_striker && !md.has_initial && !kick_given && !md.any_drive())
     fail("kick.v_i", "",
          "missing: the kick velocity of the top grain (or a [striker], an [initial] state or a [drive])");
   return md;

@@ -87,50 +87,67 @@ void check_step_counts(const Reader& read, Scene& scene) {
   for (auto& m : scene.members) m.steps = std::llround(run.t_end / m.dt);
 }
 
+namespace {
+
+// A member's drive k by the key that gave it: "drive" for the [drive] table, "drive[k]" (from 1) for [[drive]].
+std::string drive_name(const Reader& read, std::size_t k) {
+  return read.table("drive") ? std::string("drive") : fmt::format("drive[{}]", k + 1);
+}
+
+}  // namespace
+
 void check_drive_start(const Reader& read, Scene& scene) {
-  std::size_t driven = 0, idle = 0, first = 0;
-  for (std::size_t k = 0; k < scene.members.size(); ++k) {
-    const DriveSpec& d = scene.members[k].drive;
-    if (!d.any()) continue;
-    ++driven;
-    if (d.start >= scene.run.t_end && idle++ == 0) first = k;
-  }
+  std::size_t driven = 0, idle = 0, first = 0, first_drive = 0;
+  for (std::size_t k = 0; k < scene.members.size(); ++k)
+    for (std::size_t j = 0; j < scene.members[k].drives.size(); ++j) {
+      ++driven;
+      if (scene.members[k].drives[j].start >= scene.run.t_end && idle++ == 0) first = k, first_drive = j;
+    }
   if (idle == 0) return;
-  const toml::node* start = read.find("drive", "start");
+  const std::string name = drive_name(read, first_drive);
+  const toml::node* start = read.table("drive") ? read.find("drive", "start") : nullptr;
   const bool swept = start && (start->is_array() || start->is_table());
-  const double at = scene.members[first].drive.start;
+  const double at = scene.members[first].drives[first_drive].start;
   const std::string start_text = swept || !start ? fmt::format("{}", at) : repr(*start);
   const std::string t_end = read.text("run", "t_end", scene.run.t_end);
   if (idle == driven)
-    fail("drive.start", start_text,
+    fail(name + ".start", start_text,
          fmt::format("not before run.t_end = {}{}: the drive would never act; start it earlier or run longer", t_end,
                      swept ? " in any member" : ""));
+  if (!read.table("drive")) {  // a [[drive]] entry: each member has it alike
+    scene.warnings.push_back(
+        fmt::format("{}.start = {} is not before run.t_end = {}: that drive never acts", name, start_text, t_end));
+    return;
+  }
   scene.warnings.push_back(
       fmt::format("drive.start: {} of {} driven members start at or after run.t_end = {} (the "
                   "first: member {}, drive.start = {}): they run undriven",
                   idle, driven, t_end, first, start_text));
 }
 
-void place_drive_switches(Scene& scene) {
+void place_drive_switches(const Reader& read, Scene& scene) {
   std::size_t moved = 0, first = 0;
   std::string what;
   for (std::size_t k = 0; k < scene.members.size(); ++k) {
     MemberSpec& m = scene.members[k];
-    DriveSpec& d = m.drive;
-    for (const double t : drive_switches(d, scene.run.t_end)) {
-      const bool start = t == d.start;                               // a cosine's start; else the end
-      const double on_step = double(std::llround(t / m.dt)) * m.dt;  // as the kernel's t = (step + 1) dt
-      (start ? d.start : d.end) = on_step;
-      (start ? d.start_given : d.end_given) = t;
-      if (std::abs(on_step - t) <= 1e-9 * m.dt) continue;  // on a step but for round-off: not moved
-      if (moved++ == 0)
-        first = k, what = fmt::format("drive.{} = {} is not a whole number of steps of integrator.dt = {}: moved to {}",
-                                      start ? "start" : "end", t, m.dt, on_step);
+    for (std::size_t j = 0; j < m.drives.size(); ++j) {
+      DriveSpec& d = m.drives[j];
+      const std::string name = drive_name(read, j);
+      for (const double t : drive_switches(d, scene.run.t_end)) {
+        const bool start = t == d.start;                               // a start at a phase; else the end
+        const double on_step = double(std::llround(t / m.dt)) * m.dt;  // as the kernel's t = (step + 1) dt
+        (start ? d.start : d.end) = on_step;
+        (start ? d.start_given : d.end_given) = t;
+        if (std::abs(on_step - t) <= 1e-9 * m.dt) continue;  // on a step but for round-off: not moved
+        if (moved++ == 0)
+          first = k, what = fmt::format("{}.{} = {} is not a whole number of steps of integrator.dt = {}: moved to {}",
+                                        name, start ? "start" : "end", t, m.dt, on_step);
+      }
+      if (!(d.end > d.start))
+        fail(name + ".end", fmt::format("{}", std::isnan(d.end_given) ? d.end : d.end_given),
+             fmt::format("within a step of {}.start = {} (integrator.dt = {}): the drive would never act", name,
+                         d.start, m.dt));
     }
-    if (d.any() && !(d.end > d.start))
-      fail("drive.end", fmt::format("{}", std::isnan(d.end_given) ? d.end : d.end_given),
-           fmt::format("within a step of drive.start = {} (integrator.dt = {}): the drive would never act", d.start,
-                       m.dt));
   }
   if (moved == 0) return;
   scene.warnings.push_back(fmt::format(

@@ -62,10 +62,20 @@ struct Models {
   OnsiteRecipe onsite;
   std::map<std::tuple<int, const GrainProfile*, double>, std::shared_ptr<const std::vector<double>>> onsite_values;
   std::vector<std::string> warnings;
+  // [drive] (one table, its numbers sweep axes): what it drives and its shape.
   DriveKind drive = DriveKind::None;
-  bool drive_cosine = false;
+  bool drive_cosine = false, drive_absolute = false;
   std::vector<long long> drive_grains;                                 // drive.grains, 1-based; empty: every grain
   std::map<int, std::shared_ptr<const std::vector<int>>> drive_lists;  // per chain length
+  // [[drive]]: every entry whole (one value a key), its grains resolved per chain length.
+  struct DriveEntry {
+    std::string name;  // "drive[k]", k from 1, for the errors
+    DriveSpec spec;
+    std::vector<long long> grains;
+    std::map<int, std::shared_ptr<const std::vector<int>>> lists;
+  };
+  std::vector<DriveEntry> drive_entries;
+  bool any_drive() const { return drive != DriveKind::None || !drive_entries.empty(); }
   double t_end = 0;  // run.t_end (the drive's fastest frequency needs it)
   ProfileRecipe profile;
   InitialRecipe initial;
@@ -126,7 +136,7 @@ void check_drive_start(const Reader& read, Scene& scene);
 // Each switch where a drive's value jumps (model/chain.hpp, drive_switches) moved onto the nearest
 // step boundary of its member, with a warning where one moved; a drive left shorter than a step is
 // refused.
-void place_drive_switches(Scene& scene);
+void place_drive_switches(const Reader& read, Scene& scene);
 // [observe]: which observers run, and the snapshot times.
 void read_observe(const Reader& read, Scene& scene);
 // observe.snapshots as a range, { every = dt } or { linear = [a, b], count = n } (scene_observe.cpp).

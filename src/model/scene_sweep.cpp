@@ -138,6 +138,12 @@ std::vector<Axis> signal_axes() {
   };
 }
 
+// The one drive of a [drive] table, whose numbers the axes set ([[drive]] entries take no sweeps).
+DriveSpec& table_drive(MemberSpec& m) {
+  if (m.drives.empty()) m.drives.resize(1);
+  return m.drives[0];
+}
+
 // [damping], [drive].
 std::vector<Axis> loss_and_drive_axes() {
   return {
@@ -148,12 +154,15 @@ std::vector<Axis> loss_and_drive_axes() {
       {"damping", "kuwabara_kono",
        [](MemberSpec& m, const std::string& n, const Value& v) { m.damping.kuwabara_kono = non_negative(n, v); }},
       {"drive", "amplitude",
-       [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.amplitude = positive(n, v); }},
-      {"drive", "period", [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.period = positive(n, v); }},
+       [](MemberSpec& m, const std::string& n, const Value& v) { table_drive(m).amplitude = positive(n, v); }},
+      {"drive", "period",
+       [](MemberSpec& m, const std::string& n, const Value& v) { table_drive(m).period = positive(n, v); }},
       {"drive", "start",
-       [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.start = non_negative(n, v); }},
-      {"drive", "end", [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.end = positive(n, v); }},
-      {"drive", "ramp", [](MemberSpec& m, const std::string& n, const Value& v) { m.drive.ramp = finite(n, v); }},
+       [](MemberSpec& m, const std::string& n, const Value& v) { table_drive(m).start = non_negative(n, v); }},
+      {"drive", "end",
+       [](MemberSpec& m, const std::string& n, const Value& v) { table_drive(m).end = positive(n, v); }},
+      {"drive", "ramp",
+       [](MemberSpec& m, const std::string& n, const Value& v) { table_drive(m).ramp = finite(n, v); }},
   };
 }
 

@@ -204,7 +204,7 @@ const std::map<std::string, std::set<std::string>>& known_keys() {
       {"kick", {"v_i"}},
       {"striker", {"mass", "velocity", "radius"}},
       {"damping", {"onsite", "onsite_grains", "contact", "kuwabara_kono"}},
-      {"drive", {"grains", "wall", "amplitude", "period", "shape", "start", "end", "ramp"}},
+      {"drive", {"grains", "wall", "amplitude", "period", "shape", "phase", "start", "end", "ramp"}},
       {"initial", {"velocity", "displacement", "random", "file", "text_file"}},
       {"initial.velocity", {"grains", "values"}},
       {"initial.displacement", {"grains", "values"}},
@@ -246,6 +246,18 @@ void reject_unknown(const toml::table& t, const std::string& section, const SetK
           if (k2.str() != "grain" && k2.str() != "mass" && k2.str() != "radius")
             fail(name + "." + std::string(k2.str()), "",
                  "unknown key in an impurity (grain, mass, radius)" + from_set(sets, name));
+      }
+      continue;
+    }
+    if (name == "drive" && sub.is_array()) {  // [[drive]]: each entry a table of [drive]'s keys
+      const toml::array& entries = *sub.as_array();
+      if (entries.empty()) fail(name, repr(sub), "an empty list of drives: give [drive] or [[drive]] tables");
+      for (std::size_t k = 0; k < entries.size(); ++k) {
+        const std::string entry = fmt::format("drive[{}]", k + 1);
+        if (!entries.get(k)->is_table()) fail(entry, repr(*entries.get(k)), "must be a table ([[drive]])");
+        for (auto&& [k2, v2] : *entries.get(k)->as_table())
+          if (!keys.at("drive").count(std::string(k2.str())))
+            fail(entry + "." + std::string(k2.str()), "", "unknown key in [[drive]]" + from_set(sets, name));
       }
       continue;
     }

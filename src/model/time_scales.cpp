@@ -94,9 +94,10 @@ TimeScales model_time_scales(const MemberSpec& m) {
 
 TimeScales time_scales(const MemberSpec& m) {
   if (m.profile || m.lattice.potential != Potential::PowerLaw || m.striker.present || m.precompression > 0 ||
-      m.initial || m.damping.any() || m.drive.any()) {
+      m.initial || m.damping.any() || m.driven()) {
     TimeScales t = model_time_scales(m);
-    t.linear = std::max(t.linear, m.drive.omega_max);  // the drive's own period, resolved as a mode's
+    for (const DriveSpec& d : m.drives)
+      t.linear = std::max(t.linear, d.omega_max);  // the drives' own periods, resolved as a mode's
     return t;
   }
   const double p = m.p, eta = m.eta, mass = m.mass;

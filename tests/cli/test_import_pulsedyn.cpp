@@ -146,7 +146,8 @@ TEST_CASE("import-pulsedyn translates the force: pi, period, chirp, end", "[cli]
     const Imported r = import(
         dir, std::string(base) + "force: 1 " + type + " 0.5 0 2 0.8 0.01\nforce: 4 " + type + " 0.5 0 2 0.8 0.01\n");
     REQUIRE(r.status == 0);
-    const DriveSpec& d = r.scene.members[0].drive;
+    REQUIRE(r.scene.members[0].drives.size() == 1);
+    const DriveSpec& d = r.scene.members[0].drives[0];
     CHECK(d.kind == DriveKind::Force);
     REQUIRE(d.grains);
     CHECK(*d.grains == std::vector<int>{0, 3});
@@ -160,8 +161,8 @@ TEST_CASE("import-pulsedyn translates the force: pi, period, chirp, end", "[cli]
   // On every particle, an acceleration: the force on a particle of mass 2 is twice the amplitude.
   const Imported all = import(dir, std::string(base) + "mass: all 2\nforce: all sine 0.5 0 2 5 0\n");
   REQUIRE(all.status == 0);
-  CHECK(!all.scene.members[0].drive.grains);
-  CHECK(all.scene.members[0].drive.amplitude == 1.0);
+  CHECK(!all.scene.members[0].drives.at(0).grains);
+  CHECK(all.scene.members[0].drives.at(0).amplitude == 1.0);
 }
 
 TEST_CASE("import-pulsedyn refuses what it cannot translate, naming the line", "[cli][import_pulsedyn]") {

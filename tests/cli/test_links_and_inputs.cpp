@@ -459,3 +459,26 @@ TEST_CASE("a file chainsim wrote is never refused by the reader's guard against 
   INFO(initial.err);
   CHECK(initial.status == 0);
 }
+
+TEST_CASE("a scene's [[drive]] refusals exit 2 with one line naming the key", "[inputs][drives]") {
+  chainsim::test::TempDir dir("drives");
+  const std::string chain =
+      "[chain]\ngrains = 20\ngravity = 0.0\npotential = \"fput\"\ntop = \"wall\"\n[chain.fput]\nk1 = 1.0\n"
+      "[integrator]\ndt = 0.01\n[run]\nt_end = 1.0\n";
+  const std::string top = "[[drive]]\nwall = \"top\"\namplitude = 0.1\nperiod = 2.0\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {top + top, "drive[2].wall"},
+      {top + "size = 3\n", "drive[1].size"},
+      {top + "phase = \"late\"\n", "drive[1].phase"},
+  };
+  for (const auto& [drives, key] : cases) {
+    INFO(drives);
+    const std::string scene = dir.file("scene.toml");
+    std::ofstream(scene) << chain << drives;
+    const chainsim::test::Outcome o = chainsim::test::run_cli("run " + scene + " -q -o " + dir.file("out.h5"));
+    CHECK(o.status == 2);
+    const std::vector<std::string> lines = o.err_lines();
+    REQUIRE(lines.size() == 1);
+    CHECK_THAT(lines[0], Catch::Contains(key));
+  }
+}

@@ -182,6 +182,73 @@ snapshots = [1.0, 2.0]
   fs::remove_all(scratch("").parent_path());
 }
 
+TEST_CASE("a run with several drives resumed anywhere equals the one not stopped, bitwise", "[resume][drive][drives]") {
+  // Two forces (a cosine switched on and off at samples, grain 9 under both), a top wall that
+  // stops at speed, a floor from t = 0.25: every drive's switches and work slots in the checkpoint.
+  const Scene scene = scene_from(R"(
+[chain]
+grains = 24
+gravity = 0.0
+potential = "fput"
+top = "wall"
+bottom = "wall"
+[chain.fput]
+k1 = 1.0
+k3 = 0.5
+[[drive]]
+grains = [2, 9]
+amplitude = 0.1
+period = 0.8
+shape = "cosine"
+start = 0.5
+end = 1.25
+[[drive]]
+grains = [9, 15]
+amplitude = 0.05
+period = 0.6
+phase = "absolute"
+start = 0.25
+ramp = 0.1
+[[drive]]
+wall = "top"
+amplitude = 0.02
+period = 1.1
+end = 1.5
+[[drive]]
+wall = "bottom"
+amplitude = 0.01
+period = 0.9
+start = 0.25
+[integrator]
+method = ["gear6", "verlet", "gear4"]
+dt = 0.005
+[run]
+t_end = 2.0
+sample_every = 0.25
+[observe]
+energy = true
+snapshots = [1.0, 2.0]
+)");
+  const RunResults whole = run_scene(scene);
+  REQUIRE(whole.complete);
+  const std::size_t samples = sample_times(scene).size();
+  for (std::size_t stop_after = 1; stop_after + 1 < samples; ++stop_after) {
+    INFO("stopped after sample " << stop_after);
+    std::size_t seen = 0;
+    RunOptions stop;
+    stop.on_sample = [&](const RunProgress&) { return ++seen < stop_after; };
+    const RunResults part = run_scene(scene, stop);
+    REQUIRE(part.checkpoint.present);
+    const fs::path file = scratch("drives.h5");
+    write_results(part, file.string());
+    const RunResults back = read_results(file.string());
+    RunOptions resume;
+    resume.resume = &back;
+    require_same(whole, run_scene(scene, resume));
+  }
+  fs::remove_all(scratch("").parent_path());
+}
+
 const char* signal_scene = R"(
 [chain]
 grains = 2000

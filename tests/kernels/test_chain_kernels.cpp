@@ -107,12 +107,14 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
     // Driven ([drive]): a force on two grains of a kicked Hertz chain (its observers after the
     // drive's term), and the walls of FPUT chains moved, the top one and the floor.
     auto drive = [](MemberSpec& m, DriveKind kind, double amplitude) {
-      m.drive.kind = kind, m.drive.amplitude = amplitude, m.drive.period = 0.8, m.drive.ramp = 0.3;
+      m.drives.resize(1);
+      DriveSpec& d = m.drives[0];
+      d.kind = kind, d.amplitude = amplitude, d.period = 0.8, d.ramp = 0.3;
     };
     static const auto driven = std::make_shared<const std::vector<int>>(std::vector<int>{0, 49});
     add("driven_grains", [&](MemberSpec& m) {
       drive(m, DriveKind::Force, 2.0);
-      m.drive.grains = driven, m.drive.start = 0.5;
+      m.drives[0].grains = driven, m.drives[0].start = 0.5;
     });
     add("driven_top", [&](MemberSpec& m) {
       m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k2 = 50.0, m.lattice.k3 = 100.0;
@@ -122,7 +124,20 @@ Scene chain_model_scene(const std::vector<std::string>& sets = {}, const std::ve
     add("driven_floor", [&](MemberSpec& m) {
       m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k2 = 50.0, m.lattice.k3 = 100.0;
       drive(m, DriveKind::BottomWall, 0.01);
-      m.drive.end = 3.0;
+      m.drives[0].end = 3.0;
+    });
+    // Several drives ([[drive]]): both walls moved, a force on two grains and a cosine on every
+    // grain, switched on late (each its own slots of work and power, grain 1 under two forces).
+    static const auto top_two = std::make_shared<const std::vector<int>>(std::vector<int>{0, 1});
+    add("driven_many", [&](MemberSpec& m) {
+      m.lattice.potential = Potential::Fput, m.lattice.k1 = 100.0, m.lattice.k2 = 50.0, m.lattice.k3 = 100.0;
+      m.top = End::Wall;
+      drive(m, DriveKind::TopWall, 0.01);
+      m.drives.resize(4, m.drives[0]);
+      m.drives[1].kind = DriveKind::BottomWall, m.drives[1].period = 0.6, m.drives[1].end = 3.0;
+      m.drives[2].kind = DriveKind::Force, m.drives[2].grains = top_two, m.drives[2].amplitude = 1.0;
+      m.drives[3].kind = DriveKind::Force, m.drives[3].amplitude = 0.5, m.drives[3].cosine = true;
+      m.drives[3].start = 0.5, m.drives[3].absolute_phase = true;
     });
     // Losses ([damping]), Gear steps only (the scene refuses Verlet for them): the lossy Hertz
     // and general-law contacts (LossyContact) and the lossy bonds (LossyBond), a ring's included.

@@ -96,32 +96,8 @@ TEST_CASE("an elastic chain driven by a top wall gains what the wall's work says
   // velocity Verlet and Gear. The wall stops at t = 20.25, at rest at its farthest place (a stop
   // at speed is a kink in the top grain's force, rebuilt on its step: test_drive_switch.cpp).
   for (const char* method : {"verlet", "gear4", "gear6"}) {
-    const std::string text = std::string(R"(
-[chain]
-grains = 40
-gravity = 0.0
-potential = "fput"
-top = "wall"
-bottom = "wall"
-[chain.fput]
-k1 = 1.0
-k2 = 0.3
-k3 = 0.5
-[drive]
-wall = "top"
-amplitude = 0.2
-period = 3.0
-end = 20.25
-[integrator]
-method = ")") + method + R"("
-dt = 0.005
-[run]
-t_end = 30.0
-sample_every = 1.0
-[observe]
-energy = true
-)";
-    const RunResults r = run_scene(scene_from(text));
+    const RunResults r = run_scene(chainsim::test::fput_between_walls(
+        "[drive]\nwall = \"top\"\namplitude = 0.2\nperiod = 3.0\nend = 20.25\n", method, "0.005"));
     REQUIRE(r.status_code[0] == int(Status::Ok));
     const std::size_t last = r.energy_total.cols - 1;
     INFO(method << ": W = " << final_work(r) << ", E = " << r.energy_total(0, last) << ", balance at most "
@@ -229,9 +205,10 @@ TEST_CASE("a member without a drive runs exactly as before beside a driven one",
       "true\n";
   Scene both = scene_from(text);
   both.members.push_back(both.members[0]);
-  both.members[1].drive.kind = DriveKind::Force;
-  both.members[1].drive.amplitude = 0.3;
-  both.members[1].drive.period = 0.5;
+  both.members[1].drives.resize(1);
+  both.members[1].drives[0].kind = DriveKind::Force;
+  both.members[1].drives[0].amplitude = 0.3;
+  both.members[1].drives[0].period = 0.5;
   const RunResults alone = run_scene(scene_from(text)), beside = run_scene(both);
   REQUIRE(beside.status_code[1] == int(Status::Ok));
   for (std::size_t i = 0; i < alone.peak_value.cols; ++i) {

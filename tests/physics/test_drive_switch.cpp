@@ -141,14 +141,8 @@ TEST_CASE("a wall that stops at speed keeps the Gear steps' balance converging",
   };
   const Method methods[] = {{"gear4", 1e-7, 6}, {"gear6", 1.5e-9, 12}};
   for (const Method& m : methods) {
-    const RunResults r =
-        run_scene(scene_from(std::string("[chain]\ngrains = 40\ngravity = 0.0\npotential = \"fput\"\n"
-                                         "top = \"wall\"\nbottom = \"wall\"\n[chain.fput]\nk1 = 1.0\n"
-                                         "k2 = 0.3\nk3 = 0.5\n[drive]\nwall = \"top\"\namplitude = 0.2\n"
-                                         "period = 3.0\nend = 20.0\n[integrator]\nmethod = \"") +
-                             m.name +
-                             "\"\ndt = [0.01, 0.005]\n[run]\nt_end = 30.0\nsample_every = 1.0\n"
-                             "[observe]\nenergy = true\n"));
+    const RunResults r = run_scene(chainsim::test::fput_between_walls(
+        "[drive]\nwall = \"top\"\namplitude = 0.2\nperiod = 3.0\nend = 20.0\n", m.name, "[0.01, 0.005]"));
     REQUIRE(r.status_code[0] == int(Status::Ok));
     REQUIRE(r.status_code[1] == int(Status::Ok));
     const double coarse = worst_balance(r, 0), fine = worst_balance(r, 1);

@@ -374,8 +374,36 @@ void insert_damping(const Importer& in, const Commands& c, const std::vector<Lin
   root.insert("damping", toml::table{{"onsite", std::move(onsite)}});
 }
 
-// Forces: one per particle (a later line replaces it), an acceleration as the drag is: [drive],
-// one force on its grains. Returns whether there is one.
+// One PULSEDYN force on the particles it drives, all of one mass: one chainsim drive (its force
+// amplitude is the acceleration times that mass). Its phase counts from t = 0 (phase = "absolute"
+// where it starts later).
+toml::table drive_of(const Importer& in, const Force& f, const std::vector<long long>& particles, double mass,
+                     std::size_t n) {
+  const Line& l = *f.line;
+  if (f.amp < 0) in.refuse(l, "a negative amplitude: chainsim's amplitude is > 0 (its phase cannot shift by pi)");
+  if (!(f.t2 > 0)) in.refuse(l, "the period must be > 0");
+  if (!(f.t3 > f.t1)) in.refuse(l, "t3 <= t1: the force never acts");
+  toml::table drive;
+  if (particles.size() == n)
+    drive.insert("grains", "all");
+  else
+    drive.insert("grains", integers(particles));
+  drive.insert("amplitude", f.amp * mass);
+  // PULSEDYN: amp sin((2 3.14159 / period + ramp t) t); chainsim: sin(2 pi (t / P + rho t^2 / 2)).
+  drive.insert("period", f.t2 * M_PI / kPulsedynPi);
+  drive.insert("shape", f.type);
+  if (f.t1 > 0) {
+    drive.insert("phase", "absolute");
+    drive.insert("start", f.t1);
+  }
+  drive.insert("end", f.t3);
+  if (f.ramp != 0) drive.insert("ramp", f.ramp / M_PI);
+  return drive;
+}
+
+// Forces: one per particle (a later line replaces it), an acceleration as the drag is. The
+// particles under one force and of one mass make one drive: [drive] where there is one, else
+// [[drive]], in the order of their first particles. Returns whether there is any.
 bool insert_drive(const Importer& in, const Commands& c, const std::vector<double>& mass, bool verlet,
                   toml::table& root) {
   const std::size_t n = mass.size();
@@ -387,45 +415,29 @@ bool insert_drive(const Importer& in, const Commands& c, const std::vector<doubl
     else
       force[std::size_t(p - 1)] = f;
   }
-  std::vector<long long> driven;
-  const Force* shared = nullptr;
+  struct Group {
+    const Force* force;
+    double mass;
+    std::vector<long long> particles;
+  };
+  std::vector<Group> groups;
   for (std::size_t i = 0; i < n; ++i) {
     if (!force[i] || force[i]->amp == 0) continue;
     const Force& f = *force[i];
     if (verlet) in.refuse(*f.line, "PULSEDYN's velocityverlet applies no force: use gear5");
-    if (!shared) shared = &f;
-    if (!(f == *shared))
-      in.refuse(*f.line, fmt::format("a second, different force (the first: line {}): chainsim's [drive] is one "
-                                     "force on its grains ([[drive]] is not there yet)",
-                                     shared->line->number));
-    if (mass[i] != mass[std::size_t(driven.empty() ? i : driven[0] - 1)])
-      in.refuse(*f.line,
-                "drives particles of different masses: PULSEDYN's force is an acceleration, chainsim's "
-                "[drive] one force amplitude");
-    driven.push_back(long(i + 1));
+    auto same = [&](const Group& g) { return *g.force == f && g.mass == mass[i]; };
+    auto it = std::find_if(groups.begin(), groups.end(), same);
+    if (it == groups.end()) it = groups.insert(groups.end(), Group{&f, mass[i], {}});
+    it->particles.push_back(static_cast<long long>(i + 1));
   }
-  if (!shared) return false;
-  const Force& f = *shared;
-  const Line& l = *f.line;
-  if (f.amp < 0) in.refuse(l, "a negative amplitude: chainsim's amplitude is > 0 (its phase cannot shift by pi)");
-  if (f.t1 != 0)
-    in.refuse(l,
-              "a force from t1 > 0: PULSEDYN's phase counts from t = 0, chainsim's from drive.start (a phase "
-              "key is not there yet)");
-  if (!(f.t2 > 0)) in.refuse(l, "the period must be > 0");
-  if (!(f.t3 > f.t1)) in.refuse(l, "t3 <= t1: the force never acts");
-  toml::table drive;
-  if (driven.size() == n)
-    drive.insert("grains", "all");
-  else
-    drive.insert("grains", integers(driven));
-  drive.insert("amplitude", f.amp * mass[std::size_t(driven[0] - 1)]);
-  // PULSEDYN: amp sin((2 3.14159 / period + ramp t) t); chainsim: sin(2 pi (t / P + rho t^2 / 2)).
-  drive.insert("period", f.t2 * M_PI / kPulsedynPi);
-  drive.insert("shape", f.type);
-  drive.insert("end", f.t3);
-  if (f.ramp != 0) drive.insert("ramp", f.ramp / M_PI);
-  root.insert("drive", std::move(drive));
+  if (groups.empty()) return false;
+  if (groups.size() == 1) {
+    root.insert("drive", drive_of(in, *groups[0].force, groups[0].particles, groups[0].mass, n));
+    return true;
+  }
+  toml::array drives;
+  for (const Group& g : groups) drives.push_back(drive_of(in, *g.force, g.particles, g.mass, n));
+  root.insert("drive", std::move(drives));
   return true;
 }
 

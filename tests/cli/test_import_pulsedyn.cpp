@@ -165,13 +165,41 @@ TEST_CASE("import-pulsedyn translates the force: pi, period, chirp, end", "[cli]
   CHECK(all.scene.members[0].drives.at(0).amplitude == 1.0);
 }
 
+TEST_CASE("import-pulsedyn makes several forces [[drive]] entries, late ones from t = 0 in phase",
+          "[cli][import_pulsedyn][drives]") {
+  TempDir dir("pulsedyn");
+  // Two forces (one from t1 = 1.5 with a ramp), and the first on particles of two masses: three
+  // drives, in the order of their first particles.
+  const Imported r = import(dir, std::string(base) +
+                                     "mass: 3 2\nforce: 1 sine 0.5 0 2 8 0\nforce: 3 sine 0.5 0 2 8 0\n"
+                                     "force: 6 cosine 0.25 1.5 0.7 9 0.02\n");
+  REQUIRE(r.status == 0);
+  const std::vector<DriveSpec>& d = r.scene.members[0].drives;
+  REQUIRE(d.size() == 3);
+  CHECK(*d[0].grains == std::vector<int>{0});
+  CHECK(d[0].amplitude == 0.5);
+  CHECK(*d[1].grains == std::vector<int>{2});
+  CHECK(d[1].amplitude == 1.0);  // PULSEDYN's acceleration on mass 2
+  CHECK(!d[0].absolute_phase);   // from t = 0: both conventions alike
+  CHECK(*d[2].grains == std::vector<int>{5});
+  CHECK(d[2].absolute_phase);
+  CHECK(d[2].cosine);
+  CHECK(d[2].end == 9.0);
+  // PULSEDYN's force on particle 6, A cos((2 3.14159 / T + ramp t) t) for t1 < t < t3, is the
+  // drive's absolute phase 2 pi (t / P + rho t^2 / 2) + pi/2 at every t from its start on.
+  for (double t : {1.5, 2.0, 4.75, 8.5}) {
+    INFO("t = " << t);
+    const double pulsedyn = 0.25 * std::cos((2 * 3.14159 / 0.7 + 0.02 * t) * t);
+    const double chainsim = d[2].amplitude * std::cos(2 * M_PI * (t / d[2].period + d[2].ramp * t * t / 2));
+    CHECK(chainsim == Approx(pulsedyn).margin(1e-12));
+  }
+  CHECK(d[2].start == Approx(1.5));
+}
+
 TEST_CASE("import-pulsedyn refuses what it cannot translate, naming the line", "[cli][import_pulsedyn]") {
   TempDir dir("pulsedyn");
   const std::vector<std::pair<std::string, std::string>> bad = {
       {"model: fput 1 0 0\nrun: 5\n", ":2: run: 5: not a PULSEDYN command"},
-      {"force: 1 sine 0.5 1 2 8 0\n", ":1: force: 1 sine 0.5 1 2 8 0: a force from t1 > 0"},
-      {"force: 1 sine 0.5 0 2 8 0\nforce: 2 sine 0.5 0 3 8 0\n",
-       ":2: force: 2 sine 0.5 0 3 8 0: a second, different force"},
       {"force: 1 sine -0.5 0 2 8 0\n", ":1: force: 1 sine -0.5 0 2 8 0: a negative amplitude"},
       {"force: 1 square 0.5 0 2 8 0\n", "the force's type must be sine or cosine"},
       {"method: velocityverlet\nforce: 1 sine 0.5 0 2 8 0\n",

@@ -544,11 +544,14 @@ struct Advance {
     drive.sides(t_next, before, after);
     const double F = drive.step_force(t_next, before, after);
     const int* list = &s.drive_grains(drive.row, 0);
+    // A local (the work's stores could alias member's field): the uniform chain's term per value is
+    // then one product outside the loop, rounded on its own, as the lone [drive] always took it.
+    const Real uniform_scale = member.accel_scale;
     for_each_grain<ExecSpace>(team, 0, drive.count, [&](int k) {
       const int i = list[k];
       Real r[NV];
       for (int j = 0; j < NV; ++j) r[j] = member.row[j][i];
-      const Real scale = Masses::per_grain ? member.accel_row[i] : member.accel_scale;
+      const Real scale = Masses::per_grain ? member.accel_row[i] : uniform_scale;
       Method::template correct_more<Masses::damped>(r, Real(F) * scale);
       for (int j = 0; j < NV; ++j) member.row[j][i] = r[j];
       if (with_work) book_force_work(member, drive, k, r[1], r[2], before, after);

@@ -252,7 +252,7 @@ TEMPLATE_LIST_TEST_CASE("chain models: a ring's step paths agree bitwise with te
 TEST_CASE("chain models: every kernel family has members, and info names them", "[kernels][families]") {
   const std::string reference = chainsim::test::backend_name<ReferenceSpace>();
   const Scene all = chain_model_scene();
-  REQUIRE(all.members.size() == 22 * 6 + 8 * 4);  // 22 models x 6, 8 lossy x 4 (no Verlet)
+  REQUIRE(all.members.size() == 23 * 6 + 8 * 4);  // 23 models x 6, 8 lossy x 4 (no Verlet)
   const Scene scene = members_built_on(all, {reference});
   std::vector<int> count(kFamilyCount, 0);
   for (const MemberSpec& m : scene.members) {

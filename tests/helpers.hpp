@@ -88,6 +88,16 @@ inline Scene scene_from(const std::string& toml, const std::vector<std::string>&
   return parse_scene(toml, "test-scene", sets, scene_file_readers());
 }
 
+// The one-line error of a scene with `sets` applied, or "" where it loads.
+inline std::string scene_error(const std::vector<std::string>& sets, const std::string& toml = minimal_scene) {
+  try {
+    (void)scene_from(toml, sets);
+  } catch (const SceneError& e) {
+    return e.what();
+  }
+  return "";
+}
+
 // A number as TOML reads it back exactly.
 inline std::string number(double x) {
   std::ostringstream out;

@@ -39,12 +39,9 @@ std::string slurp(const fs::path& p) { return chainsim::test::slurp(p.string());
 using chainsim::test::lines;
 using chainsim::test::Outcome;
 using chainsim::test::require_same;
+using chainsim::test::run_cli;
 using chainsim::test::start_cli;
 using chainsim::test::wait_for;
-
-Outcome run(const std::string& args, const std::string& prefix = "", std::chrono::seconds limit = 120s) {
-  return chainsim::test::run_cli(args, prefix, limit);
-}
 
 int finish(pid_t pid) { return chainsim::test::finish_cli(pid).status; }
 
@@ -103,40 +100,40 @@ TEST_CASE("the output path is checked whole before any work and nothing of the u
     CHECK(o.seconds < 10);  // the long scene takes longer: refused before the work
   };
   SECTION("a NUL byte in output.path") {
-    refused(run("run " + s + " --set 'output.path=\"a\\u0000b.h5\"'"), "contains a NUL byte");
+    refused(run_cli("run " + s + " --set 'output.path=\"a\\u0000b.h5\"'"), "contains a NUL byte");
     CHECK_FALSE(fs::exists("a"));
   }
   SECTION("a FIFO, even with --overwrite") {
     const fs::path fifo = scratch("fifo.h5");
     REQUIRE(::mkfifo(fifo.c_str(), 0644) == 0);
-    refused(run("run " + s + " -o " + fifo.string() + " --overwrite"), "is not a regular file");
+    refused(run_cli("run " + s + " -o " + fifo.string() + " --overwrite"), "is not a regular file");
     CHECK(fs::is_fifo(fifo));
   }
   SECTION("PATH.partial is a directory") {
     fs::create_directories(scratch("d.h5.partial"));
-    refused(run("run " + s + " -o " + scratch("d.h5").string()), "d.h5.partial is a directory");
+    refused(run_cli("run " + s + " -o " + scratch("d.h5").string()), "d.h5.partial is a directory");
     CHECK(fs::is_directory(scratch("d.h5.partial")));
   }
   SECTION("the scene is PATH.partial") {
     const fs::path sneaky = write_scene("r.h5.partial", long_scene);
-    refused(run("run " + sneaky.string() + " -o " + scratch("r.h5").string() + " --overwrite"),
+    refused(run_cli("run " + sneaky.string() + " -o " + scratch("r.h5").string() + " --overwrite"),
             "is the scene file itself");
     CHECK(slurp(sneaky) == long_scene);
-    refused(run("run " + sneaky.string() + " -o " + sneaky.string() + " --overwrite"), "is the scene file itself");
+    refused(run_cli("run " + sneaky.string() + " -o " + sneaky.string() + " --overwrite"), "is the scene file itself");
     CHECK(slurp(sneaky) == long_scene);
   }
   SECTION("a user's files beside the output are not chainsim's") {
     const fs::path out = scratch("o.h5");
     std::ofstream(out.string() + ".probe") << "mine";
     std::ofstream(out.string() + ".tmp") << "also mine";
-    refused(run("run " + s + " -o " + out.string()), "o.h5.tmp exists and is not a chainsim file");
+    refused(run_cli("run " + s + " -o " + out.string()), "o.h5.tmp exists and is not a chainsim file");
     CHECK(slurp(out.string() + ".tmp") == "also mine");
     fs::remove(out.string() + ".tmp");
     std::ofstream(out.string() + ".lock") << "my notes";
-    refused(run("run " + s + " -o " + out.string()), "o.h5.lock exists and is not a chainsim lock file");
+    refused(run_cli("run " + s + " -o " + out.string()), "o.h5.lock exists and is not a chainsim lock file");
     CHECK(slurp(out.string() + ".lock") == "my notes");
     fs::remove(out.string() + ".lock");
-    const Outcome ok = run("run " + s + " -q -o " + out.string() + " --set run.t_end=0.5");
+    const Outcome ok = run_cli("run " + s + " -q -o " + out.string() + " --set run.t_end=0.5");
     CHECK(ok.status == 0);
     CHECK(slurp(out.string() + ".probe") == "mine");
     CHECK_FALSE(fs::exists(out.string() + ".lock"));
@@ -148,7 +145,7 @@ TEST_CASE("a checkpoint left by kill -9 is neither replaced by a new run nor los
   const FreshScratch fresh;
   const fs::path scene = write_scene("long.toml", long_scene), out = scratch("k.h5"), ref = scratch("ref.h5");
   const std::string partial = out.string() + ".partial";
-  REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
+  REQUIRE(run_cli("run " + scene.string() + " -q -o " + ref.string()).status == 0);
   const pid_t pid = start_cli("run " + scene.string() + " -q -o " + out.string());
   REQUIRE(wait_for([&] { return fs::exists(partial); }));
   std::this_thread::sleep_for(300ms);
@@ -158,7 +155,7 @@ TEST_CASE("a checkpoint left by kill -9 is neither replaced by a new run nor los
   CHECK(fs::exists(out.string() + ".lock"));  // stale: its holder is gone
   const std::string before = slurp(partial);
 
-  const Outcome again = run("run " + scene.string() + " -q -o " + out.string());
+  const Outcome again = run_cli("run " + scene.string() + " -q -o " + out.string());
   INFO(again.err);
   CHECK(again.status == 2);
   CHECK_THAT(again.err, Contains("a checkpoint exists"));
@@ -168,7 +165,7 @@ TEST_CASE("a checkpoint left by kill -9 is neither replaced by a new run nor los
   // The aftermath of a kill -9 during the final write: a half-written PATH.tmp beside the
   // checkpoint. --resume takes the checkpoint, replaces the leftover, and ends bitwise equal.
   std::ofstream(out.string() + ".tmp", std::ios::binary) << before.substr(0, before.size() / 2);
-  const Outcome resumed = run("run " + scene.string() + " -o " + out.string() + " --resume");
+  const Outcome resumed = run_cli("run " + scene.string() + " -o " + out.string() + " --resume");
   INFO(resumed.err);
   CHECK(resumed.status == 0);
   CHECK_THAT(resumed.err, Contains("resuming from " + partial));
@@ -199,7 +196,7 @@ active_window = false
 snapshots = [1.9, 1.91, 1.92, 1.93, 1.94, 1.95, 1.96, 1.97, 1.98, 1.99, 2.0]
 )");
   const fs::path ref = scratch("ref.h5");
-  REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
+  REQUIRE(run_cli("run " + scene.string() + " -q -o " + ref.string()).status == 0);
   const RunResults reference = read_results(ref.string());
   // The window (PATH.tmp being written) is short: try until a kill lands in it, and hold the
   // invariant at every try: the file is complete, or the checkpoint resumes bitwise.
@@ -221,7 +218,7 @@ snapshots = [1.9, 1.91, 1.92, 1.93, 1.94, 1.95, 1.96, 1.97, 1.98, 1.99, 2.0]
     ++inside;
     REQUIRE(fs::exists(partial));
     CHECK(read_results(partial).checkpoint.present);
-    const Outcome resumed = run("run " + scene.string() + " -q -o " + out.string() + " --resume");
+    const Outcome resumed = run_cli("run " + scene.string() + " -q -o " + out.string() + " --resume");
     INFO(resumed.err);
     CHECK(resumed.status == 0);
     require_same(reference, read_results(out.string()));
@@ -232,11 +229,11 @@ snapshots = [1.9, 1.91, 1.92, 1.93, 1.94, 1.95, 1.96, 1.97, 1.98, 1.99, 2.0]
 TEST_CASE("a second run on the same output refuses at start and the first finishes untouched", "[output]") {
   const FreshScratch fresh;
   const fs::path scene = write_scene("long.toml", long_scene), out = scratch("c.h5"), ref = scratch("ref.h5");
-  REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
+  REQUIRE(run_cli("run " + scene.string() + " -q -o " + ref.string()).status == 0);
   const pid_t first = start_cli("run " + scene.string() + " -q -o " + out.string());
   REQUIRE(wait_for([&] { return !slurp(out.string() + ".lock").empty(); }));
   for (const char* flags : {"", " --overwrite", " --resume"}) {
-    const Outcome second = run("run " + scene.string() + " -q -o " + out.string() + std::string(flags));
+    const Outcome second = run_cli("run " + scene.string() + " -q -o " + out.string() + std::string(flags));
     INFO(second.err);
     CHECK(second.status == 2);
     CHECK(lines(second.err) == 1);
@@ -251,7 +248,7 @@ TEST_CASE("resume takes the newest checkpoint of PATH and PATH.partial", "[outpu
   const FreshScratch fresh;
   const fs::path scene = write_scene("long.toml", long_scene), out = scratch("n.h5"), ref = scratch("ref.h5");
   const std::string partial = out.string() + ".partial";
-  REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
+  REQUIRE(run_cli("run " + scene.string() + " -q -o " + ref.string()).status == 0);
   // An early SIGINT leaves PATH (interrupted), a resumed run killed later leaves a newer PATH.partial.
   pid_t pid = start_cli("run " + scene.string() + " -q -o " + out.string());
   REQUIRE(wait_for([&] { return fs::exists(partial); }));
@@ -262,7 +259,7 @@ TEST_CASE("resume takes the newest checkpoint of PATH and PATH.partial", "[outpu
   REQUIRE(wait_for([&] { return fs::exists(partial) && read_results(partial).status_time[0] > t_path + 2; }));
   ::kill(pid, SIGKILL);
   finish(pid);
-  const Outcome resumed = run("run " + scene.string() + " -o " + out.string() + " --resume");
+  const Outcome resumed = run_cli("run " + scene.string() + " -o " + out.string() + " --resume");
   INFO(resumed.err);
   CHECK(resumed.status == 0);
   CHECK_THAT(resumed.err, Contains("resuming from " + partial));
@@ -291,7 +288,7 @@ checkpoint_every = 5.0
 [observe]
 snapshots = [)") + snapshots + "]\n");
   const fs::path ref = scratch("ref.h5");
-  REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
+  REQUIRE(run_cli("run " + scene.string() + " -q -o " + ref.string()).status == 0);
   const RunResults reference = read_results(ref.string());
   const auto whole = fs::file_size(ref), half = whole / 2;  // half: more than a checkpoint
 
@@ -308,19 +305,20 @@ snapshots = [)") + snapshots + "]\n");
     // Where there is room again, --resume completes it, bitwise.
     const fs::path moved = scratch("moved-" + out.filename().string());
     fs::copy_file(out.string() + ".partial", moved.string() + ".partial");
-    const Outcome resumed = run("run " + scene.string() + " -q --resume -o " + moved.string());
+    const Outcome resumed = run_cli("run " + scene.string() + " -q --resume -o " + moved.string());
     CHECK(resumed.status == 0);
     require_same(reference, read_results(moved.string()));
   };
   SECTION("file-size limit (ulimit -f, SIGXFSZ ignored): EFBIG at the final write") {
     const fs::path out = scratch("limit.h5");
     const std::string blocks = std::to_string(half / 512);  // dash counts 512-byte blocks
-    check_kept(run("run " + scene.string() + " -q -o " + out.string(), "trap '' XFSZ; ulimit -f " + blocks + "; exec"),
-               out, "File too large");
+    check_kept(
+        run_cli("run " + scene.string() + " -q -o " + out.string(), "trap '' XFSZ; ulimit -f " + blocks + "; exec"),
+        out, "File too large");
   }
   SECTION("file-size limit at the periodic writes too: warned, the run goes on, nothing half-written") {
     const fs::path out = scratch("tiny-limit.h5");
-    const Outcome o = run("run " + scene.string() + " -q -o " + out.string(), "trap '' XFSZ; ulimit -f 16; exec");
+    const Outcome o = run_cli("run " + scene.string() + " -q -o " + out.string(), "trap '' XFSZ; ulimit -f 16; exec");
     INFO(o.err);
     CHECK(o.status == 1);
     CHECK_THAT(o.err, Contains("chainsim: warning: checkpoint at t = 5 not written"));
@@ -337,7 +335,7 @@ snapshots = [)") + snapshots + "]\n");
       chainsim::test::skip("cannot mount a tmpfs here (not root?): the full disk is not tested");
     } else {
       const fs::path out = disk.dir / "full.h5";
-      check_kept(run("run " + scene.string() + " -q -o " + out.string()), out, "No space left on device");
+      check_kept(run_cli("run " + scene.string() + " -q -o " + out.string()), out, "No space left on device");
     }
   }
 }
@@ -345,13 +343,13 @@ snapshots = [)") + snapshots + "]\n");
 TEST_CASE("one timeout expiry is one request: 20 runs each leave a file that resumes bitwise", "[output][signals]") {
   const FreshScratch fresh;
   const fs::path scene = write_scene("long.toml", long_scene), ref = scratch("ref.h5");
-  const Outcome whole = run("run " + scene.string() + " -q -o " + ref.string() + " --set run.t_end=5.0");
+  const Outcome whole = run_cli("run " + scene.string() + " -q -o " + ref.string() + " --set run.t_end=5.0");
   REQUIRE(whole.status == 0);
   const RunResults reference = read_results(ref.string());
   // The signal lands while the run steps: after the start-up (the scene, Kokkos, the output's
   // creation), as long as a run of one sample takes; the sanitizer build starts slower than 0.1 s.
   const Outcome start =
-      run("run " + scene.string() + " -q -o " + scratch("start.h5").string() + " --set run.t_end=0.1");
+      run_cli("run " + scene.string() + " -q -o " + scratch("start.h5").string() + " --set run.t_end=0.1");
   REQUIRE(start.status == 0);
   std::mt19937 rng(20261216);
   for (int trial = 0; trial < 20; ++trial) {
@@ -359,14 +357,14 @@ TEST_CASE("one timeout expiry is one request: 20 runs each leave a file that res
     // coreutils' timeout signals the child, then its process group: two SIGTERMs at once.
     const double at =
         start.seconds + std::uniform_real_distribution<double>(0, 0.9)(rng) * (whole.seconds - start.seconds);
-    const Outcome o = run("run " + scene.string() + " -q -o " + out.string() + " --set run.t_end=5.0",
-                          "exec timeout -s TERM " + std::to_string(at));
+    const Outcome o = run_cli("run " + scene.string() + " -q -o " + out.string() + " --set run.t_end=5.0",
+                              "exec timeout -s TERM " + std::to_string(at));
     INFO("trial " << trial << " at " << at << " s: " << o.err);
     CHECK((o.status == 0 || o.status == 124));
     REQUIRE(fs::exists(out));
     CHECK_FALSE(fs::exists(out.string() + ".partial"));
     if (!read_results(out.string()).complete)
-      CHECK(run("run " + scene.string() + " -q --resume -o " + out.string() + " --set run.t_end=5.0").status == 0);
+      CHECK(run_cli("run " + scene.string() + " -q --resume -o " + out.string() + " --set run.t_end=5.0").status == 0);
     require_same(reference, read_results(out.string()));
   }
 }
@@ -389,7 +387,7 @@ pulse = true
 energy = true
 )");
   const fs::path out = scratch("tiny.h5"), ref = scratch("ref.h5");
-  REQUIRE(run("run " + scene.string() + " -q -o " + ref.string()).status == 0);
+  REQUIRE(run_cli("run " + scene.string() + " -q -o " + ref.string()).status == 0);
   const pid_t pid = start_cli("run " + scene.string() + " -q -o " + out.string());
   REQUIRE(wait_for([&] { return !slurp(out.string() + ".lock").empty(); }));
   std::this_thread::sleep_for(700ms);
@@ -400,23 +398,23 @@ energy = true
   const RunResults part = read_results(out.string());
   CHECK_FALSE(part.complete);
   CHECK(part.checkpoint.samples_done == 0);  // stopped inside the first sample
-  CHECK(run("run " + scene.string() + " -q --resume -o " + out.string()).status == 0);
+  CHECK(run_cli("run " + scene.string() + " -q --resume -o " + out.string()).status == 0);
   require_same(read_results(ref.string()), read_results(out.string()));
 }
 
 TEST_CASE("step counts beyond the bound need --force and memory beyond the machine is refused", "[output]") {
   const FreshScratch fresh;
   const fs::path scene = write_scene("long.toml", long_scene), out = scratch("b.h5");
-  const Outcome steps = run("run " + scene.string() + " -o " + out.string() + " --set integrator.dt=1e-9");
+  const Outcome steps = run_cli("run " + scene.string() + " -o " + out.string() + " --set integrator.dt=1e-9");
   INFO(steps.err);
   CHECK(steps.status == 2);
   CHECK(lines(steps.err) == 1);
   CHECK_THAT(steps.err, Contains("integrator.dt = 1e-09: 2e+10 steps"));
   CHECK_THAT(steps.err, Contains("--force"));
   // 10^4 members x 5 10^5 samples of energy and front tables: about 480 GB.
-  const Outcome memory = run("run " + scene.string() + " -o " + out.string() +
-                             " --set 'kick.v_i={ linear = [0.1, 1.0], count = 10000 }' --set run.t_end=1000.0"
-                             " --set run.sample_every=0.002 --set observe.front=true --set integrator.dt=1e-3");
+  const Outcome memory = run_cli("run " + scene.string() + " -o " + out.string() +
+                                 " --set 'kick.v_i={ linear = [0.1, 1.0], count = 10000 }' --set run.t_end=1000.0"
+                                 " --set run.sample_every=0.002 --set observe.front=true --set integrator.dt=1e-3");
   INFO(memory.err);
   CHECK(memory.status == 2);
   CHECK(lines(memory.err) == 1);
@@ -427,9 +425,10 @@ TEST_CASE("step counts beyond the bound need --force and memory beyond the machi
   if (chainsim::test::address_sanitizer) {
     chainsim::test::skip("ASan maps terabytes of shadow memory: a binary built with it cannot start under ulimit -v");
   } else {
-    const Outcome limited = run("run " + scene.string() + " -o " + out.string() +
-                                    " --set chain.grains=1000000 --set 'kick.v_i={ linear = [0.1, 1.0], count = 64 }'",
-                                "ulimit -v 3000000; exec");
+    const Outcome limited =
+        run_cli("run " + scene.string() + " -o " + out.string() +
+                    " --set chain.grains=1000000 --set 'kick.v_i={ linear = [0.1, 1.0], count = 64 }'",
+                "ulimit -v 3000000; exec");
     INFO(limited.err);
     CHECK(limited.status == 2);
     CHECK(lines(limited.err) == 1);
@@ -441,7 +440,7 @@ TEST_CASE("step counts beyond the bound need --force and memory beyond the machi
 TEST_CASE("tradeoff refuses factors that are no multiple of a time step", "[output][cli]") {
   // 420e20c ran --factors -1 and recommended a negative dt.
   for (const char* f : {"-1", "0", "nan", "inf", "1e9", "abc"}) {
-    const Outcome o = run(std::string("tradeoff ") + CHAINSIM_SOURCE_DIR + "/runs/tradeoff.toml --factors " + f);
+    const Outcome o = run_cli(std::string("tradeoff ") + CHAINSIM_SOURCE_DIR + "/runs/tradeoff.toml --factors " + f);
     INFO(o.err);
     CHECK(o.status == 2);
     CHECK(lines(o.err) == 1);

@@ -34,8 +34,8 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // A fresh directory under /tmp, removed with everything in it.
-struct TempDir : chainsim::test::TempDir {
-  TempDir() : chainsim::test::TempDir("h5") {}
+struct H5Dir : chainsim::test::TempDir {
+  H5Dir() : chainsim::test::TempDir("h5") {}
 };
 
 // Distinct values everywhere, so a swapped or transposed dataset shows.
@@ -116,7 +116,7 @@ RunResults make_results() {
 
 bool same(double a, double b) { return (std::isnan(a) && std::isnan(b)) || a == b; }
 
-void require_same(const std::vector<double>& a, const std::vector<double>& b) {
+void require_equal(const std::vector<double>& a, const std::vector<double>& b) {
   REQUIRE(a.size() == b.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
     INFO("index " << i << ": " << a[i] << " vs " << b[i]);
@@ -124,47 +124,47 @@ void require_same(const std::vector<double>& a, const std::vector<double>& b) {
   }
 }
 
-void require_same(const Table& a, const Table& b) {
+void require_equal(const Table& a, const Table& b) {
   REQUIRE(a.rows == b.rows);
   REQUIRE(a.cols == b.cols);
-  require_same(a.data, b.data);
+  require_equal(a.data, b.data);
 }
 
-void require_same(const RunResults& a, const RunResults& b) {
-  require_same(a.members.v_i, b.members.v_i);
-  require_same(a.members.p, b.members.p);
-  require_same(a.members.eta, b.members.eta);
-  require_same(a.members.dt, b.members.dt);
-  require_same(a.members.gravity, b.members.gravity);
-  require_same(a.members.mass, b.members.mass);
-  require_same(a.members.diameter, b.members.diameter);
+void require_equal(const RunResults& a, const RunResults& b) {
+  require_equal(a.members.v_i, b.members.v_i);
+  require_equal(a.members.p, b.members.p);
+  require_equal(a.members.eta, b.members.eta);
+  require_equal(a.members.dt, b.members.dt);
+  require_equal(a.members.gravity, b.members.gravity);
+  require_equal(a.members.mass, b.members.mass);
+  require_equal(a.members.diameter, b.members.diameter);
   REQUIRE(a.members.grains == b.members.grains);
   REQUIRE(a.members.method == b.members.method);
   REQUIRE(a.members.precision == b.members.precision);
   REQUIRE(a.members.law == b.members.law);
 
   REQUIRE(a.has_peaks == b.has_peaks);
-  require_same(a.peak_value, b.peak_value);
-  require_same(a.peak_time, b.peak_time);
+  require_equal(a.peak_value, b.peak_value);
+  require_equal(a.peak_time, b.peak_time);
   REQUIRE(a.has_pulse == b.has_pulse);
-  require_same(a.max_compression, b.max_compression);
-  require_same(a.pulse_displacement, b.pulse_displacement);
+  require_equal(a.max_compression, b.max_compression);
+  require_equal(a.pulse_displacement, b.pulse_displacement);
   REQUIRE(a.has_energy == b.has_energy);
-  require_same(a.energy_time, b.energy_time);
-  require_same(a.energy_total, b.energy_total);
-  require_same(a.energy_drift, b.energy_drift);
+  require_equal(a.energy_time, b.energy_time);
+  require_equal(a.energy_total, b.energy_total);
+  require_equal(a.energy_drift, b.energy_drift);
   REQUIRE(a.has_front == b.has_front);
-  require_same(a.front_time, b.front_time);
-  require_same(a.front_grain, b.front_grain);
-  require_same(a.window_grains, b.window_grains);
-  require_same(a.snapshot_request, b.snapshot_request);
-  require_same(a.snapshot_time, b.snapshot_time);
-  require_same(a.snapshot_velocity, b.snapshot_velocity);
-  require_same(a.snapshot_displacement, b.snapshot_displacement);
+  require_equal(a.front_time, b.front_time);
+  require_equal(a.front_grain, b.front_grain);
+  require_equal(a.window_grains, b.window_grains);
+  require_equal(a.snapshot_request, b.snapshot_request);
+  require_equal(a.snapshot_time, b.snapshot_time);
+  require_equal(a.snapshot_velocity, b.snapshot_velocity);
+  require_equal(a.snapshot_displacement, b.snapshot_displacement);
 
   REQUIRE(a.status_code == b.status_code);
   REQUIRE(a.status_step == b.status_step);
-  require_same(a.status_time, b.status_time);
+  require_equal(a.status_time, b.status_time);
   REQUIRE(a.status_message == b.status_message);
 
   REQUIRE(a.chainsim_version == b.chainsim_version);
@@ -206,7 +206,7 @@ std::string read_bytes(const std::string& path) {
 }  // namespace
 
 TEST_CASE("results survive a write and a read unchanged", "[hdf5]") {
-  TempDir dir;
+  H5Dir dir;
   const std::string path = dir.file("run.h5");
   const RunResults written = make_results();
   chainsim::write_results(written, path);
@@ -214,12 +214,12 @@ TEST_CASE("results survive a write and a read unchanged", "[hdf5]") {
   REQUIRE_FALSE(fs::exists(path + ".partial"));
 
   const RunResults read = chainsim::read_results(path);
-  require_same(written, read);
+  require_equal(written, read);
   CHECK(read.max_grains() == 5);
 }
 
 TEST_CASE("a file without observers reads back without them", "[hdf5]") {
-  TempDir dir;
+  H5Dir dir;
   const std::string path = dir.file("plain.h5");
   const RunResults written = make_plain_results();
   chainsim::write_results(written, path);
@@ -229,11 +229,11 @@ TEST_CASE("a file without observers reads back without them", "[hdf5]") {
   CHECK_FALSE(read.has_energy);
   CHECK_FALSE(read.has_front);
   CHECK(read.snapshot_request.empty());
-  require_same(written, read);
+  require_equal(written, read);
 }
 
 TEST_CASE("zero-size dimensions are written and read back", "[hdf5]") {
-  TempDir dir;
+  H5Dir dir;
   SECTION("no members, every observer on") {
     RunResults r;
     r.has_peaks = r.has_pulse = r.has_energy = r.has_front = true;
@@ -251,7 +251,7 @@ TEST_CASE("zero-size dimensions are written and read back", "[hdf5]") {
     CHECK(read.has_pulse);
     CHECK(read.has_energy);
     CHECK(read.has_front);
-    require_same(r, read);
+    require_equal(r, read);
   }
   SECTION("members, but no samples yet") {
     RunResults r = make_plain_results();
@@ -263,12 +263,12 @@ TEST_CASE("zero-size dimensions are written and read back", "[hdf5]") {
     const RunResults read = chainsim::read_results(path);
     CHECK(read.energy_time.rows == 3);
     CHECK(read.energy_time.cols == 0);
-    require_same(r, read);
+    require_equal(r, read);
   }
 }
 
 TEST_CASE("a checkpoint is written in place and marked incomplete", "[hdf5]") {
-  TempDir dir;
+  H5Dir dir;
   RunResults r = make_results();
   r.complete = false;
   r.status_code = {1, 1, 1};
@@ -278,7 +278,7 @@ TEST_CASE("a checkpoint is written in place and marked incomplete", "[hdf5]") {
   REQUIRE_FALSE(fs::exists(dir.file("run.h5")));
   const RunResults read = chainsim::read_results(partial);
   CHECK_FALSE(read.complete);
-  require_same(r, read);
+  require_equal(r, read);
 
   // Overwriting a checkpoint works; finishing beside it leaves it alone (the run removes it
   // only once the file is whole on the disk: RunFiles::write_final).
@@ -293,7 +293,7 @@ TEST_CASE("a checkpoint is written in place and marked incomplete", "[hdf5]") {
 
 TEST_CASE("a checkpoint keeps its checksums through a write and a read, and a flipped blob bit fails them",
           "[hdf5][checksums]") {
-  TempDir dir;
+  H5Dir dir;
   RunResults r = make_results();
   r.complete = false;
   auto& c = r.checkpoint;
@@ -306,7 +306,7 @@ TEST_CASE("a checkpoint keeps its checksums through a write and a read, and a fl
   const std::string path = dir.file("ckpt.h5");
   chainsim::write_results_partial(r, path);
   const RunResults back = chainsim::read_results(path);
-  require_same(r, back);
+  require_equal(r, back);
   CHECK(back.checkpoint.blobs == c.blobs);
   CHECK(back.checkpoint.blob_names == c.blob_names);
   CHECK_FALSE(back.checkpoint.unchecked);
@@ -332,7 +332,7 @@ TEST_CASE("a checkpoint keeps its checksums through a write and a read, and a fl
 }
 
 TEST_CASE("complete files carry no checksums", "[hdf5][checksums]") {
-  TempDir dir;
+  H5Dir dir;
   chainsim::write_results(make_results(), dir.file("done.h5"));
   const hid_t f = H5Fopen(dir.file("done.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   REQUIRE(f >= 0);
@@ -341,7 +341,7 @@ TEST_CASE("complete files carry no checksums", "[hdf5][checksums]") {
 }
 
 TEST_CASE("write_results replaces an existing file and leaves no partial file", "[hdf5]") {
-  TempDir dir;
+  H5Dir dir;
   const std::string path = dir.file("run.h5");
   write_text(path, "an older file\n");
   RunResults r = make_results();
@@ -355,14 +355,14 @@ TEST_CASE("write_results replaces an existing file and leaves no partial file", 
 }
 
 TEST_CASE("the same results give the same bytes", "[hdf5]") {
-  TempDir dir;
+  H5Dir dir;
   chainsim::write_results(make_results(), dir.file("a.h5"));
   chainsim::write_results(make_results(), dir.file("b.h5"));
   CHECK(read_bytes(dir.file("a.h5")) == read_bytes(dir.file("b.h5")));
 }
 
 TEST_CASE("bad files give a FileError naming the problem", "[hdf5]") {
-  TempDir dir;
+  H5Dir dir;
 
   SECTION("missing file") {
     const std::string path = dir.file("missing.h5");
@@ -427,7 +427,7 @@ TEST_CASE("a failed write throws FileError and leaves nothing", "[hdf5]") {
     CHECK_FALSE(fs::exists(path + ".tmp"));
   }
   SECTION("inconsistent results") {
-    TempDir dir;
+    H5Dir dir;
     RunResults r = make_results();
     r.peak_time = Table(3, 4, 0.0);
     const std::string path = dir.file("bad.h5");
@@ -534,7 +534,7 @@ std::string judge(const Outcome& o) {
 // (7 of 150, in H5HG_read). Fails on 420e20c (signals); with the reader in a child process none.
 TEST_CASE("corrupt files: info, analyze and read_results fail with one line, never a signal or a hang",
           "[hdf5][corrupt]") {
-  TempDir dir;
+  H5Dir dir;
   const std::string scene = dir.file("small.toml"), original = dir.file("small.h5");
   write_text(scene, R"(
 [chain]

@@ -28,8 +28,8 @@ namespace schema = chainsim::schema;
 namespace {
 
 // A fresh directory under /tmp, removed with everything in it.
-struct TempDir : chainsim::test::TempDir {
-  TempDir() : chainsim::test::TempDir("schema") {}
+struct SchemaDir : chainsim::test::TempDir {
+  SchemaDir() : chainsim::test::TempDir("schema") {}
 };
 
 // Distinct values in every field the schema lists (M = 3, N = 4, S = 5, K = 2, B = 2, T = 6, G = 3), every
@@ -176,7 +176,7 @@ TEST_CASE("each schema entry's element, shape and split agree with its field", "
 }
 
 TEST_CASE("every schema entry round-trips through a file, and the file holds nothing else", "[schema][hdf5]") {
-  TempDir dir;
+  SchemaDir dir;
   const RunResults written = full_results();
   const std::string path = dir.file("full.h5");
   chainsim::write_results_partial(written, path);
@@ -210,7 +210,7 @@ TEST_CASE("every schema entry round-trips through a file, and the file holds not
 }
 
 TEST_CASE("a file missing a dataset of the schema does not read, naming it", "[schema][hdf5]") {
-  TempDir dir;
+  SchemaDir dir;
   for (const schema::Dataset& d : schema::datasets()) {
     if (d.shape == schema::Shape::Blobs) continue;
     INFO(d.path);
@@ -233,7 +233,7 @@ TEST_CASE("a file missing a dataset of the schema does not read, naming it", "[s
 }
 
 TEST_CASE("a field whose size does not fit its shape is refused before writing, naming it", "[schema][hdf5]") {
-  TempDir dir;
+  SchemaDir dir;
   for (const schema::Dataset& d : schema::datasets()) {
     INFO(d.path);
     RunResults r = full_results();
@@ -262,7 +262,7 @@ TEST_CASE("a field whose size does not fit its shape is refused before writing, 
 }
 
 TEST_CASE("the checkpoint checksums cover every numeric dataset of the schema", "[schema][hdf5][checksums]") {
-  TempDir dir;
+  SchemaDir dir;
   for (const schema::Dataset& d : schema::datasets()) {
     if (d.element == schema::Element::String || d.shape == schema::Shape::Blobs) continue;
     INFO(d.path);

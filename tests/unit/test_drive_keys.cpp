@@ -9,28 +9,16 @@
 #include "model/chain.hpp"
 
 using namespace chainsim;
+using chainsim::test::minimal_scene;
+using chainsim::test::scene_error;
 using chainsim::test::scene_from;
 
-namespace {
-
-const char* chain50 = chainsim::test::minimal_scene;
-
-std::string error(const std::vector<std::string>& sets, const char* scene = chain50) {
-  try {
-    (void)scene_from(scene, sets);
-  } catch (const SceneError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-}  // namespace
-
 TEST_CASE("drive keys set the member's drive and sweep", "[scene][drive]") {
-  CHECK(!scene_from(chain50).members[0].driven());
-  const Scene s = scene_from(chain50, {"drive.grains=[3, 1, 3]", "drive.amplitude=[0.5, 2.0]", "drive.period=0.25",
-                                       "drive.start=1.0", "drive.end=4.0", "drive.ramp=0.5", "drive.shape=\"cosine\"",
-                                       "run.t_end=5.0"});  // (a drive that starts after t_end is refused)
+  CHECK(!scene_from(minimal_scene).members[0].driven());
+  const Scene s =
+      scene_from(minimal_scene, {"drive.grains=[3, 1, 3]", "drive.amplitude=[0.5, 2.0]", "drive.period=0.25",
+                                 "drive.start=1.0", "drive.end=4.0", "drive.ramp=0.5", "drive.shape=\"cosine\"",
+                                 "run.t_end=5.0"});  // (a drive that starts after t_end is refused)
   REQUIRE(s.members.size() == 2);
   REQUIRE(s.members[1].drives.size() == 1);
   const DriveSpec& d = s.members[1].drives[0];
@@ -49,18 +37,18 @@ TEST_CASE("drive keys set the member's drive and sweep", "[scene][drive]") {
                  "drive: force on grains 1, 3: 2 cos(2 pi t / 0.25), frequency ramp 0.5 from t = 1 to 4"));
 
   const MemberSpec all =
-      scene_from(chain50, {"drive.grains=\"all\"", "drive.amplitude=1", "drive.period=1"}).members[0];
+      scene_from(minimal_scene, {"drive.grains=\"all\"", "drive.amplitude=1", "drive.period=1"}).members[0];
   CHECK(all.drives.at(0).kind == DriveKind::Force);
   CHECK(!all.drives.at(0).grains);  // every grain
   CHECK(!all.drives.at(0).cosine);
   CHECK(std::isinf(all.drives.at(0).end));
   const std::string horizontal = "chain.gravity=0";
-  const MemberSpec wall = scene_from(chain50, {horizontal, "chain.top=\"wall\"", "drive.wall=\"top\"",
-                                               "drive.amplitude=0.1", "drive.period=2"})
+  const MemberSpec wall = scene_from(minimal_scene, {horizontal, "chain.top=\"wall\"", "drive.wall=\"top\"",
+                                                     "drive.amplitude=0.1", "drive.period=2"})
                               .members[0];
   CHECK(wall.drives.at(0).kind == DriveKind::TopWall);
   const MemberSpec floor =
-      scene_from(chain50, {"drive.wall=\"bottom\"", "drive.amplitude=0.001", "drive.period=2"}).members[0];
+      scene_from(minimal_scene, {"drive.wall=\"bottom\"", "drive.amplitude=0.001", "drive.period=2"}).members[0];
   CHECK(floor.drives.at(0).kind == DriveKind::BottomWall);  // a shaken vertical column
   // A drive needs no kick.
   const char* unkicked =
@@ -71,19 +59,20 @@ TEST_CASE("drive keys set the member's drive and sweep", "[scene][drive]") {
 
 TEST_CASE("dt = auto resolves the drive's fastest period, its ramp's included", "[scene][drive]") {
   const std::string horizontal = "chain.gravity=0", lattice = "chain.potential=\"fput\"", t_end = "run.t_end=10";
-  const MemberSpec slow = scene_from(chain50, {horizontal, lattice, t_end, "integrator.dt=\"auto\""}).members[0];
-  const MemberSpec fast = scene_from(chain50, {horizontal, lattice, t_end, "integrator.dt=\"auto\"", "drive.grains=[1]",
-                                               "drive.amplitude=1", "drive.period=0.01"})
+  const MemberSpec slow = scene_from(minimal_scene, {horizontal, lattice, t_end, "integrator.dt=\"auto\""}).members[0];
+  const MemberSpec fast = scene_from(minimal_scene, {horizontal, lattice, t_end, "integrator.dt=\"auto\"",
+                                                     "drive.grains=[1]", "drive.amplitude=1", "drive.period=0.01"})
                               .members[0];
   CHECK(fast.dt < slow.dt);
   CHECK(fast.dt * 2 * M_PI / 0.01 < 0.5);
   // A ramp to 10x the frequency by run.t_end (0.01): omega_max = 2 pi (1 + 900 * 0.01) = 2 pi 10.
   const MemberSpec ramped =
-      scene_from(chain50, {"drive.grains=[1]", "drive.amplitude=1", "drive.period=1", "drive.ramp=900"}).members[0];
+      scene_from(minimal_scene, {"drive.grains=[1]", "drive.amplitude=1", "drive.period=1", "drive.ramp=900"})
+          .members[0];
   CHECK(ramped.drives.at(0).omega_max == Approx(2 * M_PI * 10));
   // A driven free chain with no kick has a time scale now: the drive's.
-  CHECK(error({horizontal, "chain.bottom=\"free\"", "kick.v_i=0", t_end, "integrator.dt=\"auto\"", "drive.grains=[1]",
-               "drive.amplitude=1", "drive.period=1"})
+  CHECK(scene_error({horizontal, "chain.bottom=\"free\"", "kick.v_i=0", t_end, "integrator.dt=\"auto\"",
+                     "drive.grains=[1]", "drive.amplitude=1", "drive.period=1"})
             .empty());
 }
 
@@ -93,13 +82,13 @@ TEST_CASE("a drive is refused where it cannot act", "[scene][drive]") {
   auto with = [&](std::vector<std::string> extra) {
     std::vector<std::string> sets = force;
     sets.insert(sets.end(), extra.begin(), extra.end());
-    return error(sets);
+    return scene_error(sets);
   };
   CHECK(with({}).empty());
-  CHECK_THAT(error({"drive.amplitude=1", "drive.period=1"}), Contains("drive") && Contains("drive.grains"));
+  CHECK_THAT(scene_error({"drive.amplitude=1", "drive.period=1"}), Contains("drive") && Contains("drive.grains"));
   CHECK_THAT(with({"drive.wall=\"top\""}), Contains("drive") && Contains("one of the two"));
-  CHECK_THAT(error({"drive.grains=[1]", "drive.period=1"}), Contains("drive.amplitude") && Contains("missing"));
-  CHECK_THAT(error({"drive.grains=[1]", "drive.amplitude=1"}), Contains("drive.period") && Contains("missing"));
+  CHECK_THAT(scene_error({"drive.grains=[1]", "drive.period=1"}), Contains("drive.amplitude") && Contains("missing"));
+  CHECK_THAT(scene_error({"drive.grains=[1]", "drive.amplitude=1"}), Contains("drive.period") && Contains("missing"));
   CHECK_THAT(with({"drive.amplitude=-1"}), Contains("drive.amplitude = -1") && Contains("> 0"));
   CHECK_THAT(with({"drive.period=0"}), Contains("drive.period = 0") && Contains("> 0"));
   CHECK_THAT(with({"drive.start=-1"}), Contains("drive.start = -1") && Contains(">= 0"));
@@ -109,18 +98,18 @@ TEST_CASE("a drive is refused where it cannot act", "[scene][drive]") {
   CHECK_THAT(with({"drive.phase=1"}), Contains("drive.phase = 1") && Contains("a string"));
   CHECK_THAT(with({"drive.phase=\"middle\""}), Contains("drive.phase = \"middle\"") && Contains("\"absolute\""));
   CHECK_THAT(with({"drive.colour=1"}), Contains("drive.colour") && Contains("unknown key"));
-  CHECK_THAT(error({"drive.grains=[51]", "drive.amplitude=1", "drive.period=1"}),
+  CHECK_THAT(scene_error({"drive.grains=[51]", "drive.amplitude=1", "drive.period=1"}),
              Contains("drive.grains = 51") && Contains("50 grains"));
-  CHECK_THAT(error({"drive.grains=[0]", "drive.amplitude=1", "drive.period=1"}), Contains("drive.grains"));
-  CHECK_THAT(error({"drive.grains=\"some\"", "drive.amplitude=1", "drive.period=1"}), Contains("drive.grains"));
-  CHECK_THAT(error({"drive.wall=\"left\"", "drive.amplitude=1", "drive.period=1"}),
+  CHECK_THAT(scene_error({"drive.grains=[0]", "drive.amplitude=1", "drive.period=1"}), Contains("drive.grains"));
+  CHECK_THAT(scene_error({"drive.grains=\"some\"", "drive.amplitude=1", "drive.period=1"}), Contains("drive.grains"));
+  CHECK_THAT(scene_error({"drive.wall=\"left\"", "drive.amplitude=1", "drive.period=1"}),
              Contains("drive.wall = \"left\"") && Contains("\"top\" or \"bottom\""));
-  CHECK_THAT(error({"drive.wall=\"top\"", "drive.amplitude=1", "drive.period=1"}),
+  CHECK_THAT(scene_error({"drive.wall=\"top\"", "drive.amplitude=1", "drive.period=1"}),
              Contains("drive.wall = \"top\"") && Contains("chain.top = \"wall\""));
-  CHECK_THAT(error({"chain.gravity=0", "chain.bottom=\"free\"", "drive.wall=\"bottom\"", "drive.amplitude=1",
-                    "drive.period=1"}),
+  CHECK_THAT(scene_error({"chain.gravity=0", "chain.bottom=\"free\"", "drive.wall=\"bottom\"", "drive.amplitude=1",
+                          "drive.period=1"}),
              Contains("drive.wall = \"bottom\"") && Contains("chain.bottom = \"wall\""));
-  CHECK_THAT(error({"drive.wall=\"bottom\"", "drive.amplitude=1", "drive.period=1", "drive.shape=\"cosine\""}),
+  CHECK_THAT(scene_error({"drive.wall=\"bottom\"", "drive.amplitude=1", "drive.period=1", "drive.shape=\"cosine\""}),
              Contains("drive.shape = \"cosine\"") && Contains("jump"));
 }
 

@@ -14,12 +14,12 @@
 #include "io/hdf5_file.hpp"
 
 using namespace chainsim;
+using chainsim::test::minimal_scene;
+using chainsim::test::scene_error;
 using chainsim::test::scene_from;
 using chainsim::test::write_datasets;
 
 namespace {
-
-const char* chain50 = chainsim::test::minimal_scene;
 
 // A horizontal chain struck by a striker of the grains' mass (no [kick]).
 const char* struck50 = R"(
@@ -34,7 +34,7 @@ dt = 1e-3
 t_end = 0.01
 )";
 
-MemberSpec member(const std::vector<std::string>& sets, const char* scene = chain50) {
+MemberSpec member(const std::vector<std::string>& sets, const char* scene = minimal_scene) {
   const Scene s = scene_from(scene, sets);
   REQUIRE(s.members.size() == 1);
   return s.members[0];
@@ -76,7 +76,7 @@ TEST_CASE("a taper of q: R_n = R_1 q^(n-1) and masses as R^3", "[scene][models]"
 }
 
 TEST_CASE("a taper ratio sweeps and each ratio has its own profile", "[scene][models]") {
-  const Scene s = scene_from(chain50, {"chain.profile.radius={ taper = [0.9, 0.95] }", "kick.v_i=[0.1, 1.0]"});
+  const Scene s = scene_from(minimal_scene, {"chain.profile.radius={ taper = [0.9, 0.95] }", "kick.v_i=[0.1, 1.0]"});
   REQUIRE(s.members.size() == 4);
   CHECK(s.swept == std::vector<std::string>{"chain.profile.radius.taper", "kick.v_i"});
   CHECK(s.members[0].profile == s.members[1].profile);
@@ -88,12 +88,12 @@ TEST_CASE("a taper ratio sweeps and each ratio has its own profile", "[scene][mo
 
 TEST_CASE("a sweep over v_i shares one profile object and a sweep over the mass does not", "[scene][models]") {
   const Scene s = scene_from(
-      chain50, {"chain.profile.radius={ pattern = [50.0, 35.0] }", "kick.v_i={ log = [1e-3, 1.0], count = 20 }"});
+      minimal_scene, {"chain.profile.radius={ pattern = [50.0, 35.0] }", "kick.v_i={ log = [1e-3, 1.0], count = 20 }"});
   REQUIRE(s.members.size() == 20);
   for (const auto& m : s.members) CHECK(m.profile.get() == s.members[0].profile.get());
   CHECK(s.members[0].profile.use_count() == 20);  // one object, held by the members only
   const Scene masses =
-      scene_from(chain50, {"chain.profile.radius={ pattern = [50.0, 35.0] }", "chain.mass=[1.0, 2.0]"});
+      scene_from(minimal_scene, {"chain.profile.radius={ pattern = [50.0, 35.0] }", "chain.mass=[1.0, 2.0]"});
   CHECK(masses.members[0].profile != masses.members[1].profile);
   CHECK(masses.members[1].profile->mass[0] == 2.0);
 }
@@ -223,7 +223,7 @@ TEST_CASE("an initial state: listed grains (from 1) and seeded random perturbati
                     [](double x) { return std::abs(x) <= 1e-4; }));
   CHECK_THAT(a.initial->summary, Catch::Matchers::Contains("seed 1"));
   CHECK(a.v_i == 1.0);  // beside a kick given in the scene
-  const Scene sweep = scene_from(chain50, {noise, "kick.v_i=[0.5, 1.0]"});
+  const Scene sweep = scene_from(minimal_scene, {noise, "kick.v_i=[0.5, 1.0]"});
   CHECK(sweep.members[0].initial == sweep.members[1].initial);
 }
 
@@ -293,7 +293,7 @@ TEST_CASE("dt = auto for unequal grains and precompression and strikers", "[scen
 TEST_CASE("initial.file: the last snapshot of member 0 of a chainsim output", "[scene][models][cli]") {
   chainsim::test::TempDir dir("initial-file");
   const std::string scene = dir.file("first.toml"), out = dir.file("first.h5");
-  std::ofstream(scene) << chain50 << "[observe]\nsnapshots = [0.002, 0.005]\n";
+  std::ofstream(scene) << minimal_scene << "[observe]\nsnapshots = [0.002, 0.005]\n";
   REQUIRE(chainsim::test::chainsim_exit("run " + scene + " -q -o " + out) == 0);
   const RunResults first = read_results(out);
   const std::size_t k = first.snapshot_request.size(), width = first.snapshot_velocity.size() / k;
@@ -311,20 +311,14 @@ TEST_CASE("initial.file: the last snapshot of member 0 of a chainsim output", "[
   const MemberSpec set = member({"initial.file=\"" + out + "\"", "initial.velocity={ grains = [50], values = [0.5] }"});
   CHECK(set.initial->velocity[49] == 0.5);
   CHECK(set.initial->velocity[0] == v[0]);
-  auto error = [&](const std::vector<std::string>& sets) {
-    try {
-      (void)scene_from(chain50, sets);
-    } catch (const SceneError& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
-  CHECK_THAT(error({"chain.grains=40", "initial.file=\"" + out + "\""}),
+  CHECK_THAT(scene_error({"chain.grains=40", "initial.file=\"" + out + "\""}),
              Catch::Matchers::Contains("its member 0 has 50 grains, chain.grains = 40"));
-  CHECK_THAT(error({"initial.file=\"" + dir.file("none.h5") + "\""}), Catch::Matchers::Contains("initial.file = \""));
-  std::ofstream(dir.file("plain.toml")) << chain50;
+  CHECK_THAT(scene_error({"initial.file=\"" + dir.file("none.h5") + "\""}),
+             Catch::Matchers::Contains("initial.file = \""));
+  std::ofstream(dir.file("plain.toml")) << minimal_scene;
   REQUIRE(chainsim::test::chainsim_exit("run " + dir.file("plain.toml") + " -q -o " + dir.file("plain.h5")) == 0);
-  CHECK_THAT(error({"initial.file=\"" + dir.file("plain.h5") + "\""}), Catch::Matchers::Contains("holds no snapshots"));
+  CHECK_THAT(scene_error({"initial.file=\"" + dir.file("plain.h5") + "\""}),
+             Catch::Matchers::Contains("holds no snapshots"));
 }
 
 TEST_CASE("chain.profile.file: /radius and /mass of length N from an HDF5 file", "[scene][models]") {
@@ -343,19 +337,12 @@ TEST_CASE("chain.profile.file: /radius and /mass of length N from an HDF5 file",
   CHECK_THAT(both.profile->summary, Catch::Matchers::Contains("both.h5"));
   const MemberSpec r = member({file("radius.h5")});  // masses from the radii, as for a radius list
   CHECK(r.profile->mass[10] == Approx(std::pow(45.0 / 50.0, 3)).epsilon(1e-15));
-  auto error = [&](const std::vector<std::string>& sets) {
-    try {
-      (void)scene_from(chain50, sets);
-    } catch (const SceneError& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
-  CHECK_THAT(error({file("short.h5")}),
+  CHECK_THAT(scene_error({file("short.h5")}),
              Catch::Matchers::Contains("short.h5\": /mass: 30 values for chain.grains = 50"));
-  CHECK_THAT(error({file("negative.h5")}), Catch::Matchers::Contains("/mass[0] = -1: must be a finite number > 0"));
-  CHECK_THAT(error({file("other.h5")}), Catch::Matchers::Contains("holds neither /mass nor /radius"));
-  CHECK_THAT(error({file("none.h5")}), Catch::Matchers::Contains("chain.profile.file = \""));
-  CHECK_THAT(error({file("radius.h5"), "chain.profile.radius={ taper = 0.9 }"}),
+  CHECK_THAT(scene_error({file("negative.h5")}),
+             Catch::Matchers::Contains("/mass[0] = -1: must be a finite number > 0"));
+  CHECK_THAT(scene_error({file("other.h5")}), Catch::Matchers::Contains("holds neither /mass nor /radius"));
+  CHECK_THAT(scene_error({file("none.h5")}), Catch::Matchers::Contains("chain.profile.file = \""));
+  CHECK_THAT(scene_error({file("radius.h5"), "chain.profile.radius={ taper = 0.9 }"}),
              Catch::Matchers::Contains("has /radius and chain.profile.radius is given too"));
 }

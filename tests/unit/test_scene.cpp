@@ -13,6 +13,8 @@
 #include "helpers.hpp"
 
 using namespace chainsim;
+using chainsim::test::Outcome;
+using chainsim::test::run_cli;
 using chainsim::test::scene_from;
 namespace fs = std::filesystem;
 
@@ -20,24 +22,10 @@ namespace {
 
 const char* minimal = chainsim::test::minimal_scene;
 
-struct Outcome {
-  int status;
-  std::string stderr_text;
-};
-
 fs::path scratch_dir() {
   const fs::path d = fs::temp_directory_path() / ("chainsim-test-" + std::to_string(::getpid()));
   fs::create_directories(d);
   return d;
-}
-
-Outcome run_cli(const std::string& args) {
-  const fs::path err = scratch_dir() / "stderr.txt";
-  const int status = chainsim::test::chainsim_exit(args, "> /dev/null 2> " + err.string());
-  std::ifstream in(err);
-  std::stringstream text;
-  text << in.rdbuf();
-  return {status, text.str()};
 }
 
 }  // namespace
@@ -138,20 +126,20 @@ TEST_CASE("bad scenes and command lines: exit 2, one line naming the problem, no
     const bool own_output = c.args.find("-o ") != std::string::npos;
     const Outcome o = run_cli("run " + scene.string() + " " + c.args + (own_output ? "" : " -o " + out.string()));
     CHECK(o.status == 2);
-    CHECK(std::count(o.stderr_text.begin(), o.stderr_text.end(), '\n') == 1);
-    CHECK_THAT(o.stderr_text, Catch::Matchers::Contains(c.expect));
+    CHECK(std::count(o.err.begin(), o.err.end(), '\n') == 1);
+    CHECK_THAT(o.err, Catch::Matchers::Contains(c.expect));
     CHECK(!fs::exists(out));
     CHECK(!fs::exists(out.string() + ".partial"));
   }
   // A missing scene file, and an existing output without --overwrite (left untouched).
   const Outcome missing = run_cli("run " + (dir / "nope.toml").string());
   CHECK(missing.status == 2);
-  CHECK_THAT(missing.stderr_text, Catch::Matchers::Contains("nope.toml: cannot open scene file"));
+  CHECK_THAT(missing.err, Catch::Matchers::Contains("nope.toml: cannot open scene file"));
   std::ofstream(dir / "scene.toml") << minimal;
   std::ofstream(dir / "taken.h5") << "keep me";
   const Outcome taken = run_cli("run " + (dir / "scene.toml").string() + " -q -o " + (dir / "taken.h5").string());
   CHECK(taken.status == 2);
-  CHECK_THAT(taken.stderr_text, Catch::Matchers::Contains("file exists (pass --overwrite"));
+  CHECK_THAT(taken.err, Catch::Matchers::Contains("file exists (pass --overwrite"));
   std::ifstream kept(dir / "taken.h5");
   std::string content;
   std::getline(kept, content);
@@ -456,7 +444,7 @@ TEST_CASE("every message is one line with control characters escaped", "[scene][
 namespace {
 
 // A striker instead of the kick, on a horizontal chain.
-const char* struck = R"(
+const char* struck_flat = R"(
 [chain]
 grains = 50
 gravity = 0
@@ -478,15 +466,15 @@ TEST_CASE("chain models: bad masses and radii and profiles are refused by key an
               {"chain.profile.mass.list = [0.0, 1.0]", "0.0 must be a finite number > 0"});
   check_error("zero impurity mass", minimal, {"chain.profile.impurities={ grains = [3], mass = 0.0 }"},
               {"chain.profile.impurities.mass = 0.0: must be a finite number > 0"});
-  check_error("negative striker mass", struck, {"striker.mass=-1.0"},
+  check_error("negative striker mass", struck_flat, {"striker.mass=-1.0"},
               {"striker.mass = -1.0: must be a finite number > 0"});
-  check_error("zero striker velocity", struck, {"striker.velocity=0"},
+  check_error("zero striker velocity", struck_flat, {"striker.velocity=0"},
               {"striker.velocity = 0: must be a finite number > 0"});
   check_error("zero radius in a list", minimal, {"chain.profile.radius={ list = [50.0, 0.0] }"},
               {"chain.profile.radius.list = [50.0, 0.0]", "0.0 must be a finite number > 0"});
   check_error("negative impurity radius", minimal, {"chain.profile.impurities={ grains = [2], radius = -1.0 }"},
               {"chain.profile.impurities.radius = -1.0: must be a finite number > 0"});
-  check_error("zero striker radius", struck, {"striker.radius=0.0"},
+  check_error("zero striker radius", struck_flat, {"striker.radius=0.0"},
               {"striker.radius = 0.0: must be a finite number > 0"});
   check_error("taper 0", minimal, {"chain.profile.radius={ taper = 0.0 }"},
               {"chain.profile.radius.taper = 0.0: must be a finite number > 0"});
@@ -582,7 +570,7 @@ TEST_CASE("chain models: ends and precompression and lattices and strikers and i
               {"of grain 50 and the bottom wall"});
   CHECK(scene_from(minimal, with(lj, "initial.displacement={ grains = [3], values = [19.0] }")).members.size() == 1);
   check_error("kick and striker", minimal, {"striker.velocity=1.0"}, {"striker: give [kick] or [striker], not both"});
-  check_error("striker without speed", struck, {"striker={ mass = 2.0 }"}, {"striker.velocity: missing"});
+  check_error("striker without speed", struck_flat, {"striker={ mass = 2.0 }"}, {"striker.velocity: missing"});
   check_error("initial lists of unequal length", minimal, {"initial.velocity={ grains = [1, 5], values = [0.1] }"},
               {"initial.velocity = { grains = [1, 5], values = [0.1] }: grains has 2 entries and values 1"});
   check_error("initial grain beyond N", minimal, {"initial.velocity={ grains = [60], values = [0.1] }"},
@@ -601,7 +589,7 @@ TEST_CASE("chain models: unknown keys in the new tables are refused", "[scene][m
   check_error("impurities", minimal, {"chain.profile.impurities.grain=[1]"},
               {"chain.profile.impurities.grain: unknown key"});
   check_error("random", minimal, {"chain.profile.random.sed=1"}, {"chain.profile.random.sed: unknown key"});
-  check_error("striker", struck, {"striker.speed=1.0"}, {"striker.speed: unknown key in [striker]"});
+  check_error("striker", struck_flat, {"striker.speed=1.0"}, {"striker.speed: unknown key in [striker]"});
   check_error("initial", minimal, {"initial.temperature=1.0"}, {"initial.temperature: unknown key in [initial]"});
   check_error("initial.random", minimal, {"initial.random.sed=1"}, {"initial.random.sed: unknown key"});
   check_error("initial.velocity", minimal, {"initial.velocity.value=[1.0]"}, {"initial.velocity.value: unknown key"});

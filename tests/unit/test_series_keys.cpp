@@ -8,20 +8,8 @@
 
 using namespace chainsim;
 using chainsim::test::minimal_scene;
+using chainsim::test::scene_error;
 using chainsim::test::scene_from;
-
-namespace {
-
-std::string error(const std::vector<std::string>& sets) {
-  try {
-    (void)scene_from(minimal_scene, sets);
-  } catch (const SceneError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-}  // namespace
 
 TEST_CASE("observe.series and the snapshot ranges: bad values are refused by key and value", "[scene][series]") {
   struct Case {
@@ -75,7 +63,7 @@ TEST_CASE("observe.series and the snapshot ranges: bad values are refused by key
     std::string sets;
     for (const auto& s : c.sets) sets += s + "  ";
     INFO(sets);
-    const std::string e = error(c.sets);
+    const std::string e = scene_error(c.sets);
     CHECK_THAT(e, Catch::Matchers::Contains(c.expect));
     CHECK(e.find('\n') == std::string::npos);
   }

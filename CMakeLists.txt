@@ -498,7 +498,7 @@ endif()
 # namespace must then be unique within its target (the build says so where it is not). OFF
 # compiles each file alone: an edit to one recompiles it, not its target. Not for nvcc, which
 # must pass the scene's files to the host compiler alone (above).
-option(CHAINSIM_UNITY_HOST "compile each host layer (model, io, analysis, cli) as one unit" ON)
+option(CHAINSIM_UNITY_HOST "compile each host layer (model, io, analysis, cli) and each test folder as one unit" ON)
 if(CHAINSIM_UNITY_HOST AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
   set_target_properties(chainsim_model chainsim_io chainsim_analysis chainsim PROPERTIES UNITY_BUILD ON
                                                                                       UNITY_BUILD_BATCH_SIZE 0)
@@ -541,9 +541,10 @@ if(CHAINSIM_BUILD_TESTS)
   endforeach()
   add_executable(chainsim_tests tests/main.cpp ${CHAINSIM_TEST_SOURCES})
   # main.cpp holds Catch2's runner, the suite's slowest unit (56 s at -O3 on 2 cores, CI): its
-  # speed is not what the tests measure, so it is compiled without optimisation (about half).
+  # speed is not what the tests measure, so it is compiled without optimisation (about half), and
+  # without the sanitizers, which check our code, not Catch2's (asan-host: 23.5 s of CPU, 12.0 s).
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-    set_source_files_properties(tests/main.cpp PROPERTIES COMPILE_OPTIONS -O0)
+    set_source_files_properties(tests/main.cpp PROPERTIES COMPILE_OPTIONS "-O0;-fno-sanitize=all")
   endif()
   target_include_directories(chainsim_tests PRIVATE tests)
   # Every test file parses Catch2 and Kokkos: once, from a precompiled header (not main.cpp,
@@ -551,6 +552,17 @@ if(CHAINSIM_BUILD_TESTS)
   if(CHAINSIM_PRECOMPILE)
     target_precompile_headers(chainsim_tests PRIVATE <catch2/catch.hpp> <Kokkos_Core.hpp>)
     set_source_files_properties(tests/main.cpp TARGET_DIRECTORY chainsim_tests PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  endif()
+  # One unit per test folder (CHAINSIM_UNITY_HOST): the files of a folder share their Kokkos,
+  # Catch2 and HDF5 instantiations, which the optimiser otherwise compiles once per file (five
+  # physics files: 16.9 s alone, 7.0 s as one unit). main.cpp stays alone (no group).
+  if(CHAINSIM_UNITY_HOST AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
+    set_target_properties(chainsim_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+    foreach(_source ${CHAINSIM_TEST_SOURCES})
+      get_filename_component(_folder ${_source} DIRECTORY)
+      get_filename_component(_folder ${_folder} NAME)
+      set_source_files_properties(${_source} TARGET_DIRECTORY chainsim_tests PROPERTIES UNITY_GROUP tests_${_folder})
+    endforeach()
   endif()
   target_link_libraries(chainsim_tests PRIVATE chainsim_host_spaces Catch2::Catch2)
   chainsim_target_flags(chainsim_tests)

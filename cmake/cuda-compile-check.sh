@@ -66,7 +66,7 @@ deps=${CHAINSIM_DEPS:-${XDG_CACHE_HOME:-$HOME/.cache}/chainsim}
 # them) that include Kokkos: each file run through that unit's preprocessor command alone.
 kokkos_users() {
   local unit target command source
-  for unit in $(ninja -C build/openmp -t targets all | sed -n 's/^\(CMakeFiles\/[a-z_-]*\.dir\/Unity\/unity_[0-9]*_cxx\.cxx\.o\): .*/\1/p'); do
+  for unit in $(ninja -C build/openmp -t targets all | sed -n 's/^\(CMakeFiles\/[a-z_-]*\.dir\/Unity\/unity_[a-z0-9_]*_cxx\.cxx\.o\): .*/\1/p'); do
     target=${unit#CMakeFiles/}
     target=${target%%.dir/*}
     command=$(ninja -C build/openmp -t commands "$unit" | tail -1 | sed -E 's/^(ccache )?//; s/ -MD -MT [^ ]+ -MF [^ ]+//; s/ -o [^ ]+ -c [^ ]+$//')

@@ -222,6 +222,7 @@ void check_thread_count(const std::string& backend, int threads) {
   // An instance call: concurrency() is static in Kokkos 3, a member function in Kokkos 4.
   const int concurrency = backend != "openmp" ? 1 : Kokkos::OpenMP().concurrency();
 #else
+  (void)backend;
   const int concurrency = 1;  // no OpenMP in this Kokkos (a CUDA or Threads build): serial only
 #endif
   if (concurrency != threads)

@@ -9,7 +9,7 @@
 # which the test stage runs on 4.6.01: it took 3 minutes more here, and 20 more units to compile.
 # The kernel families compiled: the cover (every law, bond and variant once: an API that Kokkos
 # 3.4 lacks fails in one of them) and those the reference scenes' members take, as
-# build/openmp's `chainsim info` names them (17 of 26 families: about 70 s less on 2 cores).
+# build/openmp's `chainsim info` names them (14 of 26 families: the cover holds all but three).
 # Kokkos 3.4.01 comes from Debian's trilinos source (cmake/setup-deps.sh --kokkos 3.4.01), or the
 # prefix an earlier set-up left.
 set -euo pipefail

@@ -78,10 +78,13 @@ constexpr int family_index(const char* name) {
 // CHAINSIM_FAMILIES=cover: the fewest families that still compile every law, every bond and each
 // variant (free and precompressed, per-grain masses or not, lossy or not) at least once. Compile
 // checks take it (CI's CUDA stage): an error in any of the kernels' code paths shows in one of
-// these. CMakeLists.txt reads the names from here; the static_assert below proves the cover.
+// these. CMakeLists.txt reads the names from here; the static_assert below proves the cover. The
+// choice among covers of this size: the reference scenes' families (runs/; CI's Kokkos 3.4 stage
+// compiles those the cover lacks: three, not six), and quadratic for the kernel tests' crowd on
+// Serial (p = 2 under gravity).
 inline constexpr const char* kCoverFamilies[] = {
-    "paper", "linear_free", "quadratic", "five_halves_free",   "general", "general_grains_free", "hertz_lossy_free",
-    "fput",  "toda_lossy",  "morse",     "lennard_jones_lossy"};
+    "paper", "linear_free", "quadratic", "five_halves_free",   "general", "hertz_grains_free", "hertz_lossy",
+    "fput",  "toda",        "morse",     "lennard_jones_lossy"};
 
 constexpr unsigned long long cover_bit(int k) { return 1ull << k; }
 

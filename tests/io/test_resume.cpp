@@ -67,6 +67,28 @@ int run_and_signal(const std::string& args, const fs::path& ready, std::chrono::
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+// The scene stopped after each sample but the last, written, read back and resumed: each equals
+// the run not stopped, bitwise (through file_name, in the scratch folder).
+void require_resumes_after_every_sample(const Scene& scene, const char* file_name) {
+  const RunResults whole = run_scene(scene);
+  REQUIRE(whole.complete);
+  const std::size_t samples = sample_times(scene).size();
+  for (std::size_t stop_after = 1; stop_after + 1 < samples; ++stop_after) {
+    INFO("stopped after sample " << stop_after);
+    std::size_t seen = 0;
+    RunOptions stop;
+    stop.on_sample = [&](const RunProgress&) { return ++seen < stop_after; };
+    const RunResults part = run_scene(scene, stop);
+    REQUIRE(part.checkpoint.present);
+    const fs::path file = scratch(file_name);
+    write_results(part, file.string());
+    const RunResults back = read_results(file.string());
+    RunOptions resume;
+    resume.resume = &back;
+    require_same(whole, run_scene(scene, resume));
+  }
+  fs::remove_all(scratch("").parent_path());
+}
 
 }  // namespace
 
@@ -162,24 +184,7 @@ sample_every = 0.25
 energy = true
 snapshots = [1.0, 2.0]
 )");
-  const RunResults whole = run_scene(scene);
-  REQUIRE(whole.complete);
-  const std::size_t samples = sample_times(scene).size();
-  for (std::size_t stop_after = 1; stop_after + 1 < samples; ++stop_after) {
-    INFO("stopped after sample " << stop_after);
-    std::size_t seen = 0;
-    RunOptions stop;
-    stop.on_sample = [&](const RunProgress&) { return ++seen < stop_after; };
-    const RunResults part = run_scene(scene, stop);
-    REQUIRE(part.checkpoint.present);
-    const fs::path file = scratch("drive.h5");
-    write_results(part, file.string());
-    const RunResults back = read_results(file.string());
-    RunOptions resume;
-    resume.resume = &back;
-    require_same(whole, run_scene(scene, resume));
-  }
-  fs::remove_all(scratch("").parent_path());
+  require_resumes_after_every_sample(scene, "drive.h5");
 }
 
 TEST_CASE("a run with several drives resumed anywhere equals the one not stopped, bitwise", "[resume][drive][drives]") {
@@ -229,24 +234,7 @@ sample_every = 0.25
 energy = true
 snapshots = [1.0, 2.0]
 )");
-  const RunResults whole = run_scene(scene);
-  REQUIRE(whole.complete);
-  const std::size_t samples = sample_times(scene).size();
-  for (std::size_t stop_after = 1; stop_after + 1 < samples; ++stop_after) {
-    INFO("stopped after sample " << stop_after);
-    std::size_t seen = 0;
-    RunOptions stop;
-    stop.on_sample = [&](const RunProgress&) { return ++seen < stop_after; };
-    const RunResults part = run_scene(scene, stop);
-    REQUIRE(part.checkpoint.present);
-    const fs::path file = scratch("drives.h5");
-    write_results(part, file.string());
-    const RunResults back = read_results(file.string());
-    RunOptions resume;
-    resume.resume = &back;
-    require_same(whole, run_scene(scene, resume));
-  }
-  fs::remove_all(scratch("").parent_path());
+  require_resumes_after_every_sample(scene, "drives.h5");
 }
 
 const char* signal_scene = R"(
@@ -425,7 +413,8 @@ TEST_CASE("a damaged checkpoint refuses to resume, with one line, and the file i
   };
   const std::vector<Damage> damages = {
       {"a bit of a blob", [](const fs::path& f) { flip_bit(f, "/checkpoint/blobs/0", 17, 3); }},
-      {"a bit of the last blob", [&](const fs::path& f) {
+      {"a bit of the last blob",
+       [&](const fs::path& f) {
          flip_bit(f, "/checkpoint/blobs/" + std::to_string(part.checkpoint.blobs.size() - 1), 0, 0);
        }},
       {"a bit of /members/v_i", [](const fs::path& f) { flip_bit(f, "/members/v_i", 3, 5); }},

@@ -14,11 +14,13 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <string>
 #include <thread>
 
+#include "analysis/analysis.hpp"
 #include "analysis/info.hpp"
 #include "helpers.hpp"
 #include "io/hdf5_file.hpp"
@@ -532,6 +534,11 @@ std::string judge(const Outcome& o) {
 
 // Item 8 of issue 16: three byte flips in the first 40 KB of an output crashed info and analyze
 // (7 of 150, in H5HG_read). Fails on 420e20c (signals); with the reader in a child process none.
+// What the commands do with a file that reads (info's summary, the analysis) runs here too, on
+// every case: under the sanitizers (asan-host) this process is the instrumented one that looks.
+// The commands themselves run on every case here and on every fifth under the sanitizers, where
+// 300 instrumented processes took 107 s of the stage's 140 (their one-line contract holds the
+// same there; the code they run is this process's).
 TEST_CASE("corrupt files: info, analyze and read_results fail with one line, never a signal or a hang",
           "[hdf5][corrupt]") {
   H5Dir dir;
@@ -563,9 +570,10 @@ snapshots = [1.0]
   const std::size_t span = std::min<std::size_t>(bytes.size(), 40 * 1024);
   std::mt19937 rng(20261216);
   constexpr int kCases = 150;
+  const int commands_every = chainsim::test::address_sanitizer ? 5 : 1;
   const auto limit =
       std::chrono::seconds(15);  // wall time: a stuck reader ends at 2 s of CPU, later on a loaded machine
-  int ok[3] = {0, 0, 0};
+  int ok[3] = {0, 0, 0}, analysed = 0;
   std::vector<std::string> bad;
   const std::string path = dir.file("corrupt.h5");
   const char* commands[] = {"info", "analyze"};
@@ -574,16 +582,18 @@ snapshots = [1.0]
     for (int f = 0; f < 3; ++f) copy[rng() % span] ^= char(1 + rng() % 255);
     const std::string name = "case " + std::to_string(c) + ": ";
     // info and analyze on copies of their own, at the same time as read_results here.
-    pid_t pids[2];
-    for (int k = 0; k < 2; ++k) {
+    const bool commands_run = c % commands_every == 0;
+    pid_t pids[2] = {-1, -1};
+    for (int k = 0; k < 2 && commands_run; ++k) {
       write_text(dir.file(commands[k]) + ".h5", copy);
       pids[k] =
           start_cli(std::string(commands[k]) + " " + dir.file(commands[k]) + ".h5", dir.file(commands[k]) + ".err");
     }
     write_text(path, copy);
     const auto start = std::chrono::steady_clock::now();
+    std::optional<RunResults> read;
     try {
-      chainsim::read_results(path);
+      read = chainsim::read_results(path);
       ++ok[2];
     } catch (const FileError& e) {
       const std::string what = e.what();
@@ -593,17 +603,32 @@ snapshots = [1.0]
       bad.push_back(name + "read_results threw something else than FileError: " + e.what());
     }
     if (std::chrono::steady_clock::now() - start > limit) bad.push_back(name + "read_results took over 15 s");
-    for (int k = 0; k < 2; ++k) {
+    if (read) {  // as info and analyze go on: a refusal is one line (their exit 1), never a crash
+      try {
+        std::ostringstream sink;
+        chainsim::print_info(*read, sink);
+        const chainsim::Analysis a = chainsim::analyze(*read);
+        chainsim::print_analysis(a, sink);
+        sink << chainsim::analysis_json(a);
+        ++analysed;
+      } catch (const std::exception& e) {
+        if (std::string(e.what()).find('\n') != std::string::npos)
+          bad.push_back(name + "info or analyze on what was read: not one line: " + e.what());
+      }
+    }
+    for (int k = 0; k < 2 && commands_run; ++k) {
       const Outcome o = finish_cli(pids[k], dir.file(commands[k]) + ".err", limit);
       const std::string wrong = judge(o);
       if (!wrong.empty()) bad.push_back(name + commands[k] + ": " + wrong);
       ok[k] += o.status == 0;
     }
   }
-  INFO("read fine (the flips hit unread bytes): info " << ok[0] << ", analyze " << ok[1] << ", read_results " << ok[2]
-                                                        << " of " << kCases);
+  INFO("read fine (the flips hit unread bytes): info "
+       << ok[0] << ", analyze " << ok[1] << " of " << kCases / commands_every << ", read_results " << ok[2] << " of "
+       << kCases << " (analysed here: " << analysed << ")");
   std::string listing;
   for (const auto& b : bad) listing += b + "\n";
   INFO(listing);
   CHECK(bad.empty());
+  CHECK(analysed > 0);  // the in-process path ran: half the flips hit bytes no reader looks at
 }

@@ -12,10 +12,12 @@ import re
 import subprocess
 import sys
 
-WATCH = {"0": "nothing", "1": "peaks", "2": "pulse"}
-# chainsim::Advance<Kokkos::Cuda, double, chainsim::method::Gear4, (chainsim::Watch)1, 0>
+# One kernel per (family, precision, method), the pulse its flag: chainsim::Advance<Kokkos::Cuda,
+# double, chainsim::method::Gear4, 0>. Before 2026-12-21 one per observer setting too, with
+# (chainsim::Watch)1 (peaks) or 2 (pulse) before the family's index.
+WATCH = {"0": "nothing", "1": "peaks", "2": "pulse", None: "peaks, pulse flag"}
 ADVANCE = re.compile(r"chainsim::Advance<Kokkos::Cuda, (double|float), chainsim::method::(\w+), "
-                     r"\(chainsim::Watch\)(\d), (\d+)>")
+                     r"(?:\(chainsim::Watch\)(\d), )?(\d+)>")
 
 
 def demangle(names):
@@ -70,7 +72,7 @@ def main(argv):
             continue
         real, method, watch, index = m.groups()
         u = usage.get(mangled, {})
-        key = (int(index), real != "double", method, watch)
+        key = (int(index), real != "double", method, watch or "")
         rows[key] = (families[int(index)], real, method.lower(), WATCH[watch], u.get("registers", "?"),
                      u.get("stack", "?"), f"{u.get('spill_stores', '?')}+{u.get('spill_loads', '?')}",
                      sizes.get(mangled, "?"))

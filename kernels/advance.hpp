@@ -19,13 +19,14 @@
 namespace chainsim {
 
 // Family F's kernel (kernels/families.hpp): its one contact and masses variant, for every member.
-template <class ExecSpace, class Real, class Method, Watch W, int FamilyIndex>
+// Leading peaks are always watched; the pulse (Watch::Pulse) is a flag of the launch, not a
+// second kernel: it was a third of every family unit's compile time, and its work sits in one
+// store of the contact pass and in the detectors, which the flag skips.
+template <class ExecSpace, class Real, class Method, int FamilyIndex>
 struct Advance {
   static_assert(family_takes<FamilyIndex, Method>, "this method cannot step this family");
   using Contact = typename Family<FamilyIndex>::Contact;
   using Masses = typename Family<FamilyIndex>::Masses;
-  static constexpr bool TrackPeaks = W != Watch::Nothing;
-  static constexpr bool TrackPulse = W == Watch::Pulse;
   using State = ChainState<Real, typename ExecSpace::memory_space>;
   using Policy = Kokkos::TeamPolicy<ExecSpace, Kokkos::Schedule<Kokkos::Dynamic>>;
   using TeamMember = typename Policy::member_type;
@@ -40,10 +41,15 @@ struct Advance {
   int margin;
   bool active_window;
   bool fused;
+  bool pulse;            // the pulse observer: each contact's maximum compression, each grain's pulse end
   int scratch_cols = 0;  // > 0: state rows live in team scratch for the launch (see advance())
 
   Advance(const State& state, const AdvanceOptions& o)
-      : s(state), margin(o.window_margin), active_window(o.active_window), fused(o.fused_on(on_host)) {}
+      : s(state),
+        margin(o.window_margin),
+        active_window(o.active_window),
+        fused(o.fused_on(on_host)),
+        pulse(o.watch == Watch::Pulse) {}
 
   // Rows in scratch: the method's values, plus the force array for the two-pass step.
   KOKKOS_INLINE_FUNCTION int scratch_rows() const { return NV + (fused ? 0 : 1); }
@@ -147,6 +153,7 @@ struct Advance {
     KOKKOS_FORCEINLINE_FUNCTION double* wall_forces(const SineDrive& d) const {  // f(t), f(t - dt)
       return drive_power + d.power + 2;
     }
+    bool pulse;  // max_compression and pulse_displacement are kept (null otherwise)
     Real p, accel_scale, peak_threshold, inverse_dt, gamma_c, gamma_kk;
     Real bond_k[3];
     double dt, half_dt;
@@ -161,7 +168,7 @@ struct Advance {
     // Grain i's leading peak (and, watching the pulse, its end) is recorded: its detectors would
     // never fire again.
     KOKKOS_INLINE_FUNCTION bool done_observing(int i) const {
-      return (!TrackPeaks || peak_time[i] >= 0) && (!TrackPulse || pulse_displacement[i] == pulse_displacement[i]);
+      return peak_time[i] >= 0 && (!pulse || pulse_displacement[i] == pulse_displacement[i]);
     }
   };
 
@@ -171,8 +178,9 @@ struct Advance {
     member.force_scale = &s.force_scale(c.profile, 0);
     member.inv_scale = &s.inverse_scale(c.profile, 0);
     if constexpr (Masses::per_grain) member.accel_row = &s.accel_scale(c.mass_row, 0);
-    if constexpr (TrackPeaks) member.peak_value = &s.peak_value(m, 0), member.peak_time = &s.peak_time(m, 0);
-    if constexpr (TrackPulse) {
+    member.peak_value = &s.peak_value(m, 0), member.peak_time = &s.peak_time(m, 0);
+    member.pulse = pulse;
+    if (pulse) {
       member.max_compression = &s.max_compression(m, 0);
       member.pulse_displacement = &s.pulse_displacement(m, 0);
     }
@@ -201,16 +209,19 @@ struct Advance {
 
   // Excess force of contact i (grains i, i + 1) from the predicted positions; grain i + 1 is
   // re-predicted on the fly, which keeps the loop free of loop-carried dependencies. A lossy
-  // contact books the step's dissipation too: its dashpot's and grain i's drag.
+  // contact books the step's dissipation too: its dashpot's and grain i's drag. `pulse`: whether
+  // its maximum compression is kept, a bool, or a constant (std::true_type, std::false_type)
+  // where a vector loop must not branch on it (the host's fused tiles).
   struct ContactForce {
     const MemberView& member;
-    KOKKOS_FORCEINLINE_FUNCTION Real operator()(int i) const {
+    template <class Pulse>
+    KOKKOS_FORCEINLINE_FUNCTION Real operator()(int i, Pulse pulse) const {
       Real here[NV], below[NV];
       for (int k = 0; k < NV; ++k) here[k] = member.row[k][i], below[k] = member.row[k][i + 1];
       const Real delta = Method::position_predicted(here) - Method::position_predicted(below);
       if constexpr (Contact::lossy) {
         const Real x = Contact::lossy_compression(delta, member.inv_scale[i]);
-        if constexpr (TrackPulse)
+        if (pulse)
           member.max_compression[i] = float(x) > member.max_compression[i] ? float(x) : member.max_compression[i];
         const Real v_here = Method::velocity_predicted(here);
         const Real rate = v_here - Method::velocity_predicted(below);
@@ -225,7 +236,7 @@ struct Advance {
         return f;
       } else {
         const Real x = Contact::compression(delta, member.inv_scale[i]);
-        if constexpr (TrackPulse)  // an unconditional store keeps the loop vectorisable
+        if (pulse)  // an unconditional store where it is kept: the loop stays vectorisable
           member.max_compression[i] = float(x) > member.max_compression[i] ? float(x) : member.max_compression[i];
         return Contact::force(x, member.force_scale[i], member.p, member.bond_k);
       }
@@ -266,16 +277,14 @@ struct Advance {
                                            bool after_drive = false) const {
       const Real psi = member.row[0][i], v = member.row[1][i], a = member.row[2][i];
       auto mine = [&]() { return after_drive || member.drive_flag == nullptr || !member.drive_flag[i]; };
-      if constexpr (TrackPeaks) {
-        // Leading peak: the first maximum of v (a turns from > 0 to <= 0) above the threshold,
-        // placed inside the step on the cubic through v and a at both ends.
-        if (member.peak_time[i] < 0 && a_old > Real(0) && a <= Real(0) && v > member.peak_threshold && mine()) {
-          double frac;
-          member.peak_value[i] = step_maximum(double(v_old), double(a_old), double(v), double(a), frac) / member.dt;
-          member.peak_time[i] = (step_start + frac) * member.dt;
-        }
+      // Leading peak: the first maximum of v (a turns from > 0 to <= 0) above the threshold,
+      // placed inside the step on the cubic through v and a at both ends.
+      if (member.peak_time[i] < 0 && a_old > Real(0) && a <= Real(0) && v > member.peak_threshold && mine()) {
+        double frac;
+        member.peak_value[i] = step_maximum(double(v_old), double(a_old), double(v), double(a), frac) / member.dt;
+        member.peak_time[i] = (step_start + frac) * member.dt;
       }
-      if constexpr (TrackPulse) {
+      if (member.pulse) {
         // The pulse has passed when v turns negative after the peak: psi is at its maximum.
         if (member.peak_time[i] >= 0 && member.pulse_displacement[i] != member.pulse_displacement[i] &&
             v_old > Real(0) && v <= Real(0) && mine()) {
@@ -306,15 +315,14 @@ struct Advance {
     // test keeps the oscillating tail behind the front from sending every tile through the
     // scalar detectors (float with peaks: 0.45x to 1.0x the plain loop; chainsim bench).
     int settled = 0;
-    if constexpr (on_host && TrackPeaks)
+    if constexpr (on_host)
       while (settled < window && member.done_observing(settled)) ++settled;
 
     for (std::int64_t step = first; step < last; ++step) {
       grain_steps += window;  // the grains this step integrates, exactly
       const double t_next = double(step + 1) * member.dt;
       if (c.bottom_drive >= 0) place_floor(team, member, c, member.drives[c.bottom_drive], t_next, true);
-      if constexpr (TrackPeaks)
-        if (c.drive_count > 0) keep_driven_state(team, member, c);
+      if (c.drive_count > 0) keep_driven_state(team, member, c);
       // The drives at t_next: a force on every grain, the side before a switch at t_next
       // (step_force), in the corrector's acceleration; the top wall's place.
       const Real f_every = driven ? every_grain_force(member, c, t_next) : Real(-0.0);
@@ -493,14 +501,12 @@ struct Advance {
       else if (drive.kind != SineDrive::Force)
         wall_work(team, member, c, drive, step, t_next);
     }
-    if constexpr (TrackPeaks) {
-      if (c.drive_count > 0) {
-        team.team_barrier();
-        for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
-          observe(member.drive_list[k], member.drive_old[3 * k], member.drive_old[3 * k + 1],
-                  member.drive_old[3 * k + 2], true);
-        });
-      }
+    if (c.drive_count > 0) {
+      team.team_barrier();
+      for_each_grain<ExecSpace>(team, 0, c.drive_count, [&](int k) {
+        observe(member.drive_list[k], member.drive_old[3 * k], member.drive_old[3 * k + 1], member.drive_old[3 * k + 2],
+                true);
+      });
     }
   }
 
@@ -638,10 +644,17 @@ struct Advance {
       const int t1 = t0 + tile < window ? t0 + tile : window;
       Real f[tile + 1];  // f[j]: contact above grain t0 + j
       f[0] = f_top;
+      // The pulse's store as a constant of each loop: two loops, no branch in either.
+      auto forces = [&](auto pulse) {
 #pragma GCC ivdep
-      for (int i = t0; i < t1; ++i) f[i - t0 + 1] = contact(i);
+        for (int i = t0; i < t1; ++i) f[i - t0 + 1] = contact(i, pulse);
+      };
+      if (member.pulse)
+        forces(std::true_type());
+      else
+        forces(std::false_type());
       f_top = f[t1 - t0];
-      if (!TrackPeaks || t1 <= settled) {  // nothing left to observe here: corrector only
+      if (t1 <= settled) {  // nothing left to observe here: corrector only
 #pragma GCC ivdep
         for (int i = t0; i < t1; ++i) {
           Real psi_old, v_old, a_old;
@@ -651,15 +664,14 @@ struct Advance {
       }
       Real psi_old[tile], v_old[tile], a_old[tile];
       int turned = 0;
+      const int pulse = member.pulse;  // 0 or 1: the pulse end's test, branch-free
 #pragma GCC ivdep
       for (int i = t0; i < t1; ++i) {
         const int j = i - t0;
         corrector(i, f[j], f[j + 1], psi_old[j], v_old[j], a_old[j]);
-        if constexpr (TrackPeaks) {
-          int t = int(a_old[j] > Real(0)) & int(member.row[2][i] <= Real(0));
-          if constexpr (TrackPulse) t |= int(v_old[j] > Real(0)) & int(member.row[1][i] <= Real(0));
-          turned |= t & int(i >= settled);
-        }
+        int t = int(a_old[j] > Real(0)) & int(member.row[2][i] <= Real(0));
+        t |= pulse & int(v_old[j] > Real(0)) & int(member.row[1][i] <= Real(0));
+        turned |= t & int(i >= settled);
       }
       if (turned) {
         for (int i = t0 > settled ? t0 : settled; i < t1; ++i)
@@ -676,7 +688,20 @@ struct Advance {
                                               int window, bool top_acts, Real f_top) const {
     // Column 0 is the force from above on grain 0: 0 unless something acts there.
     if (top_acts) Kokkos::single(Kokkos::PerTeam(team), [&]() { force[0] = f_top; });
-    for_each_grain<ExecSpace>(team, 0, window, [&](int i) CHAINSIM_INLINE_LAMBDA { force[i + 1] = contact(i); });
+    auto forces = [&](auto pulse) {
+      for_each_grain<ExecSpace>(team, 0, window,
+                                [&](int i) CHAINSIM_INLINE_LAMBDA { force[i + 1] = contact(i, pulse); });
+    };
+    // On a device a uniform branch; on the host a constant, which keeps the loops the fused
+    // step's (and their rounding: g++ contracts a lossy contact's sums differently around a branch).
+    if constexpr (on_host) {
+      if (contact.member.pulse)
+        forces(std::true_type());
+      else
+        forces(std::false_type());
+    } else {
+      forces(contact.member.pulse);
+    }
     team.team_barrier();
     for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
       Real psi_old, v_old, a_old;
@@ -702,7 +727,7 @@ struct Advance {
 
 // Launch helper: the execution space comes first, as in Kokkos' own algorithms. Leading peaks are
 // watched where nothing is (Watch::Nothing): a kernel without observers was not faster on the
-// host (docs/bench.json), and the batch keeps their arrays for it.
+// host (docs/bench.json), and the batch keeps their arrays for it. The pulse is the launch's flag.
 template <class ExecSpace, class Real, class Method, int F>
 void advance_family(const ExecSpace& space, const ChainState<Real, typename ExecSpace::memory_space>& state,
                     int members, const AdvanceOptions& options) {
@@ -715,28 +740,23 @@ void advance_family(const ExecSpace& space, const ChainState<Real, typename Exec
     ProfilingRegion region("chainsim::advance");
     constexpr bool on_host =
         Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible;
-    auto launch = [&](auto functor) {
-      using Functor = decltype(functor);
-      // A team per member: one thread on the host, the size Kokkos recommends for this functor
-      // (its registers and scratch) on a device.
-      using Policy = typename Functor::Policy;
-      Policy policy = on_host ? Policy(space, members, 1) : Policy(space, members, Kokkos::AUTO);
-      // Team scratch where the widest member fits the level-0 limit (Kokkos 3.4 on CUDA: 40 KB,
-      // e.g. gear4 double up to ~1000 grains, float ~2000); otherwise global memory, where the
-      // (member, grain) layout keeps a team's loads coalesced and a GPU's L2 holds the rows.
-      const int cols = int(state.r[0].extent(1));
-      const bool wanted = options.scratch == AdvanceOptions::Scratch::On ||
-                          (options.scratch == AdvanceOptions::Scratch::Auto && !on_host);
-      if (wanted && functor.scratch_bytes(cols) <= std::size_t(Policy::scratch_size_max(0))) {
-        functor.scratch_cols = cols;
-        policy.set_scratch_size(0, Kokkos::PerTeam(functor.scratch_bytes(cols)));
-      }
-      Kokkos::parallel_for(std::string("chainsim::advance::") + Method::name + "::" + Family<F>::name, policy, functor);
-    };
-    if (options.watch == Watch::Pulse)
-      launch(Advance<ExecSpace, Real, Method, Watch::Pulse, F>(state, options));
-    else
-      launch(Advance<ExecSpace, Real, Method, Watch::Peaks, F>(state, options));
+    using Functor = Advance<ExecSpace, Real, Method, F>;
+    Functor functor(state, options);
+    // A team per member: one thread on the host, the size Kokkos recommends for this functor
+    // (its registers and scratch) on a device.
+    using Policy = typename Functor::Policy;
+    Policy policy = on_host ? Policy(space, members, 1) : Policy(space, members, Kokkos::AUTO);
+    // Team scratch where the widest member fits the level-0 limit (Kokkos 3.4 on CUDA: 40 KB,
+    // e.g. gear4 double up to ~1000 grains, float ~2000); otherwise global memory, where the
+    // (member, grain) layout keeps a team's loads coalesced and a GPU's L2 holds the rows.
+    const int cols = int(state.r[0].extent(1));
+    const bool wanted = options.scratch == AdvanceOptions::Scratch::On ||
+                        (options.scratch == AdvanceOptions::Scratch::Auto && !on_host);
+    if (wanted && functor.scratch_bytes(cols) <= std::size_t(Policy::scratch_size_max(0))) {
+      functor.scratch_cols = cols;
+      policy.set_scratch_size(0, Kokkos::PerTeam(functor.scratch_bytes(cols)));
+    }
+    Kokkos::parallel_for(std::string("chainsim::advance::") + Method::name + "::" + Family<F>::name, policy, functor);
   }
 }
 

@@ -192,7 +192,7 @@ TEMPLATE_LIST_TEST_CASE("the fused host step, the two-pass step and team scratch
     snapshots = [3.0])";
   // The largest scratch request here (gear6 double, two passes: 7 rows of 504) fits the host's
   // level-0 limit, so "on" really runs every member from scratch.
-  using Widest = Advance<Kokkos::DefaultHostExecutionSpace, double, method::Gear6, Watch::Pulse, family_index("paper")>;
+  using Widest = Advance<Kokkos::DefaultHostExecutionSpace, double, method::Gear6, family_index("paper")>;
   AdvanceOptions two_pass_options;
   two_pass_options.fused_host = false;
   CHECK(Widest(Widest::State(), two_pass_options).scratch_bytes(504) <=

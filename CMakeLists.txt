@@ -498,7 +498,7 @@ endif()
 # namespace must then be unique within its target (the build says so where it is not). OFF
 # compiles each file alone: an edit to one recompiles it, not its target. Not for nvcc, which
 # must pass the scene's files to the host compiler alone (above).
-option(CHAINSIM_UNITY_HOST "compile each host layer (model, io, analysis, cli) and each test folder as one unit" ON)
+option(CHAINSIM_UNITY_HOST "compile each host layer (model, io, analysis, cli), the bench and each test folder as one unit" ON)
 if(CHAINSIM_UNITY_HOST AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
   set_target_properties(chainsim_model chainsim_io chainsim_analysis chainsim PROPERTIES UNITY_BUILD ON
                                                                                       UNITY_BUILD_BATCH_SIZE 0)
@@ -555,13 +555,17 @@ if(CHAINSIM_BUILD_TESTS)
   endif()
   # One unit per test folder (CHAINSIM_UNITY_HOST): the files of a folder share their Kokkos,
   # Catch2 and HDF5 instantiations, which the optimiser otherwise compiles once per file (five
-  # physics files: 16.9 s alone, 7.0 s as one unit). main.cpp stays alone (no group).
-  if(CHAINSIM_UNITY_HOST AND NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
+  # physics files: 16.9 s alone, 7.0 s as one unit). main.cpp stays alone (no group). Under nvcc
+  # the kernels folder only, whose files hold the device code (and no toml++, which nvcc cannot
+  # parse: the other folders' files may include the scene's headers).
+  if(CHAINSIM_UNITY_HOST)
     set_target_properties(chainsim_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
     foreach(_source ${CHAINSIM_TEST_SOURCES})
       get_filename_component(_folder ${_source} DIRECTORY)
       get_filename_component(_folder ${_folder} NAME)
-      set_source_files_properties(${_source} TARGET_DIRECTORY chainsim_tests PROPERTIES UNITY_GROUP tests_${_folder})
+      if(_folder STREQUAL "kernels" OR NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
+        set_source_files_properties(${_source} TARGET_DIRECTORY chainsim_tests PROPERTIES UNITY_GROUP tests_${_folder})
+      endif()
     endforeach()
   endif()
   target_link_libraries(chainsim_tests PRIVATE chainsim_host_spaces Catch2::Catch2)

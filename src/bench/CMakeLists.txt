@@ -34,6 +34,11 @@ endif()
 add_executable(chainsim-bench main.cpp bench.cpp kernel_cases.cpp plain_loops.cpp report.cpp ${_bench_scenes_cpp})
 target_link_libraries(chainsim-bench PRIVATE chainsim_host_spaces CLI11::CLI11)  # Serial rows too
 chainsim_target_flags(chainsim-bench)
+# One unit (CHAINSIM_UNITY_HOST), under nvcc too: its files parse Kokkos, CLI11 and fmt once, not
+# six times (nvcc took 101 s of CPU for them one by one in CI's CUDA stage).
+if(CHAINSIM_UNITY_HOST)
+  set_target_properties(chainsim-bench PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+endif()
 # The flags it reports it ran with (cmake/flags.cmake).
 target_compile_definitions(chainsim-bench PRIVATE CHAINSIM_BENCH_FLAGS="${CHAINSIM_CXX_FLAGS_LINE}")
 # Beside chainsim in the build tree too, where `chainsim bench` looks for it.

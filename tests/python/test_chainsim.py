@@ -159,6 +159,9 @@ def interrupted(files, tmp_path_factory):
     shutil.copy(files["paper"], path)
     seen = {}
 
+    def ctrl_c():  # as a terminal or Jupyter sends it, to the thread that waits on the run
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+
     def watch():
         try:
             wait_for(lambda: chainsim._reader._lock_holder(path) is not None)
@@ -167,7 +170,16 @@ def interrupted(files, tmp_path_factory):
             except chainsim.ResultsLocked as e:
                 seen["locked"] = str(e)
         finally:
-            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C, as a terminal or Jupyter sends it
+            ctrl_c()
+        # Once in CI (a clean clone, 2 cores) the run went on for minutes after the Ctrl-C: a
+        # person presses it again. chainsim stops within a second of the first it sees, so the
+        # second comes only where the first never reached it (its repeat would kill it).
+        end = time.monotonic() + 15
+        while chainsim._reader._lock_holder(path) is not None and time.monotonic() < end:
+            time.sleep(0.05)
+        if chainsim._reader._lock_holder(path) is not None:
+            seen["again"] = True
+            ctrl_c()
 
     thread = threading.Thread(target=watch)
     thread.start()

@@ -2,10 +2,12 @@
 import copy
 import fcntl
 import os
+import re
 import shutil
 import signal
 import threading
 import time
+import warnings
 
 import h5py
 import numpy as np
@@ -162,6 +164,12 @@ def interrupted(files, tmp_path_factory):
     def ctrl_c():  # as a terminal or Jupyter sends it, to the thread that waits on the run
         signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
 
+    def stopped(seconds=15):  # chainsim stops within a second of a SIGINT
+        end = time.monotonic() + seconds
+        while chainsim._reader._lock_holder(path) is not None and time.monotonic() < end:
+            time.sleep(0.05)
+        return chainsim._reader._lock_holder(path) is None
+
     def watch():
         try:
             wait_for(lambda: chainsim._reader._lock_holder(path) is not None)
@@ -171,15 +179,17 @@ def interrupted(files, tmp_path_factory):
                 seen["locked"] = str(e)
         finally:
             ctrl_c()
-        # Once in CI (a clean clone, 2 cores) the run went on for minutes after the Ctrl-C: a
-        # person presses it again. chainsim stops within a second of the first it sees, so the
-        # second comes only where the first never reached it (its repeat would kill it).
-        end = time.monotonic() + 15
-        while chainsim._reader._lock_holder(path) is not None and time.monotonic() < end:
-            time.sleep(0.05)
-        if chainsim._reader._lock_holder(path) is not None:
+        # Once in CI (a clean clone, 2 cores) the run went on for minutes after the Ctrl-C, which
+        # had not reached it: a person presses it again (a second one reaches only a run that saw
+        # none, which it does not kill). If that is lost too, the run is stopped here and the
+        # fixture fails, rather than wait for t_end.
+        if not stopped():
             seen["again"] = True
             ctrl_c()
+            if not stopped():
+                holder = chainsim._reader._lock_holder(path) or ""
+                seen["lost"] = holder
+                os.kill(int(re.search(r"pid (\d+)", holder).group(1)), signal.SIGINT)
 
     thread = threading.Thread(target=watch)
     thread.start()
@@ -189,6 +199,9 @@ def interrupted(files, tmp_path_factory):
     except chainsim.RunInterrupted as e:
         seen["interrupted"] = e
     thread.join()
+    assert "lost" not in seen, "two Ctrl-C did not reach the run: " + seen.get("lost", "")
+    if "again" in seen:  # (what the CI run showed once: visible in the summary, for whoever looks)
+        warnings.warn("the first Ctrl-C did not reach the run; the second did")
     assert "locked" in seen and "running chainsim" in seen["locked"]
     assert "interrupted" in seen, "the run was not interrupted"
     assert "resumable" in str(seen["interrupted"]) and seen["interrupted"].path == path

@@ -7,7 +7,6 @@ import shutil
 import signal
 import threading
 import time
-import warnings
 
 import h5py
 import numpy as np
@@ -161,9 +160,6 @@ def interrupted(files, tmp_path_factory):
     shutil.copy(files["paper"], path)
     seen = {}
 
-    def ctrl_c():  # as a terminal or Jupyter sends it, to the thread that waits on the run
-        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
-
     def stopped(seconds=15):  # chainsim stops within a second of a SIGINT
         end = time.monotonic() + seconds
         while chainsim._reader._lock_holder(path) is not None and time.monotonic() < end:
@@ -178,19 +174,18 @@ def interrupted(files, tmp_path_factory):
             except chainsim.ResultsLocked as e:
                 seen["locked"] = str(e)
         finally:
-            ctrl_c()
-        # Once in CI (a clean clone, 2 cores) the run went on for minutes after the Ctrl-C, which
-        # had not reached it: a person presses it again (a second one reaches only a run that saw
-        # none, which it does not kill). If that is lost too, the run is stopped here and the
-        # fixture fails, rather than wait for t_end.
-        if not stopped():
-            seen["again"] = True
-            ctrl_c()
-            if not stopped():
-                holder = chainsim._reader._lock_holder(path) or ""
-                seen["lost"] = holder
-                os.kill(int(re.search(r"pid (\d+)", holder).group(1)), signal.SIGINT)
+            # Ctrl-C, as a terminal or Jupyter sends it, to the thread that waits on the run.
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+        if not stopped():  # it never reached the run: stop it here and fail below, rather than wait for t_end
+            holder = chainsim._reader._lock_holder(path) or ""
+            seen["lost"] = holder
+            os.kill(int(re.search(r"pid (\d+)", holder).group(1)), signal.SIGINT)
 
+    # Python's own Ctrl-C handler, whatever this process inherited: a pytest started in the
+    # background of a shell without job control (`.ci/run &`) ignores SIGINT, so the Ctrl-C never
+    # became a KeyboardInterrupt and the run went on towards t_end (twice here, in CI runs
+    # started that way).
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
     thread = threading.Thread(target=watch)
     thread.start()
     try:
@@ -198,10 +193,10 @@ def interrupted(files, tmp_path_factory):
                      progress=False)
     except chainsim.RunInterrupted as e:
         seen["interrupted"] = e
-    thread.join()
-    assert "lost" not in seen, "two Ctrl-C did not reach the run: " + seen.get("lost", "")
-    if "again" in seen:  # (what the CI run showed once: visible in the summary, for whoever looks)
-        warnings.warn("the first Ctrl-C did not reach the run; the second did")
+    finally:
+        thread.join()
+        signal.signal(signal.SIGINT, before)
+    assert "lost" not in seen, "the Ctrl-C did not reach the run: " + seen.get("lost", "")
     assert "locked" in seen and "running chainsim" in seen["locked"]
     assert "interrupted" in seen, "the run was not interrupted"
     assert "resumable" in str(seen["interrupted"]) and seen["interrupted"].path == path

@@ -207,6 +207,16 @@ struct Advance {
     return member;
   }
 
+  // fn(std::true_type()) or fn(std::false_type()) as the pulse is watched: the flag as a constant of
+  // the loops fn runs (a vector loop that branched on it would not vectorise, nor round alike).
+  template <class Fn>
+  KOKKOS_FORCEINLINE_FUNCTION static void with_pulse_constant(bool pulse, Fn&& fn) {
+    if (pulse)
+      fn(std::true_type());
+    else
+      fn(std::false_type());
+  }
+
   // Excess force of contact i (grains i, i + 1) from the predicted positions; grain i + 1 is
   // re-predicted on the fly, which keeps the loop free of loop-carried dependencies. A lossy
   // contact books the step's dissipation too: its dashpot's and grain i's drag. `pulse`: whether
@@ -644,15 +654,10 @@ struct Advance {
       const int t1 = t0 + tile < window ? t0 + tile : window;
       Real f[tile + 1];  // f[j]: contact above grain t0 + j
       f[0] = f_top;
-      // The pulse's store as a constant of each loop: two loops, no branch in either.
-      auto forces = [&](auto pulse) {
+      with_pulse_constant(member.pulse, [&](auto pulse) {  // two loops, no branch in either
 #pragma GCC ivdep
         for (int i = t0; i < t1; ++i) f[i - t0 + 1] = contact(i, pulse);
-      };
-      if (member.pulse)
-        forces(std::true_type());
-      else
-        forces(std::false_type());
+      });
       f_top = f[t1 - t0];
       if (t1 <= settled) {  // nothing left to observe here: corrector only
 #pragma GCC ivdep
@@ -694,14 +699,10 @@ struct Advance {
     };
     // On a device a uniform branch; on the host a constant, which keeps the loops the fused
     // step's (and their rounding: g++ contracts a lossy contact's sums differently around a branch).
-    if constexpr (on_host) {
-      if (contact.member.pulse)
-        forces(std::true_type());
-      else
-        forces(std::false_type());
-    } else {
+    if constexpr (on_host)
+      with_pulse_constant(contact.member.pulse, forces);
+    else
       forces(contact.member.pulse);
-    }
     team.team_barrier();
     for_each_grain<ExecSpace>(team, 0, window, [&](int i) {
       Real psi_old, v_old, a_old;

@@ -67,6 +67,17 @@ int run_and_signal(const std::string& args, const fs::path& ready, std::chrono::
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+// A stopped run `part` resumed through the file, as a user's --resume goes: written to file_name
+// (in the scratch folder), read back, and run on from there.
+RunResults resumed_through_file(const Scene& scene, const RunResults& part, const char* file_name) {
+  const fs::path file = scratch(file_name);
+  write_results(part, file.string());
+  const RunResults back = read_results(file.string());
+  RunOptions resume;
+  resume.resume = &back;
+  return run_scene(scene, resume);
+}
+
 // The scene stopped after each sample but the last, written, read back and resumed: each equals
 // the run not stopped, bitwise (through file_name, in the scratch folder).
 void require_resumes_after_every_sample(const Scene& scene, const char* file_name) {
@@ -80,12 +91,7 @@ void require_resumes_after_every_sample(const Scene& scene, const char* file_nam
     stop.on_sample = [&](const RunProgress&) { return ++seen < stop_after; };
     const RunResults part = run_scene(scene, stop);
     REQUIRE(part.checkpoint.present);
-    const fs::path file = scratch(file_name);
-    write_results(part, file.string());
-    const RunResults back = read_results(file.string());
-    RunOptions resume;
-    resume.resume = &back;
-    require_same(whole, run_scene(scene, resume));
+    require_same(whole, resumed_through_file(scene, part, file_name));
   }
   fs::remove_all(scratch("").parent_path());
 }
@@ -120,13 +126,7 @@ TEST_CASE("a resumed run equals the uninterrupted one, bitwise, wherever it stop
     REQUIRE_FALSE(part.complete);
     REQUIRE(part.checkpoint.present);
     CHECK(part.checkpoint.samples_done == std::int64_t(stop_after));
-    // Through the file, as a user's --resume goes.
-    const fs::path file = scratch("part.h5");
-    write_results(part, file.string());
-    const RunResults back = read_results(file.string());
-    RunOptions resume;
-    resume.resume = &back;
-    const RunResults rest = run_scene(scene, resume);
+    const RunResults rest = resumed_through_file(scene, part, "part.h5");
     CHECK(rest.complete);
     require_same(whole, rest);
     if (series) CHECK(rest.series_velocity.size() == whole.series_velocity.size());
@@ -146,12 +146,7 @@ TEST_CASE("a run stopped between launches, mid-sample, resumes bitwise with its 
     stop.stop_requested = [&] { return ++asked >= launches; };
     const RunResults part = run_scene(scene, stop);
     REQUIRE(part.checkpoint.present);
-    const fs::path file = scratch("mid.h5");
-    write_results(part, file.string());
-    const RunResults back = read_results(file.string());
-    RunOptions resume;
-    resume.resume = &back;
-    require_same(whole, run_scene(scene, resume));
+    require_same(whole, resumed_through_file(scene, part, "mid.h5"));
   }
   fs::remove_all(scratch("").parent_path());
 }

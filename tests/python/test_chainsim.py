@@ -160,11 +160,11 @@ def interrupted(files, tmp_path_factory):
     shutil.copy(files["paper"], path)
     seen = {}
 
-    def stopped(seconds=15):  # chainsim stops within a second of a SIGINT
+    def holder_after(seconds=15):  # the run still holding the lock then, or None (a SIGINT stops it in ~1 s)
         end = time.monotonic() + seconds
-        while chainsim._reader._lock_holder(path) is not None and time.monotonic() < end:
+        while (holder := chainsim._reader._lock_holder(path)) is not None and time.monotonic() < end:
             time.sleep(0.05)
-        return chainsim._reader._lock_holder(path) is None
+        return holder
 
     def watch():
         try:
@@ -174,10 +174,9 @@ def interrupted(files, tmp_path_factory):
             except chainsim.ResultsLocked as e:
                 seen["locked"] = str(e)
         finally:
-            # Ctrl-C, as a terminal or Jupyter sends it, to the thread that waits on the run.
-            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
-        if not stopped():  # it never reached the run: stop it here and fail below, rather than wait for t_end
-            holder = chainsim._reader._lock_holder(path) or ""
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C, as a terminal or Jupyter sends it
+        holder = holder_after()
+        if holder is not None:  # it never reached the run: stop it here and fail below, rather than wait for t_end
             seen["lost"] = holder
             os.kill(int(re.search(r"pid (\d+)", holder).group(1)), signal.SIGINT)
 

@@ -679,13 +679,14 @@ if(CHAINSIM_BUILD_TESTS)
     set_tests_properties(cmake_backend_missing PROPERTIES LABELS cmake TIMEOUT 120)
   endif()
   # The shell commands of README.md and docs/*.md, run with this build's chainsim (docs/README.md:
-  # `sh` blocks, each page's in order in a fresh directory, 60 s a block). Host builds with every
+  # `sh` blocks, each page's in order in a fresh directory, 180 s a block: a guard against a hang,
+  # not a speed test, on machines up to 2.5x apart and beside the other cases). Host builds with every
   # kernel family only: the docs run every model, and a CUDA build's suite runs on the device.
   if(NOT CHAINSIM_KOKKOS_SOURCE AND CHAINSIM_PYTHON AND CHAINSIM_FAMILIES STREQUAL "all"
      AND CHAINSIM_BACKEND MATCHES "^(openmp|serial|threads)$")
-    set(_doc_block_timeout 60)
+    set(_doc_block_timeout 180)
     if(CMAKE_CXX_FLAGS MATCHES "fsanitize")  # the asan presets run several times slower
-      set(_doc_block_timeout 300)
+      set(_doc_block_timeout 600)
     endif()
     add_test(NAME docs_commands
              COMMAND ${CHAINSIM_PYTHON} ${PROJECT_SOURCE_DIR}/tests/docs/run_doc_commands.py

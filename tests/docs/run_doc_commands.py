@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Run the shell commands of README.md and docs/*.md, so that the documentation cannot rot.
 
-    /usr/bin/python3 tests/docs/run_doc_commands.py [--build build/openmp] [--timeout 60] [PAGE ...]
+    /usr/bin/python3 tests/docs/run_doc_commands.py [--build build/openmp] [--timeout 180] [PAGE ...]
 
 Every fenced block whose info string is `sh` is run; a block whose fence has, on the line just
 before it, `<!-- doc-test: skip (REASON) -->` is not (the reason is required). Each page's blocks
@@ -107,7 +107,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--build", default=os.path.join(ROOT, "build", "openmp"),
                     help="build directory with chainsim and chainsim-bench (default build/openmp)")
-    ap.add_argument("--timeout", type=float, default=60.0, help="seconds per block (default 60)")
+    ap.add_argument("--timeout", type=float, default=180.0, help="seconds per block (default 180)")
     ap.add_argument("--keep", action="store_true", help="keep the temporary directories")
     ap.add_argument("pages", nargs="*", help="pages to run (default README.md and docs/*.md)")
     args = ap.parse_args()

@@ -136,6 +136,11 @@ set(CHAINSIM_FAMILIES "all" CACHE STRING
 set(CHAINSIM_HOST_SPACE_FAMILIES "cover,hertz_free" CACHE STRING
     "the kernel families of the other host spaces (Serial), of those CHAINSIM_FAMILIES builds: cover, all or a list")
 
+# The precisions of the kernels (a member's integrator.precision): both by default. double alone
+# halves the kernel units, for a fast loop and for CI's extra builds (every reference scene is
+# double); a scene with a member in a precision left out is refused before any work.
+set(CHAINSIM_PRECISIONS "double,float" CACHE STRING "the precisions of the kernels to build: double,float, double or float")
+
 # CHAINSIM_KERNEL_OBJECTS names a build directory of the same sources, compiler and Kokkos whose
 # family objects this build links instead of compiling them: the sanitizer check (preset
 # asan-host: its host code instrumented, the kernels as the tested build's) and the MPI check
@@ -144,13 +149,13 @@ set(CHAINSIM_HOST_SPACE_FAMILIES "cover,hertz_free" CACHE STRING
 set(CHAINSIM_KERNEL_OBJECTS "" CACHE PATH "a build directory whose kernel objects to link instead of compiling them")
 if(CHAINSIM_KERNEL_OBJECTS)  # the objects must come from this compiler and this Kokkos
   load_cache(${CHAINSIM_KERNEL_OBJECTS} READ_WITH_PREFIX _kernels_ CMAKE_CXX_COMPILER Kokkos_DIR CHAINSIM_FAMILIES
-             CHAINSIM_HOST_SPACE_FAMILIES)
+             CHAINSIM_HOST_SPACE_FAMILIES CHAINSIM_PRECISIONS)
   if(NOT _kernels_CMAKE_CXX_COMPILER STREQUAL CMAKE_CXX_COMPILER OR NOT _kernels_Kokkos_DIR STREQUAL Kokkos_DIR)
     message(FATAL_ERROR "CHAINSIM_KERNEL_OBJECTS: ${CHAINSIM_KERNEL_OBJECTS} was built by "
                         "${_kernels_CMAKE_CXX_COMPILER} with the Kokkos of ${_kernels_Kokkos_DIR}, this build uses "
                         "${CMAKE_CXX_COMPILER} and ${Kokkos_DIR}")
   endif()
-  foreach(_option CHAINSIM_FAMILIES CHAINSIM_HOST_SPACE_FAMILIES)
+  foreach(_option CHAINSIM_FAMILIES CHAINSIM_HOST_SPACE_FAMILIES CHAINSIM_PRECISIONS)
     if(_kernels_${_option})
       set(${_option} "${_kernels_${_option}}" CACHE STRING "" FORCE)
     endif()
@@ -191,6 +196,25 @@ function(chainsim_family_list out option)
 endfunction()
 chainsim_family_list(CHAINSIM_BUILT_FAMILIES CHAINSIM_FAMILIES)
 chainsim_family_list(CHAINSIM_HOST_SPACE_BUILT_FAMILIES CHAINSIM_HOST_SPACE_FAMILIES ${CHAINSIM_BUILT_FAMILIES})
+# CHAINSIM_PRECISIONS as a list in the order double, float, each once.
+string(REPLACE "," ";" _precisions "${CHAINSIM_PRECISIONS}")
+set(CHAINSIM_BUILT_PRECISIONS)
+foreach(_precision IN LISTS _precisions)
+  if(NOT _precision MATCHES "^(double|float)$")
+    message(FATAL_ERROR "CHAINSIM_PRECISIONS: no precision '${_precision}' (double, float, or both: double,float)")
+  endif()
+endforeach()
+foreach(_precision double float)
+  string(TOUPPER ${_precision} _upper)
+  set(CHAINSIM_BUILDS_${_upper} false)
+  if(_precision IN_LIST _precisions)
+    list(APPEND CHAINSIM_BUILT_PRECISIONS ${_precision})
+    set(CHAINSIM_BUILDS_${_upper} true)
+  endif()
+endforeach()
+if(NOT CHAINSIM_BUILT_PRECISIONS)
+  message(FATAL_ERROR "CHAINSIM_PRECISIONS is empty: double, float, or both (double,float)")
+endif()
 # As C string lists for chainsim_families.hpp, each ending in nullptr (a list may be empty).
 foreach(_list BUILT HOST_SPACE_BUILT)
   set(CHAINSIM_${_list}_FAMILY_NAMES)
@@ -213,7 +237,7 @@ function(chainsim_kernel_units families_out batches_out dir space built)
   set(_families)
   set(_batches)
   set(CHAINSIM_SPACE ${space})
-  foreach(CHAINSIM_REAL double float)
+  foreach(CHAINSIM_REAL IN LISTS CHAINSIM_BUILT_PRECISIONS)
     set(_all)
     foreach(_family IN LISTS ${built})
       set(_lines)
@@ -681,8 +705,10 @@ if(CHAINSIM_BUILD_TESTS)
   # The shell commands of README.md and docs/*.md, run with this build's chainsim (docs/README.md:
   # `sh` blocks, each page's in order in a fresh directory, 180 s a block: a guard against a hang,
   # not a speed test, on machines up to 2.5x apart and beside the other cases). Host builds with every
-  # kernel family only: the docs run every model, and a CUDA build's suite runs on the device.
-  if(NOT CHAINSIM_KOKKOS_SOURCE AND CHAINSIM_PYTHON AND CHAINSIM_FAMILIES STREQUAL "all"
+  # kernel family in both precisions only: the docs run every model, and a CUDA build's suite runs
+  # on the device.
+  if(NOT CHAINSIM_KOKKOS_SOURCE AND CHAINSIM_PYTHON AND CHAINSIM_FAMILIES STREQUAL "all" AND CHAINSIM_BUILDS_FLOAT
+     AND CHAINSIM_BUILDS_DOUBLE
      AND CHAINSIM_BACKEND MATCHES "^(openmp|serial|threads)$")
     set(_doc_block_timeout 180)
     if(CMAKE_CXX_FLAGS MATCHES "fsanitize")  # the asan presets run several times slower

@@ -9,7 +9,11 @@
 # which the test stage runs on 4.6.01: it took 3 minutes more here, and 20 more units to compile.
 # The kernel families compiled: the cover (every law, bond and variant once: an API that Kokkos
 # 3.4 lacks fails in one of them) and those the reference scenes' members take, as
-# build/openmp's `chainsim info` names them (14 of 26 families: the cover holds all but three).
+# build/openmp's `chainsim info` names them (14 of 26 families: the cover holds all but three),
+# in double only (-DCHAINSIM_PRECISIONS=double: every reference scene is double, and the kernel
+# tests leave out their float members there). Float's kernels are the same templates, compiled on
+# 4.6.01 in the test stage; the float force laws, bonds and steps still run here in kernels of
+# their own (tests/kernels/test_device_math.cpp).
 # Kokkos 3.4.01 comes from Debian's trilinos source (cmake/setup-deps.sh --kokkos 3.4.01), or the
 # prefix an earlier set-up left.
 set -euo pipefail
@@ -31,7 +35,7 @@ families=$(for f in "$out"/*.openmp.h5; do
 echo "kokkos3-check: families: cover + the reference scenes' ($families)"
 
 cmake/setup-deps.sh --install --kokkos 3.4.01 openmp
-cmake --preset openmp-kokkos3 -DCHAINSIM_FAMILIES="cover,$families" > build.kokkos3.log 2>&1 ||
+cmake --preset openmp-kokkos3 -DCHAINSIM_FAMILIES="cover,$families" -DCHAINSIM_PRECISIONS=double > build.kokkos3.log 2>&1 ||
   { cat build.kokkos3.log; exit 1; }
 grep -E '^--   Kokkos ' build.kokkos3.log
 rm -f build.kokkos3.log

@@ -303,14 +303,15 @@ inline SpaceRole role_of(const std::string& backend) {
   return backend == CHAINSIM_BACKEND_NAME ? SpaceRole::Own : SpaceRole::OtherHost;
 }
 
-// The scene with only the members whose kernel family this build compiles on each of `backends`
-// (elsewhere a run refuses them), its text naming the families kept (cached_run's key).
+// The scene with only the members whose kernel family and precision this build compiles on each
+// of `backends` (elsewhere a run refuses them), its text naming the families kept (cached_run's
+// key) and the precisions.
 inline Scene members_built_on(Scene scene, const std::vector<std::string>& backends) {
   std::vector<MemberSpec> kept;
   std::vector<bool> family_kept(kFamilyCount, false);
   for (const MemberSpec& m : scene.members) {
     const int f = family_of(m, scene.run.grain_masses_always);
-    bool built = true;
+    bool built = precision_built(m.precision);
     for (const std::string& b : backends) built = built && (f < 0 || family_built(f, role_of(b)));
     if (!built) continue;
     kept.push_back(m);
@@ -321,6 +322,7 @@ inline Scene members_built_on(Scene scene, const std::vector<std::string>& backe
   scene.text += "\n# tests: the members of the families";
   for (int f = 0; f < kFamilyCount; ++f)
     if (family_kept[f]) scene.text += std::string(" ") + kFamilies[f].name;
+  scene.text += std::string(" in ") + CHAINSIM_PRECISIONS_OPTION;
   return scene;
 }
 

@@ -106,9 +106,9 @@ Axes axes_for(const BenchSettings& s) {
   Axes a;
   if (s.full) {
     a = {{"serial", "openmp"}, {1, 2}, {1, 2, 8, 32, 128}, {2000, 20000}, {1.5, 1.37}, {"gear4", "gear6", "verlet"},
-         {"double", "float"}};
+         kernel_precisions()};
   } else {
-    a = {{"openmp"}, {1, 2}, {2, 8}, {2000}, {1.5, 1.37}, {"gear4"}, {"double", "float"}};
+    a = {{"openmp"}, {1, 2}, {2, 8}, {2000}, {1.5, 1.37}, {"gear4"}, kernel_precisions()};
   }
 #ifndef KOKKOS_ENABLE_OPENMP
   a.backends = {"serial"};  // a CUDA or Threads build
@@ -135,8 +135,11 @@ Axes axes_for(const BenchSettings& s) {
   for (const auto& m : a.methods)
     if (Method k = Method::Gear4; !method_named(m, k))
       throw std::invalid_argument("bench: --methods: gear4, gear6 or verlet, not " + m);
+  const std::vector<std::string> built = kernel_precisions();
   for (const auto& p : a.precisions)
-    if (p != "double" && p != "float") throw std::invalid_argument("bench: --precisions: double or float, not " + p);
+    if (std::find(built.begin(), built.end(), p) == built.end())
+      throw std::invalid_argument("bench: --precisions: " + p + ": this build's kernels are " +
+                                  (built.size() == 2 ? "double and float" : built[0]) + " (CHAINSIM_PRECISIONS)");
   for (int t : a.threads)
     if (t < 1) throw std::invalid_argument(fmt::format("bench: --thread-counts: {} is not a thread count", t));
   for (int t : a.threads)

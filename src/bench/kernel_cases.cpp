@@ -119,13 +119,27 @@ Row measure_kernel_case(const std::string& method, const std::string& real, int 
   auto with = [&](auto r, auto m) {
     return measure_kernel<Exec, decltype(r), decltype(m)>(members, grains, p, watch, threads, s, model);
   };
-  const bool dbl = real == "double";
-  if (method == "gear4") return dbl ? with(double{}, method::Gear4{}) : with(float{}, method::Gear4{});
-  if (method == "gear6") return dbl ? with(double{}, method::Gear6{}) : with(float{}, method::Gear6{});
-  return dbl ? with(double{}, method::Verlet{}) : with(float{}, method::Verlet{});
+  // (a precision this build leaves out has no kernels: axes_for keeps it off the axes)
+  auto with_real = [&](auto m) {
+    if constexpr (precision_built(Precision::Float))
+      if (real == "float") return with(float{}, m);
+    if constexpr (precision_built(Precision::Double))
+      if (real == "double") return with(double{}, m);
+    throw std::invalid_argument("bench: no " + real + " kernels in this build (CHAINSIM_PRECISIONS)");
+  };
+  if (method == "gear4") return with_real(method::Gear4{});
+  if (method == "gear6") return with_real(method::Gear6{});
+  return with_real(method::Verlet{});
 }
 
 }  // namespace
+
+std::vector<std::string> kernel_precisions() {
+  std::vector<std::string> built;
+  if (precision_built(Precision::Double)) built.push_back("double");
+  if (precision_built(Precision::Float)) built.push_back("float");
+  return built;
+}
 
 std::vector<MemberSpec> bench_members(const std::string& model, int members, int grains, double p,
                                       const std::string& method, const std::string& real) {

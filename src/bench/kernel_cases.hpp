@@ -23,6 +23,9 @@ const std::vector<std::pair<std::string, std::string>>& scenes();
 std::vector<MemberSpec> bench_members(const std::string& model, int members, int grains, double p,
                                       const std::string& method, const std::string& real);
 
+// The precisions this build has kernels in (CHAINSIM_PRECISIONS): double, float or both.
+std::vector<std::string> kernel_precisions();
+
 // One kernel case on `backend` (serial, openmp, device).
 Row measure_kernel_on(const std::string& backend, const std::string& method, const std::string& real, int members,
                       int grains, double p, const std::string& watch, int threads, const BenchSettings& s,

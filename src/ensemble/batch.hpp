@@ -327,7 +327,7 @@ std::unique_ptr<Batch> make_batch(Method kind, const std::vector<MemberSpec>& al
 
 // make_batch is compiled once per execution space and precision, in the units CMake generates
 // from cmake/batches.cpp.in (they launch the family units' kernels, compiled apart); elsewhere
-// it is extern.
+// it is extern (in a precision CHAINSIM_PRECISIONS leaves out, a use fails to link).
 #define CHAINSIM_MAKE_BATCH(Space, Real)                                                          \
   template std::unique_ptr<Batch> make_batch<Space, Real>(Method, const std::vector<MemberSpec>&, \
                                                           const std::vector<int>&, const BatchOptions&, const Space&);
@@ -387,9 +387,13 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
             chosen.push_back(int(m));
         }
         if (chosen.empty()) continue;
-        batches.push_back(precision == Precision::Double
-                              ? make_batch<ExecSpace, double>(kind, scene.members, chosen, o, space)
-                              : make_batch<ExecSpace, float>(kind, scene.members, chosen, o, space));
+        // (a precision this build leaves out has no kernels to launch: refused above)
+        if constexpr (precision_built(Precision::Double))
+          if (precision == Precision::Double)
+            batches.push_back(make_batch<ExecSpace, double>(kind, scene.members, chosen, o, space));
+        if constexpr (precision_built(Precision::Float))
+          if (precision == Precision::Float)
+            batches.push_back(make_batch<ExecSpace, float>(kind, scene.members, chosen, o, space));
       }
     }
   }

@@ -74,13 +74,27 @@ inline std::string family_missing(int f, SpaceRole role = SpaceRole::Own) {
          " (built with " + option + "=" + value + "): configure with -D" + option + "=all or add " + kFamilies[f].name;
 }
 
-// Refuses (invalid_argument: exit 2, before any work) a scene with a member whose family this
-// build leaves out on a space of that role, naming the first such member and family.
+// Whether this build compiles its kernels in that precision (CHAINSIM_PRECISIONS).
+constexpr bool precision_built(Precision p) { return kBuiltPrecisions[int(p)]; }
+
+// The one line that refuses a member in precision P in a build without its kernels.
+inline std::string precision_missing(Precision p) {
+  const char* name = p == Precision::Float ? "float" : "double";
+  return std::string("integrator.precision = \"") + name + "\": this chainsim has no " + name +
+         " kernels (built with CHAINSIM_PRECISIONS=" + CHAINSIM_PRECISIONS_OPTION +
+         "): configure with -DCHAINSIM_PRECISIONS=double,float";
+}
+
+// Refuses (invalid_argument: exit 2, before any work) a scene with a member whose kernels this
+// build leaves out on a space of that role (its family or its precision), naming the first such
+// member and what it lacks.
 inline void require_built_families(const Scene& scene, SpaceRole role = SpaceRole::Own) {
   for (std::size_t m = 0; m < scene.members.size(); ++m) {
     const int f = family_of(scene.members[m], scene.run.grain_masses_always);
     if (f >= 0 && !family_built(f, role))
       throw std::invalid_argument("member " + std::to_string(m) + ": " + family_missing(f, role));
+    if (!precision_built(scene.members[m].precision))
+      throw std::invalid_argument("member " + std::to_string(m) + ": " + precision_missing(scene.members[m].precision));
   }
 }
 

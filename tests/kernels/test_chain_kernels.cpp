@@ -260,12 +260,15 @@ TEST_CASE("chain models: every kernel family has members, and info names them", 
     REQUIRE(f >= 0);
     ++count[f];
   }
-  std::vector<int> all_count(kFamilyCount, 0);
-  for (const MemberSpec& m : all.members) ++all_count[family_of(m, all.run.grain_masses_always)];
+  std::vector<int> all_count(kFamilyCount, 0), built_count(kFamilyCount, 0);
+  for (const MemberSpec& m : all.members) {
+    ++all_count[family_of(m, all.run.grain_masses_always)];
+    if (precision_built(m.precision)) ++built_count[family_of(m, all.run.grain_masses_always)];
+  }
   for (int f = 0; f < kFamilyCount; ++f) {
     INFO(kFamilies[f].name);
     CHECK(all_count[f] >= (kFamilies[f].lossy ? 4 : 6));  // each method and precision the family takes
-    CHECK(count[f] == (family_built(f, chainsim::test::role_of(reference)) ? all_count[f] : 0));
+    CHECK(count[f] == (family_built(f, chainsim::test::role_of(reference)) ? built_count[f] : 0));
   }
   const RunResults& r = chainsim::test::cached_run(reference, scene);
   std::ostringstream os;
@@ -299,11 +302,30 @@ TEST_CASE("a Serial run of a family Serial has no kernels for is refused, naming
   Scene scene = all;
   scene.members.clear();
   for (const MemberSpec& m : all.members)
-    if (family_of(m, all.run.grain_masses_always) == missing) scene.members.push_back(m);
+    if (family_of(m, all.run.grain_masses_always) == missing && precision_built(m.precision))
+      scene.members.push_back(m);
   REQUIRE(!scene.members.empty());
   INFO("family " << kFamilies[missing].name);
   CHECK_THROWS_WITH(run_scene_on("serial", scene),
                     Catch::Matchers::Contains(std::string("no kernels for the '") + kFamilies[missing].name) &&
                         Catch::Matchers::Contains("CHAINSIM_HOST_SPACE_FAMILIES"));
   CHECK_NOTHROW(run_scene_on(CHAINSIM_BACKEND_NAME, scene));  // the build's own space has it
+}
+
+// A build of one precision (-DCHAINSIM_PRECISIONS=double, as CI's Kokkos 3.4 build) refuses a
+// member in the other before any work, naming the member, the key and the option.
+TEST_CASE("a member in a precision the build has no kernels for is refused, naming the option", "[kernels][families]") {
+  for (const Precision missing : {Precision::Double, Precision::Float}) {
+    if (precision_built(missing)) continue;  // (a build of both precisions has nothing to refuse)
+    Scene scene = members_built_on(chain_model_scene(), {CHAINSIM_BACKEND_NAME});
+    REQUIRE(scene.members.size() >= 2);
+    scene.members.resize(2);
+    scene.members[1].precision = missing;
+    const char* name = missing == Precision::Float ? "float" : "double";
+    CHECK_THROWS_WITH(run_scene_on(CHAINSIM_BACKEND_NAME, scene),
+                      Catch::Matchers::Contains(std::string("member 1: integrator.precision = \"") + name) &&
+                          Catch::Matchers::Contains("-DCHAINSIM_PRECISIONS=double,float"));
+    scene.members.resize(1);
+    CHECK_NOTHROW(run_scene_on(CHAINSIM_BACKEND_NAME, scene));
+  }
 }

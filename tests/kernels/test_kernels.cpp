@@ -219,7 +219,7 @@ TEMPLATE_LIST_TEST_CASE("the fused host step, the two-pass step and team scratch
   CHECK(fused.member_count() == members_built_on(scene_from(scene_text), {backend}).members.size());
   int peaks = 0;
   for (double v : fused.peak_value.data) peaks += !std::isnan(v);
-  CHECK(peaks > 10000);  // the observers had something to see
+  CHECK(peaks > 140 * int(fused.member_count()));  // the observers had something to see
 }
 
 TEMPLATE_LIST_TEST_CASE("the kernel's peaks equal a plain three-loop gear4 with the pow law, to round-off",

@@ -596,12 +596,22 @@ if(CHAINSIM_BUILD_TESTS)
   chainsim_target_flags(chainsim_tests)
   target_compile_definitions(chainsim_tests PRIVATE
     CHAINSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CHAINSIM_BINARY="$<TARGET_FILE:chainsim>")
-  # The tests run the CLI. Not in the compile-only build: its objects would wait for the link.
+  # The tests run the CLI, and the cli cases the bench's binary too. Under Ninja that orders
+  # their link only (LINK_DEPENDS): add_dependencies would hold every test object until those
+  # binaries link, leaving a core idle for ~40 s of CI's test stage on 2 cores while the last of
+  # them compiles alone. Other generators need the target order. Not in the compile-only build.
   if(NOT CHAINSIM_KOKKOS_SOURCE)
-    add_dependencies(chainsim_tests chainsim)
-    if("cli" IN_LIST CHAINSIM_TEST_FOLDERS AND TARGET chainsim-bench)  # the cli cases run the bench's binary too
-      add_dependencies(chainsim_tests chainsim-bench)
+    set(_tests_run chainsim)
+    if("cli" IN_LIST CHAINSIM_TEST_FOLDERS AND TARGET chainsim-bench)
+      list(APPEND _tests_run chainsim-bench)
     endif()
+    foreach(_binary IN LISTS _tests_run)
+      if(CMAKE_GENERATOR MATCHES "Ninja")
+        set_property(TARGET chainsim_tests APPEND PROPERTY LINK_DEPENDS $<TARGET_FILE:${_binary}>)
+      else()
+        add_dependencies(chainsim_tests ${_binary})
+      endif()
+    endforeach()
   endif()
   # Every case gets its folder's label and a timeout: a hang fails, it never stalls CI. The
   # longest case takes ~15 s on 2 quiet cores; the limits leave room for a loaded machine and

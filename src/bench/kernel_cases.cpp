@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <stdexcept>
 #include <type_traits>
 
@@ -121,11 +122,10 @@ Row measure_kernel_case(const std::string& method, const std::string& real, int 
   };
   // (a precision this build leaves out has no kernels: axes_for keeps it off the axes)
   auto with_real = [&](auto m) {
-    if constexpr (precision_built(Precision::Float))
-      if (real == "float") return with(float{}, m);
-    if constexpr (precision_built(Precision::Double))
-      if (real == "double") return with(double{}, m);
-    throw std::invalid_argument("bench: no " + real + " kernels in this build (CHAINSIM_PRECISIONS)");
+    std::optional<Row> row;
+    with_precision(real == "double" ? Precision::Double : Precision::Float, [&](auto r) { row = with(r, m); });
+    if (!row) throw std::invalid_argument("bench: no " + real + " kernels in this build (CHAINSIM_PRECISIONS)");
+    return *row;
   };
   if (method == "gear4") return with_real(method::Gear4{});
   if (method == "gear6") return with_real(method::Gear6{});

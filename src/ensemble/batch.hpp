@@ -375,7 +375,7 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
   o.grain_masses_always = scene.run.grain_masses_always;
   o.peak_threshold = scene.observe.peak_threshold;
   o.series_grains = scene.observe.series.grains;
-  require_built_families(scene, space_role<ExecSpace>);
+  require_built_kernels(scene, space_role<ExecSpace>);
   std::vector<std::unique_ptr<Batch>> batches;
   for (Precision precision : {Precision::Double, Precision::Float}) {
     for (Method kind : kMethods) {
@@ -387,13 +387,9 @@ std::vector<std::unique_ptr<Batch>> make_batches(const Scene& scene, const ExecS
             chosen.push_back(int(m));
         }
         if (chosen.empty()) continue;
-        // (a precision this build leaves out has no kernels to launch: refused above)
-        if constexpr (precision_built(Precision::Double))
-          if (precision == Precision::Double)
-            batches.push_back(make_batch<ExecSpace, double>(kind, scene.members, chosen, o, space));
-        if constexpr (precision_built(Precision::Float))
-          if (precision == Precision::Float)
-            batches.push_back(make_batch<ExecSpace, float>(kind, scene.members, chosen, o, space));
+        with_precision(precision, [&](auto real) {
+          batches.push_back(make_batch<ExecSpace, decltype(real)>(kind, scene.members, chosen, o, space));
+        });
       }
     }
   }

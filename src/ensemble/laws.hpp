@@ -88,7 +88,7 @@ inline std::string precision_missing(Precision p) {
 // Refuses (invalid_argument: exit 2, before any work) a scene with a member whose kernels this
 // build leaves out on a space of that role (its family or its precision), naming the first such
 // member and what it lacks.
-inline void require_built_families(const Scene& scene, SpaceRole role = SpaceRole::Own) {
+inline void require_built_kernels(const Scene& scene, SpaceRole role = SpaceRole::Own) {
   for (std::size_t m = 0; m < scene.members.size(); ++m) {
     const int f = family_of(scene.members[m], scene.run.grain_masses_always);
     if (f >= 0 && !family_built(f, role))
@@ -113,6 +113,16 @@ void with_family(int family, Fn&& fn, std::integer_sequence<int, F...>) {
 template <class Fn>
 void with_family(int family, Fn&& fn) {
   with_family(family, fn, std::make_integer_sequence<int, kFamilyCount>{});
+}
+
+// Calls fn(double()) or fn(float()) for precision P where this build has its kernels, nothing
+// where it has not (require_built_kernels refuses such a member before any work).
+template <class Fn>
+void with_precision(Precision p, Fn&& fn) {
+  if constexpr (precision_built(Precision::Double))
+    if (p == Precision::Double) fn(double());
+  if constexpr (precision_built(Precision::Float))
+    if (p == Precision::Float) fn(float());
 }
 
 // The bond's parameters in the form its force takes (kernels/lattice_law.hpp).
